@@ -1,0 +1,1 @@
+//! The reproduction harness: sweeps, case store, tables, plots, report, band checks.

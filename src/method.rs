@@ -1,0 +1,53 @@
+//! The one interface through which every method answers a case, and the registry.
+//!
+//! The harness loops over [`registry`] and never special-cases a method: a new method
+//! implements [`Method`] and adds one line to [`registry`].
+
+use crate::case::{Case, Effective, Problem};
+use crate::config::Config;
+use crate::error::Result;
+
+/// A homogenization method: a case in, effective properties out.
+pub trait Method: Send + Sync {
+    /// Command-line name, e.g. `hashin`, `fft`, `dem`.
+    fn id(&self) -> &'static str;
+    /// Row label in the comparison tables, e.g. `HM`, `FFT`, `DEM`.
+    fn row(&self) -> &'static str;
+    /// One line for `--help` and the report.
+    fn description(&self) -> &'static str;
+    /// Whether the method answers this problem.
+    fn supports(&self, problem: &Problem) -> bool;
+    /// The settings that determine the answer (hashed for resume, printed in the report).
+    fn settings(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Solves one case.
+    fn solve(&self, case: &Case) -> Result<Effective>;
+    /// Solves several cases that differ only by contrast; a method may share work
+    /// between them (one packing, one symbolic factorization). The default loops.
+    fn solve_sweep(&self, cases: &[Case]) -> Vec<Result<Effective>> {
+        cases.iter().map(|c| self.solve(c)).collect()
+    }
+}
+
+/// Every method, in table row order, built from `config`.
+pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
+    let mut methods: Vec<Box<dyn Method>> = Vec::new();
+    methods.extend(crate::analytic::methods(config));
+    methods
+}
+
+/// The ids of all registered methods.
+pub fn method_ids(config: &Config) -> Vec<&'static str> {
+    registry(config).iter().map(|m| m.id()).collect()
+}
+
+/// Finds the method with command-line name `id`.
+pub fn find(config: &Config, id: &str) -> Result<Box<dyn Method>> {
+    let all = registry(config);
+    let ids: Vec<&str> = all.iter().map(|m| m.id()).collect();
+    let joined = ids.join(", ");
+    all.into_iter().find(|m| m.id() == id).ok_or_else(|| {
+        crate::error::Error::invalid(format!("unknown method '{id}' (known: {joined})"))
+    })
+}
