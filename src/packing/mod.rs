@@ -84,3 +84,44 @@ impl PackingArgs {
         }
     }
 }
+
+/// Measured statistics of a packing (the ECD criteria).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct PackingStats {
+    /// Number of disks.
+    pub particles: usize,
+    /// Disk area / L^2.
+    pub compacity: f64,
+    /// Mean coordination of the contact network, rattlers excluded.
+    pub coordination_contacts: f64,
+    /// Particles with fewer than 2 contacts (excluded from the mean coordination).
+    pub rattlers: usize,
+    /// Gap below which two disks (or a disk and a wall) count as in contact (m).
+    pub contact_tolerance: f64,
+    /// Measured radius coefficient of variation.
+    pub cv: f64,
+    /// Measured mean radius (m).
+    pub mean_radius: f64,
+    /// Fabric tensor of contact normals, sum n n^T / count (identity/2 when isotropic).
+    pub fabric: [[f64; 2]; 2],
+    /// Largest relative overlap left, max (r_i + r_j - d_ij) / min(r_i, r_j).
+    pub max_overlap: f64,
+    /// Events of the Lubachevsky-Stillinger stage.
+    pub events: u64,
+    /// Steps of the soft-contact DEM stage.
+    pub dem_steps: u64,
+    /// Wall-clock time (s).
+    pub seconds: f64,
+}
+
+/// Polydisperse disks in the square [0, L]^2 with hard walls.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Packing {
+    /// Side L of the square (m).
+    pub side: f64,
+    /// Disk centres (m).
+    pub centres: Vec<[f64; 2]>,
+    /// Disk radii (m).
+    pub radii: Vec<f64>,
+    pub stats: PackingStats,
+}
