@@ -23,10 +23,14 @@ pub trait Method: Send + Sync {
     }
     /// Solves one case.
     fn solve(&self, case: &Case) -> Result<Effective>;
-    /// Solves several cases that differ only by contrast; a method may share work
-    /// between them (one packing, one symbolic factorization). The default loops.
-    fn solve_sweep(&self, cases: &[Case]) -> Vec<Result<Effective>> {
-        cases.iter().map(|c| self.solve(c)).collect()
+    /// Solves several cases that differ only by contrast and reports each answer to
+    /// `done(index, answer)` as soon as it is known (the harness writes it to disk then).
+    /// A method may share work between the cases (one packing, one symbolic
+    /// factorization) and may call `done` from several threads. The default loops.
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        for (k, case) in cases.iter().enumerate() {
+            done(k, self.solve(case));
+        }
     }
 }
 

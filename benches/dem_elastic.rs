@@ -1,0 +1,2 @@
+// placeholder: replaced by the dem_elastic benchmark
+fn main() {}

@@ -1,0 +1,2 @@
+// placeholder: replaced by the fem benchmark
+fn main() {}

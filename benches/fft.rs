@@ -1,0 +1,2 @@
+// placeholder: replaced by the fft benchmark
+fn main() {}

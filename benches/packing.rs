@@ -1,0 +1,2 @@
+// placeholder: replaced by the packing benchmark
+fn main() {}
