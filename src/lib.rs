@@ -15,6 +15,7 @@ pub mod error;
 pub mod fem;
 pub mod fft;
 pub mod harness;
+pub mod io;
 pub mod method;
 pub mod packing;
 pub mod tessellation;
