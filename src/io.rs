@@ -96,7 +96,7 @@ impl UnstructuredGrid {
         for t in &self.cell_types {
             let _ = writeln!(s, "{t}");
         }
-        let mut section = |s: &mut String, head: &str, n: usize, data: &[(String, Field)]| {
+        let section = |s: &mut String, head: &str, n: usize, data: &[(String, Field)]| {
             if data.is_empty() {
                 return Ok(());
             }

@@ -18,6 +18,7 @@ pub mod harness;
 pub mod io;
 pub mod method;
 pub mod packing;
+pub mod plot;
 pub mod tessellation;
 
 pub use error::{Error, Result};

@@ -3,6 +3,8 @@
 //! The harness loops over [`registry`] and never special-cases a method: a new method
 //! implements [`Method`] and adds one line to [`registry`].
 
+use std::path::{Path, PathBuf};
+
 use crate::case::{Case, Effective, Problem};
 use crate::config::Config;
 use crate::error::Result;
@@ -54,4 +56,21 @@ pub fn find(config: &Config, id: &str) -> Result<Box<dyn Method>> {
     all.into_iter().find(|m| m.id() == id).ok_or_else(|| {
         crate::error::Error::invalid(format!("unknown method '{id}' (known: {joined})"))
     })
+}
+
+/// What a stage writes beside the contrast tables: figures, CSV and VTK files, and a
+/// section of REPORT.md (Markdown, figures linked by file name relative to the folder).
+#[derive(Debug, Clone, Default)]
+pub struct Artifacts {
+    pub files: Vec<PathBuf>,
+    pub report: String,
+}
+
+/// A stage's writer of [`Artifacts`] into the output folder (`quick` is the CI profile).
+pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result<Artifacts>;
+
+/// Every stage's artifact writer, in report order: (name, writer).
+pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
+    let writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    writers
 }
