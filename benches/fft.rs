@@ -1,10 +1,12 @@
 //! FFT solver benchmark (issue 3): prints plain tables.
 //!
-//! `cargo bench --bench fft -- [MAX_N] [perf] [accuracy] [sweep] [elastic]`
+//! `cargo bench --bench fft -- [MAX_N] [perf] [accuracy] [sweep] [elastic] [no-basic]`
 //! - MAX_N (default 2048) limits the grid sizes 128, 256, ..., 2048;
 //! - `perf`: per N, the time of the transforms of one iteration, and per scheme and
 //!   contrast (0.01, 10, 100) the iterations to 1e-6, the time per iteration and the
-//!   total solve time (conductivity, y gradient, centre-inside pixels);
+//!   total solve time (conductivity, y gradient, centre-inside pixels). The transform
+//!   time (forward + inverse of the 2 components, through the same engine with trivial
+//!   pointwise work) is measured right after each solve so both see the same load;
 //! - `accuracy`: normalized conductivity error against Perrins at the 13 contrasts for
 //!   both pixel rules, N = 64 .. MAX_N (Eyre-Milton, tolerance 1e-8);
 //! - `sweep`: the 13-contrast conductivity sweep of the `fft` method at N = min(1024, MAX_N);
@@ -63,15 +65,14 @@ fn scheme_name(s: Scheme) -> &'static str {
     }
 }
 
-fn perf(sizes: &[usize]) {
+fn perf(sizes: &[usize], schemes: &[Scheme]) {
     println!("\n## Conductivity, centre-inside pixels, y gradient, tolerance 1e-6");
     println!("| N | scheme | fft pair (ms) | contrast | iterations | ms/iteration | ratio to fft | solve (s) |");
     println!("|---|---|---|---|---|---|---|---|");
     let cell = cell();
     for &n in sizes {
-        let reps = if n >= 2048 { 5 } else { 11 };
-        let fft = fft_pair_time::<2>(n, reps);
-        for scheme in [Scheme::Basic, Scheme::EyreMilton, Scheme::Cg] {
+        let reps = if n >= 2048 { 3 } else { 7 };
+        for &scheme in schemes {
             let mut solver = Solver::<2>::new(n, scheme).expect("solver");
             for contrast in [0.01, 10.0, 100.0] {
                 let map = PixelMap::<2>::fibre(
@@ -90,6 +91,8 @@ fn perf(sizes: &[usize]) {
                 let t = Instant::now();
                 let sol = solver.solve(&map, [0.0, 1.0], &options).expect("solve");
                 let total = t.elapsed().as_secs_f64();
+                // Measured right after the solve, so both see the same machine load.
+                let fft = fft_pair_time::<2>(n, reps);
                 let per = total / sol.iterations as f64;
                 println!(
                     "| {n} | {} | {:.2} | {contrast} | {} | {:.2} | {:.2} | {:.3} |",
@@ -111,7 +114,6 @@ fn elastic(sizes: &[usize]) {
     println!("|---|---|---|---|---|---|---|---|");
     let cell = cell();
     for &n in sizes {
-        let fft = fft_pair_time::<3>(n, 7);
         for scheme in [Scheme::EyreMilton, Scheme::Cg] {
             let mut solver = Solver::<3>::new(n, scheme).expect("solver");
             for contrast in [0.01, 10.0, 100.0] {
@@ -129,8 +131,11 @@ fn elastic(sizes: &[usize]) {
                     max_iterations: 20_000,
                 };
                 let t = Instant::now();
-                let sol = solver.solve(&map, [1.0, 0.0, 0.0], &options).expect("solve");
+                let sol = solver
+                    .solve(&map, [1.0, 0.0, 0.0], &options)
+                    .expect("solve");
                 let total = t.elapsed().as_secs_f64();
+                let fft = fft_pair_time::<3>(n, 5);
                 let per = total / sol.iterations as f64;
                 println!(
                     "| {n} | {} | {:.2} | {contrast} | {} | {:.2} | {:.2} | {:.3} |",
@@ -169,20 +174,18 @@ fn accuracy(max_n: usize) {
             let mut row = Vec::new();
             let mut worst = 0.0f64;
             for &c in &PAPER_CONTRASTS {
-                let map = PixelMap::<2>::fibre(
-                    &cell,
-                    n,
-                    Iso::conductor(1.0),
-                    Iso::conductor(c),
-                    rule,
-                )
-                .expect("map");
+                let map =
+                    PixelMap::<2>::fibre(&cell, n, Iso::conductor(1.0), Iso::conductor(c), rule)
+                        .expect("map");
                 let options = SolveOptions {
                     scheme: Scheme::EyreMilton,
                     tolerance: 1e-8,
                     max_iterations: 20_000,
                 };
-                let v = solver.solve(&map, [0.0, 1.0], &options).expect("solve").mean[1];
+                let v = solver
+                    .solve(&map, [0.0, 1.0], &options)
+                    .expect("solve")
+                    .mean[1];
                 let exact = perrins_conductivity(c, f);
                 let err = 100.0 * (v - exact) / exact;
                 worst = worst.max(err.abs());
@@ -256,8 +259,60 @@ fn main() {
         "# fft benchmark (rayon threads: {}, sizes up to {max_n})",
         rayon::current_num_threads()
     );
+    // `no-basic` skips the (slow) basic scheme in the performance table.
+    let schemes: Vec<Scheme> = if args.iter().any(|a| a == "no-basic") {
+        vec![Scheme::EyreMilton, Scheme::Cg]
+    } else {
+        vec![Scheme::Basic, Scheme::EyreMilton, Scheme::Cg]
+    };
+    if args.iter().any(|a| a == "passes") {
+        for &n in &sizes {
+            let mut g = Grid::<1>::new(n, 1, false).expect("grid");
+            let scale = 1.0 / (n * n) as f64;
+            let mut t = [0.0; 3];
+            for _ in 0..5 {
+                let t0 = Instant::now();
+                g.forward_rows(|_, _, state, out| {
+                    out.copy_from_slice(state);
+                    [0.0; SUMS]
+                });
+                let t1 = Instant::now();
+                g.columns(true, |_, v, _, _| {
+                    for z in v.iter_mut() {
+                        *z *= scale;
+                    }
+                });
+                let t2 = Instant::now();
+                g.inverse_rows(|_, _, state, field| {
+                    state.copy_from_slice(field);
+                    [0.0; SUMS]
+                });
+                let t3 = Instant::now();
+                t[0] += (t1 - t0).as_secs_f64() / 5.0;
+                t[1] += (t2 - t1).as_secs_f64() / 5.0;
+                t[2] += (t3 - t2).as_secs_f64() / 5.0;
+            }
+            println!(
+                "N = {n}: rows fwd {:.2} ms, columns {:.2} ms, rows inv {:.2} ms",
+                t[0] * 1e3,
+                t[1] * 1e3,
+                t[2] * 1e3
+            );
+        }
+        return;
+    }
+    if args.iter().any(|a| a == "pair") {
+        for &n in &sizes {
+            println!(
+                "N = {n}: forward + inverse pair, 1 component {:.2} ms, 2 components {:.2} ms",
+                fft_pair_time::<1>(n, 9) * 1e3,
+                fft_pair_time::<2>(n, 9) * 1e3
+            );
+        }
+        return;
+    }
     if run("perf") {
-        perf(&sizes);
+        perf(&sizes, &schemes);
     }
     if run("elastic") {
         elastic(&sizes);

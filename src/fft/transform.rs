@@ -43,6 +43,11 @@ use crate::error::{Error, Result};
 const ROWS_PER_BLOCK: usize = 8;
 /// Spectrum columns (kx) per chunk of the column pass.
 const COLUMNS_PER_CHUNK: usize = 8;
+/// Rows gathered together in the column pass (a cache-friendly blocked transpose).
+const GATHER_ROWS: usize = 8;
+/// Padding of each column in the chunk buffers (complex values), so that the column
+/// stride is not a power of two (which would map all columns to one cache set).
+const COLUMN_PAD: usize = 4;
 /// Number of partial sums a pass closure may return.
 pub const SUMS: usize = 8;
 
@@ -78,9 +83,11 @@ pub struct ColumnChunk {
     pub kx0: usize,
     /// Number of kx in the chunk.
     pub width: usize,
-    /// `[component][kx - kx0][ky]` working spectrum.
+    /// `[component][kx - kx0][ky]` working spectrum, each column padded to the stride
+    /// N + COLUMN_PAD.
     data: Vec<Complex64>,
-    /// `[component][kx - kx0][ky]` store kept between iterations (empty unless requested).
+    /// `[component][kx - kx0][ky]` store kept between iterations (empty unless requested),
+    /// with the same padded stride.
     store: Vec<Complex64>,
     /// rustfft scratch.
     scratch: Vec<Complex64>,
@@ -158,12 +165,13 @@ impl<const D: usize> Grid<D> {
             .step_by(COLUMNS_PER_CHUNK)
             .map(|kx0| {
                 let width = COLUMNS_PER_CHUNK.min(m - kx0);
+                let len = D * width * (n + COLUMN_PAD);
                 ColumnChunk {
                     kx0,
                     width,
-                    data: vec![zero; D * width * n],
+                    data: vec![zero; len],
                     store: if with_store {
-                        vec![zero; D * width * n]
+                        vec![zero; len]
                     } else {
                         Vec::new()
                     },
@@ -244,25 +252,31 @@ impl<const D: usize> Grid<D> {
         let spec_rows = &self.spec_rows;
         self.chunks.par_iter_mut().for_each(|chunk| {
             let (kx0, width) = (chunk.kx0, chunk.width);
-            // Gather [y][c][kx] -> [c][kx][y].
-            for y in 0..n {
+            let ls = n + COLUMN_PAD;
+            // Gather [y][c][kx] -> [c][kx][y] by blocks of rows.
+            for yb in (0..n).step_by(GATHER_ROWS) {
+                let rows = GATHER_ROWS.min(n - yb);
                 for c in 0..D {
-                    let src = &spec_rows[(y * D + c) * m + kx0..][..width];
-                    for (j, v) in src.iter().enumerate() {
-                        chunk.data[(c * width + j) * n + y] = *v;
+                    for j in 0..width {
+                        let dst = &mut chunk.data[(c * width + j) * ls + yb..][..rows];
+                        for (r, d) in dst.iter_mut().enumerate() {
+                            *d = spec_rows[((yb + r) * D + c) * m + kx0 + j];
+                        }
                     }
                 }
             }
-            fwd.process_with_scratch(&mut chunk.data, &mut chunk.scratch);
+            for line in chunk.data.chunks_exact_mut(ls) {
+                fwd.process_with_scratch(&mut line[..n], &mut chunk.scratch);
+            }
             let mut sums = [0.0; SUMS];
             let has_store = !chunk.store.is_empty();
             let mut stored = [Complex64::new(0.0, 0.0); D];
             for j in 0..width {
                 let kx = kx0 + j;
                 let weight = if kx == 0 || 2 * kx == n { 1.0 } else { 2.0 };
-                for ky in 0..n {
+                for (ky, &xi_ky) in xi_y.iter().enumerate() {
                     let (nyq_x, nyq_y) = (2 * kx == n, 2 * ky == n);
-                    let mut xi = [xi_x[kx], xi_y[ky]];
+                    let mut xi = [xi_x[kx], xi_ky];
                     if nyq_x && ky != 0 {
                         xi[0] = 0.0;
                     }
@@ -279,27 +293,29 @@ impl<const D: usize> Grid<D> {
                     };
                     let mut values = [Complex64::new(0.0, 0.0); D];
                     for (c, v) in values.iter_mut().enumerate() {
-                        *v = chunk.data[(c * width + j) * n + ky];
+                        *v = chunk.data[(c * width + j) * ls + ky];
                     }
                     if has_store {
                         for (c, s) in stored.iter_mut().enumerate() {
-                            *s = chunk.store[(c * width + j) * n + ky];
+                            *s = chunk.store[(c * width + j) * ls + ky];
                         }
                         op(freq, &mut values, &mut stored, &mut sums);
                         for (c, s) in stored.iter().enumerate() {
-                            chunk.store[(c * width + j) * n + ky] = *s;
+                            chunk.store[(c * width + j) * ls + ky] = *s;
                         }
                     } else {
                         op(freq, &mut values, &mut [], &mut sums);
                     }
                     for (c, v) in values.iter().enumerate() {
-                        chunk.data[(c * width + j) * n + ky] = *v;
+                        chunk.data[(c * width + j) * ls + ky] = *v;
                     }
                 }
             }
             chunk.sums = sums;
             if inverse {
-                inv.process_with_scratch(&mut chunk.data, &mut chunk.scratch);
+                for line in chunk.data.chunks_exact_mut(ls) {
+                    inv.process_with_scratch(&mut line[..n], &mut chunk.scratch);
+                }
             }
         });
         let mut total = [0.0; SUMS];
@@ -333,11 +349,12 @@ impl<const D: usize> Grid<D> {
                 let y0 = b * ROWS_PER_BLOCK;
                 let rows = state.len() / (fields * D * n);
                 let spec = &mut block.spec[..rows * D * m];
+                let ls = n + COLUMN_PAD;
                 for chunk in chunks {
                     let w = chunk.width;
                     for c in 0..D {
                         for j in 0..w {
-                            let col = &chunk.data[(c * w + j) * n + y0..][..rows];
+                            let col = &chunk.data[(c * w + j) * ls + y0..][..rows];
                             for (r, v) in col.iter().enumerate() {
                                 spec[(r * D + c) * m + chunk.kx0 + j] = *v;
                             }

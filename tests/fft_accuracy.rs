@@ -1,0 +1,104 @@
+//! Accuracy of the FFT conductivity against the exact square-array value (Perrins,
+//! McKenzie and McPhedran 1979) and the paper's FFT row (issue 3).
+//!
+//! CI runs the small grids (first-order convergence of the centre-inside rule, the gain of
+//! composite pixels). The paper's resolution N = 1024 is checked by the ignored tests:
+//! `cargo test --release --test fft_accuracy -- --ignored` (about a minute on 2 cores).
+
+use demhom::analytic::perrins_conductivity;
+use demhom::case::Cell;
+use demhom::config::{Config, PAPER_CONTRASTS};
+use demhom::fft::{Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver};
+
+/// The paper's Table 2 FFT row (Eyre-Milton, 1024^2 pixels), printed to 3 decimals.
+const PAPER_FFT: [f64; 13] = [
+    0.677, 0.682, 0.698, 0.723, 0.768, 0.877, 1.000, 1.140, 1.302, 1.384, 1.433, 1.467, 1.472,
+];
+
+fn cell() -> Cell {
+    Config::default().cell()
+}
+
+/// lambda_yy / lambda_m at `contrast` on an `n` grid.
+fn normalized(solver: &mut Solver<2>, n: usize, contrast: f64, rule: PixelRule) -> f64 {
+    let map = PixelMap::<2>::fibre(
+        &cell(),
+        n,
+        Iso::conductor(1.0),
+        Iso::conductor(contrast),
+        rule,
+    )
+    .unwrap();
+    let options = SolveOptions {
+        scheme: solver.scheme(),
+        tolerance: 1e-8,
+        max_iterations: 5000,
+    };
+    solver.solve(&map, [0.0, 1.0], &options).unwrap().mean[1]
+}
+
+fn error(v: f64, contrast: f64) -> f64 {
+    let exact = perrins_conductivity(contrast, cell().fraction());
+    (v - exact) / exact
+}
+
+/// Centre-inside pixels converge at first order (the error halves when N doubles) and
+/// composite pixels are several times more accurate at the same N.
+#[test]
+fn pixel_rules_converge_to_perrins() {
+    for contrast in [0.01, 100.0] {
+        let mut errors = Vec::new();
+        for n in [64usize, 128] {
+            let mut s = Solver::<2>::new(n, Scheme::EyreMilton).unwrap();
+            let centre = error(normalized(&mut s, n, contrast, PixelRule::Centre), contrast);
+            let composite = error(
+                normalized(&mut s, n, contrast, PixelRule::Composite),
+                contrast,
+            );
+            eprintln!("c = {contrast}, N = {n}: centre {centre:+.3e}, composite {composite:+.3e}");
+            assert!(composite.abs() < 0.25 * centre.abs());
+            errors.push((centre, composite));
+        }
+        let order_centre = errors[0].0 / errors[1].0;
+        assert!(
+            (1.6..2.4).contains(&order_centre),
+            "centre-rule error ratio {order_centre} for N 64 -> 128"
+        );
+        // Composite pixels: within 0.1 % of the exact value already at N = 128.
+        assert!(errors[1].1.abs() < 1e-3, "{errors:?}");
+    }
+}
+
+/// N = 1024, centre-inside pixels: within 0.1 % of Perrins at every contrast, and within
+/// 0.002 of the paper's FFT row wherever that row is itself within 0.002 of Perrins.
+#[test]
+#[ignore = "N = 1024: run with --ignored"]
+fn centre_pixels_at_1024_match_perrins_and_the_paper() {
+    let n = 1024;
+    let mut s = Solver::<2>::new(n, Scheme::EyreMilton).unwrap();
+    for (k, &c) in PAPER_CONTRASTS.iter().enumerate() {
+        let v = normalized(&mut s, n, c, PixelRule::Centre);
+        let exact = perrins_conductivity(c, cell().fraction());
+        eprintln!(
+            "c = {c}: {v:.5} (Perrins {exact:.5}, paper {}), error {:+.4} %",
+            PAPER_FFT[k],
+            100.0 * (v - exact) / exact
+        );
+        assert!(error(v, c).abs() < 1e-3, "c = {c}: {v} vs {exact}");
+        if (PAPER_FFT[k] - exact).abs() <= 0.002 {
+            assert!((v - PAPER_FFT[k]).abs() <= 0.002, "c = {c}: {v} vs paper");
+        }
+    }
+}
+
+/// N = 1024, composite pixels: within 0.05 % of Perrins at every contrast.
+#[test]
+#[ignore = "N = 1024: run with --ignored"]
+fn composite_pixels_at_1024_match_perrins() {
+    let n = 1024;
+    let mut s = Solver::<2>::new(n, Scheme::EyreMilton).unwrap();
+    for &c in &PAPER_CONTRASTS {
+        let v = normalized(&mut s, n, c, PixelRule::Composite);
+        assert!(error(v, c).abs() < 5e-4, "c = {c}: {v}");
+    }
+}
