@@ -28,15 +28,36 @@ fn cell() -> Cell {
     c.cell()
 }
 
-/// Seconds per forward + inverse transform of a `D`-component field (median of `reps`).
-fn fft_pair_time<const D: usize>(n: usize, reps: usize) -> f64 {
+/// CPU seconds (user + system, all threads) of this process, from /proc/self/stat
+/// (clock ticks of 1/100 s, the Linux default); 0 where unavailable.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    let Some(after) = stat.rfind(')').map(|i| &stat[i + 1..]) else {
+        return 0.0;
+    };
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    // Fields 14 (utime) and 15 (stime) of proc(5); `after` starts at field 3.
+    let ticks = |k: usize| fields.get(k - 3).and_then(|v| v.parse::<f64>().ok());
+    match (ticks(14), ticks(15)) {
+        (Some(u), Some(s)) => (u + s) / 100.0,
+        _ => 0.0,
+    }
+}
+
+/// Forward + inverse transform of a `D`-component field through the solvers' engine with
+/// trivial pointwise work: (median wall seconds, CPU seconds per pair). Repeats until
+/// 0.5 CPU s have been spent (at least 5 pairs) so the 10 ms CPU clock resolves it.
+fn fft_pair_time<const D: usize>(n: usize) -> (f64, f64) {
     let mut g = Grid::<D>::new(n, 1, false).expect("grid");
     for (i, v) in g.state.iter_mut().enumerate() {
         *v = ((i * 7919) % 1000) as f64 * 1e-3;
     }
     let scale = 1.0 / (n * n) as f64;
-    let mut times = Vec::with_capacity(reps);
-    for _ in 0..reps {
+    let mut times = Vec::new();
+    let cpu0 = cpu_seconds();
+    while times.len() < 5 || (cpu_seconds() - cpu0 < 0.5 && times.len() < 5000) {
         let t = Instant::now();
         g.forward_rows(|_, _, state, out| {
             out.copy_from_slice(state);
@@ -53,9 +74,48 @@ fn fft_pair_time<const D: usize>(n: usize, reps: usize) -> f64 {
         });
         times.push(t.elapsed().as_secs_f64());
     }
+    let cpu = (cpu_seconds() - cpu0) / times.len() as f64;
     times.sort_by(f64::total_cmp);
-    times[reps / 2]
+    (times[times.len() / 2], cpu)
 }
+
+/// One row of a performance table: solves, then times the transforms.
+fn perf_row<const D: usize>(
+    n: usize,
+    scheme: Scheme,
+    contrast: f64,
+    solver: &mut Solver<D>,
+    map: &PixelMap<D>,
+    load: [f64; D],
+) {
+    let options = SolveOptions {
+        scheme,
+        tolerance: 1e-6,
+        max_iterations: 20_000,
+    };
+    let cpu0 = cpu_seconds();
+    let t = Instant::now();
+    let sol = solver.solve(map, load, &options).expect("solve");
+    let total = t.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu0;
+    // Measured right after the solve, so both see the same machine load.
+    let (fft_wall, fft_cpu) = fft_pair_time::<D>(n);
+    let it = sol.iterations as f64;
+    println!(
+        "| {n} | {} | {contrast} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} |",
+        scheme_name(scheme),
+        sol.iterations,
+        total / it * 1e3,
+        fft_wall * 1e3,
+        total / it / fft_wall,
+        cpu / it * 1e3,
+        fft_cpu * 1e3,
+        cpu / it / fft_cpu,
+        total
+    );
+}
+
+const PERF_HEADER: &str = "| N | scheme | contrast | iterations | ms/iteration | fft pair ms | ratio | cpu ms/iteration | cpu fft pair ms | cpu ratio | solve (s) |\n|---|---|---|---|---|---|---|---|---|---|---|";
 
 fn scheme_name(s: Scheme) -> &'static str {
     match s {
@@ -67,11 +127,9 @@ fn scheme_name(s: Scheme) -> &'static str {
 
 fn perf(sizes: &[usize], schemes: &[Scheme]) {
     println!("\n## Conductivity, centre-inside pixels, y gradient, tolerance 1e-6");
-    println!("| N | scheme | fft pair (ms) | contrast | iterations | ms/iteration | ratio to fft | solve (s) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("{PERF_HEADER}");
     let cell = cell();
     for &n in sizes {
-        let reps = if n >= 2048 { 3 } else { 7 };
         for &scheme in schemes {
             let mut solver = Solver::<2>::new(n, scheme).expect("solver");
             for contrast in [0.01, 10.0, 100.0] {
@@ -83,26 +141,7 @@ fn perf(sizes: &[usize], schemes: &[Scheme]) {
                     PixelRule::Centre,
                 )
                 .expect("map");
-                let options = SolveOptions {
-                    scheme,
-                    tolerance: 1e-6,
-                    max_iterations: 20_000,
-                };
-                let t = Instant::now();
-                let sol = solver.solve(&map, [0.0, 1.0], &options).expect("solve");
-                let total = t.elapsed().as_secs_f64();
-                // Measured right after the solve, so both see the same machine load.
-                let fft = fft_pair_time::<2>(n, reps);
-                let per = total / sol.iterations as f64;
-                println!(
-                    "| {n} | {} | {:.2} | {contrast} | {} | {:.2} | {:.2} | {:.3} |",
-                    scheme_name(scheme),
-                    fft * 1e3,
-                    sol.iterations,
-                    per * 1e3,
-                    per / fft,
-                    total
-                );
+                perf_row(n, scheme, contrast, &mut solver, &map, [0.0, 1.0]);
             }
         }
     }
@@ -110,8 +149,7 @@ fn perf(sizes: &[usize], schemes: &[Scheme]) {
 
 fn elastic(sizes: &[usize]) {
     println!("\n## Plane-stress elasticity, centre-inside pixels, x strain, tolerance 1e-6");
-    println!("| N | scheme | fft pair (ms) | contrast | iterations | ms/iteration | ratio to fft | solve (s) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("{PERF_HEADER}");
     let cell = cell();
     for &n in sizes {
         for scheme in [Scheme::EyreMilton, Scheme::Cg] {
@@ -125,27 +163,7 @@ fn elastic(sizes: &[usize]) {
                     PixelRule::Centre,
                 )
                 .expect("map");
-                let options = SolveOptions {
-                    scheme,
-                    tolerance: 1e-6,
-                    max_iterations: 20_000,
-                };
-                let t = Instant::now();
-                let sol = solver
-                    .solve(&map, [1.0, 0.0, 0.0], &options)
-                    .expect("solve");
-                let total = t.elapsed().as_secs_f64();
-                let fft = fft_pair_time::<3>(n, 5);
-                let per = total / sol.iterations as f64;
-                println!(
-                    "| {n} | {} | {:.2} | {contrast} | {} | {:.2} | {:.2} | {:.3} |",
-                    scheme_name(scheme),
-                    fft * 1e3,
-                    sol.iterations,
-                    per * 1e3,
-                    per / fft,
-                    total
-                );
+                perf_row(n, scheme, contrast, &mut solver, &map, [1.0, 0.0, 0.0]);
             }
         }
     }
@@ -198,8 +216,10 @@ fn accuracy(max_n: usize) {
 
 fn sweep(n: usize) {
     println!("\n## 13-contrast conductivity sweep of the fft method, N = {n}");
-    println!("| scheme | pixels | total (s) | iterations (sum) | max |error vs Perrins| (%) |");
-    println!("|---|---|---|---|---|");
+    println!(
+        "| scheme | pixels | total (s) | cpu (s) | iterations (sum) | max |error vs Perrins| (%) |"
+    );
+    println!("|---|---|---|---|---|---|");
     for (scheme, pixels) in [
         (Scheme::EyreMilton, PixelRule::Centre),
         (Scheme::Cg, PixelRule::Centre),
@@ -216,10 +236,12 @@ fn sweep(n: usize) {
         let method = FftMethod::new(config.fft.clone());
         let results = std::sync::Mutex::new(vec![None; cases.len()]);
         let t = Instant::now();
+        let cpu0 = cpu_seconds();
         method.solve_sweep(&cases, &|k, r| {
             results.lock().expect("lock")[k] = Some(r.expect("solve"));
         });
         let total = t.elapsed().as_secs_f64();
+        let cpu = cpu_seconds() - cpu0;
         let results = results.into_inner().expect("lock");
         let f = config.cell().fraction();
         let mut iterations = 0;
@@ -231,7 +253,7 @@ fn sweep(n: usize) {
             worst = worst.max((r.values[0].1 - exact).abs() / exact * 100.0);
         }
         println!(
-            "| {} | {:?} | {total:.2} | {iterations} | {worst:.4} |",
+            "| {} | {:?} | {total:.2} | {cpu:.2} | {iterations} | {worst:.4} |",
             scheme_name(scheme),
             pixels
         );
@@ -271,6 +293,7 @@ fn main() {
             let scale = 1.0 / (n * n) as f64;
             let mut t = [0.0; 3];
             for _ in 0..5 {
+                // Per-pass wall times.
                 let t0 = Instant::now();
                 g.forward_rows(|_, _, state, out| {
                     out.copy_from_slice(state);
@@ -303,10 +326,11 @@ fn main() {
     }
     if args.iter().any(|a| a == "pair") {
         for &n in &sizes {
+            let (w1, c1) = fft_pair_time::<1>(n);
+            let (w2, c2) = fft_pair_time::<2>(n);
             println!(
-                "N = {n}: forward + inverse pair, 1 component {:.2} ms, 2 components {:.2} ms",
-                fft_pair_time::<1>(n, 9) * 1e3,
-                fft_pair_time::<2>(n, 9) * 1e3
+                "N = {n}: forward + inverse pair, 1 component {:.2} ms ({:.2} cpu ms), 2 components {:.2} ms ({:.2} cpu ms)",
+                w1 * 1e3, c1 * 1e3, w2 * 1e3, c2 * 1e3
             );
         }
         return;
