@@ -7,6 +7,12 @@
 //! - [`solver`]: the three schemes, their reference media and stopping rules;
 //! - [`FftMethod`]: the `fft` method of the harness (row `FFT`).
 //!
+//! Measured (N = 1024, centre-inside pixels, Eyre-Milton): lambda*/lambda_m within
+//! 0.056 % of the exact square-array value (Perrins et al.) at every contrast of the
+//! sweep; composite pixels bring it to 0.009 %. The paper's FFT row agrees within 0.002
+//! except at c = 100, where the paper's 1.472 is 0.33 % below the exact 1.47692 and ours
+//! is 1.47774 (+0.056 %).
+//!
 //! The periodic cell answers the paper's tests exactly for this mirror-symmetric cell:
 //! the thermal value is lambda_yy, the tension test (top edge `plane`) is the uniaxial
 //! stress E = 1/S11, nu = -S12/S11, and the shear test is C66.
@@ -51,11 +57,16 @@ pub enum Scheme {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct FftConfig {
-    /// Grid N (N x N pixels). Paper: 1024.
+    /// Grid N (N x N pixels, pixel side L / N), N >= 8; any N (not only powers of two).
+    /// Paper: 1024.
     pub resolution: usize,
+    /// Pixel map: `centre` (the paper's) or `composite` (laminate boundary pixels).
     pub pixels: PixelRule,
+    /// Iterative scheme: `eyre-milton` (default, the paper's), `basic` or `cg`.
     pub scheme: Scheme,
-    /// Relative equilibrium (and compatibility) tolerance.
+    /// Relative tolerance (dimensionless) on the equilibrium error (RMS divergence of the
+    /// flux or stress over its mean, cell side as length unit) and, for Eyre-Milton, on
+    /// the compatibility error. Default 1e-6.
     pub tolerance: f64,
     /// Iteration limit (Green-operator applications per load); reaching it is an error.
     pub max_iterations: usize,
