@@ -1,1 +1,14 @@
-fn main(){}
+//! The `demhom` binary: parses the command line, runs it, prints errors on one line.
+
+use clap::Parser;
+
+fn main() {
+    let cli = demhom::cli::Cli::parse();
+    match demhom::cli::run(cli) {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    }
+}

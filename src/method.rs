@@ -17,6 +17,11 @@ pub trait Method: Send + Sync {
     fn row(&self) -> &'static str;
     /// One line for `--help` and the report.
     fn description(&self) -> &'static str;
+    /// True for a bound (e.g. Hashin-Shtrikman) rather than an estimate: listed in the
+    /// tables, left out of the figures, whose scale it would dwarf.
+    fn is_bound(&self) -> bool {
+        false
+    }
     /// Whether the method answers this problem.
     fn supports(&self, problem: &Problem) -> bool;
     /// The settings that determine the answer (hashed for resume, printed in the report).
@@ -43,19 +48,33 @@ pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     methods
 }
 
-/// The ids of all registered methods.
-pub fn method_ids(config: &Config) -> Vec<&'static str> {
-    registry(config).iter().map(|m| m.id()).collect()
-}
-
-/// Finds the method with command-line name `id`.
-pub fn find(config: &Config, id: &str) -> Result<Box<dyn Method>> {
+/// Finds the method with command-line name `id` that answers `problem` (two methods may
+/// share an id when they answer different problems, e.g. the thermal and elastic DEM).
+pub fn find(config: &Config, id: &str, problem: &Problem) -> Result<Box<dyn Method>> {
     let all = registry(config);
-    let ids: Vec<&str> = all.iter().map(|m| m.id()).collect();
+    let mut ids: Vec<&str> = all
+        .iter()
+        .filter(|m| m.supports(problem))
+        .map(|m| m.id())
+        .collect();
+    ids.dedup();
     let joined = ids.join(", ");
-    all.into_iter().find(|m| m.id() == id).ok_or_else(|| {
-        crate::error::Error::invalid(format!("unknown method '{id}' (known: {joined})"))
-    })
+    let known_elsewhere = all.iter().any(|m| m.id() == id);
+    all.into_iter()
+        .find(|m| m.id() == id && m.supports(problem))
+        .ok_or_else(|| {
+            if known_elsewhere {
+                crate::error::Error::invalid(format!(
+                    "method '{id}' does not solve the {} problem (methods that do: {joined})",
+                    problem.name()
+                ))
+            } else {
+                crate::error::Error::invalid(format!(
+                    "unknown method '{id}' for the {} problem (known: {joined})",
+                    problem.name()
+                ))
+            }
+        })
 }
 
 /// What a stage writes beside the contrast tables: figures, CSV and VTK files, and a

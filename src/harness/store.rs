@@ -1,0 +1,133 @@
+//! Case records: one JSON file per finished case, written atomically, keyed by a hash of
+//! the case's full configuration so that a rerun skips exactly the unchanged cases.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::case::{Case, Effective, Problem, Property, SolveInfo};
+use crate::error::{Error, Result};
+use crate::method::Method;
+
+/// One planned case of a sweep.
+#[derive(Debug, Clone)]
+pub struct CaseSpec {
+    /// Index of the method in the registry.
+    pub method_index: usize,
+    pub method: &'static str,
+    pub row: &'static str,
+    pub case: Case,
+    /// Hash of (method id, method settings, case).
+    pub key: String,
+}
+
+impl CaseSpec {
+    /// Plans `case` for `method`, hashing everything that determines the answer.
+    pub fn new(method_index: usize, method: &dyn Method, case: Case) -> Result<CaseSpec> {
+        let payload = serde_json::json!({
+            "method": method.id(),
+            "settings": method.settings(),
+            "case": case,
+        });
+        let text = serde_json::to_string(&payload)
+            .map_err(|e| Error::numerical(format!("hashing a case: {e}")))?;
+        let digest = Sha256::digest(text.as_bytes());
+        let key = digest.iter().take(12).map(|b| format!("{b:02x}")).collect();
+        Ok(CaseSpec {
+            method_index,
+            method: method.id(),
+            row: method.row(),
+            case,
+            key,
+        })
+    }
+
+    /// File name of the record: `<method>__<problem>__c<contrast>.json`.
+    pub fn file_name(&self) -> String {
+        format!(
+            "{}__{}__c{}.json",
+            self.method,
+            self.case.problem.name(),
+            self.case.contrast
+        )
+    }
+}
+
+/// A finished case as stored on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseRecord {
+    pub method: String,
+    pub row: String,
+    pub problem: Problem,
+    pub contrast: f64,
+    pub key: String,
+    pub values: Vec<(Property, f64)>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tensor: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    pub info: SolveInfo,
+    /// Wall-clock time of the case (s); for cases solved together in a sweep, the time
+    /// since the previous case of the same sweep finished.
+    pub seconds: f64,
+}
+
+impl CaseRecord {
+    /// The record of `spec` answered by `effective` in `seconds`.
+    pub fn new(spec: &CaseSpec, effective: Effective, seconds: f64) -> CaseRecord {
+        CaseRecord {
+            method: spec.method.to_string(),
+            row: spec.row.to_string(),
+            problem: spec.case.problem,
+            contrast: spec.case.contrast,
+            key: spec.key.clone(),
+            values: effective.values,
+            tensor: effective.tensor,
+            info: effective.info,
+            seconds,
+        }
+    }
+}
+
+/// The folder of case records under an output folder.
+pub fn cases_dir(out: &Path) -> PathBuf {
+    out.join("cases")
+}
+
+/// Writes `record` atomically as `<out>/cases/<file>`.
+pub fn save(out: &Path, spec: &CaseSpec, record: &CaseRecord) -> Result<()> {
+    let text = serde_json::to_string_pretty(record)
+        .map_err(|e| Error::numerical(format!("serializing a case: {e}")))?;
+    crate::io::write_atomic(&cases_dir(out).join(spec.file_name()), text.as_bytes())
+}
+
+/// The stored record of `spec` if it exists, parses and has the same key.
+pub fn load_matching(out: &Path, spec: &CaseSpec) -> Option<CaseRecord> {
+    let text = std::fs::read_to_string(cases_dir(out).join(spec.file_name())).ok()?;
+    let record: CaseRecord = serde_json::from_str(&text).ok()?;
+    (record.key == spec.key).then_some(record)
+}
+
+/// Every record in `<dir>/cases` (files that do not parse are reported as errors).
+pub fn load_all(dir: &Path) -> Result<Vec<CaseRecord>> {
+    let folder = cases_dir(dir);
+    let entries = std::fs::read_dir(&folder).map_err(|e| Error::io(&folder, e))?;
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "json")
+                && !p
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+            serde_json::from_str(&text)
+                .map_err(|e| Error::invalid(format!("{}: corrupt case record: {e}", p.display())))
+        })
+        .collect()
+}
