@@ -254,12 +254,12 @@ fn table_problem(property: Property) -> &'static str {
 
 /// Checks the results in `dir` against the bands in `references` for the run's profile.
 pub fn check(references: &Path, dir: &Path) -> Result<CheckReport> {
+    let paper = PaperTable::load(references)?;
+    let bands = load_bands(references)?;
     let run_path = dir.join("run.json");
     let run_text = std::fs::read_to_string(&run_path).map_err(|e| Error::io(&run_path, e))?;
     let run: RunInfo = serde_json::from_str(&run_text)
         .map_err(|e| Error::invalid(format!("{}: {e}", run_path.display())))?;
-    let paper = PaperTable::load(references)?;
-    let bands = load_bands(references)?;
     let results = load_results(dir)?;
     let mut report = CheckReport {
         profile: run.profile.clone(),

@@ -151,12 +151,7 @@ pub fn render(input: &ReportInput<'_>) -> String {
 
     for table in input.tables {
         let _ = writeln!(s, "## {}\n", table.spec.title);
-        let decimals = if table.spec.property == Property::Poisson {
-            4
-        } else {
-            4
-        };
-        s.push_str(&table.to_markdown(decimals));
+        s.push_str(&table.to_markdown(4));
         let _ = writeln!(
             s,
             "\nCSV: `{0}.csv`{1}. Figure: `{0}.png`.\n",

@@ -1,0 +1,34 @@
+# demhom: the main job, the tests, the benchmarks, the lint.
+# Every target builds what it needs with cargo; nothing else must be installed
+# (the plot font is embedded in the binary).
+
+CARGO ?= cargo
+OUT ?= reports
+
+.PHONY: reproduce-tables reproduce-quick test bench lint clean-reports
+
+## The full reproduction (the paper's resolutions) into reports/, then the band check.
+reproduce-tables:
+	$(CARGO) run --release -- reproduce --out $(OUT)
+	$(CARGO) run --release -- check --against references $(OUT)
+
+## The CI profile of the same harness (small discretizations, quick bands).
+reproduce-quick:
+	$(CARGO) run --release -- reproduce --quick --out target/reports-quick
+	$(CARGO) run --release -- check --against references target/reports-quick
+
+## The test suite (the README's test command; CI runs it).
+test:
+	$(CARGO) test --release
+
+## Benchmarks: cost versus problem size of every stage (plain tables on stdout).
+bench:
+	$(CARGO) bench
+
+## Formatting and clippy with warnings as errors.
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --release --all-targets -- -D warnings
+
+clean-reports:
+	rm -rf $(OUT)/cases
