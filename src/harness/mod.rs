@@ -172,6 +172,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     }
     std::fs::create_dir_all(store::cases_dir(&options.out))
         .map_err(|e| Error::io(&options.out, e))?;
+    store::remove_stale_temporaries(&options.out);
     write_run_info(&config, options.quick, &options.out)?;
 
     let mut log = RunLog::default();

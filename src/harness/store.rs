@@ -131,3 +131,17 @@ pub fn load_all(dir: &Path) -> Result<Vec<CaseRecord>> {
         })
         .collect()
 }
+
+/// Removes the temporary files a killed run may have left in `<out>/cases` (hidden
+/// `.*.tmp` files: a record is only ever visible under its final name once complete).
+pub fn remove_stale_temporaries(out: &Path) {
+    let Ok(entries) = std::fs::read_dir(cases_dir(out)) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.starts_with('.') && name.ends_with(".tmp") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
