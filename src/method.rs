@@ -40,6 +40,7 @@ pub trait Method: Send + Sync {
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
     methods.extend(crate::analytic::methods(config));
+    methods.extend(crate::fem::methods(config));
     methods
 }
 
