@@ -41,11 +41,12 @@ pub trait Method: Send + Sync {
     }
 }
 
-/// Every method, in table row order, built from `config`.
+/// Every method, in table row order (the paper's: DEM, FEM, 2SFEM, FFT, then the
+/// analytical rows), built from `config`.
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
-    methods.extend(crate::analytic::methods(config));
     methods.extend(crate::fem::methods(config));
+    methods.extend(crate::analytic::methods(config));
     methods
 }
 

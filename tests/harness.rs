@@ -222,3 +222,52 @@ fn bad_harness_input_is_rejected() {
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn a_killed_run_leaves_only_complete_records_and_the_next_run_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let args = ["reproduce", "--quick", "--methods", "fem,fem-periodic", "--out", out];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_demhom"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let cases = dir.path().join("cases");
+    let count = |cases: &Path| -> usize {
+        std::fs::read_dir(cases)
+            .map(|d| {
+                d.flatten()
+                    .filter(|e| {
+                        let n = e.file_name().to_string_lossy().to_string();
+                        n.ends_with(".json") && !n.starts_with('.')
+                    })
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    let start = std::time::Instant::now();
+    while count(&cases) < 3 && start.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let finished = count(&cases);
+    assert!(finished >= 3, "the run produced no records in time");
+    for entry in std::fs::read_dir(&cases).unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.ends_with(".json") && !name.starts_with('.') {
+            let text = read(&entry.path());
+            serde_json::from_str::<demhom::harness::store::CaseRecord>(&text)
+                .unwrap_or_else(|e| panic!("{name} is corrupt: {e}"));
+        }
+    }
+    ok(&args);
+    let log = log(dir.path());
+    let computed = log["computed"].as_array().unwrap().len();
+    let reused = log["reused"].as_array().unwrap().len();
+    assert_eq!(reused, finished, "every record of the killed run is reused");
+    assert!(computed > 0, "the killed run was interrupted before the end");
+    assert_eq!(count(&cases), computed + reused);
+}
