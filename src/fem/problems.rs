@@ -488,3 +488,25 @@ fn periodic_rhs(
     }
     rhs
 }
+
+/// Solves K u = f for the prescribed values of `dofs` (no other load) and returns the
+/// nodal values (length nodes * ncomp): the generic Dirichlet problem, e.g. a patch test.
+pub fn solve_dirichlet(
+    mesh: &Mesh,
+    physics: &Physics,
+    dofs: &DofMap,
+    thickness: f64,
+) -> Result<Vec<f64>> {
+    if physics.ncomp() != dofs.ncomp {
+        return Err(Error::invalid("material law does not match the dof map"));
+    }
+    physics.check(mesh)?;
+    let geometry = geometries(mesh)?;
+    let pattern = Pattern::build(mesh, dofs)?;
+    let symbolic = Symbolic::analyse(&pattern)?;
+    let values = pattern.values(mesh, &geometry, physics, thickness);
+    let factor = symbolic.factorize(&pattern, &values)?;
+    let mut rhs = vec![dirichlet_rhs(mesh, &geometry, physics, dofs, thickness)];
+    factor.solve(&mut rhs)?;
+    Ok(dofs.expand(&rhs[0]))
+}
