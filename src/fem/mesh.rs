@@ -48,6 +48,10 @@ pub struct Mesh {
     pub phase: Vec<u8>,
     /// Nodes moved onto the fibre boundary (fitted mesh only).
     pub snapped_nodes: usize,
+    /// Edge-triangle incidences (interior edges counted twice) still crossing the circle
+    /// after fitting, where the conflict rule of [`Mesh::fit_to_circle`] left both ends
+    /// in place (fitted mesh only; typically a handful).
+    pub unfitted_edges: usize,
 }
 
 /// Signed area of triangle (a, b, c), positive when counter-clockwise.
@@ -125,6 +129,7 @@ impl Mesh {
             phase: vec![0; triangles.len()],
             triangles,
             snapped_nodes: 0,
+            unfitted_edges: 0,
         })
     }
 
@@ -163,9 +168,15 @@ impl Mesh {
     /// the end node nearer to the circle (by |r - R|; ties to the lower node index) is
     /// moved radially onto the circle. All such nodes move at once.
     ///
-    /// Then no edge joins a node strictly inside to a node strictly outside, so every
-    /// triangle lies wholly in the closed disc or wholly outside the open disc, and the
-    /// interface is the inscribed polygon of the moved nodes. A moved node travels at most
+    /// Exception (conflict rule): when both ends of a crossing edge are selected (each
+    /// being the nearer end of some crossing edge) and their radial projections would lie
+    /// closer than h / 10, the farther one stays in place, so no two neighbours collapse
+    /// onto nearly one point of the circle.
+    ///
+    /// Then (but for the few edges the conflict rule leaves crossing, counted in
+    /// [`Mesh::unfitted_edges`]) no edge joins a node strictly inside to a node strictly
+    /// outside, so every triangle lies wholly in the closed disc or wholly outside the open
+    /// disc, and the interface is the inscribed polygon of the moved nodes. A moved node travels at most
     /// half the longest crossing edge (h / sqrt 2). The circle must stay clear of the
     /// boundary (R + 2 h less than the distance from the centre to the edges). Afterwards
     /// every triangle is checked: an inverted or degenerate one (area at most 1e-3 of the
@@ -198,6 +209,47 @@ impl Mesh {
                 }
             }
         }
+        // Conflicts: a crossing edge with both ends selected (two nodes about one radial
+        // step apart, both within h / sqrt 2 of the circle) would collapse onto nearly one
+        // point. The farther end of every such edge is left in place (decided on the
+        // selection above, so again order-independent).
+        let projected_distance = |p: [f64; 2], q: [f64; 2]| {
+            let on_circle = |p: [f64; 2]| {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let r = (dx * dx + dy * dy).sqrt();
+                [radius * dx / r, radius * dy / r]
+            };
+            let (p, q) = (on_circle(p), on_circle(q));
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+        };
+        let mut keep = vec![false; self.nodes.len()];
+        for tri in &self.triangles {
+            for e in 0..3 {
+                let (a, b) = (tri[e] as usize, tri[(e + 1) % 3] as usize);
+                if offset[a] * offset[b] < 0.0
+                    && snap[a]
+                    && snap[b]
+                    && projected_distance(self.nodes[a], self.nodes[b]) < 0.1 * h
+                {
+                    let (da, db) = (offset[a].abs(), offset[b].abs());
+                    let farther = if da > db || (da == db && a > b) { a } else { b };
+                    keep[farther] = true;
+                }
+            }
+        }
+        for (s, k) in snap.iter_mut().zip(&keep) {
+            *s &= !*k;
+        }
+        let mut unfitted = 0;
+        for tri in &self.triangles {
+            for e in 0..3 {
+                let (a, b) = (tri[e] as usize, tri[(e + 1) % 3] as usize);
+                if offset[a] * offset[b] < 0.0 && !snap[a] && !snap[b] && a < b {
+                    unfitted += 1;
+                }
+            }
+        }
+        self.unfitted_edges = unfitted;
         let mut moved = 0;
         for (k, p) in self.nodes.iter_mut().enumerate() {
             if snap[k] {

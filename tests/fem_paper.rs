@@ -1,0 +1,140 @@
+//! The FE rows against the paper's Table 2 and the fitted mesh against the exact
+//! square-array conductivity (Perrins et al. 1979).
+//!
+//! CI: n = 100 (structured) and n = 160 (fitted), bands measured and stated below.
+//! Full size (n = 700, about 1 min each on 2 cores):
+//! `cargo test --release --test fem_paper -- --ignored`.
+
+use demhom::analytic::perrins_conductivity;
+use demhom::case::Problem;
+use demhom::config::{Config, PAPER_CONTRASTS};
+use demhom::fem::{Diagonal, FemMethod, MeshKind};
+use demhom::method::Method;
+
+/// Table 2 of the paper, rows FEM and 2SFEM (normalized ETC).
+const PAPER_FEM: [f64; 13] = [
+    0.677, 0.682, 0.698, 0.723, 0.769, 0.878, 1.000, 1.140, 1.302, 1.384, 1.433, 1.467, 1.478,
+];
+const PAPER_2SFEM: [f64; 13] = [
+    0.676, 0.682, 0.698, 0.723, 0.768, 0.877, 1.000, 1.140, 1.301, 1.383, 1.433, 1.466, 1.477,
+];
+
+fn sweep(config: &Config, periodic: bool) -> Vec<f64> {
+    let method = FemMethod::new(config, periodic);
+    let cases: Vec<_> = PAPER_CONTRASTS
+        .iter()
+        .map(|&c| config.case(Problem::Thermal, c).unwrap())
+        .collect();
+    let out = std::sync::Mutex::new(vec![f64::NAN; cases.len()]);
+    method.solve_sweep(&cases, &|k, r| {
+        out.lock().unwrap()[k] = r.unwrap().values[0].1
+    });
+    out.into_inner().unwrap()
+}
+
+fn check_rows(n: usize, tol: f64) {
+    let mut config = Config::default();
+    config.fem.mesh_n = n;
+    for (periodic, paper) in [(false, PAPER_FEM), (true, PAPER_2SFEM)] {
+        let ours = sweep(&config, periodic);
+        for ((c, a), b) in PAPER_CONTRASTS.iter().zip(&ours).zip(paper) {
+            assert!(
+                (a - b).abs() <= tol,
+                "n={n} periodic={periodic} c={c}: {a:.5} vs paper {b} (tol {tol})"
+            );
+        }
+    }
+}
+
+/// n = 100: the structured (staircase) interface overestimates the conductive fibre's
+/// effect; measured worst gap to the paper 0.0101 at c = 100 (1.48808 vs 1.478), so the
+/// CI band is 0.012.
+#[test]
+fn thermal_rows_near_paper_at_n100() {
+    check_rows(100, 0.012);
+}
+
+/// The bar: n = 700 reproduces both rows within 0.002 at every contrast.
+#[test]
+#[ignore = "n = 700: about 1 min on 2 cores"]
+fn thermal_rows_match_paper_at_n700() {
+    check_rows(700, 0.002);
+}
+
+fn fitted_gap(n: usize, contrasts: &[f64]) -> f64 {
+    let mut config = Config::default();
+    config.fem.mesh_n = n;
+    config.fem.mesh = MeshKind::Fitted;
+    config.fem.diagonal = Diagonal::Uniform;
+    let f = config.cell().fraction();
+    let method = FemMethod::new(&config, true);
+    contrasts
+        .iter()
+        .map(|&c| {
+            let v = method
+                .solve(&config.case(Problem::Thermal, c).unwrap())
+                .unwrap()
+                .values[0]
+                .1;
+            let exact = perrins_conductivity(c, f);
+            (v - exact).abs() / exact
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The fitted mesh converges to the exact square-array value; at n = 160 the measured
+/// worst relative gap over c = 0.01 and 100 is 1.1e-4 (c = 0.01; 1.9e-5 at c = 100),
+/// the CI band 2.5e-4.
+#[test]
+fn fitted_mesh_near_perrins_at_n160() {
+    let gap = fitted_gap(160, &[0.01, 100.0]);
+    assert!(gap < 2.5e-4, "relative gap to Perrins {gap:e}");
+}
+
+/// The bar: within 0.02 % of Perrins at n = 700, at every contrast.
+#[test]
+#[ignore = "n = 700: about 1 min on 2 cores"]
+fn fitted_mesh_matches_perrins_at_n700() {
+    let gap = fitted_gap(700, &PAPER_CONTRASTS);
+    assert!(gap < 2e-4, "relative gap to Perrins {gap:e}");
+}
+
+/// Uniform mesh at n = 700: the Dirichlet-Neumann and periodic ETC within 1e-4.
+#[test]
+#[ignore = "n = 700: about 1 min on 2 cores"]
+fn dn_and_periodic_agree_at_n700() {
+    let mut config = Config::default();
+    config.fem.mesh_n = 700;
+    let a = sweep(&config, false);
+    let b = sweep(&config, true);
+    for ((c, x), y) in PAPER_CONTRASTS.iter().zip(&a).zip(&b) {
+        assert!((x - y).abs() < 1e-4, "c={c}: {x} vs {y}");
+    }
+}
+
+/// The fitted mesh: no inverted triangle and the fibre's area within O((h/R)^2) of the
+/// circle's (an inscribed polygon falls short by at most chord^2 / (6 R^2); the few edges
+/// the conflict rule leaves crossing may tip it slightly over).
+#[test]
+fn fitted_mesh_is_valid_and_follows_the_circle() {
+    let cell = Config::default().cell();
+    for n in [20, 27, 40, 101, 256] {
+        for diagonal in [Diagonal::Uniform, Diagonal::Mirrored] {
+            if diagonal == Diagonal::Mirrored && n % 2 == 1 {
+                continue;
+            }
+            let mesh = demhom::fem::Mesh::for_cell(&cell, n, MeshKind::Fitted, diagonal).unwrap();
+            let ratio = mesh.min_area_ratio();
+            assert!(ratio > 0.01, "n={n} {diagonal:?}: min area ratio {ratio}");
+            let exact = std::f64::consts::PI * cell.fibre_radius.powi(2);
+            let h = cell.side / n as f64;
+            let deficit = (exact - mesh.phase_area(1)) / exact;
+            // chord <= sqrt(2) h: area deficit of an inscribed polygon <= chord^2 / (6 R^2)
+            let bound = 2.0 * h * h / (6.0 * cell.fibre_radius.powi(2));
+            assert!(
+                deficit.abs() <= bound,
+                "n={n} {diagonal:?}: area deficit {deficit:e} (bound {bound:e})"
+            );
+        }
+    }
+}
