@@ -47,6 +47,7 @@ pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
     methods.extend(crate::fem::methods(config));
     methods.extend(crate::analytic::methods(config));
+    methods.extend(crate::fft::methods(config));
     methods
 }
 
