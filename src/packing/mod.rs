@@ -1,10 +1,19 @@
 //! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
 //! event-driven growth, then soft-contact DEM compaction.
 
+use std::time::Instant;
+
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::error::{Error, Result};
+
+pub mod dem;
+pub mod grid;
+pub mod radii;
+pub mod stats;
+
+pub use radii::{MAX_CV, TRUNCATION_SIGMAS};
 
 /// Parameters of the packing.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -18,6 +27,20 @@ pub struct PackingConfig {
     pub seed: u64,
     /// Target compacity (disk area / L^2). Paper: 0.85.
     pub target_compacity: f64,
+    /// Contact rule: two disks (or a disk and a wall) are in contact when their gap is
+    /// below this fraction of the mean radius.
+    pub contact_tolerance: f64,
+    /// Compacity of the random sequential addition that seeds the dynamics.
+    pub initial_compacity: f64,
+    /// DEM stage: target summed relative overlap per particle P* (pressure control).
+    pub dem_target_overlap: f64,
+    /// DEM stage: jamming threshold on the mean kinetic energy per particle, relative to
+    /// the elastic energy scale k (P* r_mean)^2 / 2.
+    pub dem_kinetic_tolerance: f64,
+    /// DEM stage: largest relative growth rate of the radii per internal time unit.
+    pub dem_growth_rate: f64,
+    /// DEM stage: step limit per particle-independent run (an error when reached).
+    pub dem_max_steps: u64,
 }
 
 impl Default for PackingConfig {
@@ -27,12 +50,18 @@ impl Default for PackingConfig {
             cv: 0.3,
             seed: 1,
             target_compacity: 0.85,
+            contact_tolerance: 0.01,
+            initial_compacity: 0.4,
+            dem_target_overlap: 2e-3,
+            dem_kinetic_tolerance: 1e-3,
+            dem_growth_rate: 2e-3,
+            dem_max_steps: 2_000_000,
         }
     }
 }
 
 impl PackingConfig {
-    /// Checks N >= 2 and 0 <= CV < 1.
+    /// Checks N >= 2, 0 <= CV <= [`MAX_CV`] and the numerical controls.
     pub fn validate(&self) -> Result<()> {
         if self.particles < 2 {
             return Err(Error::invalid(format!(
@@ -46,11 +75,35 @@ impl PackingConfig {
                 self.cv
             )));
         }
+        if self.cv > MAX_CV {
+            return Err(Error::invalid(format!(
+                "radius CV {} too large: a Gaussian truncated at +-{TRUNCATION_SIGMAS} sigma \
+                 keeps radii above 9 % of the mean only for CV <= {MAX_CV}",
+                self.cv
+            )));
+        }
         if !(self.target_compacity > 0.0 && self.target_compacity < 0.9069) {
             return Err(Error::invalid(format!(
                 "target compacity must lie in (0, 0.9069), got {}",
                 self.target_compacity
             )));
+        }
+        if !(self.initial_compacity > 0.0 && self.initial_compacity <= 0.5) {
+            return Err(Error::invalid(format!(
+                "packing.initial_compacity must lie in (0, 0.5], got {}",
+                self.initial_compacity
+            )));
+        }
+        for (name, v) in [
+            ("packing.contact_tolerance", self.contact_tolerance),
+            ("packing.dem_target_overlap", self.dem_target_overlap),
+            ("packing.dem_kinetic_tolerance", self.dem_kinetic_tolerance),
+            ("packing.dem_growth_rate", self.dem_growth_rate),
+        ] {
+            crate::error::require_positive(name, v)?;
+        }
+        if self.dem_max_steps == 0 {
+            return Err(Error::invalid("packing.dem_max_steps must be > 0"));
         }
         Ok(())
     }
@@ -92,9 +145,11 @@ pub struct PackingStats {
     pub particles: usize,
     /// Disk area / L^2.
     pub compacity: f64,
-    /// Mean coordination of the contact network, rattlers excluded.
+    /// Mean coordination of the contact network (disk-disk contacts per disk), rattlers
+    /// excluded.
     pub coordination_contacts: f64,
-    /// Particles with fewer than 2 contacts (excluded from the mean coordination).
+    /// Rattlers: disks with fewer than 3 contacts (walls included), removed iteratively;
+    /// excluded from the mean coordination.
     pub rattlers: usize,
     /// Gap below which two disks (or a disk and a wall) count as in contact (m).
     pub contact_tolerance: f64,
@@ -124,4 +179,127 @@ pub struct Packing {
     /// Disk radii (m).
     pub radii: Vec<f64>,
     pub stats: PackingStats,
+}
+
+/// Packs `config.particles` polydisperse disks in the square [0, side]^2 with hard walls.
+///
+/// Stages: (1) relative radii a_i from the truncated Gaussian ([`radii`]); (2) random
+/// sequential addition at compacity `initial_compacity`; (3) soft-contact DEM
+/// compaction to jamming ([`dem`]); (4) overlap release: all radii scaled by the common
+/// factor that leaves no overlap ([`dem::release_overlaps`]). Same seed, same packing,
+/// bit for bit.
+pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
+    config.validate()?;
+    crate::error::require_positive("side L of the packing", side)?;
+    let start = Instant::now();
+    let n = config.particles;
+    let mut rng = radii::Rng::new(config.seed);
+    let a = radii::truncated_gaussian_radii(n, config.cv, &mut rng);
+    // Internal box side sqrt(N): mean spacing of order 1.
+    let box_side = (n as f64).sqrt();
+    let area_relative: f64 = a.iter().map(|&ai| std::f64::consts::PI * ai * ai).sum();
+    let mut scale = (config.initial_compacity * box_side * box_side / area_relative).sqrt();
+    let mut positions = random_sequential_addition(box_side, &a, scale, &mut rng)?;
+
+    let params = dem::DemParams {
+        target_overlap: config.dem_target_overlap,
+        kinetic_tolerance: config.dem_kinetic_tolerance,
+        growth_rate: config.dem_growth_rate,
+        max_steps: config.dem_max_steps,
+        damping_ratio: 0.5,
+        drag: 0.1,
+    };
+    let outcome = dem::compact(box_side, &mut positions, &a, &mut scale, &params)?;
+    let scale = dem::release_overlaps(box_side, &positions, &a, scale);
+
+    let to_metres = side / box_side;
+    let centres: Vec<[f64; 2]> = positions
+        .iter()
+        .map(|p| [p[0] * to_metres, p[1] * to_metres])
+        .collect();
+    let radii: Vec<f64> = a.iter().map(|&ai| ai * scale * to_metres).collect();
+    let mean_radius = radii.iter().sum::<f64>() / n as f64;
+    let mut stats = stats::measure(
+        side,
+        &centres,
+        &radii,
+        config.contact_tolerance * mean_radius,
+    );
+    stats.events = 0;
+    stats.dem_steps = outcome.steps;
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(Packing {
+        side,
+        centres,
+        radii,
+        stats,
+    })
+}
+
+/// Random sequential addition: disks of radii a_i * scale placed, largest first, at
+/// uniform random positions inside the box, rejecting positions that overlap a placed
+/// disk (cell lists). An error if a disk finds no room in 100 000 attempts.
+fn random_sequential_addition(
+    box_side: f64,
+    a: &[f64],
+    scale: f64,
+    rng: &mut radii::Rng,
+) -> Result<Vec<[f64; 2]>> {
+    let n = a.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| a[j].total_cmp(&a[i]).then(i.cmp(&j)));
+    let a_max = a[order[0]];
+    let grid = grid::Grid::new(box_side, 2.0 * a_max * scale);
+    let mut cells: Vec<Vec<usize>> = vec![Vec::new(); grid.n * grid.n];
+    let mut positions = vec![[0.0; 2]; n];
+    for &i in &order {
+        let r = a[i] * scale;
+        let mut placed = false;
+        for _ in 0..100_000 {
+            let p = [
+                r + (box_side - 2.0 * r) * rng.uniform(),
+                r + (box_side - 2.0 * r) * rng.uniform(),
+            ];
+            let (cx, cy) = (grid.coord(p[0]), grid.coord(p[1]));
+            let mut free = true;
+            'search: for ny in cy.saturating_sub(1)..=(cy + 1).min(grid.n - 1) {
+                for nx in cx.saturating_sub(1)..=(cx + 1).min(grid.n - 1) {
+                    for &j in &cells[ny * grid.n + nx] {
+                        let dx = positions[j][0] - p[0];
+                        let dy = positions[j][1] - p[1];
+                        let reach = (a[i] + a[j]) * scale;
+                        if dx * dx + dy * dy < reach * reach {
+                            free = false;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+            if free {
+                positions[i] = p;
+                cells[cy * grid.n + cx].push(i);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(Error::numerical(
+                "random sequential addition found no room: lower packing.initial_compacity",
+            ));
+        }
+    }
+    Ok(positions)
+}
+
+/// The json line of `demhom pack` (the lead adds `coordination_delaunay`).
+pub fn json_line(packing: &Packing) -> serde_json::Value {
+    let s = &packing.stats;
+    serde_json::json!({
+        "particles": s.particles,
+        "compacity": s.compacity,
+        "coordination_contacts": s.coordination_contacts,
+        "rattlers": s.rattlers,
+        "cv": s.cv,
+        "seconds": s.seconds,
+    })
 }
