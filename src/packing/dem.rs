@@ -12,12 +12,20 @@
 //! 1 + g dt with g = g_max clamp(1 - P/P*, -1, 1), where P is the summed relative
 //! overlap per particle, P = sum_contacts delta_ij / (r_i + r_j) / N (walls: delta / r_i),
 //! proportional to the pressure of the spring network. The packing is declared jammed
-//! when (a) the mean kinetic energy per particle is below `kinetic_tolerance` times the
-//! elastic energy scale k (P* r_mean)^2 / 2, (b) |P/P* - 1| < 5 %, and (c) the overlapping
-//! contacts number at least N (a load-bearing network spans the box).
+//! when, checked every [`WINDOW`] steps, (a) the mean kinetic energy per particle is below
+//! `kinetic_tolerance` times the elastic energy scale k (P* r_mean)^2 / 2, (b)
+//! |P/P* - 1| < 5 %, (c) the overlapping contacts number at least N (a load-bearing
+//! network spans the box), and (d) the radius scale changed by less than
+//! [`SCALE_TOLERANCE`] (relative) since the previous check (no creep left).
 
 use super::grid::Grid;
 use crate::error::{Error, Result};
+
+/// Steps of the window over which the radius scale must settle.
+pub const WINDOW: u64 = 500;
+/// Largest relative change of the radius scale over a window for jamming (the
+/// compacity then changes by less than 2e-5 relative).
+pub const SCALE_TOLERANCE: f64 = 3e-6;
 
 /// Controls of the compaction (dimensionless; see the module doc).
 #[derive(Debug, Clone, Copy)]
@@ -138,22 +146,28 @@ pub fn compact(
     (overlap_sum, contacts) = compute(positions, &vel, &mut force, &mut grid, *scale);
     let energy_scale = 0.5 * k * (target * a_mean * *scale).powi(2);
     let mut steps = 0u64;
+    let mut window_scale = *scale;
     loop {
         let kinetic: f64 = (0..n)
             .map(|i| 0.5 * mass[i] * (vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1]))
             .sum::<f64>()
             / n as f64;
         let kinetic_rel = kinetic / energy_scale;
-        if steps > 0
-            && kinetic_rel < params.kinetic_tolerance
-            && (overlap_sum / target - 1.0).abs() < 0.05
-            && contacts >= n
-        {
-            return Ok(DemOutcome {
-                steps,
-                overlap_per_particle: overlap_sum,
-                kinetic: kinetic_rel,
-            });
+        if steps % WINDOW == 0 {
+            let settled = (*scale / window_scale - 1.0).abs() < SCALE_TOLERANCE;
+            window_scale = *scale;
+            if steps > 0
+                && settled
+                && kinetic_rel < params.kinetic_tolerance
+                && (overlap_sum / target - 1.0).abs() < 0.05
+                && contacts >= n
+            {
+                return Ok(DemOutcome {
+                    steps,
+                    overlap_per_particle: overlap_sum,
+                    kinetic: kinetic_rel,
+                });
+            }
         }
         if std::env::var("DEMHOM_PACK_TRACE").is_ok() && steps % 1000 == 0 {
             eprintln!(

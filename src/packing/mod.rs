@@ -1,6 +1,7 @@
 //! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
 //! event-driven growth, then soft-contact DEM compaction.
 
+use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -10,6 +11,7 @@ use crate::error::{Error, Result};
 
 pub mod dem;
 pub mod grid;
+pub mod lsa;
 pub mod radii;
 pub mod stats;
 
@@ -32,6 +34,13 @@ pub struct PackingConfig {
     pub contact_tolerance: f64,
     /// Compacity of the random sequential addition that seeds the dynamics.
     pub initial_compacity: f64,
+    /// Lubachevsky-Stillinger stage: growth rate of the radius scale in units of the
+    /// thermal speed (internal box of side sqrt(N), mean relative radius 1, T = 1).
+    pub lsa_growth_rate: f64,
+    /// Lubachevsky-Stillinger stage: reduced pressure Z = PA/(NkT) at which it stops.
+    pub lsa_stop_pressure: f64,
+    /// Lubachevsky-Stillinger stage: event budget per particle (it stops when spent).
+    pub lsa_max_events_per_particle: u64,
     /// DEM stage: target summed relative overlap per particle P* (pressure control).
     pub dem_target_overlap: f64,
     /// DEM stage: jamming threshold on the mean kinetic energy per particle, relative to
@@ -52,9 +61,12 @@ impl Default for PackingConfig {
             target_compacity: 0.85,
             contact_tolerance: 0.01,
             initial_compacity: 0.4,
-            dem_target_overlap: 2e-3,
-            dem_kinetic_tolerance: 1e-3,
-            dem_growth_rate: 2e-3,
+            lsa_growth_rate: 0.01,
+            lsa_stop_pressure: 1000.0,
+            lsa_max_events_per_particle: 5000,
+            dem_target_overlap: 1e-4,
+            dem_kinetic_tolerance: 1.0,
+            dem_growth_rate: 1e-3,
             dem_max_steps: 2_000_000,
         }
     }
@@ -95,12 +107,19 @@ impl PackingConfig {
             )));
         }
         for (name, v) in [
+            ("packing.lsa_growth_rate", self.lsa_growth_rate),
+            ("packing.lsa_stop_pressure", self.lsa_stop_pressure),
             ("packing.contact_tolerance", self.contact_tolerance),
             ("packing.dem_target_overlap", self.dem_target_overlap),
             ("packing.dem_kinetic_tolerance", self.dem_kinetic_tolerance),
             ("packing.dem_growth_rate", self.dem_growth_rate),
         ] {
             crate::error::require_positive(name, v)?;
+        }
+        if self.lsa_max_events_per_particle == 0 {
+            return Err(Error::invalid(
+                "packing.lsa_max_events_per_particle must be > 0",
+            ));
         }
         if self.dem_max_steps == 0 {
             return Err(Error::invalid("packing.dem_max_steps must be > 0"));
@@ -200,6 +219,26 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
     let area_relative: f64 = a.iter().map(|&ai| std::f64::consts::PI * ai * ai).sum();
     let mut scale = (config.initial_compacity * box_side * box_side / area_relative).sqrt();
     let mut positions = random_sequential_addition(box_side, &a, scale, &mut rng)?;
+    let lsa_params = lsa::LsaParams {
+        growth_rate: config.lsa_growth_rate,
+        stop_pressure: config.lsa_stop_pressure,
+        max_events_per_particle: config.lsa_max_events_per_particle,
+    };
+    let lsa_outcome = lsa::grow(
+        box_side,
+        &mut positions,
+        &a,
+        &mut scale,
+        &lsa_params,
+        &mut rng,
+    );
+    if std::env::var("DEMHOM_PACK_TRACE").is_ok() {
+        let phi = scale * scale * area_relative / (box_side * box_side);
+        eprintln!(
+            "LSA {lsa_outcome:?} compacity {phi:.4} after {:.2} s",
+            start.elapsed().as_secs_f64()
+        );
+    }
 
     let params = dem::DemParams {
         target_overlap: config.dem_target_overlap,
@@ -207,7 +246,7 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
         growth_rate: config.dem_growth_rate,
         max_steps: config.dem_max_steps,
         damping_ratio: 0.5,
-        drag: 0.1,
+        drag: 0.03,
     };
     let outcome = dem::compact(box_side, &mut positions, &a, &mut scale, &params)?;
     let scale = dem::release_overlaps(box_side, &positions, &a, scale);
@@ -225,7 +264,7 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
         &radii,
         config.contact_tolerance * mean_radius,
     );
-    stats.events = 0;
+    stats.events = lsa_outcome.events;
     stats.dem_steps = outcome.steps;
     stats.seconds = start.elapsed().as_secs_f64();
     Ok(Packing {
@@ -301,5 +340,84 @@ pub fn json_line(packing: &Packing) -> serde_json::Value {
         "rattlers": s.rattlers,
         "cv": s.cv,
         "seconds": s.seconds,
+    })
+}
+
+/// Columns of `packing.csv`, one row per packing.
+const CSV_HEADER: &str = "seed,particles,compacity,coordination_contacts,rattlers,\
+contact_tolerance_m,cv,mean_radius_m,fabric_xx,fabric_xy,fabric_yy,fabric_anisotropy,\
+max_overlap,events,dem_steps,seconds";
+
+/// One `packing.csv` row for a packing made with `seed`.
+fn csv_row(seed: u64, s: &PackingStats) -> String {
+    let [low, high] = stats::eigenvalues(&s.fabric);
+    format!(
+        "{seed},{},{:.6},{:.4},{},{:.6e},{:.5},{:.6e},{:.5},{:.5},{:.5},{:.4},{:.3e},{},{},{:.3}",
+        s.particles,
+        s.compacity,
+        s.coordination_contacts,
+        s.rattlers,
+        s.contact_tolerance,
+        s.cv,
+        s.mean_radius,
+        s.fabric[0][0],
+        s.fabric[0][1],
+        s.fabric[1][1],
+        (high - low) / high,
+        s.max_overlap,
+        s.events,
+        s.dem_steps,
+        s.seconds
+    )
+}
+
+/// Writes `packing.csv` (the ECD statistics of the packing of `config`, one row per
+/// seed: the configured seed, plus two more in the full profile) and a report section.
+pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::method::Artifacts> {
+    let seeds: Vec<u64> = if quick {
+        vec![config.packing.seed]
+    } else {
+        (0..3).map(|k| config.packing.seed + k).collect()
+    };
+    let mut csv = String::from(CSV_HEADER);
+    csv.push('\n');
+    let mut report = String::from(
+        "## Packing (Equivalent Continuous Domain)\n\n\
+         Lubachevsky-Stillinger growth then soft-contact DEM compaction to jamming, \
+         overlap released by a uniform shrink. Contact: gap below the stated tolerance; \
+         rattlers (fewer than 3 contacts, walls included) excluded from the coordination. \
+         Targets (paper): compacity 0.85, coordination 4.5, CV 0.3.\n\n\
+         | seed | N | compacity | coordination | rattlers | CV | fabric anisotropy | events | DEM steps | s |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for seed in seeds {
+        let packing_config = PackingConfig {
+            seed,
+            ..config.packing.clone()
+        };
+        let p = pack(&packing_config, config.cell.side)?;
+        let s = &p.stats;
+        let [low, high] = stats::eigenvalues(&s.fabric);
+        csv.push_str(&csv_row(seed, s));
+        csv.push('\n');
+        report.push_str(&format!(
+            "| {seed} | {} | {:.4} | {:.3} | {} | {:.4} | {:.3} | {} | {} | {:.2} |\n",
+            s.particles,
+            s.compacity,
+            s.coordination_contacts,
+            s.rattlers,
+            s.cv,
+            (high - low) / high,
+            s.events,
+            s.dem_steps,
+            s.seconds
+        ));
+    }
+    report.push_str("\nStatistics: `packing.csv`. Timings on a shared machine.\n");
+    let path = out.join("packing.csv");
+    crate::io::write_atomic(&path, csv.as_bytes())?;
+    Ok(crate::method::Artifacts {
+        files: vec![path],
+        report,
     })
 }
