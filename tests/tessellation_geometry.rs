@@ -276,7 +276,7 @@ fn bonds_are_the_contacts_densified_by_the_delaunay_faces() {
         for i in 0..n {
             for j in i + 1..n {
                 let d = norm(sub(packing.centres[j], packing.centres[i]));
-                if d - packing.radii[i] - packing.radii[j] <= tol {
+                if d - packing.radii[i] - packing.radii[j] < tol {
                     contacts.push((i, j));
                 }
             }

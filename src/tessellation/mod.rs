@@ -12,8 +12,8 @@
 //!    labelled with its origin ([`Side`]): a neighbour or a wall. Vertices closer than
 //!    [`MERGE_TOLERANCE`] L are merged (a bisector through an existing vertex). The
 //!    cells tile the square: their areas sum to L^2 to round-off.
-//! 3. Contacts of the packing: pairs with gap d_ij - r_i - r_j <= tolerance, the
-//!    tolerance being the packing's `stats.contact_tolerance` (or
+//! 3. Contacts of the packing: pairs with gap d_ij - r_i - r_j < tolerance (the rule of
+//!    [`crate::packing`]), the tolerance being its `stats.contact_tolerance` (or
 //!    [`DEFAULT_CONTACT_TOLERANCE`] times the mean radius when that is not set, or the
 //!    value of [`TessellationOptions`]).
 //! 4. Bonds = contacts united with the Delaunay edges. The face length s_ij is the mean
@@ -52,7 +52,7 @@ pub const FACE_TOLERANCE: f64 = 1e-10;
 pub const MERGE_TOLERANCE: f64 = 1e-12;
 /// Contact tolerance, relative to the mean radius, used when the packing does not state
 /// one (`stats.contact_tolerance` zero or not finite).
-pub const DEFAULT_CONTACT_TOLERANCE: f64 = 1e-3;
+pub const DEFAULT_CONTACT_TOLERANCE: f64 = 0.01;
 
 /// A wall of the square.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -166,7 +166,7 @@ pub struct Network {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TessellationStats {
     pub particles: usize,
-    /// Gap below which (<=) two disks count as in contact (m).
+    /// Gap below which (strictly) two disks count as in contact (m).
     pub contact_tolerance: f64,
     /// Contacts of the packing (disk pairs; wall contacts are not bonds).
     pub contacts: usize,
@@ -491,7 +491,7 @@ fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     total
 }
 
-/// Disk pairs (i < j, sorted) with gap d_ij - r_i - r_j <= `tolerance`, found with a
+/// Disk pairs (i < j, sorted) with gap d_ij - r_i - r_j < `tolerance`, found with a
 /// uniform grid of spacing at least 2 r_max + tolerance (3 x 3 neighbouring buckets).
 pub fn find_contacts(
     side: f64,
@@ -525,7 +525,7 @@ pub fn find_contacts(
                     if j > i {
                         let d =
                             (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
-                        if d - radii[i] - radii[j] <= tolerance {
+                        if d - radii[i] - radii[j] < tolerance {
                             pairs.push((i, j));
                         }
                     }
