@@ -186,6 +186,10 @@ fn faces_are_perpendicular_bisectors_shared_by_the_two_cells_of_their_bond() {
                 );
                 continue;
             }
+            assert_eq!(
+                net.side_segment(b.i, Side::Neighbour(b.j)),
+                face_in_cell(&net, b.i, b.j).map(|(a, c)| [a, c])
+            );
             let (a0, a1) = face_in_cell(&net, b.i, b.j)
                 .unwrap_or_else(|| panic!("{name}: cell {} lacks face with {}", b.i, b.j));
             let (c0, c1) = face_in_cell(&net, b.j, b.i)
@@ -395,4 +399,54 @@ fn explicit_contact_tolerance_changes_only_the_flags_and_zero_face_contacts() {
         }
     )
     .is_err());
+}
+
+/// Divergence theorem on every cell, with the labelled sides: the outward normal of a
+/// neighbour side is the unit vector from the centre to the neighbour, of a wall side
+/// the wall's outward normal; then sum s_k n_k = 0 and sum s_k (m_k - x_i) n_k^T = V I
+/// (m_k the side midpoint). This is what makes a linear field exact in the DEM models.
+#[test]
+fn cell_sides_satisfy_the_divergence_theorem() {
+    for (name, packing) in packings() {
+        let net = tessellate(&packing).unwrap();
+        for (i, c) in net.cells.iter().enumerate() {
+            let x = net.centres[i];
+            let n = c.polygon.len();
+            let mut sum_n = [0.0; 2];
+            let mut sum_t = [[0.0; 2]; 2];
+            for k in 0..n {
+                let (a, b) = (c.polygon[k], c.polygon[(k + 1) % n]);
+                let s = norm(sub(b, a));
+                let normal = match c.sides[k] {
+                    Side::Neighbour(j) => {
+                        let d = sub(net.centres[j], x);
+                        [d[0] / norm(d), d[1] / norm(d)]
+                    }
+                    Side::Wall(w) => w.outward_normal(),
+                };
+                let m = [0.5 * (a[0] + b[0]) - x[0], 0.5 * (a[1] + b[1]) - x[1]];
+                for p in 0..2 {
+                    sum_n[p] += s * normal[p];
+                    for q in 0..2 {
+                        sum_t[p][q] += s * m[p] * normal[q];
+                    }
+                }
+            }
+            let scale = c.area.sqrt();
+            assert!(
+                norm(sum_n) < 1e-9 * scale,
+                "{name}: cell {i} sum s n = {sum_n:?}"
+            );
+            for p in 0..2 {
+                for q in 0..2 {
+                    let expected = if p == q { c.area } else { 0.0 };
+                    assert!(
+                        (sum_t[p][q] - expected).abs() < 1e-9 * c.area,
+                        "{name}: cell {i} moment {p}{q}: {} vs {expected}",
+                        sum_t[p][q]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -229,6 +229,18 @@ impl Network {
         lists
     }
 
+    /// The endpoints of the side of cell `cell` labelled `label` (counter-clockwise in
+    /// that cell), if it has one. For a bond i-j with a face, `side_segment(i,
+    /// Side::Neighbour(j))` is the face; its midpoint is the face centroid (for eq. 12-like
+    /// averages, by the divergence theorem over the cell's sides including wall faces).
+    pub fn side_segment(&self, cell: usize, label: Side) -> Option<[[f64; 2]; 2]> {
+        let c = self.cells.get(cell)?;
+        let n = c.polygon.len();
+        (0..n)
+            .find(|&k| c.sides.get(k) == Some(&label))
+            .map(|k| [c.polygon[k], c.polygon[(k + 1) % n]])
+    }
+
     /// Phase of each particle for the fibre of `cell`: true when the centre is inside.
     pub fn in_fibre(&self, cell: &crate::case::Cell) -> Vec<bool> {
         self.centres
