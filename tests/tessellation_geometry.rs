@@ -425,10 +425,10 @@ fn cell_sides_satisfy_the_divergence_theorem() {
                     Side::Wall(w) => w.outward_normal(),
                 };
                 let m = [0.5 * (a[0] + b[0]) - x[0], 0.5 * (a[1] + b[1]) - x[1]];
-                for p in 0..2 {
+                for (p, row) in sum_t.iter_mut().enumerate() {
                     sum_n[p] += s * normal[p];
-                    for q in 0..2 {
-                        sum_t[p][q] += s * m[p] * normal[q];
+                    for (q, entry) in row.iter_mut().enumerate() {
+                        *entry += s * m[p] * normal[q];
                     }
                 }
             }
@@ -437,13 +437,12 @@ fn cell_sides_satisfy_the_divergence_theorem() {
                 norm(sum_n) < 1e-9 * scale,
                 "{name}: cell {i} sum s n = {sum_n:?}"
             );
-            for p in 0..2 {
-                for q in 0..2 {
+            for (p, row) in sum_t.iter().enumerate() {
+                for (q, &value) in row.iter().enumerate() {
                     let expected = if p == q { c.area } else { 0.0 };
                     assert!(
-                        (sum_t[p][q] - expected).abs() < 1e-9 * c.area,
-                        "{name}: cell {i} moment {p}{q}: {} vs {expected}",
-                        sum_t[p][q]
+                        (value - expected).abs() < 1e-9 * c.area,
+                        "{name}: cell {i} moment {p}{q}: {value} vs {expected}"
                     );
                 }
             }
