@@ -364,11 +364,217 @@ pub fn save_figure1(
     })
 }
 
-/// The stage's artifacts (filled in once the packing lands).
+/// Eigenvalues (ascending) of a symmetric 2 x 2 tensor.
+fn symmetric_eigenvalues(t: &[[f64; 2]; 2]) -> [f64; 2] {
+    let mean = 0.5 * (t[0][0] + t[1][1]);
+    let half_diff = 0.5 * (t[0][0] - t[1][1]);
+    let radius = half_diff.hypot(0.5 * (t[0][1] + t[1][0]));
+    [mean - radius, mean + radius]
+}
+
+/// One packing with its network and timings, for the report.
+struct Sample {
+    packing: Packing,
+    network: Network,
+    tessellation_seconds: f64,
+}
+
+fn sample(config: &crate::packing::PackingConfig, side: f64) -> Result<Sample> {
+    let packing = crate::packing::pack(config, side)?;
+    let start = std::time::Instant::now();
+    let network = super::tessellate(&packing)?;
+    Ok(Sample {
+        packing,
+        network,
+        tessellation_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Markdown table of the ECD criteria and network statistics of the samples.
+fn statistics_table(samples: &[(&str, &Sample)]) -> String {
+    let mut s = String::from("| | ");
+    s += &samples.iter().map(|x| x.0).collect::<Vec<_>>().join(" | ");
+    s += " |\n|---|";
+    s += &"---|".repeat(samples.len());
+    s.push('\n');
+    let mut row = |label: &str, f: &dyn Fn(&Sample) -> String| {
+        let _ = writeln!(
+            s,
+            "| {label} | {} |",
+            samples
+                .iter()
+                .map(|x| f(x.1))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    };
+    row("particles N", &|x| x.packing.centres.len().to_string());
+    row("compacity (paper 0.85)", &|x| {
+        format!("{:.4}", x.packing.stats.compacity)
+    });
+    row(
+        "contact coordination, rattlers excluded (paper 4.5)",
+        &|x| format!("{:.3}", x.packing.stats.coordination_contacts),
+    );
+    row("rattlers", &|x| x.packing.stats.rattlers.to_string());
+    row("contact tolerance / mean radius", &|x| {
+        format!(
+            "{:.3}",
+            x.network.stats.contact_tolerance / x.packing.stats.mean_radius
+        )
+    });
+    row("radius CV (paper 0.3)", &|x| {
+        format!("{:.4}", x.packing.stats.cv)
+    });
+    row("contact fabric eigenvalues (isotropic: 0.5, 0.5)", &|x| {
+        let e = symmetric_eigenvalues(&x.packing.stats.fabric);
+        format!("{:.3}, {:.3}", e[0], e[1])
+    });
+    row("largest relative overlap", &|x| {
+        format!("{:.1e}", x.packing.stats.max_overlap)
+    });
+    row("contacts, 2 C / N (all particles)", &|x| {
+        format!(
+            "{} ({:.3})",
+            x.network.stats.contacts, x.network.stats.coordination_contacts
+        )
+    });
+    row("Delaunay edges, 2 E / N", &|x| {
+        format!(
+            "{} ({:.3})",
+            x.network.stats.delaunay_edges, x.network.stats.coordination_delaunay
+        )
+    });
+    row(
+        "Delaunay edges dropped by the sliver rule (on the hull)",
+        &|x| {
+            format!(
+                "{} ({})",
+                x.network.stats.dropped_edges, x.network.stats.dropped_hull_edges
+            )
+        },
+    );
+    row(
+        "contacts that are not Delaunay edges (beams, face 0)",
+        &|x| x.network.stats.contacts_not_delaunay.to_string(),
+    );
+    row("contacts without a Voronoi face (incl. the above)", &|x| {
+        x.network.stats.contacts_without_face.to_string()
+    });
+    row("**bonds after densification, 2 B / N (paper 5.9)**", &|x| {
+        format!(
+            "{} (**{:.3}**)",
+            x.network.stats.bonds, x.network.stats.coordination
+        )
+    });
+    row("bonds added by densification", &|x| {
+        let st = &x.network.stats;
+        format!(
+            "{} ({:.1} % of bonds)",
+            st.new_bonds,
+            100.0 * st.new_bonds as f64 / st.bonds.max(1) as f64
+        )
+    });
+    row("boundary cells", &|x| {
+        x.network.stats.boundary_cells.to_string()
+    });
+    row("sum of cell areas / L^2 - 1", &|x| {
+        let l2 = x.network.side * x.network.side;
+        format!("{:.1e}", x.network.stats.area_sum / l2 - 1.0)
+    });
+    row("largest d_ij / (r_i + r_j) of a bond", &|x| {
+        format!("{:.2}", x.network.stats.max_bond_ratio)
+    });
+    row("packing time (s)", &|x| {
+        format!("{:.2}", x.packing.stats.seconds)
+    });
+    row("tessellation time (s)", &|x| {
+        format!("{:.4}", x.tessellation_seconds)
+    });
+    s
+}
+
+/// The stage's files for the report: Fig. 1 for a 200-particle packing (as the paper's)
+/// and for the case's packing (coloured by phase), the case packing as JSON and CSV, its
+/// network as JSON, the bonds as CSV, VTK of particles, cells and bonds, and a Markdown
+/// section with the ECD criteria and network statistics. `quick` changes nothing here:
+/// the configuration already carries the quick particle count.
 pub fn artifacts(
-    _config: &crate::config::Config,
-    _out: &Path,
+    config: &crate::config::Config,
+    out: &Path,
     _quick: bool,
 ) -> Result<crate::method::Artifacts> {
-    Ok(crate::method::Artifacts::default())
+    let side = config.cell.side;
+    let fibre = config.cell();
+    let mut files = Vec::new();
+
+    let small_config = crate::packing::PackingConfig {
+        particles: 200,
+        ..config.packing.clone()
+    };
+    let small = sample(&small_config, side)?;
+    let small_png = out.join("fig1_packing_200.png");
+    save_figure1(
+        &small.network,
+        None,
+        &small_png,
+        &format!(
+            "Fig. 1 replica: {} disks, compacity {:.3}, clipped Voronoi cells (seed {})",
+            small.packing.centres.len(),
+            small.packing.stats.compacity,
+            small_config.seed
+        ),
+    )?;
+    files.push(small_png);
+
+    let case = sample(&config.packing, side)?;
+    let case_png = out.join("fig1_packing_case.png");
+    save_figure1(
+        &case.network,
+        Some(&fibre),
+        &case_png,
+        &format!(
+            "Case packing: {} disks, compacity {:.3}, bonds z = {:.2}; fibre R_f = {:.3} L",
+            case.packing.centres.len(),
+            case.packing.stats.compacity,
+            case.network.stats.coordination,
+            fibre.fibre_radius / side
+        ),
+    )?;
+    files.push(case_png);
+    let json = out.join("packing.json");
+    write_packing_json(&case.packing, &json)?;
+    files.push(json);
+    let csv = out.join("packing.csv");
+    write_packing_csv(&case.packing, &csv)?;
+    files.push(csv);
+    let network_json = out.join("network.json");
+    write_network_json(&case.network, &network_json)?;
+    files.push(network_json);
+    let bonds = out.join("bonds.csv");
+    write_atomic(&bonds, bonds_csv(&case.network).as_bytes())?;
+    files.push(bonds);
+    files.extend(write_network_vtk(
+        &case.network,
+        Some(&fibre),
+        out,
+        "packing",
+    )?);
+
+    let mut report = String::from("## Packing and tessellation (Equivalent Continuous Domain)\n\n");
+    report += &statistics_table(&[("Fig. 1 example", &small), ("case packing", &case)]);
+    report += "\n";
+    report += "Contact: gap d_ij - r_i - r_j below the stated tolerance. Bonds are the contacts \
+        united with the Delaunay edges of the centres (spade); a Delaunay edge that is not a \
+        contact and whose Voronoi face lies outside the square (zero clipped length) is \
+        dropped (sliver rule: these are the flat triangles along the walls). A contact that \
+        is not a Delaunay edge is kept as a beam with zero face length (no conductance). \
+        Voronoi cells are clipped to the square exactly by half-planes. The densified \
+        coordination counts every particle (no rattler exclusion).\n\n";
+    report += "![Fig. 1 replica: packing and Voronoi cells](fig1_packing_200.png)\n\n";
+    report += "![Case packing coloured by phase](fig1_packing_case.png)\n\n";
+    report += "Files: `packing.json`, `packing.csv` (x, y, r in m), `network.json`, `bonds.csv`, \
+        and for ParaView `packing_particles.vtk` (Glyph by `radius`), `packing_cells.vtk`, \
+        `packing_bonds.vtk`.\n";
+    Ok(crate::method::Artifacts { files, report })
 }

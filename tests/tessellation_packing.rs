@@ -1,0 +1,99 @@
+//! The tessellation on real packings of [`demhom::packing::pack`] and the artifacts
+//! writer (issue 4).
+//!
+//! Run: `cargo test --release --test tessellation_packing` (the N = 5000 table:
+//! `-- --ignored --nocapture`).
+
+use demhom::packing::{pack, PackingConfig};
+use demhom::tessellation::tessellate;
+
+const L: f64 = 0.035;
+
+fn describe(n: usize, seed: u64) -> demhom::tessellation::Network {
+    let config = PackingConfig {
+        particles: n,
+        seed,
+        ..PackingConfig::default()
+    };
+    let packing = pack(&config, L).unwrap();
+    let start = std::time::Instant::now();
+    let net = tessellate(&packing).unwrap();
+    let seconds = start.elapsed().as_secs_f64();
+    let s = &net.stats;
+    println!(
+        "N {n}: compacity {:.4}, packing z {:.3} (rattlers {}), contacts {} (2C/N {:.3}), \
+         Delaunay z {:.3}, bonds z {:.3}, not Delaunay {}, without face {}, dropped {} (hull {}), \
+         new bonds {:.1} %, packing {:.2} s, tessellation {:.4} s",
+        packing.stats.compacity,
+        packing.stats.coordination_contacts,
+        packing.stats.rattlers,
+        s.contacts,
+        s.coordination_contacts,
+        s.coordination_delaunay,
+        s.coordination,
+        s.contacts_not_delaunay,
+        s.contacts_without_face,
+        s.dropped_edges,
+        s.dropped_hull_edges,
+        100.0 * s.new_bonds as f64 / s.bonds as f64,
+        packing.stats.seconds,
+        seconds
+    );
+    assert_eq!(s.contact_tolerance, packing.stats.contact_tolerance);
+    let rel = (s.area_sum - L * L).abs() / (L * L);
+    assert!(rel < 1e-12, "area sum relative error {rel:e}");
+    net
+}
+
+/// On a real packing the densified coordination lies between the contact and the full
+/// Delaunay coordinations and near the paper's 5.9 (5.3..6.0 for N = 300, where the
+/// boundary lowers it), and every contact of the packing is a bond.
+#[test]
+fn real_packing_network() {
+    let net = describe(300, 3);
+    let s = &net.stats;
+    assert!(s.coordination > s.coordination_contacts);
+    assert!(
+        s.coordination <= s.coordination_delaunay + 2.0 * s.contacts_not_delaunay as f64 / 300.0
+    );
+    assert!(
+        (5.3..6.0).contains(&s.coordination),
+        "z = {}",
+        s.coordination
+    );
+    assert_eq!(net.bonds.iter().filter(|b| b.contact).count(), s.contacts);
+}
+
+#[test]
+#[ignore = "N = 5000, prints the statistics"]
+fn paper_size_packing_network() {
+    describe(5000, 1);
+}
+
+#[test]
+fn artifacts_write_the_figures_and_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = demhom::config::Config::default();
+    config.packing.particles = 300;
+    let a = demhom::tessellation::artifacts(&config, dir.path(), true).unwrap();
+    for f in &a.files {
+        assert!(f.exists(), "{} missing", f.display());
+    }
+    for name in [
+        "fig1_packing_200.png",
+        "fig1_packing_case.png",
+        "packing.json",
+        "packing_cells.vtk",
+    ] {
+        assert!(
+            a.files.iter().any(|f| f.ends_with(name)),
+            "{name} not listed"
+        );
+        assert!(a.report.contains(name) || !name.ends_with(".png"));
+    }
+    assert!(a.report.contains("paper 5.9"));
+    let back =
+        demhom::tessellation::output::read_packing_json(&dir.path().join("packing.json")).unwrap();
+    assert_eq!(back.centres.len(), 300);
+    println!("{}", a.report);
+}
