@@ -449,3 +449,38 @@ fn cell_sides_satisfy_the_divergence_theorem() {
         }
     }
 }
+
+/// Two large touching disks A, B with two small disks C, D beside their contact point:
+/// D lies in the circumcircle of A, B, C, so the Delaunay edge is C-D, not A-B. The
+/// contact A-B is kept as a bond with zero face length and counted.
+#[test]
+fn a_contact_that_is_not_a_delaunay_edge_is_kept_without_face() {
+    let (cx, cy, u) = (0.5 * L, 0.5 * L, 0.1 * L);
+    let packing = Packing {
+        side: L,
+        centres: vec![
+            [cx - u, cy],
+            [cx + u, cy],
+            [cx, cy + 0.5 * u],
+            [cx, cy - 0.5 * u],
+        ],
+        radii: vec![u, u, 0.1 * u, 0.1 * u],
+        stats: PackingStats {
+            contact_tolerance: 1e-9 * u,
+            ..PackingStats::default()
+        },
+    };
+    let net = tessellate(&packing).unwrap();
+    let s = &net.stats;
+    assert_eq!(s.contacts, 1);
+    assert_eq!(s.contacts_not_delaunay, 1);
+    assert_eq!(s.contacts_without_face, 1);
+    let ab = net.bonds.iter().find(|b| (b.i, b.j) == (0, 1)).unwrap();
+    assert!(ab.contact);
+    assert_eq!(ab.face_length, 0.0);
+    let cd = net.bonds.iter().find(|b| (b.i, b.j) == (2, 3)).unwrap();
+    assert!(!cd.contact);
+    // The C-D face lies on the bisector y = cy between the bisectors of A-C and B-C.
+    assert!(cd.face_length > 0.0);
+    assert!(net.side_segment(0, Side::Neighbour(1)).is_none());
+}

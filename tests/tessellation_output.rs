@@ -185,3 +185,26 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
     // Without a fibre the figure still renders.
     save_figure1(&network, None, &dir.path().join("plain.png"), "plain").unwrap();
 }
+
+#[test]
+fn packing_file_format_follows_the_extension_and_json_line_has_the_delaunay_coordination() {
+    use demhom::tessellation::output::{pack_json_line, write_packing_file};
+    let dir = tempfile::tempdir().unwrap();
+    let packing = synthetic_packing(8, L, 0.3, 6).unwrap();
+    for ext in ["json", "csv", "vtk"] {
+        let path = dir.path().join(format!("p.{ext}"));
+        write_packing_file(&packing, &path, Some(&fibre())).unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 100);
+    }
+    assert!(matches!(
+        write_packing_file(&packing, &dir.path().join("p.txt"), None),
+        Err(demhom::Error::InvalidInput(_))
+    ));
+    let network = tessellate(&packing).unwrap();
+    let line = pack_json_line(&packing, &network);
+    assert_eq!(
+        line["coordination_delaunay"].as_f64(),
+        Some(network.stats.coordination)
+    );
+    assert_eq!(line["particles"].as_u64(), Some(64));
+}

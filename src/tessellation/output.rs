@@ -72,6 +72,40 @@ pub fn read_network_json(path: &Path) -> Result<Network> {
     Ok(network)
 }
 
+/// Writes a packing to `path` in the format its extension names: `.json` (the packing
+/// with its statistics), `.csv` (x, y, r) or `.vtk` (particles with radius and phase).
+/// For `demhom pack --out FILE`.
+pub fn write_packing_file(packing: &Packing, path: &Path, fibre: Option<&Cell>) -> Result<()> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("json") => write_packing_json(packing, path),
+        Some("csv") => write_packing_csv(packing, path),
+        Some("vtk") => particles_grid(&packing.centres, &packing.radii, fibre)
+            .write(path, "demhom particles (radius m, phase)"),
+        _ => Err(Error::invalid(format!(
+            "{}: packing output must end in .json, .csv or .vtk",
+            path.display()
+        ))),
+    }
+}
+
+/// The json line of `demhom pack`: [`crate::packing::json_line`] plus
+/// `coordination_delaunay` (bonds after Delaunay densification, 2 B / N) and the other
+/// network counts of `network` (the tessellation of the same packing).
+pub fn pack_json_line(packing: &Packing, network: &Network) -> serde_json::Value {
+    let mut line = crate::packing::json_line(packing);
+    if let Some(map) = line.as_object_mut() {
+        let s = &network.stats;
+        map.insert("coordination_delaunay".into(), s.coordination.into());
+        map.insert("bonds".into(), s.bonds.into());
+        map.insert(
+            "contacts_not_delaunay".into(),
+            s.contacts_not_delaunay.into(),
+        );
+        map.insert("dropped_slivers".into(), s.dropped_edges.into());
+    }
+    line
+}
+
 /// CSV text with header `x,y,r` (m), one disk a line, shortest round-trip decimals.
 pub fn packing_csv(centres: &[[f64; 2]], radii: &[f64]) -> String {
     let mut s = String::from("x,y,r\n");
