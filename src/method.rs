@@ -93,5 +93,6 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
     let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
     writers.extend([("tessellation", crate::tessellation::artifacts as ArtifactWriter)]);
+    writers.push(("packing", crate::packing::artifacts));
     writers
 }
