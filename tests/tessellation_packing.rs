@@ -82,8 +82,8 @@ fn artifacts_write_the_figures_and_files() {
     for name in [
         "fig1_packing_200.png",
         "fig1_packing_case.png",
-        "packing.json",
-        "packing_cells.vtk",
+        "case_packing.json",
+        "case_cells.vtk",
     ] {
         assert!(
             a.files.iter().any(|f| f.ends_with(name)),
@@ -93,7 +93,8 @@ fn artifacts_write_the_figures_and_files() {
     }
     assert!(a.report.contains("paper 5.9"));
     let back =
-        demhom::tessellation::output::read_packing_json(&dir.path().join("packing.json")).unwrap();
+        demhom::tessellation::output::read_packing_json(&dir.path().join("case_packing.json"))
+            .unwrap();
     assert_eq!(back.centres.len(), 300);
     println!("{}", a.report);
 }

@@ -576,24 +576,19 @@ pub fn artifacts(
         ),
     )?;
     files.push(case_png);
-    let json = out.join("packing.json");
+    let json = out.join("case_packing.json");
     write_packing_json(&case.packing, &json)?;
     files.push(json);
-    let csv = out.join("packing.csv");
+    let csv = out.join("case_packing.csv");
     write_packing_csv(&case.packing, &csv)?;
     files.push(csv);
-    let network_json = out.join("network.json");
+    let network_json = out.join("case_network.json");
     write_network_json(&case.network, &network_json)?;
     files.push(network_json);
-    let bonds = out.join("bonds.csv");
+    let bonds = out.join("case_bonds.csv");
     write_atomic(&bonds, bonds_csv(&case.network).as_bytes())?;
     files.push(bonds);
-    files.extend(write_network_vtk(
-        &case.network,
-        Some(&fibre),
-        out,
-        "packing",
-    )?);
+    files.extend(write_network_vtk(&case.network, Some(&fibre), out, "case")?);
 
     let mut report = String::from("## Packing and tessellation (Equivalent Continuous Domain)\n\n");
     report += &statistics_table(&[("Fig. 1 example", &small), ("case packing", &case)]);
@@ -607,8 +602,8 @@ pub fn artifacts(
         coordination counts every particle (no rattler exclusion).\n\n";
     report += "![Fig. 1 replica: packing and Voronoi cells](fig1_packing_200.png)\n\n";
     report += "![Case packing coloured by phase](fig1_packing_case.png)\n\n";
-    report += "Files: `packing.json`, `packing.csv` (x, y, r in m), `network.json`, `bonds.csv`, \
-        and for ParaView `packing_particles.vtk` (Glyph by `radius`), `packing_cells.vtk`, \
-        `packing_bonds.vtk`.\n";
+    report += "Files of the case packing: `case_packing.json`, `case_packing.csv` (x, y, r in m), \
+        `case_network.json`, `case_bonds.csv`, and for ParaView `case_particles.vtk` (Glyph by \
+        `radius`), `case_cells.vtk`, `case_bonds.vtk`.\n";
     Ok(crate::method::Artifacts { files, report })
 }
