@@ -69,7 +69,7 @@ impl LabelledPolygon {
         if n < 2 {
             return;
         }
-        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < tolerance;
+        let close = |a: [f64; 2], b: [f64; 2]| super::length(a[0] - b[0], a[1] - b[1]) < tolerance;
         let mut vertices: Vec<[f64; 2]> = Vec::with_capacity(n);
         let mut sides: Vec<Side> = Vec::with_capacity(n);
         for k in 0..n {

@@ -453,7 +453,7 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
         }
         let (pi, pj) = (centres[i], centres[j]);
         let delta = [pj[0] - pi[0], pj[1] - pi[1]];
-        let distance = delta[0].hypot(delta[1]);
+        let distance = length(delta[0], delta[1]);
         stats.max_bond_ratio = stats.max_bond_ratio.max(distance / (radii[i] + radii[j]));
         bonds.push(Bond {
             i,
@@ -490,6 +490,13 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     })
 }
 
+/// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only (`f64::hypot` calls
+/// the platform's libm, which may round differently between machines), so that networks
+/// are bit-identical on every machine.
+pub(crate) fn length(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 /// Total length of the sides labelled `label` of a closed polygon.
 fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     let n = vertices.len();
@@ -497,7 +504,7 @@ fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     for k in 0..n {
         if sides[k] == label {
             let (a, b) = (vertices[k], vertices[(k + 1) % n]);
-            total += (b[0] - a[0]).hypot(b[1] - a[1]);
+            total += length(b[0] - a[0], b[1] - a[1]);
         }
     }
     total
@@ -536,7 +543,7 @@ pub fn find_contacts(
                 while j != usize::MAX {
                     if j > i {
                         let d =
-                            (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
+                            length(centres[j][0] - centres[i][0], centres[j][1] - centres[i][1]);
                         if d - radii[i] - radii[j] < tolerance {
                             pairs.push((i, j));
                         }

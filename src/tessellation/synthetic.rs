@@ -57,7 +57,7 @@ pub fn synthetic_packing(per_side: usize, side: f64, jitter: f64, seed: u64) -> 
                         continue;
                     }
                     let q = centres[j];
-                    let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+                    let d = super::length(q[0] - p[0], q[1] - p[1]);
                     let bound = if j < i {
                         d - radii[j]
                     } else {
