@@ -94,6 +94,7 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 /// Every stage's artifact writer, in report order: (name, writer).
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
     let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    writers.extend([("tessellation", crate::tessellation::artifacts as ArtifactWriter)]);
     writers.push(("packing", crate::packing::artifacts));
     writers
 }
