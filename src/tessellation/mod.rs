@@ -21,10 +21,13 @@
 //!    [`FACE_TOLERANCE`] L it is zero.
 //!    - **Sliver rule**: a Delaunay edge that is not a contact and whose clipped Voronoi
 //!      face has zero length is dropped. Its dual Voronoi edge lies outside the square,
-//!      so the two cells do not touch: these are the flat triangles along the convex
-//!      hull (long hull edges between particles lining a wall) and, rarely, inner edges
-//!      of near-cocircular quadrilaterals. After the rule, every non-contact bond has a
-//!      face and every face (longer than the tolerance) has a bond.
+//!      so the two cells do not touch: these are the edges of the flat triangles along
+//!      the walls (hull edges and the edges between particles lining a wall whose dual
+//!      lies beyond it; measured: every dropped edge lies within one mean spacing of a
+//!      wall, 252 of 14 977 Delaunay edges for a 5000-disk packing, 15 of them on the
+//!      hull), plus the zero-length diagonals of exactly cocircular quadrilaterals (a
+//!      perfect grid). After the rule, every non-contact bond has a face and every face
+//!      (longer than the tolerance) has a bond.
 //!    - **Contacts without a face** (a contact that is not a Delaunay edge, which
 //!      happens with polydisperse disks since Delaunay of the centres is not the
 //!      power diagram, or a contact whose face lies outside the square) are kept as
