@@ -129,7 +129,9 @@ fn elastic(sizes: &[usize]) {
                     max_iterations: 20_000,
                 };
                 let t = Instant::now();
-                let sol = solver.solve(&map, [1.0, 0.0, 0.0], &options).expect("solve");
+                let sol = solver
+                    .solve(&map, [1.0, 0.0, 0.0], &options)
+                    .expect("solve");
                 let total = t.elapsed().as_secs_f64();
                 let per = total / sol.iterations as f64;
                 println!(
@@ -169,20 +171,18 @@ fn accuracy(max_n: usize) {
             let mut row = Vec::new();
             let mut worst = 0.0f64;
             for &c in &PAPER_CONTRASTS {
-                let map = PixelMap::<2>::fibre(
-                    &cell,
-                    n,
-                    Iso::conductor(1.0),
-                    Iso::conductor(c),
-                    rule,
-                )
-                .expect("map");
+                let map =
+                    PixelMap::<2>::fibre(&cell, n, Iso::conductor(1.0), Iso::conductor(c), rule)
+                        .expect("map");
                 let options = SolveOptions {
                     scheme: Scheme::EyreMilton,
                     tolerance: 1e-8,
                     max_iterations: 20_000,
                 };
-                let v = solver.solve(&map, [0.0, 1.0], &options).expect("solve").mean[1];
+                let v = solver
+                    .solve(&map, [0.0, 1.0], &options)
+                    .expect("solve")
+                    .mean[1];
                 let exact = perrins_conductivity(c, f);
                 let err = 100.0 * (v - exact) / exact;
                 worst = worst.max(err.abs());

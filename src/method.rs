@@ -46,8 +46,8 @@ pub trait Method: Send + Sync {
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
     methods.extend(crate::fem::methods(config));
-    methods.extend(crate::analytic::methods(config));
     methods.extend(crate::fft::methods(config));
+    methods.extend(crate::analytic::methods(config));
     methods
 }
 
@@ -94,7 +94,7 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 /// Every stage's artifact writer, in report order: (name, writer).
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
     let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
-    writers.extend([("tessellation", crate::tessellation::artifacts as ArtifactWriter)]);
     writers.push(("packing", crate::packing::artifacts));
+    writers.push(("tessellation", crate::tessellation::artifacts));
     writers
 }

@@ -227,7 +227,14 @@ fn bad_harness_input_is_rejected() {
 fn a_killed_run_leaves_only_complete_records_and_the_next_run_finishes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
-    let args = ["reproduce", "--quick", "--methods", "fem,fem-periodic", "--out", out];
+    let args = [
+        "reproduce",
+        "--quick",
+        "--methods",
+        "fem,fem-periodic",
+        "--out",
+        out,
+    ];
     let mut child = Command::new(env!("CARGO_BIN_EXE_demhom"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(args)
@@ -268,6 +275,9 @@ fn a_killed_run_leaves_only_complete_records_and_the_next_run_finishes() {
     let computed = log["computed"].as_array().unwrap().len();
     let reused = log["reused"].as_array().unwrap().len();
     assert_eq!(reused, finished, "every record of the killed run is reused");
-    assert!(computed > 0, "the killed run was interrupted before the end");
+    assert!(
+        computed > 0,
+        "the killed run was interrupted before the end"
+    );
     assert_eq!(count(&cases), computed + reused);
 }
