@@ -72,6 +72,7 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 
 /// Every stage's artifact writer, in report order: (name, writer).
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
-    let writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    writers.extend([("fem", crate::fem::artifacts as ArtifactWriter)]);
     writers
 }

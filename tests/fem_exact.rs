@@ -118,14 +118,15 @@ fn patch_test_homogeneous_strain() {
 }
 
 fn config_with(n: usize, kind: MeshKind, diagonal: Diagonal) -> Config {
-    let mut config = Config::default();
-    config.fem = FemConfig {
-        mesh_n: n,
-        mesh: kind,
-        diagonal,
-        ..FemConfig::default()
-    };
-    config
+    Config {
+        fem: FemConfig {
+            mesh_n: n,
+            mesh: kind,
+            diagonal,
+            ..FemConfig::default()
+        },
+        ..Config::default()
+    }
 }
 
 const PROBLEMS: [Problem; 4] = [
@@ -409,4 +410,25 @@ fn prepared_rejects_wrong_physics() {
     let p = Prepared::new(mesh, Bvp::Thermal, TEMPS, 1.0).unwrap();
     let case = Config::default().case(Problem::Shear, 2.0).unwrap();
     assert!(p.solve(&physics_of(&case)).is_err());
+}
+
+/// The report artifacts (quick profile): VTK fields and the convergence table.
+#[test]
+fn artifacts_quick_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = Config::default().quick();
+    let art = demhom::fem::artifacts(&config, dir.path(), true).unwrap();
+    assert!(art.files.iter().all(|f| f.exists()));
+    let vtk: Vec<_> = art
+        .files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "vtk"))
+        .collect();
+    assert_eq!(vtk.len(), 4, "{vtk:?}");
+    let text = std::fs::read_to_string(vtk[0]).unwrap();
+    assert!(text.starts_with("# vtk DataFile Version 3.0"));
+    assert!(text.contains("heat_flux") || text.contains("stress_xx"));
+    assert!(art.report.contains("mesh convergence"));
+    let csv = std::fs::read_to_string(dir.path().join("fem_convergence.csv")).unwrap();
+    assert!(csv.lines().count() > 10);
 }

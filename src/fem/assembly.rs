@@ -124,7 +124,7 @@ pub fn geometries(mesh: &Mesh) -> Result<Vec<Geometry>> {
         .map(|t| {
             let [p0, p1, p2] = t.map(|k| mesh.nodes[k as usize]);
             let area = signed_area(p0, p1, p2);
-            if !(area > 0.0) {
+            if area.is_nan() || area <= 0.0 {
                 return Err(Error::numerical(format!(
                     "inverted or degenerate triangle {t:?} (area {area:e})"
                 )));
