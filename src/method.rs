@@ -93,8 +93,9 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 
 /// Every stage's artifact writer, in report order: (name, writer).
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
-    let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
-    writers.push(("packing", crate::packing::artifacts));
+    let mut writers: Vec<(&'static str, ArtifactWriter)> =
+        vec![("packing", crate::packing::artifacts)];
     writers.push(("tessellation", crate::tessellation::artifacts));
+    writers.push(("fem", crate::fem::artifacts));
     writers
 }
