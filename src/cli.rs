@@ -91,6 +91,18 @@ pub enum Command {
         #[command(flatten)]
         dem: crate::dem::elastic::DemElasticArgs,
     },
+    /// Packs disks in the plate (Lubachevsky-Stillinger + soft DEM), tessellates, and
+    /// prints the packing statistics.
+    Pack {
+        #[command(flatten)]
+        packing: crate::packing::PackingArgs,
+        /// Write the packing to FILE (.json, .csv of x, y, r, or .vtk).
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
+    },
     /// Lists the registered methods and the problems they answer.
     Methods,
     /// Prints or checks the configuration.
@@ -286,6 +298,35 @@ pub fn run(cli: Cli) -> Result<i32> {
                 TestKind::Shear => Problem::Shear,
             };
             run_cases(&config, &case, problem)?;
+        }
+        Command::Pack {
+            packing,
+            out,
+            format,
+        } => {
+            packing.apply(&mut config);
+            config.validate()?;
+            let start = Instant::now();
+            let packed = crate::packing::pack(&config.packing, config.cell.side)?;
+            let network = crate::tessellation::tessellate(&packed)?;
+            if let Some(path) = &out {
+                let cell = config.cell();
+                crate::tessellation::output::write_packing_file(&packed, path, Some(&cell))?;
+            }
+            let mut line = crate::tessellation::output::pack_json_line(&packed, &network);
+            if let Some(map) = line.as_object_mut() {
+                map.insert("seconds".into(), start.elapsed().as_secs_f64().into());
+            }
+            match format {
+                Format::Json => println!("{line}"),
+                Format::Table => {
+                    if let Some(map) = line.as_object() {
+                        for (k, v) in map {
+                            println!("{k:<24} {v}");
+                        }
+                    }
+                }
+            }
         }
         Command::Methods => {
             for m in crate::method::registry(&config) {
