@@ -16,6 +16,7 @@ pub mod fem;
 pub mod fft;
 pub mod harness;
 pub mod io;
+pub mod memo;
 pub mod method;
 pub mod packing;
 pub mod plot;

@@ -559,3 +559,21 @@ pub fn find_contacts(
     pairs.sort_unstable();
     pairs
 }
+
+static NETWORKS: std::sync::LazyLock<crate::memo::Memo<(Packing, Network)>> =
+    std::sync::LazyLock::new(Default::default);
+
+/// The packing of `config` in a square of side `side` and its tessellation, computed once
+/// per process and shared by every stage that asks (DEM thermal and elastic methods,
+/// figures, statistics). Deterministic: the same parameters give the same network.
+pub fn packed_network(
+    config: &crate::packing::PackingConfig,
+    side: f64,
+) -> Result<std::sync::Arc<(Packing, Network)>> {
+    let key = crate::memo::key_of(&(config, side));
+    NETWORKS.get_or_compute(&key, || {
+        let packing = crate::packing::pack(config, side)?;
+        let network = tessellate(&packing)?;
+        Ok((packing, network))
+    })
+}
