@@ -1,18 +1,20 @@
 //! Soft-contact DEM compaction (the "smooth" DEM stage of the paper's ECD generation).
 //!
 //! Internal units: box [0, B]^2, disk radii r_i = a_i s with relative radii a_i (mean 1)
-//! and a common scale s, masses m_i = a_i^2 (uniform density, unit thickness), normal
-//! contact stiffness k = 1. Forces: a linear repulsive spring k delta plus a normal
-//! dashpot c_ij = 2 zeta sqrt(k m_red) on the normal relative velocity (the total normal
-//! force is clipped at zero: contacts never pull), the same against the four walls
-//! (m_red = m_i), and a weak global drag -eta m_i v_i that drains the kinetic energy of
+//! and a common scale s, masses m_i = a_i^2 (uniform density, unit thickness). Forces: a
+//! linear repulsive spring k m_red delta (k = 1, m_red = m_i m_j / (m_i + m_j), so that
+//! every contact oscillates at the same frequency sqrt(k) and the time step is not set by
+//! the smallest disk) plus a normal dashpot 2 zeta sqrt(k) m_red on the normal relative
+//! velocity (the total normal force is clipped at zero: contacts never pull), the same
+//! against the four walls (m_red = m_i), and a weak global drag -eta m_i v_i that drains the kinetic energy of
 //! rattlers. Integration: velocity Verlet (the dashpot uses the half-step velocity).
 //!
 //! Compaction is pressure-controlled growth of the radii: each step s grows by the factor
-//! 1 + g dt with g = g_max clamp(1 - P/P*, -1, 1), where P is the summed relative
+//! 1 + g dt with g = g_max clamp(1 - P/P*, -1, 1) (g_max limited to 0.2 P*/dt so that the
+//! control cannot overshoot), where P is the summed relative
 //! overlap per particle, P = sum_contacts delta_ij / (r_i + r_j) / N (walls: delta / r_i),
 //! proportional to the pressure of the spring network. The packing is declared jammed
-//! when, checked every [`WINDOW`] steps, (a) the mean kinetic energy per particle is below
+//! when, checked every [`WINDOW_TIME`] time units, (a) the mean kinetic energy per particle is below
 //! `kinetic_tolerance` times the elastic energy scale k (P* r_mean)^2 / 2, (b)
 //! |P/P* - 1| < 5 %, (c) the overlapping contacts number at least N (a load-bearing
 //! network spans the box), and (d) the radius scale changed by less than
@@ -21,8 +23,8 @@
 use super::grid::Grid;
 use crate::error::{Error, Result};
 
-/// Steps of the window over which the radius scale must settle.
-pub const WINDOW: u64 = 500;
+/// Duration (internal time units) of the window over which the radius scale must settle.
+pub const WINDOW_TIME: f64 = 25.0;
 /// Largest relative change of the radius scale over a window for jamming (the
 /// compacity then changes by less than 2e-5 relative).
 pub const SCALE_TOLERANCE: f64 = 3e-6;
@@ -67,14 +69,19 @@ pub fn compact(
     let a = relative_radii;
     let mass: Vec<f64> = a.iter().map(|&ai| ai * ai).collect();
     let a_max = a.iter().cloned().fold(0.0, f64::max);
-    let a_min = a.iter().cloned().fold(f64::INFINITY, f64::min);
     let a_mean = a.iter().sum::<f64>() / n as f64;
     let area_relative: f64 = a.iter().map(|&ai| std::f64::consts::PI * ai * ai).sum();
     // Largest possible scale: compacity of the hexagonal packing, 0.9069.
     let scale_max = (0.9069 * box_side * box_side / area_relative).sqrt();
     let mut grid = Grid::new(box_side, 2.0 * a_max * scale_max * 1.0001);
-    let k = 1.0;
-    let dt = 0.15 * (a_min * a_min / k).sqrt();
+    let k: f64 = 1.0;
+    // Each disk feels at most about 6 contacts of frequency sqrt(k) (stiffness k m_red):
+    // omega_max ~ sqrt(6 k), and dt = 0.25 / sqrt(k) keeps omega_max dt ~ 0.6 < 2.
+    let dt = 0.25 / k.sqrt();
+    let window = (WINDOW_TIME / dt).round().max(1.0) as u64;
+    // A step of growth may change the overlaps by at most 0.2 P*, or the pressure
+    // control overshoots and oscillates.
+    let growth_rate = params.growth_rate.min(0.2 * params.target_overlap / dt);
     let zeta = params.damping_ratio;
     let eta = params.drag;
     let target = params.target_overlap;
@@ -114,7 +121,8 @@ pub fn compact(
             let delta = reach - d;
             let vn = (vel[j][0] - vel[i][0]) * nx + (vel[j][1] - vel[i][1]) * ny;
             let m_red = mass[i] * mass[j] / (mass[i] + mass[j]);
-            let fmag = (k * delta - 2.0 * zeta * (k * m_red).sqrt() * vn).max(0.0);
+            // Stiffness k m_red: every contact has the same natural frequency sqrt(k).
+            let fmag = (k * m_red * delta - 2.0 * zeta * k.sqrt() * m_red * vn).max(0.0);
             force[i][0] -= fmag * nx;
             force[i][1] -= fmag * ny;
             force[j][0] += fmag * nx;
@@ -124,17 +132,18 @@ pub fn compact(
         });
         for i in 0..pos.len() {
             let r = a[i] * s;
-            let cw = 2.0 * zeta * (k * mass[i]).sqrt();
+            let kw = k * mass[i];
+            let cw = 2.0 * zeta * k.sqrt() * mass[i];
             for axis in 0..2 {
                 let low = r - pos[i][axis];
                 if low > 0.0 {
-                    force[i][axis] += (k * low - cw * vel[i][axis]).max(0.0);
+                    force[i][axis] += (kw * low - cw * vel[i][axis]).max(0.0);
                     sum += low / r;
                     count += 1;
                 }
                 let high = pos[i][axis] + r - box_side;
                 if high > 0.0 {
-                    force[i][axis] -= (k * high + cw * vel[i][axis]).max(0.0);
+                    force[i][axis] -= (kw * high + cw * vel[i][axis]).max(0.0);
                     sum += high / r;
                     count += 1;
                 }
@@ -153,7 +162,7 @@ pub fn compact(
             .sum::<f64>()
             / n as f64;
         let kinetic_rel = kinetic / energy_scale;
-        if steps % WINDOW == 0 {
+        if steps % window == 0 {
             let settled = (*scale / window_scale - 1.0).abs() < SCALE_TOLERANCE;
             window_scale = *scale;
             if steps > 0
@@ -190,7 +199,7 @@ pub fn compact(
             positions[i][0] += dt * vel[i][0];
             positions[i][1] += dt * vel[i][1];
         }
-        let g = params.growth_rate * (1.0 - overlap_sum / target).clamp(-1.0, 1.0);
+        let g = growth_rate * (1.0 - overlap_sum / target).clamp(-1.0, 1.0);
         *scale = (*scale * (1.0 + g * dt)).min(scale_max);
         (overlap_sum, contacts) = compute(positions, &vel, &mut force, &mut grid, *scale);
         for i in 0..n {
