@@ -178,12 +178,6 @@ pub fn compact(
                 });
             }
         }
-        if std::env::var("DEMHOM_PACK_TRACE").is_ok() && steps % 1000 == 0 {
-            eprintln!(
-                "step {steps} scale {:.6} P {:.4e} KE {:.3e} contacts {contacts}",
-                *scale, overlap_sum, kinetic_rel
-            );
-        }
         if steps >= params.max_steps {
             return Err(Error::NotConverged {
                 solver: "soft-contact DEM compaction".into(),

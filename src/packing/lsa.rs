@@ -347,9 +347,9 @@ pub fn grow(
                 let g = (a[i] + a[j]) * st.gamma;
                 let m_red = st.mass[i] * st.mass[j] / (st.mass[i] + st.mass[j]);
                 let impulse = 2.0 * m_red * (g - u).max(0.0);
-                for k in 0..2 {
-                    st.vel[i][k] -= impulse / st.mass[i] * nrm[k];
-                    st.vel[j][k] += impulse / st.mass[j] * nrm[k];
+                for (k, nk) in nrm.iter().enumerate() {
+                    st.vel[i][k] -= impulse / st.mass[i] * nk;
+                    st.vel[j][k] += impulse / st.mass[j] * nk;
                 }
                 st.count[i] += 1;
                 st.count[j] += 1;

@@ -27,7 +27,8 @@ pub struct PackingConfig {
     pub cv: f64,
     /// Seed of the random generator.
     pub seed: u64,
-    /// Target compacity (disk area / L^2). Paper: 0.85.
+    /// Target compacity (disk area / L^2) of the ECD criteria. Paper: 0.85. Not imposed:
+    /// the packing is grown to jamming and its compacity measured against this target.
     pub target_compacity: f64,
     /// Contact rule: two disks (or a disk and a wall) are in contact when their gap is
     /// below this fraction of the mean radius.
@@ -202,11 +203,14 @@ pub struct Packing {
 
 /// Packs `config.particles` polydisperse disks in the square [0, side]^2 with hard walls.
 ///
-/// Stages: (1) relative radii a_i from the truncated Gaussian ([`radii`]); (2) random
-/// sequential addition at compacity `initial_compacity`; (3) soft-contact DEM
-/// compaction to jamming ([`dem`]); (4) overlap release: all radii scaled by the common
-/// factor that leaves no overlap ([`dem::release_overlaps`]). Same seed, same packing,
-/// bit for bit.
+/// Stages: (1) relative radii a_i from the Gaussian truncated at +-2 parent sigmas
+/// ([`radii`]); (2) random sequential addition at compacity `initial_compacity`;
+/// (3) Lubachevsky-Stillinger event-driven growth until the reduced pressure reaches
+/// `lsa_stop_pressure` ([`lsa`]); (4) soft-contact DEM compaction to jamming ([`dem`]);
+/// (5) overlap release: all radii scaled by the common factor that leaves no overlap
+/// ([`dem::release_overlaps`]), so the final radii scale (hence the mean radius and the
+/// compacity) is the jamming point, measured, not imposed. Contacts: gap below
+/// `contact_tolerance` times the mean radius. Same seed, same packing, bit for bit.
 pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
     config.validate()?;
     crate::error::require_positive("side L of the packing", side)?;
@@ -232,14 +236,6 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
         &lsa_params,
         &mut rng,
     );
-    if std::env::var("DEMHOM_PACK_TRACE").is_ok() {
-        let phi = scale * scale * area_relative / (box_side * box_side);
-        eprintln!(
-            "LSA {lsa_outcome:?} compacity {phi:.4} after {:.2} s",
-            start.elapsed().as_secs_f64()
-        );
-    }
-
     let params = dem::DemParams {
         target_overlap: config.dem_target_overlap,
         kinetic_tolerance: config.dem_kinetic_tolerance,
@@ -343,6 +339,9 @@ pub fn json_line(packing: &Packing) -> serde_json::Value {
     })
 }
 
+/// Contact tolerances (relative to the mean radius) of the report's coordination table.
+const TOLERANCE_SWEEP: [f64; 5] = [0.001, 0.003, 0.01, 0.02, 0.05];
+
 /// Columns of `packing.csv`, one row per packing.
 const CSV_HEADER: &str = "seed,particles,compacity,coordination_contacts,rattlers,\
 contact_tolerance_m,cv,mean_radius_m,fabric_xx,fabric_xy,fabric_yy,fabric_anisotropy,\
@@ -379,6 +378,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
     } else {
         (0..3).map(|k| config.packing.seed + k).collect()
     };
+    let mut first: Option<Packing> = None;
     let mut csv = String::from(CSV_HEADER);
     csv.push('\n');
     let mut report = String::from(
@@ -396,7 +396,8 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
             ..config.packing.clone()
         };
         let p = pack(&packing_config, config.cell.side)?;
-        let s = &p.stats;
+        let s = p.stats.clone();
+        let s = &s;
         let [low, high] = stats::eigenvalues(&s.fabric);
         csv.push_str(&csv_row(seed, s));
         csv.push('\n');
@@ -412,6 +413,28 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
             s.dem_steps,
             s.seconds
         ));
+        if first.is_none() {
+            first = Some(p);
+        }
+    }
+    if let Some(p) = &first {
+        report.push_str(
+            "\nCoordination versus the contact tolerance (first packing; gap below the \
+             tolerance times the mean radius counts as a contact):\n\n\
+             | tolerance / mean radius | coordination | rattlers |\n|---|---|---|\n",
+        );
+        for tol in TOLERANCE_SWEEP {
+            let s = stats::measure(p.side, &p.centres, &p.radii, tol * p.stats.mean_radius);
+            report.push_str(&format!(
+                "| {tol} | {:.3} | {} |\n",
+                s.coordination_contacts, s.rattlers
+            ));
+        }
+        report.push_str(
+            "\nA frictionless jammed packing is isostatic (z = 4 on the load-bearing \
+             network, fewer next to the walls): the paper's 4.5 needs either friction, a \
+             compressed packing with overlaps, or a loose contact tolerance.\n",
+        );
     }
     report.push_str("\nStatistics: `packing.csv`. Timings on a shared machine.\n");
     let path = out.join("packing.csv");

@@ -111,9 +111,7 @@ mod tests {
 
     #[test]
     fn portable_log_matches_libm() {
-        for &x in &[
-            1e-300, 1e-10, 0.1, 0.5, 0.7071, 1.0, 1.5, 2.0, 3.7, 1e5, 1e300,
-        ] {
+        for &x in &[1e-300, 1e-10, 0.1, 0.5, 0.7, 1.0, 1.5, 2.0, 3.7, 1e5, 1e300] {
             let a = ln_portable(x);
             let b = f64::ln(x);
             assert!(
