@@ -24,7 +24,7 @@ use std::collections::BinaryHeap;
 use super::radii::Rng;
 
 /// Disk-disk collisions per disk between two velocity rescalings (pressure windows).
-pub const WINDOW_COLLISIONS_PER_DISK: usize = 4;
+pub const WINDOW_COLLISIONS_PER_DISK: usize = 10;
 
 /// Controls of the event-driven stage.
 #[derive(Debug, Clone, Copy)]
@@ -88,15 +88,26 @@ impl Ord for Event {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
+struct Disk {
+    /// Position at time `t`.
+    p: [f64; 2],
+    /// Velocity.
+    v: [f64; 2],
+    /// Time of the last update.
+    t: f64,
+    /// Relative radius a_i.
+    a: f64,
+}
+
 struct State<'a> {
     box_side: f64,
     a: &'a [f64],
     mass: Vec<f64>,
     sigma0: f64,
     gamma: f64,
-    pos: Vec<[f64; 2]>,
-    vel: Vec<[f64; 2]>,
-    stamp: Vec<f64>,
+    /// Per-disk state kept together (one cache line per neighbour in predictions).
+    disk: Vec<Disk>,
     count: Vec<u64>,
     cell_xy: Vec<[usize; 2]>,
     cells: Vec<Vec<usize>>,
@@ -111,16 +122,16 @@ impl State<'_> {
     }
 
     fn position_at(&self, i: usize, t: f64) -> [f64; 2] {
-        let dt = t - self.stamp[i];
+        let dt = t - self.disk[i].t;
         [
-            self.pos[i][0] + self.vel[i][0] * dt,
-            self.pos[i][1] + self.vel[i][1] * dt,
+            self.disk[i].p[0] + self.disk[i].v[0] * dt,
+            self.disk[i].p[1] + self.disk[i].v[1] * dt,
         ]
     }
 
     fn advance(&mut self, i: usize, t: f64) {
-        self.pos[i] = self.position_at(i, t);
-        self.stamp[i] = t;
+        self.disk[i].p = self.position_at(i, t);
+        self.disk[i].t = t;
     }
 
     /// Time from `now` to the contact of i and j, if they meet.
@@ -129,10 +140,10 @@ impl State<'_> {
         let pj = self.position_at(j, now);
         let dx = [pj[0] - pi[0], pj[1] - pi[1]];
         let dv = [
-            self.vel[j][0] - self.vel[i][0],
-            self.vel[j][1] - self.vel[i][1],
+            self.disk[j].v[0] - self.disk[i].v[0],
+            self.disk[j].v[1] - self.disk[i].v[1],
         ];
-        let sum = self.a[i] + self.a[j];
+        let sum = self.disk[i].a + self.disk[j].a;
         let reach = sum * self.sigma(now);
         let g = sum * self.gamma;
         let qa = dv[0] * dv[0] + dv[1] * dv[1] - g * g;
@@ -162,7 +173,7 @@ impl State<'_> {
     /// Predicts the next event of disk i from time `now` and pushes it.
     fn predict(&mut self, i: usize, now: f64) {
         let p = self.position_at(i, now);
-        let v = self.vel[i];
+        let v = self.disk[i].v;
         let r = self.a[i] * self.sigma(now);
         let growth = self.a[i] * self.gamma;
         let mut best = f64::INFINITY;
@@ -232,7 +243,7 @@ impl State<'_> {
 
     fn kinetic_energy(&self) -> f64 {
         (0..self.a.len())
-            .map(|i| 0.5 * self.mass[i] * (self.vel[i][0].powi(2) + self.vel[i][1].powi(2)))
+            .map(|i| 0.5 * self.mass[i] * (self.disk[i].v[0].powi(2) + self.disk[i].v[1].powi(2)))
             .sum()
     }
 
@@ -242,8 +253,8 @@ impl State<'_> {
         let factor = (n as f64 / self.kinetic_energy()).sqrt();
         for i in 0..n {
             self.advance(i, now);
-            self.vel[i][0] *= factor;
-            self.vel[i][1] *= factor;
+            self.disk[i].v[0] *= factor;
+            self.disk[i].v[1] *= factor;
             self.count[i] += 1;
         }
         self.heap.clear();
@@ -300,9 +311,14 @@ pub fn grow(
         mass,
         sigma0: *scale,
         gamma: params.growth_rate,
-        pos: positions.to_vec(),
-        vel,
-        stamp: vec![0.0; n],
+        disk: (0..n)
+            .map(|i| Disk {
+                p: positions[i],
+                v: vel[i],
+                t: 0.0,
+                a: a[i],
+            })
+            .collect(),
         count: vec![0; n],
         cell_xy,
         cells,
@@ -339,17 +355,20 @@ pub fn grow(
                 }
                 st.advance(i, now);
                 st.advance(j, now);
-                let dx = [st.pos[j][0] - st.pos[i][0], st.pos[j][1] - st.pos[i][1]];
+                let dx = [
+                    st.disk[j].p[0] - st.disk[i].p[0],
+                    st.disk[j].p[1] - st.disk[i].p[1],
+                ];
                 let d = (dx[0] * dx[0] + dx[1] * dx[1]).sqrt();
                 let nrm = [dx[0] / d, dx[1] / d];
-                let u =
-                    (st.vel[j][0] - st.vel[i][0]) * nrm[0] + (st.vel[j][1] - st.vel[i][1]) * nrm[1];
+                let u = (st.disk[j].v[0] - st.disk[i].v[0]) * nrm[0]
+                    + (st.disk[j].v[1] - st.disk[i].v[1]) * nrm[1];
                 let g = (a[i] + a[j]) * st.gamma;
                 let m_red = st.mass[i] * st.mass[j] / (st.mass[i] + st.mass[j]);
                 let impulse = 2.0 * m_red * (g - u).max(0.0);
                 for (k, nk) in nrm.iter().enumerate() {
-                    st.vel[i][k] -= impulse / st.mass[i] * nk;
-                    st.vel[j][k] += impulse / st.mass[j] * nk;
+                    st.disk[i].v[k] -= impulse / st.mass[i] * nk;
+                    st.disk[j].v[k] += impulse / st.mass[j] * nk;
                 }
                 st.count[i] += 1;
                 st.count[j] += 1;
@@ -362,10 +381,10 @@ pub fn grow(
             Kind::Wall { axis, high } => {
                 st.advance(i, now);
                 let growth = a[i] * st.gamma;
-                st.vel[i][axis] = if high {
-                    -st.vel[i][axis] - 2.0 * growth
+                st.disk[i].v[axis] = if high {
+                    -st.disk[i].v[axis] - 2.0 * growth
                 } else {
-                    2.0 * growth - st.vel[i][axis]
+                    2.0 * growth - st.disk[i].v[axis]
                 };
                 st.count[i] += 1;
                 st.predict(i, now);
@@ -401,7 +420,9 @@ pub fn grow(
     for i in 0..n {
         st.advance(i, now);
     }
-    positions.copy_from_slice(&st.pos);
+    for (p, d) in positions.iter_mut().zip(&st.disk) {
+        *p = d.p;
+    }
     *scale = st.sigma(now);
     LsaOutcome {
         events,
