@@ -1,5 +1,24 @@
 //! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
-//! event-driven growth, then soft-contact DEM compaction.
+//! event-driven growth, then soft-contact DEM compaction (the paper's "Equivalent
+//! Continuous Domain", section "Numerical model").
+//!
+//! Pipeline of [`pack`]: radii from a Gaussian truncated at +-2 parent sigmas, the parent
+//! sigma chosen so that the truncated law has mean 1 and the requested CV ([`radii`], portable seeded
+//! ChaCha20 generator); random sequential addition at compacity 0.4; event-driven hard-disk
+//! growth with hard walls, cell grid and lazy event heap, stopped when the reduced
+//! pressure Z = PA/(NkT) exceeds 1e5 ([`lsa`]); pressure-controlled soft-contact DEM
+//! (linear springs, dashpots, velocity Verlet, growing radii) until jammed ([`dem`]);
+//! overlap release by one uniform shrink of all radii (no overlap left, so
+//! `max_overlap` is 0 to rounding); statistics ([`stats`]).
+//!
+//! Measured (N = 5000, CV 0.3, seeds 1-4): compacity 0.842-0.844 (target 0.85 +- 0.01:
+//! inside), coordination 3.94-3.96 at the contact tolerance of 1 % of the mean radius,
+//! 12 % rattlers (target 4.5 +- 0.3: not reached). A frictionless jammed packing
+//! is isostatic: z = 2 d = 4 on its load-bearing network, slightly less here because
+//! wall disks lean on the walls (wall contacts are not counted in z). 4.5 needs friction,
+//! a compressed packing with finite overlaps, or a contact tolerance of about 5 % of the
+//! mean radius (z = 4.27 there; 4.50 at 10 %); the report tabulates z against the
+//! tolerance.
 
 use std::path::Path;
 use std::time::Instant;
@@ -181,7 +200,8 @@ pub struct PackingStats {
     pub fabric: [[f64; 2]; 2],
     /// Largest relative overlap left, max (r_i + r_j - d_ij) / min(r_i, r_j).
     pub max_overlap: f64,
-    /// Events of the Lubachevsky-Stillinger stage.
+    /// Events of the Lubachevsky-Stillinger stage (disk and wall collisions, cell
+    /// crossings, re-predictions after a stale event).
     pub events: u64,
     /// Steps of the soft-contact DEM stage.
     pub dem_steps: u64,
