@@ -386,10 +386,16 @@ impl Effective {
                 return Err(Error::invalid("a stiffness answers an elastic problem"))
             }
             Problem::Tension { .. } => vec![
-                (Property::Young, case.normalize(Property::Young, moduli.young_x)),
+                (
+                    Property::Young,
+                    case.normalize(Property::Young, moduli.young_x),
+                ),
                 (Property::Poisson, moduli.poisson_xy),
             ],
-            Problem::Shear => vec![(Property::Shear, case.normalize(Property::Shear, moduli.shear))],
+            Problem::Shear => vec![(
+                Property::Shear,
+                case.normalize(Property::Shear, moduli.shear),
+            )],
         };
         let mut eff = Effective::new(values)?;
         eff.tensor = Some(c.iter().map(|r| r.to_vec()).collect());

@@ -162,9 +162,8 @@ impl Config {
     /// Reads a TOML file; missing keys take the defaults, unknown keys are errors.
     pub fn from_file(path: &std::path::Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Config::from_toml(&text).map_err(|e| {
-            Error::invalid(format!("{}: {}", path.display(), e).replace('\n', " "))
-        })
+        Config::from_toml(&text)
+            .map_err(|e| Error::invalid(format!("{}: {}", path.display(), e).replace('\n', " ")))
     }
 
     /// Parses TOML text and validates it.
@@ -241,7 +240,9 @@ impl Config {
         }
         let h = &self.homogeneous_test;
         if !(h.t_bottom.is_finite() && h.t_top.is_finite() && h.t_initial.is_finite()) {
-            return Err(Error::invalid("homogeneous_test temperatures must be finite"));
+            return Err(Error::invalid(
+                "homogeneous_test temperatures must be finite",
+            ));
         }
         if h.t_top == h.t_bottom {
             return Err(Error::invalid(

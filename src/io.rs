@@ -75,7 +75,10 @@ impl UnstructuredGrid {
     pub fn to_vtk(&self, title: &str) -> Result<String> {
         use std::fmt::Write as _;
         let mut s = String::new();
-        let _ = writeln!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET UNSTRUCTURED_GRID");
+        let _ = writeln!(
+            s,
+            "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET UNSTRUCTURED_GRID"
+        );
         let _ = writeln!(s, "POINTS {} double", self.points.len());
         for p in &self.points {
             let _ = writeln!(s, "{:e} {:e} {:e}", p[0], p[1], p[2]);
@@ -84,7 +87,9 @@ impl UnstructuredGrid {
         let _ = writeln!(s, "CELLS {} {}", self.cells.len(), size);
         for c in &self.cells {
             if let Some(&bad) = c.iter().find(|&&k| k >= self.points.len()) {
-                return Err(Error::invalid(format!("VTK cell refers to missing point {bad}")));
+                return Err(Error::invalid(format!(
+                    "VTK cell refers to missing point {bad}"
+                )));
             }
             let _ = write!(s, "{}", c.len());
             for k in c {

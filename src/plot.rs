@@ -49,7 +49,8 @@ where
     ));
     {
         let root = BitMapBackend::new(&tmp, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err(&path.display().to_string()))?;
+        root.fill(&WHITE)
+            .map_err(plot_err(&path.display().to_string()))?;
         draw(&root)?;
         root.present()
             .map_err(plot_err(&path.display().to_string()))?;

@@ -78,8 +78,16 @@ impl Moduli2d {
 pub fn hs_moduli(phases: &[Moduli2d], f: &[f64], reference: Moduli2d) -> Moduli2d {
     let g_ref = reference.shear;
     let h_ref = reference.bulk * reference.shear / (reference.bulk + 2.0 * reference.shear);
-    let sk: f64 = phases.iter().zip(f).map(|(p, fi)| fi / (p.bulk + g_ref)).sum();
-    let sg: f64 = phases.iter().zip(f).map(|(p, fi)| fi / (p.shear + h_ref)).sum();
+    let sk: f64 = phases
+        .iter()
+        .zip(f)
+        .map(|(p, fi)| fi / (p.bulk + g_ref))
+        .sum();
+    let sg: f64 = phases
+        .iter()
+        .zip(f)
+        .map(|(p, fi)| fi / (p.shear + h_ref))
+        .sum();
     Moduli2d {
         bulk: 1.0 / sk - g_ref,
         shear: 1.0 / sg - h_ref,
@@ -185,10 +193,9 @@ impl Method for Analytic {
         match self {
             Analytic::Hashin => conductivity(hashin_conductivity(c_thermal, f)),
             Analytic::Perrins => conductivity(perrins_conductivity(c_thermal, f)),
-            Analytic::MoriTanaka => elastic_values(
-                case,
-                mori_tanaka(&case.matrix, &case.inclusion, f),
-            ),
+            Analytic::MoriTanaka => {
+                elastic_values(case, mori_tanaka(&case.matrix, &case.inclusion, f))
+            }
             Analytic::HashinShtrikman(bound) => {
                 let pick = |a: f64, b: f64| match bound {
                     Bound::Lower => a.min(b),
