@@ -358,7 +358,7 @@ impl ThermalNetwork {
 /// of the squares of side h = L/n, whose Voronoi cells are those squares (face h, distance
 /// h, wall faces h at distance h/2). No diagonal bonds (their Voronoi faces have length 0).
 pub fn square_lattice_network(side: f64, n: usize) -> Result<Network> {
-    use crate::tessellation::{Bond, VoronoiCell, WallFace};
+    use crate::tessellation::{Bond, Side, TessellationStats, VoronoiCell, WallFace};
     if n < 2 || !(side > 0.0 && side.is_finite()) {
         return Err(Error::invalid(format!(
             "square lattice needs n >= 2 and L > 0, got n = {n}, L = {side}"
@@ -390,10 +390,26 @@ pub fn square_lattice_network(side: f64, n: usize) -> Result<Network> {
             if ix == n - 1 {
                 walls.push(face(Wall::Right));
             }
+            // Sides counter-clockwise from (x0, y0): bottom, right, top, left.
+            let side_of = |on_wall: bool, wall, neighbour: usize| {
+                if on_wall {
+                    Side::Wall(wall)
+                } else {
+                    Side::Neighbour(neighbour)
+                }
+            };
+            let k = iy * n + ix;
+            let sides = vec![
+                side_of(iy == 0, Wall::Bottom, k.wrapping_sub(n)),
+                side_of(ix == n - 1, Wall::Right, k + 1),
+                side_of(iy == n - 1, Wall::Top, k + n),
+                side_of(ix == 0, Wall::Left, k.wrapping_sub(1)),
+            ];
             cells.push(VoronoiCell {
                 polygon: vec![[x0, y0], [x0 + h, y0], [x0 + h, y0 + h], [x0, y0 + h]],
                 area: h * h,
                 walls,
+                sides,
             });
         }
     }
@@ -422,5 +438,10 @@ pub fn square_lattice_network(side: f64, n: usize) -> Result<Network> {
         centres,
         cells,
         bonds,
+        stats: TessellationStats {
+            particles: n * n,
+            area_sum: side * side,
+            ..TessellationStats::default()
+        },
     })
 }
