@@ -11,13 +11,27 @@ fn scratch() {
     for m in [32usize, 71] {
         let p = synthetic_packing(m, 0.035, 0.3, 1).unwrap();
         let net = tessellate(&p).unwrap();
-        for rule in [InterfaceRule::Series, InterfaceRule::Harmonic, InterfaceRule::Centre] {
+        for rule in [
+            InterfaceRule::Series,
+            InterfaceRule::Harmonic,
+            InterfaceRule::Centre,
+            InterfaceRule::MatrixBound,
+        ] {
             let mut worst: f64 = 0.0;
             let mut line = String::new();
             for &c in &PAPER_CONTRASTS {
                 let case = cfg.case(Problem::Thermal, c).unwrap();
                 let ph = bond_phases(&net, &case);
-                let tn = ThermalNetwork::build(&net, &ph, &case, rule, BoundaryRule::WallFaces, 25.0, 100.0).unwrap();
+                let tn = ThermalNetwork::build(
+                    &net,
+                    &ph,
+                    &case,
+                    rule,
+                    BoundaryRule::WallFaces,
+                    25.0,
+                    100.0,
+                )
+                .unwrap();
                 let s = solve_steady(&tn).unwrap();
                 let f = flux_summary(&tn, &s.temperatures);
                 let v = f.etc_eq12 / 30.0;
@@ -25,7 +39,99 @@ fn scratch() {
                 worst = worst.max(((v - ex) / ex).abs());
                 line += &format!(" {:.4}", (v - ex) / ex * 100.0);
             }
-            println!("N={} {:?} worst {:.3}% :{}", m * m, rule, worst * 100.0, line);
+            println!(
+                "N={} {:?} worst {:.3}% :{}",
+                m * m,
+                rule,
+                worst * 100.0,
+                line
+            );
         }
+    }
+}
+
+#[test]
+#[ignore]
+fn scratch_packing() {
+    let mut cfg = Config::default();
+    for n in [1000usize, 5000] {
+        for seed in [1u64, 2, 3] {
+            cfg.packing.particles = n;
+            cfg.packing.seed = seed;
+            let t0 = std::time::Instant::now();
+            let net = build_network(&cfg.packing, 0.035).unwrap();
+            let tp = t0.elapsed().as_secs_f64();
+            for rule in [
+                InterfaceRule::Series,
+                InterfaceRule::Harmonic,
+                InterfaceRule::Centre,
+                InterfaceRule::MatrixBound,
+            ] {
+                let mut worst: f64 = 0.0;
+                let mut line = String::new();
+                for &c in &PAPER_CONTRASTS {
+                    let case = cfg.case(Problem::Thermal, c).unwrap();
+                    let ph = bond_phases(&net, &case);
+                    let tn = ThermalNetwork::build(
+                        &net,
+                        &ph,
+                        &case,
+                        rule,
+                        BoundaryRule::WallFaces,
+                        25.0,
+                        100.0,
+                    )
+                    .unwrap();
+                    let s = solve_steady(&tn).unwrap();
+                    let f = flux_summary(&tn, &s.temperatures);
+                    let v = f.etc_eq12 / 30.0;
+                    let ex = perrins_conductivity(c, case.cell.fraction());
+                    worst = worst.max(((v - ex) / ex).abs());
+                    line += &format!(" {:.3}", (v - ex) / ex * 100.0);
+                }
+                println!(
+                    "N={n} seed={seed} pack {tp:.1}s {:?} worst {:.3}% :{}",
+                    rule,
+                    worst * 100.0,
+                    line
+                );
+            }
+        }
+    }
+}
+
+/// Builds (or loads) the packing network cached in /tmp/dt.
+pub fn cached(n: usize, seed: u64) -> demhom::tessellation::Network {
+    let path = format!("/tmp/dt/net_{n}_{seed}.json");
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        return serde_json::from_str(&text).unwrap();
+    }
+    let mut cfg = Config::default();
+    cfg.packing.particles = n;
+    cfg.packing.seed = seed;
+    let net = build_network(&cfg.packing, 0.035).unwrap();
+    std::fs::write(&path, serde_json::to_string(&net).unwrap()).unwrap();
+    net
+}
+
+#[test]
+#[ignore]
+fn scratch_cache() {
+    for (n, seed) in [
+        (1000, 1),
+        (1000, 2),
+        (1000, 3),
+        (5000, 1),
+        (5000, 2),
+        (5000, 3),
+    ] {
+        let t = std::time::Instant::now();
+        let net = cached(n, seed);
+        println!(
+            "cached N={n} seed={seed} particles {} bonds {} in {:.1}s",
+            net.len(),
+            net.bonds.len(),
+            t.elapsed().as_secs_f64()
+        );
     }
 }

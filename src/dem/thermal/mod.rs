@@ -63,6 +63,9 @@ pub enum InterfaceRule {
     Harmonic,
     /// The bond conducts with the phase at its mid-point (one phase per bond).
     Centre,
+    /// The segment's phase fractions mixed by the Wiener bound nearer the matrix (series
+    /// for a better-conducting fibre, parallel for a worse-conducting one).
+    MatrixBound,
 }
 
 /// Where the imposed temperatures act.
@@ -205,9 +208,8 @@ impl DemThermalArgs {
 
 /// The densified, tessellated packing of `config.packing` in a square of side `side`.
 pub fn build_network(config: &crate::packing::PackingConfig, side: f64) -> Result<Network> {
-    // TEMPORARY until the packing and tessellation branches are merged.
-    let _ = (config, side);
-    Err(Error::numerical("packing/tessellation not merged yet"))
+    let packing = crate::packing::pack(config, side)?;
+    crate::tessellation::tessellate(&packing)
 }
 
 /// The transient settings of `config` for a run from `t_initial` recording `profile_times`.

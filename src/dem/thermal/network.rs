@@ -90,6 +90,12 @@ pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
 ///   conducts with the phase of its centre".
 /// - `Centre`: the whole bond conducts with the phase at its mid-point (the point where
 ///   it crosses the shared face), a one-phase rule like a pixel's centre rule.
+/// - `MatrixBound`: the segment's fibre fraction f (as for `Series`) mixed by the Wiener
+///   bound nearer the matrix: series (harmonic, 1/lambda = f/lambda_i + (1-f)/lambda_m)
+///   when the fibre conducts better than the matrix, parallel (arithmetic, f lambda_i +
+///   (1-f) lambda_m) when it conducts worse. The cut bonds then lean to the matrix on both
+///   sides of c = 1, which offsets the enlargement of the inclusion by the staircase of
+///   whole cells (series alone does so only for c > 1; measured in the report).
 pub fn bond_conductivity(
     rule: InterfaceRule,
     phases: &BondPhases,
@@ -117,6 +123,18 @@ pub fn bond_conductivity(
             }
         }
         InterfaceRule::Centre => of(phases.mid_in_fibre),
+        InterfaceRule::MatrixBound => {
+            let f = phases.inside_fraction;
+            if f <= 0.0 {
+                lambda_m
+            } else if f >= 1.0 {
+                lambda_f
+            } else if lambda_f >= lambda_m {
+                1.0 / (f / lambda_f + (1.0 - f) / lambda_m)
+            } else {
+                f * lambda_f + (1.0 - f) * lambda_m
+            }
+        }
     }
 }
 

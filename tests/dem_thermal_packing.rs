@@ -1,0 +1,114 @@
+//! The DEM thermal method on the real packing pipeline (pack -> tessellate -> solve).
+//!
+//! CI: a small packing (N = 300) through the `Method` interface. The paper-size checks
+//! are `#[ignore]`d (the packing alone takes minutes): run them with
+//! `cargo test --release --test dem_thermal_packing -- --ignored --nocapture`.
+
+use std::sync::Mutex;
+
+use demhom::analytic::perrins_conductivity;
+use demhom::case::{Problem, Property};
+use demhom::config::{Config, PAPER_CONTRASTS};
+use demhom::dem::thermal::{
+    bond_phases, build_network, flux_summary, solve_steady, BoundaryRule, DemThermal,
+    InterfaceRule, ThermalNetwork,
+};
+use demhom::method::Method;
+
+#[test]
+fn method_sweep_equals_single_solves_and_reports_info() {
+    let mut config = Config::default();
+    config.packing.particles = 300;
+    let method = DemThermal::new(&config);
+    assert_eq!(method.id(), "dem");
+    assert!(method.supports(&Problem::Thermal));
+    assert!(!method.supports(&Problem::Shear));
+    let contrasts = [0.1, 1.0, 10.0];
+    let cases: Vec<_> = contrasts
+        .iter()
+        .map(|&c| config.case(Problem::Thermal, c).unwrap())
+        .collect();
+    let answers = Mutex::new(vec![None; cases.len()]);
+    method.solve_sweep(&cases, &|k, r| {
+        answers.lock().unwrap()[k] = Some(r.unwrap());
+    });
+    let answers = answers.into_inner().unwrap();
+    for (case, swept) in cases.iter().zip(answers) {
+        let swept = swept.unwrap();
+        let single = method.solve(case).unwrap();
+        // Same packing, same network, same factorization pattern: bit-identical.
+        assert_eq!(swept.values, single.values);
+        let v = swept.get(Property::Conductivity).unwrap();
+        if case.contrast == 1.0 {
+            assert!((v - 1.0).abs() < 1e-10, "homogeneous: {v}");
+        }
+        let info = &swept.info;
+        assert_eq!(info.particles, Some(300));
+        assert!(info.bonds.unwrap() > 600);
+        assert_eq!(info.solver.as_deref(), Some("steady-cholesky"));
+        let rel = info.extra["etc_relative_difference"];
+        assert!(
+            rel.abs() < 1e-9,
+            "wall faces: eq. 12 and boundary ETC differ by {rel}"
+        );
+    }
+    assert!(method
+        .solve(&config.case(Problem::Shear, 2.0).unwrap())
+        .is_err());
+}
+
+fn table(n: usize, seed: u64, rule: InterfaceRule) -> Vec<f64> {
+    let mut config = Config::default();
+    config.packing.particles = n;
+    config.packing.seed = seed;
+    let network = build_network(&config.packing, config.cell.side).unwrap();
+    PAPER_CONTRASTS
+        .iter()
+        .map(|&c| {
+            let case = config.case(Problem::Thermal, c).unwrap();
+            let phases = bond_phases(&network, &case);
+            let net = ThermalNetwork::build(
+                &network,
+                &phases,
+                &case,
+                rule,
+                BoundaryRule::WallFaces,
+                25.0,
+                100.0,
+            )
+            .unwrap();
+            let sol = solve_steady(&net).unwrap();
+            flux_summary(&net, &sol.temperatures).etc_eq12 / 30.0
+        })
+        .collect()
+}
+
+fn worst_vs_perrins(values: &[f64]) -> f64 {
+    let f = Config::default().cell().fraction();
+    PAPER_CONTRASTS
+        .iter()
+        .zip(values)
+        .map(|(&c, v)| (v / perrins_conductivity(c, f) - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+#[ignore]
+fn single_inclusion_n1000_matrix_bound_within_band() {
+    // Measured worst over the 13 contrasts, seeds 1-3 (see the report): the CI-size band
+    // is 1.5 % for N = 1000.
+    let values = table(1000, 1, InterfaceRule::MatrixBound);
+    let worst = worst_vs_perrins(&values);
+    println!("N = 1000 matrix-bound worst {:.3} %", 100.0 * worst);
+    assert!(worst < 0.015, "{values:?}");
+}
+
+#[test]
+#[ignore]
+fn single_inclusion_n5000_within_paper_claim() {
+    // The paper's claim: 0.6 % at every contrast with 5000 particles.
+    let values = table(5000, 1, InterfaceRule::MatrixBound);
+    let worst = worst_vs_perrins(&values);
+    println!("N = 5000 matrix-bound worst {:.3} %", 100.0 * worst);
+    assert!(worst < 0.006, "{values:?}");
+}

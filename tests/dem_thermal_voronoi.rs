@@ -1,0 +1,193 @@
+//! DEM thermal model on real clipped Voronoi tessellations of the tessellation stage's
+//! stand-in packing (jittered grid, polydisperse, fast): the paper's homogeneous plate
+//! (L = 3.5 cm, lambda 30, rho 2600, c_p 900, 25 / 100 C), the transient against the
+//! analytic series, energy balance, transient/steady agreement and the single inclusion.
+//! Run: `cargo test --release --test dem_thermal_voronoi`.
+
+use demhom::analytic::perrins_conductivity;
+use demhom::analytic::transient::SlabProblem;
+use demhom::case::{Case, Problem};
+use demhom::config::{Config, PAPER_CONTRASTS};
+use demhom::dem::thermal::artifacts::profile_errors;
+use demhom::dem::thermal::{
+    bond_phases, flux_summary, solve_steady, solve_transient, BoundaryRule, InterfaceRule,
+    StabilityEstimate, ThermalNetwork, TransientSettings,
+};
+use demhom::tessellation::{synthetic_packing, tessellate, Network};
+
+fn network(per_side: usize, seed: u64) -> Network {
+    tessellate(&synthetic_packing(per_side, 0.035, 0.3, seed).unwrap()).unwrap()
+}
+
+fn build(
+    net: &Network,
+    case: &Case,
+    rule: InterfaceRule,
+    boundary: BoundaryRule,
+) -> ThermalNetwork {
+    ThermalNetwork::build(
+        net,
+        &bond_phases(net, case),
+        case,
+        rule,
+        boundary,
+        25.0,
+        100.0,
+    )
+    .unwrap()
+}
+
+fn homogeneous() -> Case {
+    Config::default()
+        .homogeneous_case(Problem::Thermal)
+        .unwrap()
+}
+
+#[test]
+fn conductance_matrix_symmetric_zero_row_sums_on_voronoi() {
+    let net = network(20, 3);
+    let case = Config::default().case(Problem::Thermal, 20.0).unwrap();
+    let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
+    let k = tn.laplacian_dense();
+    let scale = tn.conductance.iter().fold(0.0f64, |a, b| a.max(*b));
+    for i in 0..k.len() {
+        assert!(k[i].iter().sum::<f64>().abs() <= 1e-13 * scale, "row {i}");
+        for j in 0..i {
+            assert_eq!(k[i][j], k[j][i]);
+            assert!(k[i][j] <= 0.0);
+        }
+    }
+}
+
+#[test]
+fn homogeneous_plate_linear_field_and_etc() {
+    let net = network(32, 1);
+    let case = homogeneous();
+    let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
+    let sol = solve_steady(&tn).unwrap();
+    let l = case.cell.side;
+    let worst = tn
+        .centres
+        .iter()
+        .zip(&sol.temperatures)
+        .map(|(c, t)| (t - (25.0 + 75.0 * c[1] / l)).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-9,
+        "steady field departs from linear by {worst} C"
+    );
+    let f = flux_summary(&tn, &sol.temperatures);
+    // Boundary ETC: 30 within 0.01 % (the bar); measured to round-off.
+    assert!(
+        (f.etc_boundary - 30.0).abs() < 30.0 * 1e-4,
+        "{}",
+        f.etc_boundary
+    );
+    // Eq. 12 with the wall faces' lever arms equals L x the wall flow identically.
+    assert!((f.etc_eq12 - 30.0).abs() < 30.0 * 1e-9, "{}", f.etc_eq12);
+    assert!((f.flow_top + f.flow_bottom).abs() < 1e-9 * f.flow_top.abs());
+    // Paper-style held boundary particles: eq. 12 stays near 30 (band 0.5 %, measured
+    // 0.05 % here), while the boundary flow overestimates by about L / (L - 2 r_mean).
+    let held = build(&net, &case, InterfaceRule::Series, BoundaryRule::Particles);
+    let sol = solve_steady(&held).unwrap();
+    let f = flux_summary(&held, &sol.temperatures);
+    assert!(
+        (f.etc_eq12 - 30.0).abs() < 0.005 * 30.0,
+        "held eq. 12 {}",
+        f.etc_eq12
+    );
+    assert!(f.etc_boundary > 30.3, "held boundary {}", f.etc_boundary);
+}
+
+#[test]
+fn transient_against_analytic_with_energy_balance() {
+    let net = network(32, 2);
+    let case = homogeneous();
+    let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
+    let settings = TransientSettings {
+        t_initial: 25.0,
+        safety: 0.9,
+        estimate: StabilityEstimate::Gershgorin,
+        time_step: None,
+        profile_times: vec![3.0, 30.0, 150.0],
+        stationary_tolerance: Some(1e-9),
+        max_steps: 100_000_000,
+    };
+    let run = solve_transient(&tn, &settings).unwrap();
+    let slab = SlabProblem {
+        length: case.cell.side,
+        diffusivity: case.matrix.diffusivity(),
+        t_bottom: 25.0,
+        t_top: 100.0,
+        t_initial: 25.0,
+    };
+    let errors = profile_errors(&tn, &run, &slab);
+    assert_eq!(errors.len(), 3);
+    for e in &errors {
+        assert!(e.max < 0.5, "t = {} s: max error {} C", e.time, e.max);
+    }
+    let gained = run.heat_content_end - run.heat_content_start;
+    assert!((gained - run.boundary_heat).abs() <= 1e-10 * run.boundary_heat.abs());
+    assert!(run.stationary);
+    let steady = solve_steady(&tn).unwrap();
+    let worst = run
+        .temperatures
+        .iter()
+        .zip(&steady.temperatures)
+        .map(|(a, b)| ((a - b) / b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "end state vs steady: {worst}");
+}
+
+#[test]
+fn transient_end_state_equals_steady_with_inclusion() {
+    let net = network(16, 4);
+    let case = Config::default().case(Problem::Thermal, 10.0).unwrap();
+    for boundary in [BoundaryRule::WallFaces, BoundaryRule::Particles] {
+        let tn = build(&net, &case, InterfaceRule::Series, boundary);
+        let settings = TransientSettings {
+            t_initial: 25.0,
+            safety: 0.9,
+            estimate: StabilityEstimate::Power,
+            time_step: None,
+            profile_times: vec![],
+            stationary_tolerance: Some(1e-9),
+            max_steps: 100_000_000,
+        };
+        let run = solve_transient(&tn, &settings).unwrap();
+        let steady = solve_steady(&tn).unwrap();
+        let worst = run
+            .temperatures
+            .iter()
+            .zip(&steady.temperatures)
+            .map(|(a, b)| ((a - b) / b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{boundary:?}: {worst}");
+    }
+}
+
+#[test]
+fn single_inclusion_near_perrins_at_every_contrast() {
+    // CI size N = 1024 (stand-in packing). Measured worst |DEM/Perrins - 1|: series 2.78 %
+    // (c = 0.01; it is 1.07 % at N = 5041), so the CI band is 3.5 %; c = 1 is exact.
+    let net = network(32, 1);
+    let cfg = Config::default();
+    for &c in &PAPER_CONTRASTS {
+        let case = cfg.case(Problem::Thermal, c).unwrap();
+        let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
+        let sol = solve_steady(&tn).unwrap();
+        let v = flux_summary(&tn, &sol.temperatures).etc_eq12 / 30.0;
+        let exact = perrins_conductivity(c, case.cell.fraction());
+        let band = if c == 1.0 { 1e-9 } else { 0.035 };
+        assert!(
+            ((v - exact) / exact).abs() < band,
+            "c = {c}: {v} vs {exact}"
+        );
+        // Bounds that hold for any network: between 1 and c at c != 1, monotone side.
+        assert!(if c < 1.0 {
+            v < 1.0 && v > c
+        } else {
+            v >= 1.0 - 1e-12
+        });
+    }
+}
