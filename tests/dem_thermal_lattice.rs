@@ -3,6 +3,8 @@
 //! case), energy balance, steady/transient agreement, stability limits and bad input.
 //! Needs no packing. Run: `cargo test --release --test dem_thermal_lattice`.
 
+#![allow(clippy::needless_range_loop)] // dense matrix checks index rows and columns
+
 use demhom::analytic::transient::SlabProblem;
 use demhom::case::{Case, Problem};
 use demhom::config::Config;

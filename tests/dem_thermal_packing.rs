@@ -95,12 +95,12 @@ fn worst_vs_perrins(values: &[f64]) -> f64 {
 #[test]
 #[ignore]
 fn single_inclusion_n1000_matrix_bound_within_band() {
-    // Measured worst over the 13 contrasts, seeds 1-3 (see the report): the CI-size band
-    // is 1.5 % for N = 1000.
+    // Measured worst over the 13 contrasts, seeds 1, 2, 3: 0.44, 0.21, 0.20 % (series:
+    // 2.07, 2.14, 3.06 %). Band for N = 1000: 0.75 %.
     let values = table(1000, 1, InterfaceRule::MatrixBound);
     let worst = worst_vs_perrins(&values);
     println!("N = 1000 matrix-bound worst {:.3} %", 100.0 * worst);
-    assert!(worst < 0.015, "{values:?}");
+    assert!(worst < 0.0075, "{values:?}");
 }
 
 #[test]

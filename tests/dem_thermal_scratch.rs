@@ -135,3 +135,79 @@ fn scratch_cache() {
         );
     }
 }
+
+#[test]
+#[ignore]
+fn scratch_measure() {
+    let cfg = Config::default();
+    let n: usize = std::env::var("DT_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1000);
+    let rules = [
+        InterfaceRule::Series,
+        InterfaceRule::Harmonic,
+        InterfaceRule::Centre,
+        InterfaceRule::MatrixBound,
+    ];
+    let mut worst_by_rule = vec![Vec::new(); rules.len()];
+    for seed in [1u64, 2, 3] {
+        if !std::path::Path::new(&format!("/tmp/dt/net_{n}_{seed}.json")).exists() {
+            continue;
+        }
+        let net = cached(n, seed);
+        for (r, rule) in rules.iter().enumerate() {
+            let mut worst: f64 = 0.0;
+            let mut line = String::new();
+            for &c in &PAPER_CONTRASTS {
+                let case = cfg.case(Problem::Thermal, c).unwrap();
+                let ph = bond_phases(&net, &case);
+                let tn = ThermalNetwork::build(
+                    &net,
+                    &ph,
+                    &case,
+                    *rule,
+                    BoundaryRule::WallFaces,
+                    25.0,
+                    100.0,
+                )
+                .unwrap();
+                let s = solve_steady(&tn).unwrap();
+                let v = flux_summary(&tn, &s.temperatures).etc_eq12 / 30.0;
+                let ex = perrins_conductivity(c, case.cell.fraction());
+                worst = worst.max(((v - ex) / ex).abs());
+                line += &format!(" {v:.4}");
+            }
+            worst_by_rule[r].push(worst);
+            println!(
+                "N={n} seed={seed} {rule:?} worst {:.3}% :{line}",
+                worst * 100.0
+            );
+        }
+        let case = cfg.homogeneous_case(Problem::Thermal).unwrap();
+        for b in [BoundaryRule::WallFaces, BoundaryRule::Particles] {
+            let tn = ThermalNetwork::build(
+                &net,
+                &bond_phases(&net, &case),
+                &case,
+                InterfaceRule::Series,
+                b,
+                25.0,
+                100.0,
+            )
+            .unwrap();
+            let s = solve_steady(&tn).unwrap();
+            let f = flux_summary(&tn, &s.temperatures);
+            println!("N={n} seed={seed} homogeneous {b:?}: boundary {:.5} eq12 {:.5} phi_y {:.1} diff {:.2e}", f.etc_boundary, f.etc_eq12, f.mean_flux[1], f.relative_difference());
+        }
+    }
+    for (r, rule) in rules.iter().enumerate() {
+        println!(
+            "N={n} {rule:?} worst per seed (%): {:?}",
+            worst_by_rule[r]
+                .iter()
+                .map(|w| (w * 1e5).round() / 1e3)
+                .collect::<Vec<_>>()
+        );
+    }
+}

@@ -4,6 +4,8 @@
 //! analytic series, energy balance, transient/steady agreement and the single inclusion.
 //! Run: `cargo test --release --test dem_thermal_voronoi`.
 
+#![allow(clippy::needless_range_loop)] // dense matrix checks index rows and columns
+
 use demhom::analytic::perrins_conductivity;
 use demhom::analytic::transient::SlabProblem;
 use demhom::case::{Case, Problem};
@@ -168,26 +170,32 @@ fn transient_end_state_equals_steady_with_inclusion() {
 
 #[test]
 fn single_inclusion_near_perrins_at_every_contrast() {
-    // CI size N = 1024 (stand-in packing). Measured worst |DEM/Perrins - 1|: series 2.78 %
-    // (c = 0.01; it is 1.07 % at N = 5041), so the CI band is 3.5 %; c = 1 is exact.
+    // CI size N = 1024 (stand-in packing, seed 1). Measured worst |DEM/Perrins - 1| over
+    // the 13 contrasts: matrix-bound 0.77 % (0.11 % at N = 5041), series 2.78 % (c = 0.01;
+    // 1.07 % at N = 5041). CI bands: 1.0 % and 3.5 %; c = 1 is exact.
     let net = network(32, 1);
     let cfg = Config::default();
-    for &c in &PAPER_CONTRASTS {
-        let case = cfg.case(Problem::Thermal, c).unwrap();
-        let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
-        let sol = solve_steady(&tn).unwrap();
-        let v = flux_summary(&tn, &sol.temperatures).etc_eq12 / 30.0;
-        let exact = perrins_conductivity(c, case.cell.fraction());
-        let band = if c == 1.0 { 1e-9 } else { 0.035 };
-        assert!(
-            ((v - exact) / exact).abs() < band,
-            "c = {c}: {v} vs {exact}"
-        );
-        // Bounds that hold for any network: between 1 and c at c != 1, monotone side.
-        assert!(if c < 1.0 {
-            v < 1.0 && v > c
-        } else {
-            v >= 1.0 - 1e-12
-        });
+    for (rule, band) in [
+        (InterfaceRule::MatrixBound, 0.010),
+        (InterfaceRule::Series, 0.035),
+    ] {
+        for &c in &PAPER_CONTRASTS {
+            let case = cfg.case(Problem::Thermal, c).unwrap();
+            let tn = build(&net, &case, rule, BoundaryRule::WallFaces);
+            let sol = solve_steady(&tn).unwrap();
+            let v = flux_summary(&tn, &sol.temperatures).etc_eq12 / 30.0;
+            let exact = perrins_conductivity(c, case.cell.fraction());
+            let band = if c == 1.0 { 1e-9 } else { band };
+            assert!(
+                ((v - exact) / exact).abs() < band,
+                "{rule:?} c = {c}: {v} vs {exact}"
+            );
+            // Between the phases' conductivities, on the side of the fibre's.
+            assert!(if c < 1.0 {
+                v < 1.0 && v > c
+            } else {
+                v >= 1.0 - 1e-12 && v < c.max(1.0) + 1e-12
+            });
+        }
     }
 }

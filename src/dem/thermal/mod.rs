@@ -115,7 +115,7 @@ impl Default for DemThermalConfig {
     fn default() -> Self {
         DemThermalConfig {
             solver: ThermalSolver::Steady,
-            interface: InterfaceRule::Series,
+            interface: InterfaceRule::MatrixBound,
             boundary: BoundaryRule::WallFaces,
             stability: StabilityEstimate::Gershgorin,
             safety_factor: 0.9,

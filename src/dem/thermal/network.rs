@@ -279,7 +279,7 @@ impl ThermalNetwork {
                 };
                 match boundary {
                     BoundaryRule::WallFaces => {
-                        if !(w.distance > 0.0) {
+                        if w.distance.is_nan() || w.distance <= 0.0 {
                             return Err(Error::invalid(format!(
                                 "particle {k} lies on a wall (distance {})",
                                 w.distance

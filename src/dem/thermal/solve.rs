@@ -525,12 +525,12 @@ pub fn flux_summary(net: &ThermalNetwork, t: &[f64]) -> FluxSummary {
     let mut particle_flux = Vec::with_capacity(n);
     let mut total = [0.0f64; 2];
     let mut area = 0.0;
-    for k in 0..n {
-        let v = net.areas[k] * e;
-        particle_flux.push([moment[k][0] / v, moment[k][1] / v]);
-        total[0] += moment[k][0];
-        total[1] += moment[k][1];
-        area += net.areas[k];
+    for (m, a) in moment.iter().zip(&net.areas) {
+        let v = a * e;
+        particle_flux.push([m[0] / v, m[1] / v]);
+        total[0] += m[0];
+        total[1] += m[1];
+        area += a;
     }
     let volume = area * e;
     let mean_flux = [total[0] / volume, total[1] / volume];
