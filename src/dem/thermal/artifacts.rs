@@ -180,16 +180,17 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
         let mut bar = ChartBuilder::on(&right)
             .margin_top(40)
             .margin_bottom(45)
-            .margin_right(70)
-            .y_label_area_size(0)
-            .right_y_label_area_size(60)
+            .margin_right(40)
+            .y_label_area_size(75)
             .build_cartesian_2d(0.0..1.0, lo..(lo + span))
             .map_err(plot_err(&name))?;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_desc("|phi| (W/m^2)")
-            .y_label_formatter(&|v| format!("{v:.0}"))
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .y_label_formatter(&|v| format!("{v:.3e}"))
             .draw()
             .map_err(plot_err(&name))?;
         let steps = 100;
@@ -287,12 +288,24 @@ pub fn plot_profiles(
     })
 }
 
-/// Writes the DEM thermal artifacts into `out` (see the module doc).
+/// Writes the DEM thermal artifacts into `out` (see the module doc) on the packing of
+/// `config.packing`.
 pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+    let network = build_network(&config.packing, config.cell.side)?;
+    artifacts_on(config, &network, out, quick)
+}
+
+/// [`artifacts`] on a given network.
+pub fn artifacts_on(
+    config: &Config,
+    network: &Network,
+    out: &Path,
+    quick: bool,
+) -> Result<Artifacts> {
     let started = std::time::Instant::now();
     let h = &config.homogeneous_test;
     let case = config.homogeneous_case(Problem::Thermal)?;
-    let network = build_network(&config.packing, case.cell.side)?;
+    let network = network.clone();
     let mut files: Vec<PathBuf> = Vec::new();
 
     // Transient, wall faces, to the stationary state.
