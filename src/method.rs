@@ -45,6 +45,7 @@ pub trait Method: Send + Sync {
 /// analytical rows), built from `config`.
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
+    methods.extend(crate::dem::thermal::methods(config));
     methods.extend(crate::fem::methods(config));
     methods.extend(crate::fft::methods(config));
     methods.extend(crate::analytic::methods(config));
@@ -97,5 +98,6 @@ pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
         vec![("packing", crate::packing::artifacts)];
     writers.push(("tessellation", crate::tessellation::artifacts));
     writers.push(("fem", crate::fem::artifacts));
+    writers.push(("dem_thermal", crate::dem::thermal::artifacts));
     writers
 }
