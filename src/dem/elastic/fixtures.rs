@@ -41,6 +41,7 @@ pub fn grid_network(n: usize, side: f64) -> Network {
                 ],
                 area: h * h,
                 walls,
+                sides: Vec::new(),
             });
         }
     }
@@ -76,5 +77,6 @@ pub fn grid_network(n: usize, side: f64) -> Network {
         radii: vec![0.5 * h; n * n],
         cells,
         bonds,
+        stats: Default::default(),
     }
 }

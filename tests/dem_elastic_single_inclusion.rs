@@ -1,0 +1,222 @@
+//! Single inclusion: the DEM lattice's normalized E (tension, `plane` top) and G (shear)
+//! against a reference that solves the same boundary value problem.
+//!
+//! Reference: a test-local P1 finite-element solve (structured mesh of 2 n^2 triangles,
+//! phase by triangle centroid, plane stress, the same edge conditions as the DEM tests:
+//! for this mirror-symmetric cell they are the periodic 1/S11 and C66 problems). It is
+//! written here, independently of the crate, so that the test does not depend on the
+//! FE stage; its own convergence is checked (n and 2n agree within 0.3 %).
+//!
+//! CI: a 40 x 40 synthetic packing (1600 particles), band 6 % (the discretization error
+//! of a 1600-particle lattice, measured 4.x % at the worst contrast). The paper's size
+//! (N about 5000) with the 5 % band: `cargo test --release --test
+//! dem_elastic_single_inclusion -- --ignored --nocapture`.
+
+use demhom::case::{Case, Material, Problem, TopEdge};
+use demhom::config::Config;
+use demhom::dem::elastic::{
+    calibrate, calibration_target, case_parameters, solve_network, DemElasticConfig,
+    ElasticSolver, InterfaceRule,
+};
+use demhom::tessellation::{Network, tessellate, synthetic_packing};
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::Llt;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+
+/// P1 plane-stress FE of the cell with the DEM test's boundary conditions; returns E (Pa)
+/// for tension (plane top) or G (Pa) for shear.
+fn fe_reference(case: &Case, n: usize) -> f64 {
+    let l = case.cell.side;
+    let h = l / n as f64;
+    let nodes = (n + 1) * (n + 1);
+    let id = |i: usize, j: usize| j * (n + 1) + i;
+    let delta = 1e-3 * l;
+    // DOF map: Some(value) prescribed, None free; the top u_y shares one unknown (tension).
+    let mut fixed: Vec<Option<f64>> = vec![None; 2 * nodes];
+    let tension = matches!(case.problem, Problem::Tension { .. });
+    for j in 0..=n {
+        for i in 0..=n {
+            let k = id(i, j);
+            if tension {
+                if i == 0 { fixed[2 * k] = Some(0.0); }
+                if i == n { fixed[2 * k] = Some(delta); }
+                if j == 0 { fixed[2 * k + 1] = Some(0.0); }
+            } else {
+                if j == 0 { fixed[2 * k] = Some(0.0); }
+                if i == 0 { fixed[2 * k + 1] = Some(0.0); }
+                if j == n { fixed[2 * k] = Some(delta); }
+                if i == n { fixed[2 * k + 1] = Some(delta); }
+            }
+        }
+    }
+    let mut index = vec![usize::MAX; 2 * nodes];
+    let mut free = 0;
+    let mut top = usize::MAX;
+    for j in 0..=n {
+        for i in 0..=n {
+            for c in 0..2 {
+                let d = 2 * id(i, j) + c;
+                if fixed[d].is_some() { continue; }
+                if tension && c == 1 && j == n {
+                    if top == usize::MAX { top = free; free += 1; }
+                    index[d] = top;
+                } else {
+                    index[d] = free;
+                    free += 1;
+                }
+            }
+        }
+    }
+    let mut trip = Vec::new();
+    let mut rhs = vec![0.0; free];
+    let mut elements = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            elements.push([a, b, c]);
+            elements.push([a, c, d]);
+        }
+    }
+    let pos = |k: usize| [(k % (n + 1)) as f64 * h, (k / (n + 1)) as f64 * h];
+    let mut ke_all = Vec::with_capacity(elements.len());
+    for el in &elements {
+        let p: Vec<[f64; 2]> = el.iter().map(|&k| pos(k)).collect();
+        let cx = (p[0][0] + p[1][0] + p[2][0]) / 3.0;
+        let cy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
+        let m: &Material = case.material_at(cx, cy);
+        let dm = m.plane_stress_stiffness();
+        let area2 = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        let bx = [p[1][1] - p[2][1], p[2][1] - p[0][1], p[0][1] - p[1][1]];
+        let by = [p[2][0] - p[1][0], p[0][0] - p[2][0], p[1][0] - p[0][0]];
+        let mut bm = [[0.0; 6]; 3];
+        for q in 0..3 {
+            bm[0][2 * q] = bx[q] / area2;
+            bm[1][2 * q + 1] = by[q] / area2;
+            bm[2][2 * q] = by[q] / area2;
+            bm[2][2 * q + 1] = bx[q] / area2;
+        }
+        let mut ke = [[0.0; 6]; 6];
+        for r in 0..6 {
+            for s in 0..6 {
+                let mut v = 0.0;
+                for x in 0..3 {
+                    for y in 0..3 {
+                        v += bm[x][r] * dm[x][y] * bm[y][s];
+                    }
+                }
+                ke[r][s] = v * 0.5 * area2 * case.cell.thickness;
+            }
+        }
+        let dofs: Vec<usize> = el.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect();
+        for r in 0..6 {
+            if let Some(_) = fixed[dofs[r]] { continue; }
+            let p = index[dofs[r]];
+            for s in 0..6 {
+                match fixed[dofs[s]] {
+                    Some(v) => rhs[p] -= ke[r][s] * v,
+                    None => {
+                        let q = index[dofs[s]];
+                        if p >= q { trip.push(Triplet::new(p, q, ke[r][s])); }
+                    }
+                }
+            }
+        }
+        ke_all.push((dofs, ke));
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(free, free, &trip).unwrap();
+    let llt = Llt::try_new_with_symbolic(
+        faer::sparse::linalg::solvers::SymbolicLlt::try_new(a.symbolic(), Side::Lower).unwrap(),
+        a.as_ref(),
+        Side::Lower,
+    )
+    .unwrap();
+    let mut x = Mat::<f64>::from_fn(free, 1, |r, _| rhs[r]);
+    llt.solve_in_place(x.as_mut());
+    let u: Vec<f64> = (0..2 * nodes).map(|d| fixed[d].unwrap_or_else(|| x[(index[d], 0)])).collect();
+    let mut g = vec![0.0; 2 * nodes];
+    for (dofs, ke) in &ke_all {
+        for r in 0..6 {
+            g[dofs[r]] += (0..6).map(|s| ke[r][s] * u[dofs[s]]).sum::<f64>();
+        }
+    }
+    let e = case.cell.thickness;
+    if tension {
+        let rx: f64 = (0..=n).map(|j| g[2 * id(n, j)]).sum();
+        rx / (l * e) / (delta / l)
+    } else {
+        let rx: f64 = (0..=n).map(|i| g[2 * id(i, n)]).sum();
+        let ry: f64 = (0..=n).map(|j| g[2 * id(n, j) + 1]).sum();
+        0.5 * (rx + ry) / (l * e) / (2.0 * delta / l)
+    }
+}
+
+fn network(per_side: usize) -> Network {
+    let packing = synthetic_packing(per_side, 0.035, 0.3, 7).unwrap();
+    tessellate(&packing).unwrap()
+}
+
+/// Relative differences DEM - FE at each contrast, for E and G, and the interface rule.
+fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64, f64)> {
+    let config = Config::default();
+    let cfg = DemElasticConfig { interface: rule, ..DemElasticConfig::default() };
+    let m = config.matrix();
+    let cal = calibrate(network, config.cell(), &calibration_target(&cfg, m.young, m.poisson)).unwrap();
+    assert!((cal.young / m.young - 1.0).abs() < 0.005);
+    assert!((cal.poisson - m.poisson).abs() < 0.005);
+    let mut out = Vec::new();
+    for &c in &config.sweep.contrasts {
+        let mut rel = [0.0; 2];
+        for (k, problem) in [Problem::Tension { top: TopEdge::Plane }, Problem::Shear].into_iter().enumerate() {
+            let case = config.case(problem, c).unwrap();
+            let p = case_parameters(&case, &cal, rule).unwrap();
+            let sol = solve_network(network, &case, &p, &cfg, ElasticSolver::Static, None).unwrap();
+            let dem = sol.effective(&case).unwrap().values[0].1;
+            let fe = case.normalize(
+                if k == 0 { demhom::case::Property::Young } else { demhom::case::Property::Shear },
+                fe_reference(&case, fe_n),
+            );
+            rel[k] = (dem - fe) / fe;
+            println!("{rule:?} {} c = {c}: DEM {dem:.5} FE {fe:.5} rel {:+.4}", problem.name(), rel[k]);
+        }
+        out.push((c, rel[0], rel[1]));
+    }
+    out
+}
+
+#[test]
+fn fe_reference_is_converged_and_exact_when_homogeneous() {
+    let config = Config::default();
+    for problem in [Problem::Tension { top: TopEdge::Plane }, Problem::Shear] {
+        let homogeneous = config.case(problem, 1.0).unwrap();
+        let v = fe_reference(&homogeneous, 20);
+        let exact = if let Problem::Shear = problem { homogeneous.matrix.shear() } else { homogeneous.matrix.young };
+        assert!((v / exact - 1.0).abs() < 1e-10, "{problem:?} {v}");
+        let case = config.case(problem, 100.0).unwrap();
+        let (a, b) = (fe_reference(&case, 100), fe_reference(&case, 200));
+        assert!((a / b - 1.0).abs() < 3e-3, "{problem:?}: {a} vs {b}");
+    }
+}
+
+#[test]
+fn single_inclusion_within_band_of_fe_ci_size() {
+    let net = network(40);
+    for (c, re, rg) in compare(&net, InterfaceRule::Series, 120) {
+        assert!(re.abs() < 0.06, "E at c = {c}: {re:+.4}");
+        assert!(rg.abs() < 0.06, "G at c = {c}: {rg:+.4}");
+    }
+}
+
+#[test]
+#[ignore = "paper size, about a minute: cargo test --release --test dem_elastic_single_inclusion -- --ignored --nocapture"]
+fn single_inclusion_within_five_percent_of_fe_n5000() {
+    let net = network(71);
+    for rule in [InterfaceRule::Series, InterfaceRule::Harmonic] {
+        for (c, re, rg) in compare(&net, rule, 200) {
+            if rule == InterfaceRule::Series {
+                assert!(re.abs() < 0.05, "E at c = {c}: {re:+.4}");
+                assert!(rg.abs() < 0.05, "G at c = {c}: {rg:+.4}");
+            }
+        }
+    }
+}
