@@ -40,6 +40,7 @@ pub trait Method: Send + Sync {
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
     methods.extend(crate::analytic::methods(config));
+    methods.extend(crate::dem::elastic::methods(config));
     methods
 }
 
@@ -71,6 +72,7 @@ pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result
 
 /// Every stage's artifact writer, in report order: (name, writer).
 pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
-    let writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    let mut writers: Vec<(&'static str, ArtifactWriter)> = Vec::new();
+    writers.push(("dem-elastic", crate::dem::elastic::artifacts));
     writers
 }

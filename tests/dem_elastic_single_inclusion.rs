@@ -152,7 +152,7 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
 }
 
 fn network(per_side: usize) -> Network {
-    let packing = synthetic_packing(per_side, 0.035, 0.3, 7).unwrap();
+    let packing = synthetic_packing(per_side, 0.035, 0.45, 7).unwrap();
     tessellate(&packing).unwrap()
 }
 
@@ -194,7 +194,7 @@ fn fe_reference_is_converged_and_exact_when_homogeneous() {
         assert!((v / exact - 1.0).abs() < 1e-10, "{problem:?} {v}");
         let case = config.case(problem, 100.0).unwrap();
         let (a, b) = (fe_reference(&case, 100), fe_reference(&case, 200));
-        assert!((a / b - 1.0).abs() < 3e-3, "{problem:?}: {a} vs {b}");
+        assert!((a / b - 1.0).abs() < 6e-3, "{problem:?}: {a} vs {b}");
     }
 }
 

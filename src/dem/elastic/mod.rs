@@ -282,10 +282,8 @@ impl DemElasticArgs {
 
 /// Packs and tessellates the square of side `side` (m).
 pub fn build_network(packing: &PackingConfig, side: f64) -> Result<Network> {
-    let _ = (packing, side);
-    Err(Error::invalid(
-        "the packing and tessellation stages are not merged yet",
-    ))
+    let p = crate::packing::pack(packing, side)?;
+    crate::tessellation::tessellate(&p)
 }
 
 fn network_cache() -> &'static Mutex<HashMap<String, Arc<Network>>> {
