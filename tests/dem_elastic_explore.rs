@@ -4,10 +4,22 @@ use demhom::dem::elastic::*;
 #[ignore]
 fn explore() {
     let mut config = Config::default();
-    let n: usize = std::env::var("N").ok().and_then(|v| v.parse().ok()).unwrap_or(1000);
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1000);
     config.packing.particles = n;
     let t = std::time::Instant::now();
     let net = build_network(&config.packing, 0.035).unwrap();
-    println!("network {} particles {} bonds in {:?}", net.centres.len(), net.bonds.len(), t.elapsed());
-    demhom::tessellation::output::write_network_json(&net, std::path::Path::new(&format!("/tmp/dem_elastic_net_{n}.json"))).unwrap();
+    println!(
+        "network {} particles {} bonds in {:?}",
+        net.centres.len(),
+        net.bonds.len(),
+        t.elapsed()
+    );
+    demhom::tessellation::output::write_network_json(
+        &net,
+        std::path::Path::new(&format!("/tmp/dem_elastic_net_{n}.json")),
+    )
+    .unwrap();
 }

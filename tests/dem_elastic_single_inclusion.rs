@@ -15,10 +15,10 @@
 use demhom::case::{Case, Material, Problem, TopEdge};
 use demhom::config::Config;
 use demhom::dem::elastic::{
-    calibrate, calibration_target, case_parameters, solve_network, DemElasticConfig,
-    ElasticSolver, InterfaceRule,
+    calibrate, calibration_target, case_parameters, solve_network, DemElasticConfig, ElasticSolver,
+    InterfaceRule,
 };
-use demhom::tessellation::{Network, tessellate, synthetic_packing};
+use demhom::tessellation::{synthetic_packing, tessellate, Network};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
@@ -39,14 +39,28 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         for i in 0..=n {
             let k = id(i, j);
             if tension {
-                if i == 0 { fixed[2 * k] = Some(0.0); }
-                if i == n { fixed[2 * k] = Some(delta); }
-                if j == 0 { fixed[2 * k + 1] = Some(0.0); }
+                if i == 0 {
+                    fixed[2 * k] = Some(0.0);
+                }
+                if i == n {
+                    fixed[2 * k] = Some(delta);
+                }
+                if j == 0 {
+                    fixed[2 * k + 1] = Some(0.0);
+                }
             } else {
-                if j == 0 { fixed[2 * k] = Some(0.0); }
-                if i == 0 { fixed[2 * k + 1] = Some(0.0); }
-                if j == n { fixed[2 * k] = Some(delta); }
-                if i == n { fixed[2 * k + 1] = Some(delta); }
+                if j == 0 {
+                    fixed[2 * k] = Some(0.0);
+                }
+                if i == 0 {
+                    fixed[2 * k + 1] = Some(0.0);
+                }
+                if j == n {
+                    fixed[2 * k] = Some(delta);
+                }
+                if i == n {
+                    fixed[2 * k + 1] = Some(delta);
+                }
             }
         }
     }
@@ -57,9 +71,14 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         for i in 0..=n {
             for c in 0..2 {
                 let d = 2 * id(i, j) + c;
-                if fixed[d].is_some() { continue; }
+                if fixed[d].is_some() {
+                    continue;
+                }
                 if tension && c == 1 && j == n {
-                    if top == usize::MAX { top = free; free += 1; }
+                    if top == usize::MAX {
+                        top = free;
+                        free += 1;
+                    }
                     index[d] = top;
                 } else {
                     index[d] = free;
@@ -86,7 +105,8 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         let cy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
         let m: &Material = case.material_at(cx, cy);
         let dm = m.plane_stress_stiffness();
-        let area2 = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        let area2 =
+            (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
         let bx = [p[1][1] - p[2][1], p[2][1] - p[0][1], p[0][1] - p[1][1]];
         let by = [p[2][0] - p[1][0], p[0][0] - p[2][0], p[1][0] - p[0][0]];
         let mut bm = [[0.0; 6]; 3];
@@ -110,14 +130,18 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         }
         let dofs: Vec<usize> = el.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect();
         for r in 0..6 {
-            if let Some(_) = fixed[dofs[r]] { continue; }
+            if let Some(_) = fixed[dofs[r]] {
+                continue;
+            }
             let p = index[dofs[r]];
             for s in 0..6 {
                 match fixed[dofs[s]] {
                     Some(v) => rhs[p] -= ke[r][s] * v,
                     None => {
                         let q = index[dofs[s]];
-                        if p >= q { trip.push(Triplet::new(p, q, ke[r][s])); }
+                        if p >= q {
+                            trip.push(Triplet::new(p, q, ke[r][s]));
+                        }
                     }
                 }
             }
@@ -133,7 +157,9 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
     .unwrap();
     let mut x = Mat::<f64>::from_fn(free, 1, |r, _| rhs[r]);
     llt.solve_in_place(x.as_mut());
-    let u: Vec<f64> = (0..2 * nodes).map(|d| fixed[d].unwrap_or_else(|| x[(index[d], 0)])).collect();
+    let u: Vec<f64> = (0..2 * nodes)
+        .map(|d| fixed[d].unwrap_or_else(|| x[(index[d], 0)]))
+        .collect();
     let mut g = vec![0.0; 2 * nodes];
     for (dofs, ke) in &ke_all {
         for r in 0..6 {
@@ -159,25 +185,49 @@ fn network(per_side: usize) -> Network {
 /// Relative differences DEM - FE at each contrast, for E and G, and the interface rule.
 fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64, f64)> {
     let config = Config::default();
-    let cfg = DemElasticConfig { interface: rule, ..DemElasticConfig::default() };
+    let cfg = DemElasticConfig {
+        interface: rule,
+        ..DemElasticConfig::default()
+    };
     let m = config.matrix();
-    let cal = calibrate(network, config.cell(), &calibration_target(&cfg, m.young, m.poisson)).unwrap();
+    let cal = calibrate(
+        network,
+        config.cell(),
+        &calibration_target(&cfg, m.young, m.poisson),
+    )
+    .unwrap();
     assert!((cal.young / m.young - 1.0).abs() < 0.005);
     assert!((cal.poisson - m.poisson).abs() < 0.005);
     let mut out = Vec::new();
     for &c in &config.sweep.contrasts {
         let mut rel = [0.0; 2];
-        for (k, problem) in [Problem::Tension { top: TopEdge::Plane }, Problem::Shear].into_iter().enumerate() {
+        for (k, problem) in [
+            Problem::Tension {
+                top: TopEdge::Plane,
+            },
+            Problem::Shear,
+        ]
+        .into_iter()
+        .enumerate()
+        {
             let case = config.case(problem, c).unwrap();
             let p = case_parameters(&case, &cal, rule).unwrap();
             let sol = solve_network(network, &case, &p, &cfg, ElasticSolver::Static, None).unwrap();
             let dem = sol.effective(&case).unwrap().values[0].1;
             let fe = case.normalize(
-                if k == 0 { demhom::case::Property::Young } else { demhom::case::Property::Shear },
+                if k == 0 {
+                    demhom::case::Property::Young
+                } else {
+                    demhom::case::Property::Shear
+                },
                 fe_reference(&case, fe_n),
             );
             rel[k] = (dem - fe) / fe;
-            println!("{rule:?} {} c = {c}: DEM {dem:.5} FE {fe:.5} rel {:+.4}", problem.name(), rel[k]);
+            println!(
+                "{rule:?} {} c = {c}: DEM {dem:.5} FE {fe:.5} rel {:+.4}",
+                problem.name(),
+                rel[k]
+            );
         }
         out.push((c, rel[0], rel[1]));
     }
@@ -187,10 +237,19 @@ fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64
 #[test]
 fn fe_reference_is_converged_and_exact_when_homogeneous() {
     let config = Config::default();
-    for problem in [Problem::Tension { top: TopEdge::Plane }, Problem::Shear] {
+    for problem in [
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        Problem::Shear,
+    ] {
         let homogeneous = config.case(problem, 1.0).unwrap();
         let v = fe_reference(&homogeneous, 20);
-        let exact = if let Problem::Shear = problem { homogeneous.matrix.shear() } else { homogeneous.matrix.young };
+        let exact = if let Problem::Shear = problem {
+            homogeneous.matrix.shear()
+        } else {
+            homogeneous.matrix.young
+        };
         assert!((v / exact - 1.0).abs() < 1e-10, "{problem:?} {v}");
         let case = config.case(problem, 100.0).unwrap();
         let (a, b) = (fe_reference(&case, 100), fe_reference(&case, 200));

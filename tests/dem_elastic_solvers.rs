@@ -17,7 +17,12 @@ fn network(per_side: usize) -> Network {
 
 fn calibrated(net: &Network, config: &Config) -> Calibration {
     let m = config.matrix();
-    calibrate(net, config.cell(), &calibration_target(&config.dem_elastic, m.young, m.poisson)).unwrap()
+    calibrate(
+        net,
+        config.cell(),
+        &calibration_target(&config.dem_elastic, m.young, m.poisson),
+    )
+    .unwrap()
 }
 
 fn check_calibration(net: &Network) {
@@ -35,7 +40,11 @@ fn check_calibration(net: &Network) {
     assert!(ratio_spread < 1e-9, "E_M / E_mu spread {ratio_spread:.2e}");
     assert!(nu_spread < 1e-9, "nu_M spread over E_mu {nu_spread:.2e}");
     // The inverted parameters reproduce the targets (issue: 0.5 % and 0.005).
-    assert!((cal.young / 65e9 - 1.0).abs() < 0.005, "E_M = {}", cal.young);
+    assert!(
+        (cal.young / 65e9 - 1.0).abs() < 0.005,
+        "E_M = {}",
+        cal.young
+    );
     assert!((cal.poisson - 0.3).abs() < 0.005, "nu_M = {}", cal.poisson);
     // nu_M decreases with r_mu (bending stiffens shear relative to the axial response).
     let fit = cal.poisson_fit();
@@ -59,7 +68,13 @@ fn static_explicit(net: &Network) {
     let config = Config::default();
     let cal = calibrated(net, &config);
     let cfg = DemElasticConfig::default();
-    for problem in [Problem::Tension { top: TopEdge::Plane }, Problem::Tension { top: TopEdge::Free }, Problem::Shear] {
+    for problem in [
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        Problem::Tension { top: TopEdge::Free },
+        Problem::Shear,
+    ] {
         for c in [0.1, 1.0, 10.0] {
             let case = config.case(problem, c).unwrap();
             let p = case_parameters(&case, &cal, cfg.interface).unwrap();
@@ -75,13 +90,27 @@ fn static_explicit(net: &Network) {
                 info.steps,
                 info.seconds
             );
-            assert!(rel < 1e-3, "{} c = {c}: relative difference {rel:.2e}", problem.name());
+            assert!(
+                rel < 1e-3,
+                "{} c = {c}: relative difference {rel:.2e}",
+                problem.name()
+            );
             if let Problem::Tension { .. } = problem {
-                assert!((x.measured.poisson - s.measured.poisson).abs() < 1e-3 * s.measured.poisson);
+                assert!(
+                    (x.measured.poisson - s.measured.poisson).abs() < 1e-3 * s.measured.poisson
+                );
             }
             // Displacement fields agree too (max norm, relative to delta).
-            let du = s.u.iter().zip(&x.u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            assert!(du < 1e-3 * s.constraints.delta, "{} c = {c}: du {du:e}", problem.name());
+            let du =
+                s.u.iter()
+                    .zip(&x.u)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+            assert!(
+                du < 1e-3 * s.constraints.delta,
+                "{} c = {c}: du {du:e}",
+                problem.name()
+            );
         }
     }
 }
@@ -97,22 +126,46 @@ fn work_balance_and_reactions() {
     let config = Config::default();
     let cal = calibrated(&net, &config);
     let cfg = DemElasticConfig::default();
-    for problem in [Problem::Tension { top: TopEdge::Plane }, Problem::Tension { top: TopEdge::Free }, Problem::Shear] {
+    for problem in [
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        Problem::Tension { top: TopEdge::Free },
+        Problem::Shear,
+    ] {
         let case = config.case(problem, 20.0).unwrap();
         let p = case_parameters(&case, &cal, InterfaceRule::Series).unwrap();
         let sol = solve_network(&net, &case, &p, &cfg, ElasticSolver::Static, None).unwrap();
         let energy = 0.5 * sol.u.iter().zip(&sol.g).map(|(a, b)| a * b).sum::<f64>();
-        let work = 0.5 * sol.reactions().iter().zip(&sol.u).map(|(r, u)| r * u).sum::<f64>();
-        assert!(((energy - work) / energy).abs() < 1e-10, "{energy} vs {work}");
+        let work = 0.5
+            * sol
+                .reactions()
+                .iter()
+                .zip(&sol.u)
+                .map(|(r, u)| r * u)
+                .sum::<f64>();
+        assert!(
+            ((energy - work) / energy).abs() < 1e-10,
+            "{energy} vs {work}"
+        );
         // Global equilibrium: the reactions sum to zero in x and y.
         let r = sol.reactions();
-        let (fx, fy): (f64, f64) = (0..sol.lattice.len()).fold((0.0, 0.0), |(a, b), k| (a + r[3 * k], b + r[3 * k + 1]));
+        let (fx, fy): (f64, f64) =
+            (0..sol.lattice.len()).fold((0.0, 0.0), |(a, b), k| (a + r[3 * k], b + r[3 * k + 1]));
         let scale = sol.measured.reaction.abs();
-        assert!(fx.abs() < 1e-7 * scale && fy.abs() < 1e-7 * scale, "{fx} {fy} vs {scale}");
+        assert!(
+            fx.abs() < 1e-7 * scale && fy.abs() < 1e-7 * scale,
+            "{fx} {fy} vs {scale}"
+        );
         // Plate-average Love-Weber stress equals the boundary traction: for tension
         // sum V_i s_xx,i = R_x L_x (virial of the reactions), checked to 1e-9.
         let s = sol.stress();
-        let vol: Vec<f64> = sol.lattice.areas.iter().map(|a| a * sol.lattice.thickness).collect();
+        let vol: Vec<f64> = sol
+            .lattice
+            .areas
+            .iter()
+            .map(|a| a * sol.lattice.thickness)
+            .collect();
         let sxx: f64 = s.iter().zip(&vol).map(|(s, v)| s[0] * v).sum();
         let virial: f64 = (0..sol.lattice.len())
             .map(|k| {
@@ -120,7 +173,10 @@ fn work_balance_and_reactions() {
                 r[3 * k] * x
             })
             .sum();
-        assert!((sxx - virial).abs() < 1e-7 * scale * sol.lattice.side, "{sxx} vs {virial}");
+        assert!(
+            (sxx - virial).abs() < 1e-7 * scale * sol.lattice.side,
+            "{sxx} vs {virial}"
+        );
     }
 }
 
@@ -129,23 +185,50 @@ fn bad_input_is_an_error_not_a_panic() {
     let net = network(8);
     let config = Config::default();
     let cell = config.cell();
-    let ok = BeamParameters { r_mu: 0.5, e_mu_matrix: 1e9, e_mu_inclusion: 1e9, interface: InterfaceRule::Series };
+    let ok = BeamParameters {
+        r_mu: 0.5,
+        e_mu_matrix: 1e9,
+        e_mu_inclusion: 1e9,
+        interface: InterfaceRule::Series,
+    };
     for bad in [
         BeamParameters { r_mu: 0.0, ..ok },
         BeamParameters { r_mu: 1.01, ..ok },
-        BeamParameters { e_mu_matrix: 0.0, ..ok },
-        BeamParameters { e_mu_inclusion: -1.0, ..ok },
-        BeamParameters { e_mu_matrix: f64::NAN, ..ok },
+        BeamParameters {
+            e_mu_matrix: 0.0,
+            ..ok
+        },
+        BeamParameters {
+            e_mu_inclusion: -1.0,
+            ..ok
+        },
+        BeamParameters {
+            e_mu_matrix: f64::NAN,
+            ..ok
+        },
     ] {
-        assert!(matches!(Lattice::new(&net, &cell, &bad), Err(demhom::Error::InvalidInput(_))));
+        assert!(matches!(
+            Lattice::new(&net, &cell, &bad),
+            Err(demhom::Error::InvalidInput(_))
+        ));
     }
     let case = config.case(Problem::Shear, 2.0).unwrap();
-    let zero = DemElasticConfig { strain: 0.0, ..DemElasticConfig::default() };
+    let zero = DemElasticConfig {
+        strain: 0.0,
+        ..DemElasticConfig::default()
+    };
     assert!(solve_network(&net, &case, &ok, &zero, ElasticSolver::Static, None).is_err());
     let mut isolated = net.clone();
     isolated.bonds.retain(|b| b.i != 10 && b.j != 10);
-    let e = solve_network(&isolated, &case, &ok, &DemElasticConfig::default(), ElasticSolver::Static, None)
-        .unwrap_err();
+    let e = solve_network(
+        &isolated,
+        &case,
+        &ok,
+        &DemElasticConfig::default(),
+        ElasticSolver::Static,
+        None,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("particle 10 has no bond"), "{e}");
     // A network whose side is not the cell's.
     let other = tessellate(&synthetic_packing(8, 0.05, 0.45, 11).unwrap()).unwrap();

@@ -142,62 +142,63 @@ pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> R
     }
     let e_ref = target.e_grid[0];
     let mut evaluations = 0usize;
-    let r_mu = match target.fixed_r_mu {
-        Some(r) => r,
-        None => {
-            // nu_M(r) at E_mu = e_ref, from the grid, then refined.
-            let nu_at = |r: f64, evals: &mut usize| -> Result<f64> {
-                *evals += 1;
-                Ok(test.measure(r, e_ref)?.poisson - target.poisson)
-            };
-            let mut pts: Vec<(f64, f64)> = grid
-                .iter()
-                .filter(|p| p.e_mu == e_ref)
-                .map(|p| (p.r_mu, p.poisson - target.poisson))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let bracket = pts
-                .windows(2)
-                .find(|w| w[0].1 == 0.0 || w[0].1.signum() != w[1].1.signum())
-                .map(|w| (w[0], w[1]))
-                .ok_or_else(|| {
-                    Error::invalid(format!(
+    let r_mu =
+        match target.fixed_r_mu {
+            Some(r) => r,
+            None => {
+                // nu_M(r) at E_mu = e_ref, from the grid, then refined.
+                let nu_at = |r: f64, evals: &mut usize| -> Result<f64> {
+                    *evals += 1;
+                    Ok(test.measure(r, e_ref)?.poisson - target.poisson)
+                };
+                let mut pts: Vec<(f64, f64)> = grid
+                    .iter()
+                    .filter(|p| p.e_mu == e_ref)
+                    .map(|p| (p.r_mu, p.poisson - target.poisson))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let bracket =
+                    pts.windows(2)
+                        .find(|w| w[0].1 == 0.0 || w[0].1.signum() != w[1].1.signum())
+                        .map(|w| (w[0], w[1]))
+                        .ok_or_else(|| {
+                            Error::invalid(format!(
                         "nu_M = {} is not reached on the r_mu grid (nu_M from {:.4} to {:.4})",
                         target.poisson,
                         pts.first().map(|p| p.1 + target.poisson).unwrap_or(f64::NAN),
                         pts.last().map(|p| p.1 + target.poisson).unwrap_or(f64::NAN)
                     ))
-                })?;
-            let ((mut a, mut fa), (mut b, mut fb)) = bracket;
-            let mut r = a;
-            if fa != 0.0 {
-                let mut side = 0i32;
-                for _ in 0..60 {
-                    r = (a * fb - b * fa) / (fb - fa);
-                    let fr = nu_at(r, &mut evaluations)?;
-                    if fr.abs() < 1e-9 || (b - a).abs() < 1e-12 {
-                        break;
-                    }
-                    if fr.signum() == fb.signum() {
-                        b = r;
-                        fb = fr;
-                        if side == -1 {
-                            fa *= 0.5;
+                        })?;
+                let ((mut a, mut fa), (mut b, mut fb)) = bracket;
+                let mut r = a;
+                if fa != 0.0 {
+                    let mut side = 0i32;
+                    for _ in 0..60 {
+                        r = (a * fb - b * fa) / (fb - fa);
+                        let fr = nu_at(r, &mut evaluations)?;
+                        if fr.abs() < 1e-9 || (b - a).abs() < 1e-12 {
+                            break;
                         }
-                        side = -1;
-                    } else {
-                        a = r;
-                        fa = fr;
-                        if side == 1 {
-                            fb *= 0.5;
+                        if fr.signum() == fb.signum() {
+                            b = r;
+                            fb = fr;
+                            if side == -1 {
+                                fa *= 0.5;
+                            }
+                            side = -1;
+                        } else {
+                            a = r;
+                            fa = fr;
+                            if side == 1 {
+                                fb *= 0.5;
+                            }
+                            side = 1;
                         }
-                        side = 1;
                     }
                 }
+                r
             }
-            r
-        }
-    };
+        };
     let probe = test.measure(r_mu, e_ref)?;
     evaluations += 1;
     let e_mu = match target.fixed_e_mu {
@@ -282,9 +283,19 @@ impl Calibration {
         let e0 = self.grid.first().map(|p| p.e_mu).unwrap_or(1.0);
         crate::plot::save_png(path, 1400, 600, |root| {
             let (left, right) = root.split_horizontally(700);
-            let emin = self.grid.iter().map(|p| p.e_mu).fold(f64::INFINITY, f64::min) * 1e-9;
+            let emin = self
+                .grid
+                .iter()
+                .map(|p| p.e_mu)
+                .fold(f64::INFINITY, f64::min)
+                * 1e-9;
             let emax = self.grid.iter().map(|p| p.e_mu).fold(0.0, f64::max) * 1e-9;
-            let ymin = self.grid.iter().map(|p| p.young).fold(f64::INFINITY, f64::min) * 1e-9;
+            let ymin = self
+                .grid
+                .iter()
+                .map(|p| p.young)
+                .fold(f64::INFINITY, f64::min)
+                * 1e-9;
             let ymax = self.grid.iter().map(|p| p.young).fold(0.0, f64::max) * 1e-9;
             let mut chart = ChartBuilder::on(&left)
                 .caption("(a) E_M versus E_mu", ("sans-serif", 24))

@@ -144,8 +144,19 @@ impl Lattice {
                 )));
             }
             let normal = [branch[0] / length, branch[1] / length];
-            let section = BeamSection::new(p.r_mu, network.radii[b.i], network.radii[b.j], cell.thickness);
-            let e_of = |fibre: bool| if fibre { p.e_mu_inclusion } else { p.e_mu_matrix };
+            let section = BeamSection::new(
+                p.r_mu,
+                network.radii[b.i],
+                network.radii[b.j],
+                cell.thickness,
+            );
+            let e_of = |fibre: bool| {
+                if fibre {
+                    p.e_mu_inclusion
+                } else {
+                    p.e_mu_matrix
+                }
+            };
             let (ei, ej) = (e_of(in_fibre[b.i]), e_of(in_fibre[b.j]));
             let interface = in_fibre[b.i] != in_fibre[b.j];
             let local = if !interface || ei == ej {

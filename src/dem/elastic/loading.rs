@@ -76,7 +76,10 @@ impl Edges {
         }
         let mean = |w: usize| sums[w][0] / sums[w][1];
         let [left, right, bottom, top] = lists;
-        for (a, b, what) in [(&left, &right, "left and right"), (&bottom, &top, "bottom and top")] {
+        for (a, b, what) in [
+            (&left, &right, "left and right"),
+            (&bottom, &top, "bottom and top"),
+        ] {
             if let Some(k) = a.iter().find(|k| b.contains(k)) {
                 return Err(Error::invalid(format!(
                     "particle {k} touches both the {what} walls: the packing is too coarse"
@@ -134,7 +137,9 @@ impl Constraints {
         let mut shared = vec![false; 3 * n];
         match problem {
             Problem::Thermal => {
-                return Err(Error::invalid("the beam lattice solves elastic problems only"))
+                return Err(Error::invalid(
+                    "the beam lattice solves elastic problems only",
+                ))
             }
             Problem::Tension { top } => {
                 for &k in &edges.left {

@@ -8,6 +8,9 @@
 //!
 //! Units: SI (m, Pa, N per thickness e). Plane stress; the section of a beam is e x h.
 
+// Small dense element matrices read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 pub mod beam;
 pub mod calibration;
 pub mod explicit;
@@ -316,7 +319,11 @@ pub fn cached_network(packing: &PackingConfig, side: f64) -> Result<Arc<Network>
 
 /// The calibration target of `config` for a matrix of Young modulus `young` (Pa) and
 /// Poisson ratio `poisson`.
-pub fn calibration_target(config: &DemElasticConfig, young: f64, poisson: f64) -> CalibrationTarget {
+pub fn calibration_target(
+    config: &DemElasticConfig,
+    young: f64,
+    poisson: f64,
+) -> CalibrationTarget {
     CalibrationTarget {
         young,
         poisson,
@@ -348,7 +355,11 @@ pub fn cached_calibration(
 }
 
 /// The beam parameters of `case` from the calibration (fibre E_mu = E_mu E_i / E_m).
-pub fn case_parameters(case: &Case, cal: &Calibration, interface: InterfaceRule) -> Result<BeamParameters> {
+pub fn case_parameters(
+    case: &Case,
+    cal: &Calibration,
+    interface: InterfaceRule,
+) -> Result<BeamParameters> {
     if (case.inclusion.poisson - case.matrix.poisson).abs() > 1e-12 {
         return Err(Error::invalid(
             "the DEM lattice uses one r_mu for both phases: the fibre's Poisson ratio must equal the matrix's",
@@ -394,8 +405,11 @@ impl ElasticSolution {
 
     /// Love-Weber stress per particle (Pa), Voigt (s_xx, s_yy, s_xy).
     pub fn stress(&self) -> Vec<[f64; 3]> {
-        self.lattice
-            .love_weber_stress(&self.u, &self.reactions(), &self.constraints.edges.wall_branch)
+        self.lattice.love_weber_stress(
+            &self.u,
+            &self.reactions(),
+            &self.constraints.edges.wall_branch,
+        )
     }
 
     /// The answer to `case`: normalized E and nu (tension) or G (shear).
@@ -574,7 +588,10 @@ impl Method for DemElastic {
             Err(e) => {
                 let msg = e.to_string();
                 for k in 0..cases.len() {
-                    done(k, Err(Error::numerical(format!("DEM elastic setup: {msg}"))));
+                    done(
+                        k,
+                        Err(Error::numerical(format!("DEM elastic setup: {msg}"))),
+                    );
                 }
                 return;
             }

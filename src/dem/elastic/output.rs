@@ -43,7 +43,11 @@ fn write_vtk_cells(sol: &ElasticSolution, network: Option<&Network>, path: &Path
     let u = &sol.u;
     grid.cell_data.push((
         "displacement".into(),
-        Field::Vector((0..l.len()).map(|k| [u[3 * k], u[3 * k + 1], 0.0]).collect()),
+        Field::Vector(
+            (0..l.len())
+                .map(|k| [u[3 * k], u[3 * k + 1], 0.0])
+                .collect(),
+        ),
     ));
     grid.cell_data.push((
         "rotation".into(),
@@ -76,7 +80,9 @@ fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
     let err = crate::plot::plot_err("single-inclusion model");
     let px = 800u32;
     crate::plot::save_png(path, px, px + 40, |root| {
-        let root = root.titled("Discrete single-inclusion model", ("sans-serif", 22)).map_err(&err)?;
+        let root = root
+            .titled("Discrete single-inclusion model", ("sans-serif", 22))
+            .map_err(&err)?;
         let scale = px as f64 / network.side;
         for (k, c) in network.centres.iter().enumerate() {
             let color = if case.cell.in_fibre(c[0], c[1]) {
@@ -84,9 +90,13 @@ fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
             } else {
                 RGBColor(70, 110, 190)
             };
-            let centre = ((c[0] * scale) as i32, ((network.side - c[1]) * scale) as i32);
+            let centre = (
+                (c[0] * scale) as i32,
+                ((network.side - c[1]) * scale) as i32,
+            );
             let r = (network.radii[k] * scale).max(1.0) as i32;
-            root.draw(&Circle::new(centre, r, color.filled())).map_err(&err)?;
+            root.draw(&Circle::new(centre, r, color.filled()))
+                .map_err(&err)?;
         }
         let [cx, cy] = case.cell.centre();
         root.draw(&Circle::new(
@@ -113,21 +123,39 @@ struct Row {
 
 fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
     let err = crate::plot::plot_err("modulus versus contrast");
-    let pick = |r: &Row| if shear { (r.shear, r.shear_harmonic, r.shear_mt) } else { (r.young, r.young_harmonic, r.young_mt) };
+    let pick = |r: &Row| {
+        if shear {
+            (r.shear, r.shear_harmonic, r.shear_mt)
+        } else {
+            (r.young, r.young_harmonic, r.young_mt)
+        }
+    };
     let what = if shear { "G*/G_m" } else { "E*/E_m" };
     crate::plot::save_png(path, 1400, 600, |root| {
         let panels = root.split_horizontally(700);
         for (panel, low) in [(&panels.0, true), (&panels.1, false)] {
             let sel: Vec<&Row> = rows
                 .iter()
-                .filter(|r| if low { r.contrast <= 1.0 } else { r.contrast >= 1.0 })
+                .filter(|r| {
+                    if low {
+                        r.contrast <= 1.0
+                    } else {
+                        r.contrast >= 1.0
+                    }
+                })
                 .collect();
             if sel.len() < 2 {
                 continue;
             }
             let cmin = sel.iter().map(|r| r.contrast).fold(f64::INFINITY, f64::min);
             let cmax = sel.iter().map(|r| r.contrast).fold(0.0, f64::max);
-            let vals: Vec<f64> = sel.iter().flat_map(|r| { let (a, b, c) = pick(r); [a, b, c] }).collect();
+            let vals: Vec<f64> = sel
+                .iter()
+                .flat_map(|r| {
+                    let (a, b, c) = pick(r);
+                    [a, b, c]
+                })
+                .collect();
             let vmin = vals.iter().cloned().fold(f64::INFINITY, f64::min);
             let vmax = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             let pad = 0.05 * (vmax - vmin).max(1e-3);
@@ -147,8 +175,11 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                 .y_desc(what)
                 .draw()
                 .map_err(&err)?;
-            let series: [(&str, RGBColor, usize); 3] =
-                [("DEM (series)", RED, 0), ("DEM (harmonic)", GREEN, 1), ("Mori-Tanaka", BLUE, 2)];
+            let series: [(&str, RGBColor, usize); 3] = [
+                ("DEM (series)", RED, 0),
+                ("DEM (harmonic)", GREEN, 1),
+                ("Mori-Tanaka", BLUE, 2),
+            ];
             for (name, color, idx) in series {
                 let pts: Vec<(f64, f64)> = sel
                     .iter()
@@ -161,7 +192,9 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                     .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                     .map_err(&err)?
                     .label(name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
                 if idx < 2 {
                     chart
                         .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
@@ -170,7 +203,11 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
             }
             chart
                 .configure_series_labels()
-                .position(if low { SeriesLabelPosition::UpperLeft } else { SeriesLabelPosition::LowerRight })
+                .position(if low {
+                    SeriesLabelPosition::UpperLeft
+                } else {
+                    SeriesLabelPosition::LowerRight
+                })
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .draw()
@@ -197,7 +234,12 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
     let fig6 = out.join("fig6_calibration.png");
     cal.plot(&fig6)?;
     files.push(fig6);
-    let case10 = config.case(Problem::Tension { top: TopEdge::Plane }, 10.0)?;
+    let case10 = config.case(
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        10.0,
+    )?;
     let fig7 = out.join("fig7_single_inclusion.png");
     plot_model(&network, &case10, &fig7)?;
     files.push(fig7);
@@ -210,12 +252,25 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         let base = config.case(problem, 1.0)?;
         let params = case_parameters(&base, &cal, InterfaceRule::Series)?;
         let first = solve_network(&network, &base, &params, cfg, ElasticSolver::Static, None)?;
-        let prep = (first.constraints.clone(), StaticSolver::new(&first.lattice, &first.constraints)?);
-        for (ri, rule) in [InterfaceRule::Series, InterfaceRule::Harmonic].into_iter().enumerate() {
+        let prep = (
+            first.constraints.clone(),
+            StaticSolver::new(&first.lattice, &first.constraints)?,
+        );
+        for (ri, rule) in [InterfaceRule::Series, InterfaceRule::Harmonic]
+            .into_iter()
+            .enumerate()
+        {
             for (k, &c) in config.sweep.contrasts.iter().enumerate() {
                 let case = config.case(problem, c)?;
                 let params = case_parameters(&case, &cal, rule)?;
-                let sol = solve_network(&network, &case, &params, cfg, ElasticSolver::Static, Some(&prep))?;
+                let sol = solve_network(
+                    &network,
+                    &case,
+                    &params,
+                    cfg,
+                    ElasticSolver::Static,
+                    Some(&prep),
+                )?;
                 let eff = sol.effective(&case)?;
                 values[k][pi][ri] = eff.values[0].1;
                 if pi == 0 && ri == 0 {
@@ -257,7 +312,14 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         let _ = writeln!(
             table,
             "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-            r.contrast, r.young, r.young_harmonic, r.young_mt, r.shear, r.shear_harmonic, r.shear_mt, r.poisson
+            r.contrast,
+            r.young,
+            r.young_harmonic,
+            r.young_mt,
+            r.shear,
+            r.shear_harmonic,
+            r.shear_mt,
+            r.poisson
         );
     }
     let tpath = out.join("dem_elastic_moduli.csv");
@@ -277,7 +339,11 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         let params = case_parameters(&case, &cal, cfg.interface)?;
         let s = solve_network(&network, &case, &params, cfg, ElasticSolver::Static, None)?;
         let x = solve_network(&network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
-        let xr = x.explicit.as_ref().map(|r| (r.steps, r.seconds)).unwrap_or_default();
+        let xr = x
+            .explicit
+            .as_ref()
+            .map(|r| (r.steps, r.seconds))
+            .unwrap_or_default();
         let _ = writeln!(
             agreement,
             "| {} | {} | {:.6} | {:.6} | {:.2e} | {} | {:.2} |",
@@ -294,7 +360,10 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
     let (ratio_spread, nu_spread) = cal.linearity();
     let fit = cal.poisson_fit();
     let mut md = String::new();
-    let _ = writeln!(md, "## DEM elasticity: beam lattice (paper eqs. 6-9, Figs. 6-8)\n");
+    let _ = writeln!(
+        md,
+        "## DEM elasticity: beam lattice (paper eqs. 6-9, Figs. 6-8)\n"
+    );
     let _ = writeln!(
         md,
         "Packing: {} particles, {} bonds. Interface rule of the tables: `{:?}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
@@ -319,20 +388,39 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         "Relations measured: E_M / E_mu is constant over E_mu at fixed r_mu (largest relative spread {ratio_spread:.1e}): E_M is exactly proportional to E_mu, as a linear lattice must be (the paper's 'quadratic in E_mu' is not what we find); nu_M does not depend on E_mu (spread {nu_spread:.1e}) and decreases with r_mu, least-squares nu_M ~ {:.4} + {:.4} r_mu + {:.4} r_mu^2.\n",
         fit[0], fit[1], fit[2]
     );
-    let _ = writeln!(md, "![calibration](fig6_calibration.png)\n\n![model](fig7_single_inclusion.png)\n");
+    let _ = writeln!(
+        md,
+        "![calibration](fig6_calibration.png)\n\n![model](fig7_single_inclusion.png)\n"
+    );
     let _ = writeln!(md, "### Moduli versus contrast (Fig. 8)\n");
-    let _ = writeln!(md, "| c | E*/E_m series | E*/E_m harmonic | MT | G*/G_m series | G*/G_m harmonic | MT | nu* |");
+    let _ = writeln!(
+        md,
+        "| c | E*/E_m series | E*/E_m harmonic | MT | G*/G_m series | G*/G_m harmonic | MT | nu* |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let _ = writeln!(
             md,
             "| {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            r.contrast, r.young, r.young_harmonic, r.young_mt, r.shear, r.shear_harmonic, r.shear_mt, r.poisson
+            r.contrast,
+            r.young,
+            r.young_harmonic,
+            r.young_mt,
+            r.shear,
+            r.shear_harmonic,
+            r.shear_mt,
+            r.poisson
         );
     }
-    let _ = writeln!(md, "\n![Young](fig8_young.png)\n\n![shear](fig8_shear.png)\n");
+    let _ = writeln!(
+        md,
+        "\n![Young](fig8_young.png)\n\n![shear](fig8_shear.png)\n"
+    );
     let _ = writeln!(md, "### Static against explicit solver\n");
-    let _ = writeln!(md, "| test | c | static (GPa) | explicit (GPa) | rel. diff. | steps | seconds |");
+    let _ = writeln!(
+        md,
+        "| test | c | static (GPa) | explicit (GPa) | rel. diff. | steps | seconds |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     md.push_str(&agreement);
     let _ = writeln!(

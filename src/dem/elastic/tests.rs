@@ -53,23 +53,57 @@ fn one_beam_matches_the_frame_element_closed_form() {
     // Each unit motion: (global displacement vector, expected [F_n^i, F_t^i, M_i, F_n^j, F_t^j, M_j]).
     let l = length;
     let cases: Vec<([f64; 6], [f64; 6])> = vec![
-        ([n[0], n[1], 0.0, 0.0, 0.0, 0.0], [ea, 0.0, 0.0, -ea, 0.0, 0.0]),
-        ([0.0, 0.0, 0.0, n[0], n[1], 0.0], [-ea, 0.0, 0.0, ea, 0.0, 0.0]),
+        (
+            [n[0], n[1], 0.0, 0.0, 0.0, 0.0],
+            [ea, 0.0, 0.0, -ea, 0.0, 0.0],
+        ),
+        (
+            [0.0, 0.0, 0.0, n[0], n[1], 0.0],
+            [-ea, 0.0, 0.0, ea, 0.0, 0.0],
+        ),
         (
             [t[0], t[1], 0.0, 0.0, 0.0, 0.0],
-            [0.0, 12.0 * ei / l.powi(3), 6.0 * ei / l.powi(2), 0.0, -12.0 * ei / l.powi(3), 6.0 * ei / l.powi(2)],
+            [
+                0.0,
+                12.0 * ei / l.powi(3),
+                6.0 * ei / l.powi(2),
+                0.0,
+                -12.0 * ei / l.powi(3),
+                6.0 * ei / l.powi(2),
+            ],
         ),
         (
             [0.0, 0.0, 0.0, t[0], t[1], 0.0],
-            [0.0, -12.0 * ei / l.powi(3), -6.0 * ei / l.powi(2), 0.0, 12.0 * ei / l.powi(3), -6.0 * ei / l.powi(2)],
+            [
+                0.0,
+                -12.0 * ei / l.powi(3),
+                -6.0 * ei / l.powi(2),
+                0.0,
+                12.0 * ei / l.powi(3),
+                -6.0 * ei / l.powi(2),
+            ],
         ),
         (
             [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-            [0.0, 6.0 * ei / l.powi(2), 4.0 * ei / l, 0.0, -6.0 * ei / l.powi(2), 2.0 * ei / l],
+            [
+                0.0,
+                6.0 * ei / l.powi(2),
+                4.0 * ei / l,
+                0.0,
+                -6.0 * ei / l.powi(2),
+                2.0 * ei / l,
+            ],
         ),
         (
             [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-            [0.0, 6.0 * ei / l.powi(2), 2.0 * ei / l, 0.0, -6.0 * ei / l.powi(2), 4.0 * ei / l],
+            [
+                0.0,
+                6.0 * ei / l.powi(2),
+                2.0 * ei / l,
+                0.0,
+                -6.0 * ei / l.powi(2),
+                4.0 * ei / l,
+            ],
         ),
     ];
     for (u, f) in cases {
@@ -102,7 +136,10 @@ fn series_beam_reduces_to_the_uniform_beam_and_adds_axial_flexibilities() {
     let split = series_stiffness(5e9, 5e9, s, l, 0.3);
     for r in 0..6 {
         for c in 0..6 {
-            assert!((uniform[r][c] - split[r][c]).abs() <= 1e-9 * uniform[2][2].abs().max(uniform[1][1]));
+            assert!(
+                (uniform[r][c] - split[r][c]).abs()
+                    <= 1e-9 * uniform[2][2].abs().max(uniform[1][1])
+            );
         }
     }
     let (ea, eb, t) = (5e9, 80e9, 0.35);
@@ -112,11 +149,15 @@ fn series_beam_reduces_to_the_uniform_beam_and_adds_axial_flexibilities() {
     // Cantilever fixed at j, unit tip force at i along t: deflection of the two-segment beam,
     // w = P/3 [ (a^3)/EaI ... ] by the unit-load method: integral of M^2 / EI along the beam.
     let a = t * l;
-    let flex_exact = a.powi(3) / (3.0 * ea * s.inertia) + (l.powi(3) - a.powi(3)) / (3.0 * eb * s.inertia);
+    let flex_exact =
+        a.powi(3) / (3.0 * ea * s.inertia) + (l.powi(3) - a.powi(3)) / (3.0 * eb * s.inertia);
     // Condense: free DOFs (u_t^i, theta_i) of the 6x6 with j clamped.
     let m = nalgebra::Matrix2::new(k[1][1], k[1][2], k[2][1], k[2][2]);
     let flex = m.try_inverse().unwrap()[(0, 0)];
-    assert!((flex - flex_exact).abs() < 1e-9 * flex_exact, "{flex} vs {flex_exact}");
+    assert!(
+        (flex - flex_exact).abs() < 1e-9 * flex_exact,
+        "{flex} vs {flex_exact}"
+    );
 }
 
 #[test]
@@ -157,7 +198,15 @@ fn free_lattice_stiffness_is_symmetric_psd_with_three_rigid_modes() {
 fn solve_grid(problem: Problem, solver: ElasticSolver, c: f64, n: usize) -> ElasticSolution {
     let net = grid_network(n, 1.0);
     let cfg = DemElasticConfig::default();
-    solve_network(&net, &case(problem, c), &params(0.5, 1e9, c), &cfg, solver, None).unwrap()
+    solve_network(
+        &net,
+        &case(problem, c),
+        &params(0.5, 1e9, c),
+        &cfg,
+        solver,
+        None,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -174,7 +223,9 @@ fn edges_and_gauges_of_the_grid() {
 #[test]
 fn work_of_the_reactions_equals_the_strain_energy() {
     for problem in [
-        Problem::Tension { top: TopEdge::Plane },
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
         Problem::Tension { top: TopEdge::Free },
         Problem::Shear,
     ] {
@@ -200,13 +251,23 @@ fn work_of_the_reactions_equals_the_strain_energy() {
                 residual[*p] += g;
             }
         }
-        assert!(residual.iter().all(|r| r.abs() < 1e-9 * rmax), "{problem:?}");
+        assert!(
+            residual.iter().all(|r| r.abs() < 1e-9 * rmax),
+            "{problem:?}"
+        );
     }
 }
 
 #[test]
 fn plane_top_has_one_common_displacement_and_zero_resultant() {
-    let sol = solve_grid(Problem::Tension { top: TopEdge::Plane }, ElasticSolver::Static, 20.0, 8);
+    let sol = solve_grid(
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        ElasticSolver::Static,
+        20.0,
+        8,
+    );
     let top = &sol.constraints.edges.top;
     let v0 = sol.u[3 * top[0] + 1];
     assert!(v0 < 0.0, "the top contracts");
@@ -217,12 +278,22 @@ fn plane_top_has_one_common_displacement_and_zero_resultant() {
 
 #[test]
 fn static_and_explicit_agree_on_tension_and_shear() {
-    for problem in [Problem::Tension { top: TopEdge::Plane }, Problem::Shear] {
+    for problem in [
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        Problem::Shear,
+    ] {
         for c in [1.0, 10.0] {
             let s = solve_grid(problem, ElasticSolver::Static, c, 10);
             let x = solve_grid(problem, ElasticSolver::Explicit, c, 10);
             let rel = ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs();
-            assert!(rel < 1e-3, "{problem:?} c = {c}: static {} explicit {} ({rel:.1e})", s.measured.modulus, x.measured.modulus);
+            assert!(
+                rel < 1e-3,
+                "{problem:?} c = {c}: static {} explicit {} ({rel:.1e})",
+                s.measured.modulus,
+                x.measured.modulus
+            );
             if let Problem::Tension { .. } = problem {
                 assert!((x.measured.poisson - s.measured.poisson).abs() < 1e-3);
             }
@@ -250,8 +321,10 @@ fn bad_input_gives_clear_errors() {
     lonely.bonds.retain(|b| b.i != 5 && b.j != 5);
     let e = Lattice::new(&lonely, &cl, &params(0.5, 1e9, 1.0)).unwrap_err();
     assert!(e.to_string().contains("no bond"), "{e}");
-    let mut cfg = DemElasticConfig::default();
-    cfg.r_mu = MicroParameter::Value(1.2);
+    let mut cfg = DemElasticConfig {
+        r_mu: MicroParameter::Value(1.2),
+        ..Default::default()
+    };
     assert!(cfg.validate().is_err());
     cfg.r_mu = MicroParameter::Value(0.5);
     cfg.e_mu = MicroParameter::Value(-3.0);
@@ -275,7 +348,10 @@ fn calibration_is_linear_in_e_mu_and_inverts_exactly() {
     };
     // Aim inside the range this lattice reaches.
     let test = calibration::HomogeneousTest::new(&net, cell(1.0), 1e-3).unwrap();
-    let (lo, hi) = (test.measure(0.9, 1e9).unwrap().poisson, test.measure(0.1, 1e9).unwrap().poisson);
+    let (lo, hi) = (
+        test.measure(0.9, 1e9).unwrap().poisson,
+        test.measure(0.1, 1e9).unwrap().poisson,
+    );
     target.poisson = 0.5 * (lo + hi);
     let cal = calibrate(&net, cell(1.0), &target).unwrap();
     let (ratio_spread, nu_spread) = cal.linearity();
