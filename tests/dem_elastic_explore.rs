@@ -23,3 +23,12 @@ fn explore() {
     )
     .unwrap();
 }
+#[test]
+#[ignore]
+fn art() {
+    let config = Config::default();
+    let path = std::env::var("NET").unwrap();
+    let net = demhom::tessellation::output::read_network_json(std::path::Path::new(&path)).unwrap();
+    let a = artifacts_for_network(&config, &net, std::path::Path::new("/tmp/de_art"), false).unwrap();
+    println!("{}", a.report);
+}

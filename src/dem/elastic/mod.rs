@@ -39,7 +39,7 @@ pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarge
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
 pub use lattice::{BeamParameters, InterfaceRule, Lattice};
 pub use loading::{measure, Constraints, Edges, Measured};
-pub use output::{artifacts, write_vtk};
+pub use output::{artifacts, artifacts_for_network, write_vtk};
 pub use static_solver::StaticSolver;
 
 /// Static (sparse direct) or explicit (damped velocity Verlet, eqs. 8-9) solver.

@@ -221,12 +221,23 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
 /// `fig7_single_inclusion.png`, `fig8_young.png`, `fig8_shear.png`,
 /// `dem_elastic_moduli.csv`, `dem_elastic_tension_c10.vtk` and a Markdown section.
 pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+    let network = cached_network(&config.packing, config.cell.side)?;
+    artifacts_for_network(config, &network, out, quick)
+}
+
+/// [`artifacts`] on a given network (the packing stage skipped).
+pub fn artifacts_for_network(
+    config: &Config,
+    network: &Network,
+    out: &Path,
+    quick: bool,
+) -> Result<Artifacts> {
     let cfg = &config.dem_elastic;
     let cell = config.cell();
     let matrix = config.matrix();
-    let network = cached_network(&config.packing, cell.side)?;
+    std::fs::create_dir_all(out).map_err(|e| crate::error::Error::io(out, e))?;
     let target = calibration_target(cfg, matrix.young, matrix.poisson);
-    let cal: Calibration = calibrate(&network, cell, &target)?;
+    let cal: Calibration = calibrate(network, cell, &target)?;
     let mut files: Vec<PathBuf> = Vec::new();
     let csv_path = out.join("calibration.csv");
     crate::io::write_atomic(&csv_path, cal.csv().as_bytes())?;
@@ -241,7 +252,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         10.0,
     )?;
     let fig7 = out.join("fig7_single_inclusion.png");
-    plot_model(&network, &case10, &fig7)?;
+    plot_model(network, &case10, &fig7)?;
     files.push(fig7);
 
     // Sweeps: tension (plane) and shear, series and harmonic rules, static solver.
@@ -251,7 +262,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
     for (pi, &problem) in problems.iter().enumerate() {
         let base = config.case(problem, 1.0)?;
         let params = case_parameters(&base, &cal, InterfaceRule::Series)?;
-        let first = solve_network(&network, &base, &params, cfg, ElasticSolver::Static, None)?;
+        let first = solve_network(network, &base, &params, cfg, ElasticSolver::Static, None)?;
         let prep = (
             first.constraints.clone(),
             StaticSolver::new(&first.lattice, &first.constraints)?,
@@ -264,7 +275,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
                 let case = config.case(problem, c)?;
                 let params = case_parameters(&case, &cal, rule)?;
                 let sol = solve_network(
-                    &network,
+                    network,
                     &case,
                     &params,
                     cfg,
@@ -278,7 +289,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
                 }
                 if pi == 0 && ri == 0 && c == 10.0 {
                     let vtk = out.join("dem_elastic_tension_c10.vtk");
-                    write_vtk_cells(&sol, Some(&network), &vtk)?;
+                    write_vtk_cells(&sol, Some(network), &vtk)?;
                     files.push(vtk);
                 }
             }
@@ -337,8 +348,8 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
     for problem in [Problem::Tension { top: cfg.top }, Problem::Shear] {
         let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
         let params = case_parameters(&case, &cal, cfg.interface)?;
-        let s = solve_network(&network, &case, &params, cfg, ElasticSolver::Static, None)?;
-        let x = solve_network(&network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
+        let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
+        let x = solve_network(network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
         let xr = x
             .explicit
             .as_ref()
@@ -385,7 +396,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
     );
     let _ = writeln!(
         md,
-        "Relations measured: E_M / E_mu is constant over E_mu at fixed r_mu (largest relative spread {ratio_spread:.1e}): E_M is exactly proportional to E_mu, as a linear lattice must be (the paper's 'quadratic in E_mu' is not what we find); nu_M does not depend on E_mu (spread {nu_spread:.1e}) and decreases with r_mu, least-squares nu_M ~ {:.4} + {:.4} r_mu + {:.4} r_mu^2.\n",
+        "Relations measured: E_M / E_mu is constant over E_mu at fixed r_mu (largest relative spread {ratio_spread:.1e}): E_M is exactly proportional to E_mu, as a linear lattice must be (the paper's 'quadratic in E_mu' is not what we find); nu_M does not depend on E_mu (spread {nu_spread:.1e}) and decreases with r_mu, least-squares nu_M ~ {:.4} {:+.4} r_mu {:+.4} r_mu^2.\n",
         fit[0], fit[1], fit[2]
     );
     let _ = writeln!(
