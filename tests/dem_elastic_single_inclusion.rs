@@ -130,7 +130,7 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         }
         let dofs: Vec<usize> = el.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect();
         for r in 0..6 {
-            if let Some(_) = fixed[dofs[r]] {
+            if fixed[dofs[r]].is_some() {
                 continue;
             }
             let p = index[dofs[r]];
