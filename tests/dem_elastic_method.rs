@@ -12,7 +12,7 @@ use demhom::tessellation::{synthetic_packing, tessellate};
 fn method_sweep_packs_calibrates_and_is_deterministic() {
     let mut config = Config::default();
     config.packing.particles = 300;
-    let method = find(&config, "dem-elastic").unwrap();
+    let method = find(&config, "dem-elastic", &Problem::Shear).unwrap();
     assert_eq!(method.row(), "DEM");
     assert!(method.supports(&Problem::Shear));
     assert!(!method.supports(&Problem::Thermal));

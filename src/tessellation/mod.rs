@@ -21,10 +21,13 @@
 //!    [`FACE_TOLERANCE`] L it is zero.
 //!    - **Sliver rule**: a Delaunay edge that is not a contact and whose clipped Voronoi
 //!      face has zero length is dropped. Its dual Voronoi edge lies outside the square,
-//!      so the two cells do not touch: these are the flat triangles along the convex
-//!      hull (long hull edges between particles lining a wall) and, rarely, inner edges
-//!      of near-cocircular quadrilaterals. After the rule, every non-contact bond has a
-//!      face and every face (longer than the tolerance) has a bond.
+//!      so the two cells do not touch: these are the edges of the flat triangles along
+//!      the walls (hull edges and the edges between particles lining a wall whose dual
+//!      lies beyond it; measured: every dropped edge lies within one mean spacing of a
+//!      wall, 252 of 14 977 Delaunay edges for a 5000-disk packing, 15 of them on the
+//!      hull), plus the zero-length diagonals of exactly cocircular quadrilaterals (a
+//!      perfect grid). After the rule, every non-contact bond has a face and every face
+//!      (longer than the tolerance) has a bond.
 //!    - **Contacts without a face** (a contact that is not a Delaunay edge, which
 //!      happens with polydisperse disks since Delaunay of the centres is not the
 //!      power diagram, or a contact whose face lies outside the square) are kept as
@@ -227,6 +230,18 @@ impl Network {
             lists[b.j].push(k);
         }
         lists
+    }
+
+    /// The endpoints of the side of cell `cell` labelled `label` (counter-clockwise in
+    /// that cell), if it has one. For a bond i-j with a face, `side_segment(i,
+    /// Side::Neighbour(j))` is the face; its midpoint is the face centroid (for eq. 12-like
+    /// averages, by the divergence theorem over the cell's sides including wall faces).
+    pub fn side_segment(&self, cell: usize, label: Side) -> Option<[[f64; 2]; 2]> {
+        let c = self.cells.get(cell)?;
+        let n = c.polygon.len();
+        (0..n)
+            .find(|&k| c.sides.get(k) == Some(&label))
+            .map(|k| [c.polygon[k], c.polygon[(k + 1) % n]])
     }
 
     /// Phase of each particle for the fibre of `cell`: true when the centre is inside.
@@ -441,7 +456,7 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
         }
         let (pi, pj) = (centres[i], centres[j]);
         let delta = [pj[0] - pi[0], pj[1] - pi[1]];
-        let distance = delta[0].hypot(delta[1]);
+        let distance = length(delta[0], delta[1]);
         stats.max_bond_ratio = stats.max_bond_ratio.max(distance / (radii[i] + radii[j]));
         bonds.push(Bond {
             i,
@@ -478,6 +493,13 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     })
 }
 
+/// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only (`f64::hypot` calls
+/// the platform's libm, which may round differently between machines), so that networks
+/// are bit-identical on every machine.
+pub(crate) fn length(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 /// Total length of the sides labelled `label` of a closed polygon.
 fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     let n = vertices.len();
@@ -485,7 +507,7 @@ fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     for k in 0..n {
         if sides[k] == label {
             let (a, b) = (vertices[k], vertices[(k + 1) % n]);
-            total += (b[0] - a[0]).hypot(b[1] - a[1]);
+            total += length(b[0] - a[0], b[1] - a[1]);
         }
     }
     total
@@ -524,7 +546,7 @@ pub fn find_contacts(
                 while j != usize::MAX {
                     if j > i {
                         let d =
-                            (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
+                            length(centres[j][0] - centres[i][0], centres[j][1] - centres[i][1]);
                         if d - radii[i] - radii[j] < tolerance {
                             pairs.push((i, j));
                         }
