@@ -285,6 +285,33 @@ fn paper_network() -> Network {
 #[ignore = "paper size: cargo test --release --test dem_elastic_single_inclusion -- --ignored --nocapture"]
 fn single_inclusion_within_five_percent_of_fe_n5000() {
     let net = paper_network();
+    // Cross-check of the test-local reference with the crate's FE (fitted mesh, n = 300,
+    // same boundary conditions), at the extreme contrasts.
+    let mut config = Config::default();
+    config.fem.mesh_n = 300;
+    config.fem.mesh = demhom::fem::MeshKind::Fitted;
+    for problem in [
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        Problem::Shear,
+    ] {
+        let fem = demhom::method::find(&config, "fem", &problem).unwrap();
+        for c in [0.01, 100.0] {
+            let case = config.case(problem, c).unwrap();
+            let crate_fe = fem.solve(&case).unwrap().values[0].1;
+            let local = case.normalize(
+                if let Problem::Shear = problem {
+                    demhom::case::Property::Shear
+                } else {
+                    demhom::case::Property::Young
+                },
+                fe_reference(&case, 200),
+            );
+            println!("{} c = {c}: crate FE (fitted, n = 300) {crate_fe:.5}, local FE (n = 200) {local:.5}", problem.name());
+            assert!((crate_fe / local - 1.0).abs() < 0.005);
+        }
+    }
     let harmonic = compare(&net, InterfaceRule::Harmonic, 200);
     let series = compare(&net, InterfaceRule::Series, 200);
     let worst = |v: &[(f64, f64, f64)]| {
