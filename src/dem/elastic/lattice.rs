@@ -19,7 +19,7 @@ use crate::tessellation::Network;
 pub enum InterfaceRule {
     /// Two half-beams in series: the segment i-j is split where it crosses the fibre
     /// circle; the part on i's side has i's modulus, the rest j's; the inner node is
-    /// condensed out exactly (see [`series_stiffness`]).
+    /// condensed out exactly.
     #[default]
     Series,
     /// One uniform beam with the harmonic mean 2 E_i E_j / (E_i + E_j) of the two moduli

@@ -108,7 +108,8 @@ pub struct DemElasticConfig {
     pub e_mu: MicroParameter,
     /// Rule for bonds between phases: `series` (two half-beams) or `harmonic`.
     pub interface: InterfaceRule,
-    /// Top edge of the tension test when the command line builds the problem (`--top`).
+    /// Top edge of the tension test in the sweeps of the report's artifacts (the command
+    /// line's `--top` sets the problem of `demhom elastic` itself).
     pub top: TopEdge,
     /// Imposed strain delta / L of the tests (dimensionless; the lattice is linear).
     pub strain: f64,
@@ -232,9 +233,6 @@ pub struct DemElasticArgs {
     /// Rule for bonds between phases.
     #[arg(long, value_enum)]
     pub interface: Option<InterfaceRule>,
-    /// Top edge of the tension test.
-    #[arg(long, value_enum)]
-    pub top: Option<TopEdge>,
     /// Imposed strain delta / L.
     #[arg(long)]
     pub strain: Option<f64>,
@@ -264,9 +262,6 @@ impl DemElasticArgs {
         }
         if let Some(v) = self.interface {
             c.interface = v;
-        }
-        if let Some(v) = self.top {
-            c.top = v;
         }
         if let Some(v) = self.strain {
             c.strain = v;
