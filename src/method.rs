@@ -46,6 +46,7 @@ pub trait Method: Send + Sync {
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
     methods.extend(crate::dem::thermal::methods(config));
+    methods.extend(crate::dem::elastic::methods(config));
     methods.extend(crate::fem::methods(config));
     methods.extend(crate::fft::methods(config));
     methods.extend(crate::analytic::methods(config));
@@ -99,5 +100,6 @@ pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
     writers.push(("tessellation", crate::tessellation::artifacts));
     writers.push(("fem", crate::fem::artifacts));
     writers.push(("dem_thermal", crate::dem::thermal::artifacts));
+    writers.push(("dem-elastic", crate::dem::elastic::artifacts));
     writers
 }
