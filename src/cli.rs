@@ -103,6 +103,19 @@ pub enum Command {
         #[arg(long, value_enum, default_value = "table")]
         format: Format,
     },
+    /// Calibrates the beam lattice on the homogeneous packing (paper Fig. 6): sweeps
+    /// E_mu and r_mu, inverts nu_M = nu_m and E_M = E_m, writes calibration.csv and the
+    /// Fig. 6 PNG into --out.
+    Calibrate {
+        #[command(flatten)]
+        packing: crate::packing::PackingArgs,
+        /// Output folder.
+        #[arg(long, default_value = ".")]
+        out: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
+    },
     /// Lists the registered methods and the problems they answer.
     Methods,
     /// Prints or checks the configuration.
@@ -325,6 +338,50 @@ pub fn run(cli: Cli) -> Result<i32> {
                             println!("{k:<24} {v}");
                         }
                     }
+                }
+            }
+        }
+        Command::Calibrate {
+            packing,
+            out,
+            format,
+        } => {
+            packing.apply(&mut config);
+            config.validate()?;
+            let start = Instant::now();
+            let network = crate::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let target = crate::dem::elastic::calibration_target(
+                &config.dem_elastic,
+                config.matrix.young,
+                config.matrix.poisson,
+            );
+            let cal =
+                crate::dem::elastic::calibration::calibrate(&network.1, config.cell(), &target)?;
+            let csv = out.join("calibration.csv");
+            crate::io::write_atomic(&csv, cal.csv().as_bytes())?;
+            let png = out.join("fig6_calibration.png");
+            cal.plot(&png)?;
+            let (slope_error, nu_spread) = cal.linearity();
+            let line = serde_json::json!({
+                "particles": network.0.centres.len(),
+                "r_mu": cal.r_mu,
+                "e_mu": cal.e_mu,
+                "young": cal.young,
+                "poisson": cal.poisson,
+                "linearity_error": slope_error,
+                "poisson_spread_over_e_mu": nu_spread,
+                "grid_points": cal.grid.len(),
+                "seconds": start.elapsed().as_secs_f64(),
+            });
+            match format {
+                Format::Json => println!("{line}"),
+                Format::Table => {
+                    if let Some(map) = line.as_object() {
+                        for (k, v) in map {
+                            println!("{k:<26} {v}");
+                        }
+                    }
+                    println!("wrote {} and {}", csv.display(), png.display());
                 }
             }
         }
