@@ -379,3 +379,22 @@ fn config_parses_calibrate_and_numbers() {
     assert_eq!(d, DemElasticConfig::default());
     assert!(MicroParameter::parse("nope").is_err());
 }
+
+#[test]
+fn explicit_solver_at_its_step_limit_reports_not_converged() {
+    let net = grid_network(6, 1.0);
+    let cfg = DemElasticConfig {
+        explicit_max_steps: 50,
+        ..DemElasticConfig::default()
+    };
+    let e = solve_network(
+        &net,
+        &case(Problem::Shear, 1.0),
+        &params(0.5, 1e9, 1.0),
+        &cfg,
+        ElasticSolver::Explicit,
+        None,
+    )
+    .unwrap_err();
+    assert!(matches!(e, crate::error::Error::NotConverged { iterations: 50, .. }), "{e}");
+}
