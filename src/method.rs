@@ -45,6 +45,7 @@ pub trait Method: Send + Sync {
 /// analytical rows), built from `config`.
 pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
     let mut methods: Vec<Box<dyn Method>> = Vec::new();
+    methods.extend(crate::dem::thermal::methods(config));
     methods.extend(crate::dem::elastic::methods(config));
     methods.extend(crate::fem::methods(config));
     methods.extend(crate::fft::methods(config));
@@ -98,6 +99,7 @@ pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
         vec![("packing", crate::packing::artifacts)];
     writers.push(("tessellation", crate::tessellation::artifacts));
     writers.push(("fem", crate::fem::artifacts));
-    writers.push(("dem-elastic", crate::dem::elastic::artifacts));
+    writers.push(("dem_thermal", crate::dem::thermal::artifacts));
+    writers.push(("dem_elastic", crate::dem::elastic::artifacts));
     writers
 }

@@ -1,5 +1,24 @@
 //! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
-//! event-driven growth, then soft-contact DEM compaction.
+//! event-driven growth, then soft-contact DEM compaction (the paper's "Equivalent
+//! Continuous Domain", section "Numerical model").
+//!
+//! Pipeline of [`pack`]: radii from a Gaussian truncated at +-2 parent sigmas, the parent
+//! sigma chosen so that the truncated law has mean 1 and the requested CV ([`radii`], portable seeded
+//! ChaCha20 generator); random sequential addition at compacity 0.4; event-driven hard-disk
+//! growth with hard walls, cell grid and lazy event heap, stopped when the reduced
+//! pressure Z = PA/(NkT) exceeds 1e5 ([`lsa`]); pressure-controlled soft-contact DEM
+//! (linear springs, dashpots, velocity Verlet, growing radii) until jammed ([`dem`]);
+//! overlap release by one uniform shrink of all radii (no overlap left, so
+//! `max_overlap` is 0 to rounding); statistics ([`stats`]).
+//!
+//! Measured (N = 5000, CV 0.3, seeds 1-4): compacity 0.842-0.844 (target 0.85 +- 0.01:
+//! inside), coordination 3.94-3.96 at the contact tolerance of 1 % of the mean radius,
+//! 12 % rattlers (target 4.5 +- 0.3: not reached). A frictionless jammed packing
+//! is isostatic: z = 2 d = 4 on its load-bearing network, slightly less here because
+//! wall disks lean on the walls (wall contacts are not counted in z). 4.5 needs friction,
+//! a compressed packing with finite overlaps, or a contact tolerance of about 5 % of the
+//! mean radius (z = 4.27 there; 4.50 at 10 %); the report tabulates z against the
+//! tolerance.
 
 use std::path::Path;
 use std::time::Instant;
@@ -27,7 +46,8 @@ pub struct PackingConfig {
     pub cv: f64,
     /// Seed of the random generator.
     pub seed: u64,
-    /// Target compacity (disk area / L^2). Paper: 0.85.
+    /// Target compacity (disk area / L^2) of the ECD criteria. Paper: 0.85. Not imposed:
+    /// the packing is grown to jamming and its compacity measured against this target.
     pub target_compacity: f64,
     /// Contact rule: two disks (or a disk and a wall) are in contact when their gap is
     /// below this fraction of the mean radius.
@@ -62,9 +82,9 @@ impl Default for PackingConfig {
             contact_tolerance: 0.01,
             initial_compacity: 0.4,
             lsa_growth_rate: 0.01,
-            lsa_stop_pressure: 1000.0,
+            lsa_stop_pressure: 1e5,
             lsa_max_events_per_particle: 5000,
-            dem_target_overlap: 1e-4,
+            dem_target_overlap: 1e-5,
             dem_kinetic_tolerance: 1.0,
             dem_growth_rate: 1e-3,
             dem_max_steps: 2_000_000,
@@ -180,7 +200,8 @@ pub struct PackingStats {
     pub fabric: [[f64; 2]; 2],
     /// Largest relative overlap left, max (r_i + r_j - d_ij) / min(r_i, r_j).
     pub max_overlap: f64,
-    /// Events of the Lubachevsky-Stillinger stage.
+    /// Events of the Lubachevsky-Stillinger stage (disk and wall collisions, cell
+    /// crossings, re-predictions after a stale event).
     pub events: u64,
     /// Steps of the soft-contact DEM stage.
     pub dem_steps: u64,
@@ -202,11 +223,14 @@ pub struct Packing {
 
 /// Packs `config.particles` polydisperse disks in the square [0, side]^2 with hard walls.
 ///
-/// Stages: (1) relative radii a_i from the truncated Gaussian ([`radii`]); (2) random
-/// sequential addition at compacity `initial_compacity`; (3) soft-contact DEM
-/// compaction to jamming ([`dem`]); (4) overlap release: all radii scaled by the common
-/// factor that leaves no overlap ([`dem::release_overlaps`]). Same seed, same packing,
-/// bit for bit.
+/// Stages: (1) relative radii a_i from the Gaussian truncated at +-2 parent sigmas
+/// ([`radii`]); (2) random sequential addition at compacity `initial_compacity`;
+/// (3) Lubachevsky-Stillinger event-driven growth until the reduced pressure reaches
+/// `lsa_stop_pressure` ([`lsa`]); (4) soft-contact DEM compaction to jamming ([`dem`]);
+/// (5) overlap release: all radii scaled by the common factor that leaves no overlap
+/// ([`dem::release_overlaps`]), so the final radii scale (hence the mean radius and the
+/// compacity) is the jamming point, measured, not imposed. Contacts: gap below
+/// `contact_tolerance` times the mean radius. Same seed, same packing, bit for bit.
 pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
     config.validate()?;
     crate::error::require_positive("side L of the packing", side)?;
@@ -232,14 +256,6 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
         &lsa_params,
         &mut rng,
     );
-    if std::env::var("DEMHOM_PACK_TRACE").is_ok() {
-        let phi = scale * scale * area_relative / (box_side * box_side);
-        eprintln!(
-            "LSA {lsa_outcome:?} compacity {phi:.4} after {:.2} s",
-            start.elapsed().as_secs_f64()
-        );
-    }
-
     let params = dem::DemParams {
         target_overlap: config.dem_target_overlap,
         kinetic_tolerance: config.dem_kinetic_tolerance,
@@ -343,6 +359,9 @@ pub fn json_line(packing: &Packing) -> serde_json::Value {
     })
 }
 
+/// Contact tolerances (relative to the mean radius) of the report's coordination table.
+const TOLERANCE_SWEEP: [f64; 5] = [0.001, 0.003, 0.01, 0.02, 0.05];
+
 /// Columns of `packing.csv`, one row per packing.
 const CSV_HEADER: &str = "seed,particles,compacity,coordination_contacts,rattlers,\
 contact_tolerance_m,cv,mean_radius_m,fabric_xx,fabric_xy,fabric_yy,fabric_anisotropy,\
@@ -379,6 +398,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
     } else {
         (0..3).map(|k| config.packing.seed + k).collect()
     };
+    let mut first: Option<Packing> = None;
     let mut csv = String::from(CSV_HEADER);
     csv.push('\n');
     let mut report = String::from(
@@ -396,7 +416,8 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
             ..config.packing.clone()
         };
         let p = pack(&packing_config, config.cell.side)?;
-        let s = &p.stats;
+        let s = p.stats.clone();
+        let s = &s;
         let [low, high] = stats::eigenvalues(&s.fabric);
         csv.push_str(&csv_row(seed, s));
         csv.push('\n');
@@ -412,6 +433,28 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<crate::meth
             s.dem_steps,
             s.seconds
         ));
+        if first.is_none() {
+            first = Some(p);
+        }
+    }
+    if let Some(p) = &first {
+        report.push_str(
+            "\nCoordination versus the contact tolerance (first packing; gap below the \
+             tolerance times the mean radius counts as a contact):\n\n\
+             | tolerance / mean radius | coordination | rattlers |\n|---|---|---|\n",
+        );
+        for tol in TOLERANCE_SWEEP {
+            let s = stats::measure(p.side, &p.centres, &p.radii, tol * p.stats.mean_radius);
+            report.push_str(&format!(
+                "| {tol} | {:.3} | {} |\n",
+                s.coordination_contacts, s.rattlers
+            ));
+        }
+        report.push_str(
+            "\nA frictionless jammed packing is isostatic (z = 4 on the load-bearing \
+             network, fewer next to the walls): the paper's 4.5 needs either friction, a \
+             compressed packing with overlaps, or a loose contact tolerance.\n",
+        );
     }
     report.push_str("\nStatistics: `packing.csv`. Timings on a shared machine.\n");
     let path = out.join("packing.csv");
