@@ -100,6 +100,6 @@ pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
     writers.push(("tessellation", crate::tessellation::artifacts));
     writers.push(("fem", crate::fem::artifacts));
     writers.push(("dem_thermal", crate::dem::thermal::artifacts));
-    writers.push(("dem-elastic", crate::dem::elastic::artifacts));
+    writers.push(("dem_elastic", crate::dem::elastic::artifacts));
     writers
 }
