@@ -158,7 +158,7 @@ pub struct PackingArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Radius coefficient of variation.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub cv: Option<f64>,
 }
 
