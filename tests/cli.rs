@@ -170,32 +170,66 @@ fn pack_prints_statistics_and_writes_the_packing() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("p.csv");
     let out = demhom(&[
-        "pack", "--particles", "300", "--seed", "4", "--format", "json", "--out",
+        "pack",
+        "--particles",
+        "300",
+        "--seed",
+        "4",
+        "--format",
+        "json",
+        "--out",
         file.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["particles", "compacity", "coordination_contacts", "coordination_delaunay", "rattlers", "cv", "seconds"] {
+    for key in [
+        "particles",
+        "compacity",
+        "coordination_contacts",
+        "coordination_delaunay",
+        "rattlers",
+        "cv",
+        "seconds",
+    ] {
         assert!(line.get(key).is_some(), "missing {key} in {line}");
     }
     assert_eq!(line["particles"], 300);
     let z = line["coordination_delaunay"].as_f64().unwrap();
-    assert!(z > line["coordination_contacts"].as_f64().unwrap() && z < 6.0, "Delaunay densifies: {z}");
+    assert!(
+        z > line["coordination_contacts"].as_f64().unwrap() && z < 6.0,
+        "Delaunay densifies: {z}"
+    );
     let rows = std::fs::read_to_string(&file).unwrap().lines().count();
     assert_eq!(rows, 301, "header + one row per disk");
     assert_clean_error(&["pack", "--particles", "1"], "at least 2 particles");
     assert_clean_error(&["pack", "--cv", "-0.1"], "CV");
-    assert_clean_error(&["pack", "--particles", "50", "--out", "/tmp/x.txt"], "must end in");
+    assert_clean_error(
+        &["pack", "--particles", "50", "--out", "/tmp/x.txt"],
+        "must end in",
+    );
 }
 
 #[test]
 fn calibrate_hits_its_targets() {
     let dir = tempfile::tempdir().unwrap();
     let out = demhom(&[
-        "calibrate", "--particles", "300", "--format", "json", "--out",
+        "calibrate",
+        "--particles",
+        "300",
+        "--format",
+        "json",
+        "--out",
         dir.path().to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let young = line["young"].as_f64().unwrap();
     let poisson = line["poisson"].as_f64().unwrap();

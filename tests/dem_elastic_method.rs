@@ -1,4 +1,4 @@
-//! The `dem-elastic` method through the `Method` interface, and its artifact writer.
+//! The elastic `dem` method through the `Method` interface, and its artifact writer.
 
 use demhom::case::{Problem, Property, TopEdge};
 use demhom::config::Config;
@@ -12,7 +12,7 @@ use demhom::tessellation::{synthetic_packing, tessellate};
 fn method_sweep_packs_calibrates_and_is_deterministic() {
     let mut config = Config::default();
     config.packing.particles = 300;
-    let method = find(&config, "dem-elastic", &Problem::Shear).unwrap();
+    let method = find(&config, "dem", &Problem::Shear).unwrap();
     assert_eq!(method.row(), "DEM");
     assert!(method.supports(&Problem::Shear));
     assert!(!method.supports(&Problem::Thermal));
@@ -75,8 +75,8 @@ fn artifacts_are_written() {
         "calibration.csv",
         "fig6_calibration.png",
         "fig7_single_inclusion.png",
-        "fig8_young.png",
-        "fig8_shear.png",
+        "dem_elastic_rules_young.png",
+        "dem_elastic_rules_shear.png",
         "dem_elastic_moduli.csv",
         "dem_elastic_tension_c10.vtk",
     ] {
@@ -90,7 +90,7 @@ fn artifacts_are_written() {
     let csv = std::fs::read_to_string(dir.path().join("calibration.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 9);
     assert!(art.report.contains("Calibrated r_mu"));
-    assert!(art.report.contains("fig8_young.png"));
+    assert!(art.report.contains("dem_elastic_rules_young.png"));
     let vtk = std::fs::read_to_string(dir.path().join("dem_elastic_tension_c10.vtk")).unwrap();
     assert!(vtk.contains("displacement") && vtk.contains("stress_xx"));
 }

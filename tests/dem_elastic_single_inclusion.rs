@@ -281,7 +281,10 @@ fn paper_network() -> Network {
     }
     let mut config = Config::default();
     config.packing.particles = 5000;
-    demhom::dem::elastic::build_network(&config.packing, config.cell.side).unwrap()
+    demhom::dem::elastic::cached_network(&config.packing, config.cell.side)
+        .unwrap()
+        .1
+        .clone()
 }
 
 #[test]

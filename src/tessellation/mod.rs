@@ -560,16 +560,16 @@ pub fn find_contacts(
     pairs
 }
 
+/// A packing and its tessellation, shared between the stages of a run.
+pub type PackedNetwork = std::sync::Arc<(Packing, Network)>;
+
 static NETWORKS: std::sync::LazyLock<crate::memo::Memo<(Packing, Network)>> =
     std::sync::LazyLock::new(Default::default);
 
 /// The packing of `config` in a square of side `side` and its tessellation, computed once
 /// per process and shared by every stage that asks (DEM thermal and elastic methods,
 /// figures, statistics). Deterministic: the same parameters give the same network.
-pub fn packed_network(
-    config: &crate::packing::PackingConfig,
-    side: f64,
-) -> Result<std::sync::Arc<(Packing, Network)>> {
+pub fn packed_network(config: &crate::packing::PackingConfig, side: f64) -> Result<PackedNetwork> {
     let key = crate::memo::key_of(&(config, side));
     NETWORKS.get_or_compute(&key, || {
         let packing = crate::packing::pack(config, side)?;

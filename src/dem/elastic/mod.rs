@@ -34,6 +34,7 @@ use crate::error::{Error, Result};
 use crate::method::Method;
 use crate::packing::PackingConfig;
 use crate::tessellation::Network;
+use crate::tessellation::PackedNetwork;
 
 pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarget};
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
@@ -278,38 +279,15 @@ impl DemElasticArgs {
     }
 }
 
-/// Packs and tessellates the square of side `side` (m).
-pub fn build_network(packing: &PackingConfig, side: f64) -> Result<Network> {
-    let p = crate::packing::pack(packing, side)?;
-    crate::tessellation::tessellate(&p)
-}
-
-fn network_cache() -> &'static Mutex<HashMap<String, Arc<Network>>> {
-    static CACHE: OnceLock<Mutex<HashMap<String, Arc<Network>>>> = OnceLock::new();
-    CACHE.get_or_init(|| Mutex::new(HashMap::new()))
-}
-
 fn calibration_cache() -> &'static Mutex<HashMap<String, Arc<Calibration>>> {
     static CACHE: OnceLock<Mutex<HashMap<String, Arc<Calibration>>>> = OnceLock::new();
     CACHE.get_or_init(|| Mutex::new(HashMap::new()))
 }
 
-/// The network of `packing` in a square of side `side`, built once per process.
-pub fn cached_network(packing: &PackingConfig, side: f64) -> Result<Arc<Network>> {
-    let key = format!(
-        "{}|{:e}",
-        serde_json::to_string(packing).unwrap_or_default(),
-        side
-    );
-    let mut cache = network_cache()
-        .lock()
-        .map_err(|_| Error::numerical("network cache poisoned"))?;
-    if let Some(n) = cache.get(&key) {
-        return Ok(n.clone());
-    }
-    let network = Arc::new(build_network(packing, side)?);
-    cache.insert(key, network.clone());
-    Ok(network)
+/// The network of `packing` in a square of side `side`, shared with every other stage
+/// of the run ([`crate::tessellation::packed_network`]).
+pub fn cached_network(packing: &PackingConfig, side: f64) -> Result<PackedNetwork> {
+    crate::tessellation::packed_network(packing, side)
 }
 
 /// The calibration target of `config` for a matrix of Young modulus `young` (Pa) and
@@ -507,11 +485,11 @@ impl DemElastic {
         &self,
         cell: crate::case::Cell,
         matrix: &crate::case::Material,
-    ) -> Result<(Arc<Network>, Arc<Calibration>)> {
+    ) -> Result<(PackedNetwork, Arc<Calibration>)> {
         let network = cached_network(&self.config.packing, cell.side)?;
         let target = calibration_target(&self.config.dem_elastic, matrix.young, matrix.poisson);
         let key = serde_json::to_string(&self.config.packing).unwrap_or_default();
-        let cal = cached_calibration(&key, &network, cell, &target)?;
+        let cal = cached_calibration(&key, &network.1, cell, &target)?;
         Ok((network, cal))
     }
 
@@ -543,7 +521,7 @@ impl DemElastic {
 
 impl Method for DemElastic {
     fn id(&self) -> &'static str {
-        "dem-elastic"
+        "dem"
     }
 
     fn row(&self) -> &'static str {
@@ -567,7 +545,7 @@ impl Method for DemElastic {
 
     fn solve(&self, case: &Case) -> Result<Effective> {
         let (network, cal) = self.prepare(case.cell, &case.matrix)?;
-        self.solve_one(&network, &cal, case, None)
+        self.solve_one(&network.1, &cal, case, None)
     }
 
     fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
@@ -598,12 +576,12 @@ impl Method for DemElastic {
             }
             let setup = (|| {
                 let params = case_parameters(case, &cal, self.config.dem_elastic.interface)?;
-                let lattice = Lattice::new(&network, &case.cell, &params)?;
+                let lattice = Lattice::new(&network.1, &case.cell, &params)?;
                 let c = Constraints::new(
                     case.problem,
                     self.config.dem_elastic.strain * case.cell.side,
                     lattice.len(),
-                    Edges::new(&network)?,
+                    Edges::new(&network.1)?,
                 )?;
                 let s = StaticSolver::new(&lattice, &c)?;
                 Ok((c, s))
@@ -613,14 +591,14 @@ impl Method for DemElastic {
         cases.par_iter().enumerate().for_each(|(k, case)| {
             let result = if !self.supports(&case.problem) {
                 Err(Error::invalid(format!(
-                    "dem-elastic does not solve the {} problem",
+                    "the elastic DEM (dem) does not solve the {} problem",
                     case.problem.name()
                 )))
             } else if case.cell != first.cell || case.matrix != first.matrix {
                 self.solve(case)
             } else {
                 match by_problem.iter().find(|(p, _)| *p == case.problem) {
-                    Some((_, Ok(prep))) => self.solve_one(&network, &cal, case, Some(prep)),
+                    Some((_, Ok(prep))) => self.solve_one(&network.1, &cal, case, Some(prep)),
                     Some((_, Err(e))) => Err(Error::numerical(format!("DEM elastic setup: {e}"))),
                     None => self.solve(case),
                 }

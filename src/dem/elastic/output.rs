@@ -218,11 +218,11 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
 }
 
 /// The stage's files for the report: `calibration.csv`, `fig6_calibration.png`,
-/// `fig7_single_inclusion.png`, `fig8_young.png`, `fig8_shear.png`,
+/// `fig7_single_inclusion.png`, `dem_elastic_rules_young.png`, `dem_elastic_rules_shear.png`,
 /// `dem_elastic_moduli.csv`, `dem_elastic_tension_c10.vtk` and a Markdown section.
 pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
     let network = cached_network(&config.packing, config.cell.side)?;
-    artifacts_for_network(config, &network, out, quick)
+    artifacts_for_network(config, &network.1, out, quick)
 }
 
 /// [`artifacts`] on a given network (the packing stage skipped).
@@ -336,10 +336,10 @@ pub fn artifacts_for_network(
     let tpath = out.join("dem_elastic_moduli.csv");
     crate::io::write_atomic(&tpath, table.as_bytes())?;
     files.push(tpath);
-    let fig8 = out.join("fig8_young.png");
+    let fig8 = out.join("dem_elastic_rules_young.png");
     plot_sweep(&rows, false, &fig8)?;
     files.push(fig8);
-    let fig8s = out.join("fig8_shear.png");
+    let fig8s = out.join("dem_elastic_rules_shear.png");
     plot_sweep(&rows, true, &fig8s)?;
     files.push(fig8s);
 
@@ -425,7 +425,7 @@ pub fn artifacts_for_network(
     }
     let _ = writeln!(
         md,
-        "\n![Young](fig8_young.png)\n\n![shear](fig8_shear.png)\n"
+        "\n![Young](dem_elastic_rules_young.png)\n\n![shear](dem_elastic_rules_shear.png)\n"
     );
     let _ = writeln!(md, "### Static against explicit solver\n");
     let _ = writeln!(

@@ -396,5 +396,8 @@ fn explicit_solver_at_its_step_limit_reports_not_converged() {
         None,
     )
     .unwrap_err();
-    assert!(matches!(e, crate::error::Error::NotConverged { iterations: 50, .. }), "{e}");
+    assert!(
+        matches!(e, crate::error::Error::NotConverged { iterations: 50, .. }),
+        "{e}"
+    );
 }
