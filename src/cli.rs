@@ -289,6 +289,18 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
     }
 }
 
+/// Prints one JSON object as a json line or as `key value` lines.
+fn print_record(format: Format, line: &serde_json::Value) {
+    match (format, line.as_object()) {
+        (Format::Table, Some(map)) => {
+            for (k, v) in map {
+                println!("{k:<26} {v}");
+            }
+        }
+        _ => println!("{line}"),
+    }
+}
+
 /// Runs the command line; returns the process exit code.
 pub fn run(cli: Cli) -> Result<i32> {
     let mut config = load_config(&cli.config)?;
@@ -330,16 +342,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             if let Some(map) = line.as_object_mut() {
                 map.insert("seconds".into(), start.elapsed().as_secs_f64().into());
             }
-            match format {
-                Format::Json => println!("{line}"),
-                Format::Table => {
-                    if let Some(map) = line.as_object() {
-                        for (k, v) in map {
-                            println!("{k:<24} {v}");
-                        }
-                    }
-                }
-            }
+            print_record(format, &line);
         }
         Command::Calibrate {
             packing,
@@ -373,16 +376,9 @@ pub fn run(cli: Cli) -> Result<i32> {
                 "grid_points": cal.grid.len(),
                 "seconds": start.elapsed().as_secs_f64(),
             });
-            match format {
-                Format::Json => println!("{line}"),
-                Format::Table => {
-                    if let Some(map) = line.as_object() {
-                        for (k, v) in map {
-                            println!("{k:<26} {v}");
-                        }
-                    }
-                    println!("wrote {} and {}", csv.display(), png.display());
-                }
+            print_record(format, &line);
+            if format == Format::Table {
+                println!("wrote {} and {}", csv.display(), png.display());
             }
         }
         Command::Methods => {

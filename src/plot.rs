@@ -34,19 +34,8 @@ where
     F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 {
     ensure_font();
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        }
-    }
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::invalid(format!("not a file path: {}", path.display())))?;
-    let tmp = path.with_file_name(format!(
-        ".{}.{}.tmp.png",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    // The suffix keeps the extension that selects the PNG encoder.
+    let tmp = crate::io::temporary_beside(path, ".png")?;
     {
         let root = BitMapBackend::new(&tmp, (width, height)).into_drawing_area();
         root.fill(&WHITE)

@@ -140,7 +140,7 @@ pub fn remove_stale_temporaries(out: &Path) {
     };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().to_string();
-        if name.starts_with('.') && name.ends_with(".tmp") {
+        if name.starts_with('.') && (name.ends_with(".tmp") || name.ends_with(".tmp.png")) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
