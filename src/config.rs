@@ -162,8 +162,10 @@ impl Config {
     /// Reads a TOML file; missing keys take the defaults, unknown keys are errors.
     pub fn from_file(path: &std::path::Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Config::from_toml(&text)
-            .map_err(|e| Error::invalid(format!("{}: {}", path.display(), e).replace('\n', " ")))
+        Config::from_toml(&text).map_err(|e| match e {
+            Error::InvalidInput(m) => Error::invalid(format!("{}: {m}", path.display())),
+            other => other,
+        })
     }
 
     /// Parses TOML text and validates it.

@@ -61,14 +61,15 @@ fn table(n: usize, seed: u64, rule: InterfaceRule) -> Vec<f64> {
     let mut config = Config::default();
     config.packing.particles = n;
     config.packing.seed = seed;
-    let network = build_network(&config.packing, config.cell.side).unwrap();
+    let shared = build_network(&config.packing, config.cell.side).unwrap();
+    let network = &shared.1;
     PAPER_CONTRASTS
         .iter()
         .map(|&c| {
             let case = config.case(Problem::Thermal, c).unwrap();
-            let phases = bond_phases(&network, &case);
+            let phases = bond_phases(network, &case);
             let net = ThermalNetwork::build(
-                &network,
+                network,
                 &phases,
                 &case,
                 rule,

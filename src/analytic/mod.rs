@@ -171,6 +171,9 @@ impl Method for Analytic {
             Analytic::HashinShtrikman(Bound::Upper) => "Hashin-Shtrikman upper bound",
         }
     }
+    fn is_bound(&self) -> bool {
+        matches!(self, Analytic::HashinShtrikman(_))
+    }
     fn supports(&self, problem: &Problem) -> bool {
         match self {
             Analytic::Hashin | Analytic::Perrins => !problem.is_elastic(),

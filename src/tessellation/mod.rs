@@ -12,8 +12,8 @@
 //!    labelled with its origin ([`Side`]): a neighbour or a wall. Vertices closer than
 //!    [`MERGE_TOLERANCE`] L are merged (a bisector through an existing vertex). The
 //!    cells tile the square: their areas sum to L^2 to round-off.
-//! 3. Contacts of the packing: pairs with gap d_ij - r_i - r_j <= tolerance, the
-//!    tolerance being the packing's `stats.contact_tolerance` (or
+//! 3. Contacts of the packing: pairs with gap d_ij - r_i - r_j < tolerance (the rule of
+//!    [`crate::packing`]), the tolerance being its `stats.contact_tolerance` (or
 //!    [`DEFAULT_CONTACT_TOLERANCE`] times the mean radius when that is not set, or the
 //!    value of [`TessellationOptions`]).
 //! 4. Bonds = contacts united with the Delaunay edges. The face length s_ij is the mean
@@ -21,10 +21,13 @@
 //!    [`FACE_TOLERANCE`] L it is zero.
 //!    - **Sliver rule**: a Delaunay edge that is not a contact and whose clipped Voronoi
 //!      face has zero length is dropped. Its dual Voronoi edge lies outside the square,
-//!      so the two cells do not touch: these are the flat triangles along the convex
-//!      hull (long hull edges between particles lining a wall) and, rarely, inner edges
-//!      of near-cocircular quadrilaterals. After the rule, every non-contact bond has a
-//!      face and every face (longer than the tolerance) has a bond.
+//!      so the two cells do not touch: these are the edges of the flat triangles along
+//!      the walls (hull edges and the edges between particles lining a wall whose dual
+//!      lies beyond it; measured: every dropped edge lies within one mean spacing of a
+//!      wall, 252 of 14 977 Delaunay edges for a 5000-disk packing, 15 of them on the
+//!      hull), plus the zero-length diagonals of exactly cocircular quadrilaterals (a
+//!      perfect grid). After the rule, every non-contact bond has a face and every face
+//!      (longer than the tolerance) has a bond.
 //!    - **Contacts without a face** (a contact that is not a Delaunay edge, which
 //!      happens with polydisperse disks since Delaunay of the centres is not the
 //!      power diagram, or a contact whose face lies outside the square) are kept as
@@ -52,7 +55,7 @@ pub const FACE_TOLERANCE: f64 = 1e-10;
 pub const MERGE_TOLERANCE: f64 = 1e-12;
 /// Contact tolerance, relative to the mean radius, used when the packing does not state
 /// one (`stats.contact_tolerance` zero or not finite).
-pub const DEFAULT_CONTACT_TOLERANCE: f64 = 1e-3;
+pub const DEFAULT_CONTACT_TOLERANCE: f64 = 0.01;
 
 /// A wall of the square.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -166,7 +169,7 @@ pub struct Network {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TessellationStats {
     pub particles: usize,
-    /// Gap below which (<=) two disks count as in contact (m).
+    /// Gap below which (strictly) two disks count as in contact (m).
     pub contact_tolerance: f64,
     /// Contacts of the packing (disk pairs; wall contacts are not bonds).
     pub contacts: usize,
@@ -227,6 +230,18 @@ impl Network {
             lists[b.j].push(k);
         }
         lists
+    }
+
+    /// The endpoints of the side of cell `cell` labelled `label` (counter-clockwise in
+    /// that cell), if it has one. For a bond i-j with a face, `side_segment(i,
+    /// Side::Neighbour(j))` is the face; its midpoint is the face centroid (for eq. 12-like
+    /// averages, by the divergence theorem over the cell's sides including wall faces).
+    pub fn side_segment(&self, cell: usize, label: Side) -> Option<[[f64; 2]; 2]> {
+        let c = self.cells.get(cell)?;
+        let n = c.polygon.len();
+        (0..n)
+            .find(|&k| c.sides.get(k) == Some(&label))
+            .map(|k| [c.polygon[k], c.polygon[(k + 1) % n]])
     }
 
     /// Phase of each particle for the fibre of `cell`: true when the centre is inside.
@@ -441,7 +456,7 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
         }
         let (pi, pj) = (centres[i], centres[j]);
         let delta = [pj[0] - pi[0], pj[1] - pi[1]];
-        let distance = delta[0].hypot(delta[1]);
+        let distance = length(delta[0], delta[1]);
         stats.max_bond_ratio = stats.max_bond_ratio.max(distance / (radii[i] + radii[j]));
         bonds.push(Bond {
             i,
@@ -478,6 +493,13 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     })
 }
 
+/// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only (`f64::hypot` calls
+/// the platform's libm, which may round differently between machines), so that networks
+/// are bit-identical on every machine.
+pub(crate) fn length(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 /// Total length of the sides labelled `label` of a closed polygon.
 fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     let n = vertices.len();
@@ -485,13 +507,13 @@ fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     for k in 0..n {
         if sides[k] == label {
             let (a, b) = (vertices[k], vertices[(k + 1) % n]);
-            total += (b[0] - a[0]).hypot(b[1] - a[1]);
+            total += length(b[0] - a[0], b[1] - a[1]);
         }
     }
     total
 }
 
-/// Disk pairs (i < j, sorted) with gap d_ij - r_i - r_j <= `tolerance`, found with a
+/// Disk pairs (i < j, sorted) with gap d_ij - r_i - r_j < `tolerance`, found with a
 /// uniform grid of spacing at least 2 r_max + tolerance (3 x 3 neighbouring buckets).
 pub fn find_contacts(
     side: f64,
@@ -524,8 +546,8 @@ pub fn find_contacts(
                 while j != usize::MAX {
                     if j > i {
                         let d =
-                            (centres[j][0] - centres[i][0]).hypot(centres[j][1] - centres[i][1]);
-                        if d - radii[i] - radii[j] <= tolerance {
+                            length(centres[j][0] - centres[i][0], centres[j][1] - centres[i][1]);
+                        if d - radii[i] - radii[j] < tolerance {
                             pairs.push((i, j));
                         }
                     }
@@ -536,4 +558,22 @@ pub fn find_contacts(
     }
     pairs.sort_unstable();
     pairs
+}
+
+static NETWORKS: std::sync::LazyLock<crate::memo::Memo<(Packing, Network)>> =
+    std::sync::LazyLock::new(Default::default);
+
+/// The packing of `config` in a square of side `side` and its tessellation, computed once
+/// per process and shared by every stage that asks (DEM thermal and elastic methods,
+/// figures, statistics). Deterministic: the same parameters give the same network.
+pub fn packed_network(
+    config: &crate::packing::PackingConfig,
+    side: f64,
+) -> Result<std::sync::Arc<(Packing, Network)>> {
+    let key = crate::memo::key_of(&(config, side));
+    NETWORKS.get_or_compute(&key, || {
+        let packing = crate::packing::pack(config, side)?;
+        let network = tessellate(&packing)?;
+        Ok((packing, network))
+    })
 }

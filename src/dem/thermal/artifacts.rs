@@ -291,8 +291,8 @@ pub fn plot_profiles(
 /// Writes the DEM thermal artifacts into `out` (see the module doc) on the packing of
 /// `config.packing`.
 pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
-    let network = build_network(&config.packing, config.cell.side)?;
-    artifacts_on(config, &network, out, quick)
+    let shared = build_network(&config.packing, config.cell.side)?;
+    artifacts_on(config, &shared.1, out, quick)
 }
 
 /// [`artifacts`] on a given network.
@@ -305,7 +305,6 @@ pub fn artifacts_on(
     let started = std::time::Instant::now();
     let h = &config.homogeneous_test;
     let case = config.homogeneous_case(Problem::Thermal)?;
-    let network = network.clone();
     let mut files: Vec<PathBuf> = Vec::new();
 
     // Transient, wall faces, to the stationary state.
