@@ -8,12 +8,13 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use crate::analytic::perrins_conductivity;
 use crate::analytic::transient::SlabProblem;
 use crate::case::{Case, Problem};
 use crate::config::Config;
 use crate::dem::thermal::{
     bond_phases, build_network, flux_summary, solve_steady, solve_transient, transient_settings,
-    BoundaryRule, FluxSummary, ThermalNetwork, TransientRun,
+    BoundaryRule, FluxSummary, InterfaceRule, ThermalNetwork, TransientRun,
 };
 use crate::error::Result;
 use crate::io::{cell_type, write_atomic, Field, UnstructuredGrid};
@@ -442,6 +443,50 @@ pub fn artifacts_on(
         "\nWall faces: steady field linear in y to {linear_error:.2e} C; eq. 12 plate average phi_y = {:.2} W/m^2.\n",
         flux_walls.mean_flux[1]
     );
+    // Interface rules across the sweep, against the exact square-array value.
+    let _ = writeln!(
+        md,
+        "### Interface rules across the sweep (wall faces, relative difference to Perrins, %)\n"
+    );
+    let contrasts = &config.sweep.contrasts;
+    let mut head = String::from("| rule |");
+    let mut rule_line = String::from("|---|");
+    for c in contrasts {
+        let _ = write!(head, " {c} |");
+        rule_line.push_str("---|");
+    }
+    let _ = writeln!(md, "{head} worst |\n{rule_line}---|");
+    for rule in [
+        InterfaceRule::MatrixBound,
+        InterfaceRule::Series,
+        InterfaceRule::Harmonic,
+        InterfaceRule::Centre,
+    ] {
+        let mut row = format!("| {rule:?} |");
+        let mut worst: f64 = 0.0;
+        for &c in contrasts {
+            let inc = config.case(Problem::Thermal, c)?;
+            let tn = ThermalNetwork::build(
+                &network,
+                &bond_phases(&network, &inc),
+                &inc,
+                rule,
+                BoundaryRule::WallFaces,
+                h.t_bottom,
+                h.t_top,
+            )?;
+            let sol = solve_steady(&tn)?;
+            let v = inc.normalize(
+                crate::case::Property::Conductivity,
+                flux_summary(&tn, &sol.temperatures).etc_eq12,
+            );
+            let d = v / perrins_conductivity(c, inc.cell.fraction()) - 1.0;
+            worst = worst.max(d.abs());
+            let _ = write!(row, " {:+.3} |", 100.0 * d);
+        }
+        let _ = writeln!(md, "{row} {:.3} |", 100.0 * worst);
+    }
+    let _ = writeln!(md);
     let _ = writeln!(md, "### Transient (explicit eq. 5, wall faces)\n");
     let _ = writeln!(
         md,
