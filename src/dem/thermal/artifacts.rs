@@ -309,7 +309,7 @@ pub fn artifacts_on(
     let mut files: Vec<PathBuf> = Vec::new();
 
     // Transient, wall faces, to the stationary state.
-    let net = network_of(&network, &case, config, BoundaryRule::WallFaces)?;
+    let net = network_of(network, &case, config, BoundaryRule::WallFaces)?;
     let run = solve_transient(
         &net,
         &transient_settings(&config.dem_thermal, h.t_initial, h.profile_times.clone()),
@@ -339,7 +339,7 @@ pub fn artifacts_on(
     let energy_error = ((run.heat_content_end - run.heat_content_start) - run.boundary_heat).abs()
         / run.boundary_heat.abs().max(f64::MIN_POSITIVE);
     let flux_walls = flux_summary(&net, &steady.temperatures);
-    let held = network_of(&network, &case, config, BoundaryRule::Particles)?;
+    let held = network_of(network, &case, config, BoundaryRule::Particles)?;
     let steady_held = solve_steady(&held)?;
     let flux_held = flux_summary(&held, &steady_held.temperatures);
 
@@ -365,7 +365,7 @@ pub fn artifacts_on(
     let p = out.join("dem_heat_flux.png");
     plot_flux_field(
         &p,
-        &network,
+        network,
         &flux_walls,
         "DEM heat-flux density, homogeneous plate (paper Fig. 4b)",
     )?;
@@ -373,7 +373,7 @@ pub fn artifacts_on(
     let p = out.join("dem_thermal_homogeneous.vtk");
     write_vtk(
         &p,
-        &network,
+        network,
         &steady.temperatures,
         &flux_walls,
         "demhom DEM thermal, homogeneous plate",
@@ -382,13 +382,13 @@ pub fn artifacts_on(
 
     // One inclusion field.
     let inclusion = config.case(Problem::Thermal, FIELD_CONTRAST)?;
-    let net_c = network_of(&network, &inclusion, config, config.dem_thermal.boundary)?;
+    let net_c = network_of(network, &inclusion, config, config.dem_thermal.boundary)?;
     let steady_c = solve_steady(&net_c)?;
     let flux_c = flux_summary(&net_c, &steady_c.temperatures);
     let p = out.join("dem_heat_flux_inclusion.png");
     plot_flux_field(
         &p,
-        &network,
+        network,
         &flux_c,
         &format!("DEM heat-flux density, inclusion c = {FIELD_CONTRAST}"),
     )?;
@@ -396,7 +396,7 @@ pub fn artifacts_on(
     let p = out.join("dem_thermal_inclusion.vtk");
     write_vtk(
         &p,
-        &network,
+        network,
         &steady_c.temperatures,
         &flux_c,
         "demhom DEM thermal, single inclusion",
@@ -467,8 +467,8 @@ pub fn artifacts_on(
         for &c in contrasts {
             let inc = config.case(Problem::Thermal, c)?;
             let tn = ThermalNetwork::build(
-                &network,
-                &bond_phases(&network, &inc),
+                network,
+                &bond_phases(network, &inc),
                 &inc,
                 rule,
                 BoundaryRule::WallFaces,
