@@ -108,7 +108,7 @@ fn single_inclusion_n1000_matrix_bound_within_band() {
 #[ignore]
 fn single_inclusion_n5000_within_paper_claim() {
     // The paper claims 0.6 % at every contrast with 5000 particles; measured worst for
-    // seed 1: 0.099 % (series rule: 1.29 %). Band: 0.3 %, the aim.
+    // seeds 1, 2: 0.099, 0.118 % (series rule: 1.29, 1.07 %). Band: 0.3 %, the aim.
     let values = table(5000, 1, InterfaceRule::MatrixBound);
     let worst = worst_vs_perrins(&values);
     println!("N = 5000 matrix-bound worst {:.3} %", 100.0 * worst);
