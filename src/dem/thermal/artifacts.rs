@@ -8,12 +8,13 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use crate::analytic::perrins_conductivity;
 use crate::analytic::transient::SlabProblem;
 use crate::case::{Case, Problem};
 use crate::config::Config;
 use crate::dem::thermal::{
     bond_phases, build_network, flux_summary, solve_steady, solve_transient, transient_settings,
-    BoundaryRule, FluxSummary, ThermalNetwork, TransientRun,
+    BoundaryRule, FluxSummary, InterfaceRule, ThermalNetwork, TransientRun,
 };
 use crate::error::Result;
 use crate::io::{cell_type, write_atomic, Field, UnstructuredGrid};
@@ -291,8 +292,8 @@ pub fn plot_profiles(
 /// Writes the DEM thermal artifacts into `out` (see the module doc) on the packing of
 /// `config.packing`.
 pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
-    let network = build_network(&config.packing, config.cell.side)?;
-    artifacts_on(config, &network, out, quick)
+    let shared = build_network(&config.packing, config.cell.side)?;
+    artifacts_on(config, &shared.1, out, quick)
 }
 
 /// [`artifacts`] on a given network.
@@ -305,11 +306,10 @@ pub fn artifacts_on(
     let started = std::time::Instant::now();
     let h = &config.homogeneous_test;
     let case = config.homogeneous_case(Problem::Thermal)?;
-    let network = network.clone();
     let mut files: Vec<PathBuf> = Vec::new();
 
     // Transient, wall faces, to the stationary state.
-    let net = network_of(&network, &case, config, BoundaryRule::WallFaces)?;
+    let net = network_of(network, &case, config, BoundaryRule::WallFaces)?;
     let run = solve_transient(
         &net,
         &transient_settings(&config.dem_thermal, h.t_initial, h.profile_times.clone()),
@@ -339,7 +339,7 @@ pub fn artifacts_on(
     let energy_error = ((run.heat_content_end - run.heat_content_start) - run.boundary_heat).abs()
         / run.boundary_heat.abs().max(f64::MIN_POSITIVE);
     let flux_walls = flux_summary(&net, &steady.temperatures);
-    let held = network_of(&network, &case, config, BoundaryRule::Particles)?;
+    let held = network_of(network, &case, config, BoundaryRule::Particles)?;
     let steady_held = solve_steady(&held)?;
     let flux_held = flux_summary(&held, &steady_held.temperatures);
 
@@ -365,7 +365,7 @@ pub fn artifacts_on(
     let p = out.join("dem_heat_flux.png");
     plot_flux_field(
         &p,
-        &network,
+        network,
         &flux_walls,
         "DEM heat-flux density, homogeneous plate (paper Fig. 4b)",
     )?;
@@ -373,7 +373,7 @@ pub fn artifacts_on(
     let p = out.join("dem_thermal_homogeneous.vtk");
     write_vtk(
         &p,
-        &network,
+        network,
         &steady.temperatures,
         &flux_walls,
         "demhom DEM thermal, homogeneous plate",
@@ -382,13 +382,13 @@ pub fn artifacts_on(
 
     // One inclusion field.
     let inclusion = config.case(Problem::Thermal, FIELD_CONTRAST)?;
-    let net_c = network_of(&network, &inclusion, config, config.dem_thermal.boundary)?;
+    let net_c = network_of(network, &inclusion, config, config.dem_thermal.boundary)?;
     let steady_c = solve_steady(&net_c)?;
     let flux_c = flux_summary(&net_c, &steady_c.temperatures);
     let p = out.join("dem_heat_flux_inclusion.png");
     plot_flux_field(
         &p,
-        &network,
+        network,
         &flux_c,
         &format!("DEM heat-flux density, inclusion c = {FIELD_CONTRAST}"),
     )?;
@@ -396,7 +396,7 @@ pub fn artifacts_on(
     let p = out.join("dem_thermal_inclusion.vtk");
     write_vtk(
         &p,
-        &network,
+        network,
         &steady_c.temperatures,
         &flux_c,
         "demhom DEM thermal, single inclusion",
@@ -443,6 +443,50 @@ pub fn artifacts_on(
         "\nWall faces: steady field linear in y to {linear_error:.2e} C; eq. 12 plate average phi_y = {:.2} W/m^2.\n",
         flux_walls.mean_flux[1]
     );
+    // Interface rules across the sweep, against the exact square-array value.
+    let _ = writeln!(
+        md,
+        "### Interface rules across the sweep (wall faces, relative difference to Perrins, %)\n"
+    );
+    let contrasts = &config.sweep.contrasts;
+    let mut head = String::from("| rule |");
+    let mut rule_line = String::from("|---|");
+    for c in contrasts {
+        let _ = write!(head, " {c} |");
+        rule_line.push_str("---|");
+    }
+    let _ = writeln!(md, "{head} worst |\n{rule_line}---|");
+    for rule in [
+        InterfaceRule::MatrixBound,
+        InterfaceRule::Series,
+        InterfaceRule::Harmonic,
+        InterfaceRule::Centre,
+    ] {
+        let mut row = format!("| {rule:?} |");
+        let mut worst: f64 = 0.0;
+        for &c in contrasts {
+            let inc = config.case(Problem::Thermal, c)?;
+            let tn = ThermalNetwork::build(
+                network,
+                &bond_phases(network, &inc),
+                &inc,
+                rule,
+                BoundaryRule::WallFaces,
+                h.t_bottom,
+                h.t_top,
+            )?;
+            let sol = solve_steady(&tn)?;
+            let v = inc.normalize(
+                crate::case::Property::Conductivity,
+                flux_summary(&tn, &sol.temperatures).etc_eq12,
+            );
+            let d = v / perrins_conductivity(c, inc.cell.fraction()) - 1.0;
+            worst = worst.max(d.abs());
+            let _ = write!(row, " {:+.3} |", 100.0 * d);
+        }
+        let _ = writeln!(md, "{row} {:.3} |", 100.0 * worst);
+    }
+    let _ = writeln!(md);
     let _ = writeln!(md, "### Transient (explicit eq. 5, wall faces)\n");
     let _ = writeln!(
         md,

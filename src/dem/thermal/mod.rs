@@ -16,7 +16,7 @@ pub mod artifacts;
 pub mod network;
 pub mod solve;
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -206,10 +206,14 @@ impl DemThermalArgs {
     }
 }
 
-/// The densified, tessellated packing of `config.packing` in a square of side `side`.
-pub fn build_network(config: &crate::packing::PackingConfig, side: f64) -> Result<Network> {
-    let packing = crate::packing::pack(config, side)?;
-    crate::tessellation::tessellate(&packing)
+/// The densified, tessellated packing of `config` in a square of side `side`, shared
+/// with the other stages through [`crate::tessellation::packed_network`] (computed once
+/// per process).
+pub fn build_network(
+    config: &crate::packing::PackingConfig,
+    side: f64,
+) -> Result<Arc<(crate::packing::Packing, Network)>> {
+    crate::tessellation::packed_network(config, side)
 }
 
 /// The transient settings of `config` for a run from `t_initial` recording `profile_times`.
@@ -236,8 +240,6 @@ pub struct DemThermal {
     t_bottom: f64,
     t_top: f64,
     t_initial: f64,
-    /// The last network built, keyed by the side's bits (one packing per sweep).
-    cache: Mutex<Option<(u64, Arc<Network>)>>,
 }
 
 impl DemThermal {
@@ -249,24 +251,12 @@ impl DemThermal {
             t_bottom: config.homogeneous_test.t_bottom,
             t_top: config.homogeneous_test.t_top,
             t_initial: config.homogeneous_test.t_initial,
-            cache: Mutex::new(None),
         }
     }
 
-    /// The network for a cell of side `side`, built once and cached.
-    pub fn network(&self, side: f64) -> Result<Arc<Network>> {
-        let mut guard = self
-            .cache
-            .lock()
-            .map_err(|_| Error::numerical("DEM network cache poisoned"))?;
-        if let Some((key, net)) = guard.as_ref() {
-            if *key == side.to_bits() {
-                return Ok(net.clone());
-            }
-        }
-        let net = Arc::new(build_network(&self.packing, side)?);
-        *guard = Some((side.to_bits(), net.clone()));
-        Ok(net)
+    /// The network for a cell of side `side` (built once per process, shared).
+    pub fn network(&self, side: f64) -> Result<Arc<(crate::packing::Packing, Network)>> {
+        build_network(&self.packing, side)
     }
 
     fn thermal_network(&self, network: &Network, case: &Case) -> Result<ThermalNetwork> {
@@ -401,7 +391,7 @@ impl Method for DemThermal {
         }
         case.validate()?;
         let network = self.network(case.cell.side)?;
-        self.solve_on(&network, case, None)
+        self.solve_on(&network.1, case, None)
     }
     /// One packing and tessellation for all cases, one symbolic factorization for all
     /// contrasts (the bond pattern does not depend on them), cases in parallel.
@@ -430,7 +420,7 @@ impl Method for DemThermal {
         };
         let steady = match self.config.solver {
             ThermalSolver::Steady => self
-                .thermal_network(&network, first)
+                .thermal_network(&network.1, first)
                 .and_then(|net| SteadySolver::new(&net))
                 .ok(),
             ThermalSolver::Transient => None,
@@ -439,7 +429,7 @@ impl Method for DemThermal {
             let case = &cases[k];
             let result = case
                 .validate()
-                .and_then(|_| self.solve_on(&network, case, steady.as_ref()));
+                .and_then(|_| self.solve_on(&network.1, case, steady.as_ref()));
             done(k, result);
         });
     }
