@@ -2,7 +2,8 @@
 //! peak memory versus the mesh size n, for the thermal and elastic DEM-style tests and the
 //! periodic problems, and the convergence of the normalized values with n.
 //!
-//! `cargo bench --bench fem -- [max_n] [thermal|elastic|all]` (default 1000, all).
+//! `cargo bench --bench fem -- [max_n] [thermal|elastic|all] [nd|amd] [auto|simplicial]`
+//! (default 1000, all, nd (nested dissection), auto (faer's supernodal/simplicial choice)).
 //! Peak memory is the process VmHWM, reset before each case through /proc/self/clear_refs.
 
 use std::sync::Arc;
@@ -10,7 +11,9 @@ use std::time::Instant;
 
 use demhom::case::{Problem, TopEdge};
 use demhom::config::Config;
+use demhom::fem::ordering::FillOrdering;
 use demhom::fem::problems::{Bvp, Prepared, Temperatures};
+use demhom::fem::solver::SupernodalThreshold;
 use demhom::fem::{physics_of, Diagonal, Mesh, MeshKind};
 
 fn peak_mb() -> f64 {
@@ -38,6 +41,11 @@ fn main() {
         .collect();
     let max_n: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(1000);
     let which = args.get(1).cloned().unwrap_or_else(|| "all".into());
+    let ordering = match args.get(2).map(String::as_str) {
+        Some("amd") => FillOrdering::Amd,
+        _ => FillOrdering::NestedDissection,
+    };
+    let simplicial = args.get(3).map(String::as_str) == Some("simplicial");
     let config = Config::default();
     let cell = config.cell();
     let temps = Temperatures {
@@ -62,10 +70,11 @@ fn main() {
         problems.push(("elastic 2SFEM", Bvp::PeriodicElastic, plane));
     }
     println!(
-        "# FE timings on this machine (2 cores shared with other jobs: timings are indicative)"
+        "# FE timings on this machine (2 cores shared with other jobs: timings are indicative); ordering {ordering:?}, {}",
+        if simplicial { "simplicial forced" } else { "faer's supernodal/simplicial choice" }
     );
     println!(
-        "{:<14} {:>5} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9}",
+        "{:<14} {:>5} {:>9} {:>10} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>4}",
         "problem",
         "n",
         "dofs",
@@ -75,7 +84,8 @@ fn main() {
         "factor s",
         "solve s",
         "peak MB",
-        "value"
+        "value",
+        "kind"
     );
     let mut convergence: Vec<(String, usize, f64, f64)> = Vec::new();
     for &(label, bvp, problem) in &problems {
@@ -89,7 +99,31 @@ fn main() {
                     continue;
                 }
             };
-            let prepared = match Prepared::new(mesh, bvp, temps, cell.thickness) {
+            let prepared = match Prepared::with_ordering(mesh, bvp, temps, cell.thickness, ordering)
+                .and_then(|mut p| {
+                    if simplicial {
+                        p.symbolic = match ordering {
+                            FillOrdering::Amd => demhom::fem::solver::Symbolic::analyse_with(
+                                &p.pattern,
+                                None,
+                                SupernodalThreshold::FORCE_SIMPLICIAL,
+                            )?,
+                            FillOrdering::NestedDissection => {
+                                let (f, i) = demhom::fem::ordering::nested_dissection(
+                                    &p.mesh,
+                                    &p.dofs,
+                                    bvp.is_periodic(),
+                                )?;
+                                demhom::fem::solver::Symbolic::analyse_with(
+                                    &p.pattern,
+                                    Some((&f, &i)),
+                                    SupernodalThreshold::FORCE_SIMPLICIAL,
+                                )?
+                            }
+                        };
+                    }
+                    Ok(p)
+                }) {
                 Ok(p) => p,
                 Err(e) => {
                     println!("{label} n={n}: {e}");
@@ -118,7 +152,7 @@ fn main() {
             }
             let t = timings[timings.len() - 1];
             println!(
-                "{:<14} {:>5} {:>9} {:>10} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>8.0} {:>9.6}",
+                "{:<14} {:>5} {:>9} {:>10} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>8.0} {:>9.6} {:>4}",
                 label,
                 n,
                 prepared.dofs.n_free,
@@ -128,7 +162,12 @@ fn main() {
                 t.factorization,
                 t.solve,
                 peak_mb(),
-                values.last().copied().unwrap_or(f64::NAN)
+                values.last().copied().unwrap_or(f64::NAN),
+                if prepared.symbolic.is_supernodal() {
+                    "sn"
+                } else {
+                    "simp"
+                }
             );
             if values.len() == 2 {
                 convergence.push((label.to_string(), n, values[0], values[1]));

@@ -18,12 +18,14 @@
 
 pub mod assembly;
 pub mod mesh;
+pub mod ordering;
 pub mod output;
 pub mod problems;
 pub mod solver;
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
@@ -34,6 +36,7 @@ use crate::method::Method;
 
 use assembly::Physics;
 pub use mesh::{Diagonal, Mesh, MeshKind};
+pub use ordering::FillOrdering;
 use problems::{Bvp, Outcome, Prepared, Solution, Temperatures};
 
 pub use output::artifacts;
@@ -55,6 +58,11 @@ pub struct FemConfig {
     /// Mesh size n of the VTK field files written with the report (ASCII VTK grows as
     /// n^2: n = 200 gives about 10 MB per file).
     pub vtk_mesh_n: usize,
+    /// Fill-reducing ordering of the Cholesky factorization: `nested-dissection` (of the
+    /// node grid, the default: at n = 700 elastic about 30 % fewer factor entries and
+    /// less than half the factorization time of `amd`) or `amd`. Results agree to
+    /// round-off.
+    pub ordering: FillOrdering,
 }
 
 impl Default for FemConfig {
@@ -65,6 +73,7 @@ impl Default for FemConfig {
             diagonal: Diagonal::Uniform,
             concurrent_solves: 1,
             vtk_mesh_n: 200,
+            ordering: FillOrdering::default(),
         }
     }
 }
@@ -110,6 +119,9 @@ pub struct FemArgs {
     /// FE contrasts factorized at the same time in a sweep.
     #[arg(long)]
     pub fem_concurrent: Option<usize>,
+    /// FE fill-reducing ordering of the Cholesky factorization.
+    #[arg(long, value_enum)]
+    pub fem_ordering: Option<FillOrdering>,
 }
 
 impl FemArgs {
@@ -126,6 +138,9 @@ impl FemArgs {
         }
         if let Some(v) = self.fem_concurrent {
             config.fem.concurrent_solves = v;
+        }
+        if let Some(v) = self.fem_ordering {
+            config.fem.ordering = v;
         }
     }
 }
@@ -196,11 +211,12 @@ impl FemMethod {
 
     /// Prepares (DOFs, pattern, symbolic factorization) the problem of `case` on `mesh`.
     pub fn prepare(&self, mesh: Arc<Mesh>, case: &Case) -> Result<Prepared> {
-        Prepared::new(
+        Prepared::with_ordering(
             mesh,
             self.bvp(&case.problem)?,
             self.temperatures,
             case.cell.thickness,
+            self.config.ordering,
         )
     }
 
@@ -214,20 +230,26 @@ impl FemMethod {
 
     fn solver_label(&self) -> String {
         format!(
-            "P1 {} mesh n={} ({:?} diagonal), faer supernodal Cholesky (AMD)",
+            "P1 {} mesh n={} ({:?} diagonal), faer sparse Cholesky ({:?} ordering)",
             match self.config.mesh {
                 MeshKind::Structured => "structured",
                 MeshKind::Fitted => "fitted",
             },
             self.config.mesh_n,
-            self.config.diagonal
+            self.config.diagonal,
+            self.config.ordering
         )
         .to_lowercase()
     }
 
     /// The answer to `case` from a solution.
     pub fn effective(&self, case: &Case, mesh: &Mesh, solution: &Solution) -> Result<Effective> {
-        let mut eff = match &solution.outcome {
+        self.effective_of(case, &Answer::new(mesh, solution))
+    }
+
+    /// The answer to `case` from the outcome of its solve.
+    fn effective_of(&self, case: &Case, answer: &Answer) -> Result<Effective> {
+        let mut eff = match &answer.outcome {
             Outcome::Conductivity {
                 value,
                 q_top,
@@ -282,22 +304,102 @@ impl FemMethod {
             }
             Outcome::Stiffness(c) => Effective::from_stiffness(case, *c)?,
         };
-        eff.info.dofs = Some(solution.dofs);
+        eff.info.dofs = Some(answer.dofs);
         eff.info.solver = Some(self.solver_label());
         eff.info
             .extra
-            .insert("triangles".into(), mesh.triangles.len() as f64);
+            .insert("triangles".into(), answer.triangles as f64);
         if self.config.mesh == MeshKind::Fitted {
             eff.info
                 .extra
-                .insert("snapped_nodes".into(), mesh.snapped_nodes as f64);
+                .insert("snapped_nodes".into(), answer.snapped_nodes as f64);
             eff.info
                 .extra
-                .insert("min_area_ratio".into(), mesh.min_area_ratio());
+                .insert("min_area_ratio".into(), answer.min_area_ratio);
         }
         Ok(eff)
     }
+
+    /// The memo key of `case`: everything that determines the outcome of its solve (the
+    /// boundary value problem, the cell, both phase laws, the FE settings that change the
+    /// discrete system or its round-off, the imposed temperatures). `{:?}` of an f64 is
+    /// its shortest round-trip representation, so equal keys mean bit-equal inputs.
+    fn memo_key(&self, case: &Case, bvp: Bvp) -> String {
+        format!(
+            "{bvp:?}|{:?}|{:?}|n={}|{:?}|{:?}|{:?}|{:?}",
+            case.cell,
+            physics_of(case),
+            self.config.mesh_n,
+            self.config.mesh,
+            self.config.diagonal,
+            self.config.ordering,
+            self.temperatures
+        )
+    }
+
+    /// The outcome of `case` through the process-wide memo: computed by `compute` on the
+    /// first request; a concurrent request for the same key waits for that computation
+    /// instead of repeating it (the tension-plane and shear rows of `fem-periodic` share
+    /// one periodic stiffness per contrast). Failures are reported to the waiting callers
+    /// and not kept, so a later request tries again.
+    fn memoized(
+        &self,
+        case: &Case,
+        compute: impl FnOnce(Bvp) -> Result<Answer>,
+    ) -> Result<Effective> {
+        case.validate()?;
+        let bvp = self.bvp(&case.problem)?;
+        let key = self.memo_key(case, bvp);
+        let slot = {
+            let mut memo = OUTCOMES
+                .get_or_init(Default::default)
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+            memo.entry(key.clone()).or_default().clone()
+        };
+        match slot.get_or_init(|| compute(bvp)) {
+            Ok(answer) => self.effective_of(case, answer),
+            Err(e) => {
+                let mut memo = OUTCOMES
+                    .get_or_init(Default::default)
+                    .lock()
+                    .unwrap_or_else(|poisoned| poisoned.into_inner());
+                if memo.get(&key).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
+                    memo.remove(&key);
+                }
+                Err(copy_error(e))
+            }
+        }
+    }
 }
+
+/// What a solve leaves for the answer (no fields: a few numbers per case).
+#[derive(Debug, Clone)]
+struct Answer {
+    outcome: Outcome,
+    dofs: usize,
+    triangles: usize,
+    snapped_nodes: usize,
+    min_area_ratio: f64,
+}
+
+impl Answer {
+    fn new(mesh: &Mesh, solution: &Solution) -> Answer {
+        Answer {
+            outcome: solution.outcome.clone(),
+            dofs: solution.dofs,
+            triangles: mesh.triangles.len(),
+            snapped_nodes: mesh.snapped_nodes,
+            min_area_ratio: mesh.min_area_ratio(),
+        }
+    }
+}
+
+/// One memo slot per key, filled once.
+type MemoSlot = Arc<OnceLock<Result<Answer>>>;
+
+/// The process-wide memo of solve outcomes (a few hundred bytes per case).
+static OUTCOMES: OnceLock<Mutex<HashMap<String, MemoSlot>>> = OnceLock::new();
 
 /// A copy of an error (errors are not `Clone`), for reporting one failure to many cases.
 fn copy_error(e: &Error) -> Error {
@@ -344,13 +446,16 @@ impl Method for FemMethod {
         v
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
-        let (mesh, solution) = self.solve_fields(case)?;
-        self.effective(case, &mesh, &solution)
+        self.memoized(case, |_| {
+            let (mesh, solution) = self.solve_fields(case)?;
+            Ok(Answer::new(&mesh, &solution))
+        })
     }
 
     /// Groups the cases by cell and problem; per group one mesh, one pattern and one
-    /// symbolic factorization, then a numeric factorization and solve per contrast
-    /// (`concurrent_solves` at a time).
+    /// symbolic factorization (built only if some case of the group is not in the memo),
+    /// then a numeric factorization and solve per contrast (`concurrent_solves` at a
+    /// time), each through the process-wide memo.
     fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
         let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
         for (k, case) in cases.iter().enumerate() {
@@ -362,38 +467,37 @@ impl Method for FemMethod {
                 None => groups.push((*case, vec![k])),
             }
         }
-        let mut meshes: Vec<(Cell, Arc<Mesh>)> = Vec::new();
+        let meshes: Mutex<Vec<(Cell, Arc<Mesh>)>> = Mutex::new(Vec::new());
         for (first, members) in groups {
-            let prepared = (|| {
-                first.cell.validate()?;
-                let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
-                    Some((_, m)) => m.clone(),
-                    None => {
-                        let m = Arc::new(self.mesh(&first.cell)?);
-                        meshes.push((first.cell, m.clone()));
-                        m
-                    }
-                };
-                self.prepare(mesh, &first)
-            })();
-            let prepared = match prepared {
-                Ok(p) => p,
-                Err(e) => {
-                    for &k in &members {
-                        done(k, Err(copy_error(&e)));
-                    }
-                    continue;
-                }
+            let prepared: OnceLock<Result<Prepared>> = OnceLock::new();
+            let prepare = || {
+                prepared.get_or_init(|| {
+                    first.cell.validate()?;
+                    let mut meshes = meshes
+                        .lock()
+                        .unwrap_or_else(|poisoned| poisoned.into_inner());
+                    let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
+                        Some((_, m)) => m.clone(),
+                        None => {
+                            let m = Arc::new(self.mesh(&first.cell)?);
+                            meshes.push((first.cell, m.clone()));
+                            m
+                        }
+                    };
+                    drop(meshes);
+                    self.prepare(mesh, &first)
+                })
             };
             let next = AtomicUsize::new(0);
             let worker = || loop {
                 let m = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&k) = members.get(m) else { break };
                 let case = &cases[k];
-                let answer = case
-                    .validate()
-                    .and_then(|_| prepared.solve(&physics_of(case)))
-                    .and_then(|s| self.effective(case, &prepared.mesh, &s));
+                let answer = self.memoized(case, |_| {
+                    let prepared = prepare().as_ref().map_err(copy_error)?;
+                    let solution = prepared.solve(&physics_of(case))?;
+                    Ok(Answer::new(&prepared.mesh, &solution))
+                });
                 done(k, answer);
             };
             let threads = self.config.concurrent_solves.min(members.len()).max(1);

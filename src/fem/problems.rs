@@ -27,7 +27,8 @@ use super::assembly::{
     DofMap, Geometry, Pattern, Physics,
 };
 use super::mesh::Mesh;
-use super::solver::Symbolic;
+use super::ordering::{nested_dissection, FillOrdering};
+use super::solver::{SupernodalThreshold, Symbolic};
 use crate::case::TopEdge;
 use crate::error::{Error, Result};
 
@@ -141,12 +142,24 @@ pub struct Prepared {
 }
 
 impl Prepared {
-    /// Builds the DOF map, pattern and symbolic factorization of `bvp` on `mesh`.
+    /// Builds the DOF map, pattern and symbolic factorization of `bvp` on `mesh`
+    /// (nested-dissection ordering).
     pub fn new(
         mesh: Arc<Mesh>,
         bvp: Bvp,
         temperatures: Temperatures,
         thickness: f64,
+    ) -> Result<Prepared> {
+        Prepared::with_ordering(mesh, bvp, temperatures, thickness, FillOrdering::default())
+    }
+
+    /// [`Prepared::new`] with the given fill-reducing ordering.
+    pub fn with_ordering(
+        mesh: Arc<Mesh>,
+        bvp: Bvp,
+        temperatures: Temperatures,
+        thickness: f64,
+        ordering: FillOrdering,
     ) -> Result<Prepared> {
         if !(thickness.is_finite() && thickness > 0.0) {
             return Err(Error::invalid(format!(
@@ -165,7 +178,7 @@ impl Prepared {
         let geometry = geometries(&mesh)?;
         let dofs = dof_map(&mesh, bvp, temperatures)?;
         let pattern = Pattern::build(&mesh, &dofs)?;
-        let symbolic = Symbolic::analyse(&pattern)?;
+        let symbolic = analyse(&mesh, &dofs, &pattern, bvp.is_periodic(), ordering)?;
         Ok(Prepared {
             bvp,
             mesh,
@@ -503,10 +516,28 @@ pub fn solve_dirichlet(
     physics.check(mesh)?;
     let geometry = geometries(mesh)?;
     let pattern = Pattern::build(mesh, dofs)?;
-    let symbolic = Symbolic::analyse(&pattern)?;
+    let symbolic = analyse(mesh, dofs, &pattern, false, FillOrdering::default())?;
     let values = pattern.values(mesh, &geometry, physics, thickness);
     let factor = symbolic.factorize(&pattern, &values)?;
     let mut rhs = vec![dirichlet_rhs(mesh, &geometry, physics, dofs, thickness)];
     factor.solve(&mut rhs)?;
     Ok(dofs.expand(&rhs[0]))
+}
+
+/// The symbolic factorization of `pattern` with `ordering` (nested dissection on the node
+/// grid, mapped through `dofs`; `periodic` for the identified torus grid).
+pub fn analyse(
+    mesh: &Mesh,
+    dofs: &DofMap,
+    pattern: &Pattern,
+    periodic: bool,
+    ordering: FillOrdering,
+) -> Result<Symbolic> {
+    match ordering {
+        FillOrdering::Amd => Symbolic::analyse(pattern),
+        FillOrdering::NestedDissection => {
+            let (fwd, inv) = nested_dissection(mesh, dofs, periodic)?;
+            Symbolic::analyse_with(pattern, Some((&fwd, &inv)), SupernodalThreshold::AUTO)
+        }
+    }
 }

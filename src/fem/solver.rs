@@ -1,5 +1,6 @@
 //! Sparse direct solve of the reduced SPD system with faer's supernodal Cholesky LL^T:
-//! one symbolic factorization (AMD ordering, elimination tree, supernodes) per pattern,
+//! one symbolic factorization (fill-reducing ordering, elimination tree, supernodes) per
+//! pattern,
 //! reused for every set of values with that pattern (the contrast sweep). Everything runs
 //! with `Par::Seq`, which is faster than faer's rayon parallelism on 2 cores (STACK.md)
 //! and leaves the cores to the sweep's own parallelism; no global setting is changed.
@@ -7,9 +8,12 @@
 use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
 };
+pub use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
 
@@ -35,8 +39,42 @@ impl std::fmt::Debug for Symbolic {
 }
 
 impl Symbolic {
-    /// Analyses the lower-triangle pattern (fill-reducing AMD ordering).
+    /// Analyses the lower-triangle pattern with faer's AMD ordering.
     pub fn analyse(pattern: &Pattern) -> Result<Symbolic> {
+        Symbolic::analyse_with(pattern, None, SupernodalThreshold::AUTO)
+    }
+
+    /// Analyses the lower-triangle pattern with the given fill-reducing permutation
+    /// `(forward, inverse)`, `forward[new] = old` (AMD when `None`), and faer's choice
+    /// between the supernodal and simplicial factorizations (`AUTO`: by flops per entry).
+    pub fn analyse_with(
+        pattern: &Pattern,
+        permutation: Option<(&[usize], &[usize])>,
+        supernodal: SupernodalThreshold,
+    ) -> Result<Symbolic> {
+        if let Some((fwd, inv)) = permutation {
+            let valid = fwd.len() == pattern.n
+                && inv.len() == pattern.n
+                && fwd
+                    .iter()
+                    .enumerate()
+                    .all(|(new, &old)| inv.get(old) == Some(&new));
+            if !valid {
+                return Err(Error::invalid(
+                    "fill-reducing permutation does not match the system",
+                ));
+            }
+        }
+        let ordering = match permutation {
+            Some((fwd, inv)) => {
+                SymmetricOrdering::Custom(PermRef::new_checked(fwd, inv, pattern.n))
+            }
+            None => SymmetricOrdering::Amd,
+        };
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: supernodal,
+            ..Default::default()
+        };
         let sym = SymbolicSparseColMatRef::new_checked(
             pattern.n,
             pattern.n,
@@ -44,17 +82,17 @@ impl Symbolic {
             None,
             &pattern.row_idx,
         );
-        let inner = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .map_err(|e| Error::numerical(format!("symbolic Cholesky failed: {e:?}")))?;
+        let inner = factorize_symbolic_cholesky(sym, Side::Lower, ordering, params)
+            .map_err(|e| Error::numerical(format!("symbolic Cholesky failed: {e:?}")))?;
         Ok(Symbolic {
             inner: Arc::new(inner),
             n: pattern.n,
         })
+    }
+
+    /// True when faer chose (or was told to use) the supernodal factorization.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(self.inner.raw(), SymbolicCholeskyRaw::Supernodal(_))
     }
 
     /// Number of stored values of the factor L (its memory is 8 bytes each).
