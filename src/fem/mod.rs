@@ -357,7 +357,20 @@ impl FemMethod {
                 .unwrap_or_else(|poisoned| poisoned.into_inner());
             memo.entry(key.clone()).or_default().clone()
         };
-        match slot.get_or_init(|| compute(bvp)) {
+        // Rayon work stealing can run another sweep of the harness inside a nested
+        // parallel loop of the computation of `key` on this very thread; waiting for
+        // our own slot there would never end, so such a re-entrant request computes
+        // directly (the same inputs give the same bits).
+        if COMPUTING.with(|c| c.borrow().contains(&key)) {
+            return compute(bvp).and_then(|answer| self.effective_of(case, &answer));
+        }
+        let outcome = slot.get_or_init(|| {
+            COMPUTING.with(|c| c.borrow_mut().push(key.clone()));
+            let answer = compute(bvp);
+            COMPUTING.with(|c| c.borrow_mut().retain(|k| *k != key));
+            answer
+        });
+        match outcome {
             Ok(answer) => self.effective_of(case, answer),
             Err(e) => {
                 let mut memo = OUTCOMES
@@ -397,6 +410,11 @@ impl Answer {
 
 /// One memo slot per key, filled once.
 type MemoSlot = Arc<OnceLock<Result<Answer>>>;
+
+thread_local! {
+    /// Memo keys whose computation runs on this thread.
+    static COMPUTING: std::cell::RefCell<Vec<String>> = const { std::cell::RefCell::new(Vec::new()) };
+}
 
 /// The process-wide memo of solve outcomes (a few hundred bytes per case).
 static OUTCOMES: OnceLock<Mutex<HashMap<String, MemoSlot>>> = OnceLock::new();
