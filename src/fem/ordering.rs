@@ -159,9 +159,9 @@ pub fn dof_permutation(dofs: &DofMap, nodes: &[usize]) -> Result<(Vec<usize>, Ve
         }
     }
     // Unknowns not reached (none for the grids here) and the dense shared ones, last.
-    for p in 0..n {
-        if inverse[p] == usize::MAX {
-            inverse[p] = forward.len();
+    for (p, slot) in inverse.iter_mut().enumerate() {
+        if *slot == usize::MAX {
+            *slot = forward.len();
             forward.push(p);
         }
     }
