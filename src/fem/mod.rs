@@ -59,9 +59,9 @@ pub struct FemConfig {
     /// n^2: n = 200 gives about 10 MB per file).
     pub vtk_mesh_n: usize,
     /// Fill-reducing ordering of the Cholesky factorization: `nested-dissection` (of the
-    /// node grid, the default: at n = 700 elastic about 30 % fewer factor entries and
-    /// less than half the factorization time of `amd`) or `amd`. Results agree to
-    /// round-off.
+    /// node grid, the default; measured at n = 700 elastic: DEM-style tests about 31 %
+    /// fewer factor entries and 25-45 % less factorization time than `amd`, periodic
+    /// about 1 % fewer entries and 20 % less time) or `amd`. Results agree to round-off.
     pub ordering: FillOrdering,
 }
 
