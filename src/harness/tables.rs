@@ -91,11 +91,13 @@ impl Table {
                 r.problem == spec.problem && r.values.iter().any(|(p, _)| *p == spec.property)
             })
             .collect();
-        let mut methods: Vec<String> = order
-            .iter()
-            .filter(|id| relevant.iter().any(|r| r.method == **id))
-            .map(|s| s.to_string())
-            .collect();
+        // Two registered methods may share an id (the thermal and elastic DEM): one row.
+        let mut methods: Vec<String> = Vec::new();
+        for id in order {
+            if relevant.iter().any(|r| r.method == *id) && !methods.iter().any(|m| m == id) {
+                methods.push(id.to_string());
+            }
+        }
         let mut others: Vec<String> = relevant
             .iter()
             .map(|r| r.method.clone())
