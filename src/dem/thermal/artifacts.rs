@@ -182,7 +182,7 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
             .margin_top(40)
             .margin_bottom(45)
             .margin_right(40)
-            .y_label_area_size(75)
+            .y_label_area_size(100)
             .build_cartesian_2d(0.0..1.0, lo..(lo + span))
             .map_err(plot_err(&name))?;
         bar.configure_mesh()
@@ -191,7 +191,7 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
             .y_desc("|phi| (W/m^2)")
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 14))
-            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .y_label_formatter(&|v| format!("{v:.2e}"))
             .draw()
             .map_err(plot_err(&name))?;
         let steps = 100;
