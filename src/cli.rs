@@ -332,13 +332,13 @@ pub fn run(cli: Cli) -> Result<i32> {
             packing.apply(&mut config);
             config.validate()?;
             let start = Instant::now();
-            let packed = crate::packing::pack(&config.packing, config.cell.side)?;
-            let network = crate::tessellation::tessellate(&packed)?;
+            let shared = crate::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let (packed, network) = (&shared.0, &shared.1);
             if let Some(path) = &out {
                 let cell = config.cell();
-                crate::tessellation::output::write_packing_file(&packed, path, Some(&cell))?;
+                crate::tessellation::output::write_packing_file(packed, path, Some(&cell))?;
             }
-            let mut line = crate::tessellation::output::pack_json_line(&packed, &network);
+            let mut line = crate::tessellation::output::pack_json_line(packed, network);
             if let Some(map) = line.as_object_mut() {
                 map.insert("seconds".into(), start.elapsed().as_secs_f64().into());
             }

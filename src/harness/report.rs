@@ -9,7 +9,7 @@ use crate::case::Property;
 use crate::config::Config;
 use crate::harness::check::{CheckReport, PaperTable};
 use crate::harness::store::CaseRecord;
-use crate::harness::tables::Table;
+use crate::harness::tables::{markdown_header, Table};
 use crate::harness::RunLog;
 use crate::method::{Artifacts, Method};
 
@@ -42,16 +42,9 @@ fn paper_comparison(table: &Table, paper: &PaperTable) -> Option<String> {
         return None;
     }
     let mut s = String::from(
-        "Ours minus the paper's printed value, in units of 1e-3 (the paper rounds to 1e-3):\n\n| row |",
+        "Ours minus the paper's printed value, in units of 1e-3 (the paper rounds to 1e-3):\n\n",
     );
-    for c in &table.contrasts {
-        let _ = write!(s, " {c} |");
-    }
-    s.push_str("\n|---|");
-    for _ in &table.contrasts {
-        s.push_str("---|");
-    }
-    s.push('\n');
+    s.push_str(&markdown_header("row", &table.contrasts));
     for row in rows {
         let _ = write!(s, "| {} |", row.label);
         for (k, &c) in table.contrasts.iter().enumerate() {
@@ -65,15 +58,7 @@ fn paper_comparison(table: &Table, paper: &PaperTable) -> Option<String> {
         s.push('\n');
     }
     let _ = writeln!(s, "\nThe paper's rows:\n");
-    let mut p = String::from("| row |");
-    for c in &table.contrasts {
-        let _ = write!(p, " {c} |");
-    }
-    p.push_str("\n|---|");
-    for _ in &table.contrasts {
-        p.push_str("---|");
-    }
-    p.push('\n');
+    let mut p = markdown_header("row", &table.contrasts);
     let mut labels: Vec<&str> = Vec::new();
     for (label, _, _) in &paper.entries {
         if !labels.contains(&label.as_str()) {

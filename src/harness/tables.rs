@@ -178,15 +178,7 @@ impl Table {
 
     /// Markdown table with `decimals` decimals.
     pub fn to_markdown(&self, decimals: usize) -> String {
-        let mut s = String::from("| method |");
-        for c in &self.contrasts {
-            let _ = write!(s, " {c} |");
-        }
-        s.push_str("\n|---|");
-        for _ in &self.contrasts {
-            s.push_str("---|");
-        }
-        s.push('\n');
+        let mut s = markdown_header("method", &self.contrasts);
         for row in &self.rows {
             let _ = write!(s, "| {} |", row.label);
             for v in &row.values {
@@ -201,6 +193,20 @@ impl Table {
         }
         s
     }
+}
+
+/// The header and rule of a Markdown table with one column per contrast.
+pub fn markdown_header(first: &str, contrasts: &[f64]) -> String {
+    let mut s = format!("| {first} |");
+    for c in contrasts {
+        let _ = write!(s, " {c} |");
+    }
+    s.push_str("\n|---|");
+    for _ in contrasts {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    s
 }
 
 /// Long-form results (`method,row,problem,property,contrast,value`), full precision: the
