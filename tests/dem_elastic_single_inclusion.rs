@@ -262,12 +262,25 @@ fn fe_reference_is_converged_and_exact_when_homogeneous() {
 
 #[test]
 fn single_inclusion_within_band_of_fe_ci_size() {
-    // Synthetic 40 x 40 network: measured worst E -2.5 % (c = 0.01), G -12.5 % (c = 0.01;
-    // -7.7 % already at c = 1: the jittered grid is not isotropic, G != E / 2 (1 + nu)).
+    // Synthetic 40 x 40 network, default rule `matrix-bound`: measured worst E -0.9 %
+    // (c = 0.01), G -10.0 % (c = 0.01; -7.7 % already at c = 1: the jittered grid is not
+    // isotropic, G != E / 2 (1 + nu)). The spec's `series` rule: E -2.5 %, G -12.5 %.
+    // Both rules coincide for c >= 1; below, matrix-bound is the closer of the two.
     let net = network(40);
-    for (c, re, rg) in compare(&net, InterfaceRule::Series, 120) {
-        assert!(re.abs() < 0.04, "E at c = {c}: {re:+.4}");
-        assert!(rg.abs() < 0.15, "G at c = {c}: {rg:+.4}");
+    let series = compare(&net, InterfaceRule::Series, 120);
+    let matrix_bound = compare(&net, InterfaceRule::MatrixBound, 120);
+    for (m, s) in matrix_bound.iter().zip(&series) {
+        let (c, re, rg) = *m;
+        assert!(re.abs() < 0.02, "E at c = {c}: {re:+.4}");
+        assert!(rg.abs() < 0.12, "G at c = {c}: {rg:+.4}");
+        if c >= 1.0 {
+            assert_eq!(m, s, "the rules differ at c = {c}");
+        } else {
+            assert!(
+                re.abs() < s.1.abs() && rg.abs() < s.2.abs(),
+                "c = {c}: {m:?} vs {s:?}"
+            );
+        }
     }
 }
 
@@ -320,20 +333,23 @@ fn single_inclusion_within_five_percent_of_fe_n5000() {
     }
     let harmonic = compare(&net, InterfaceRule::Harmonic, 200);
     let series = compare(&net, InterfaceRule::Series, 200);
+    let matrix_bound = compare(&net, InterfaceRule::MatrixBound, 200);
     let worst = |v: &[(f64, f64, f64)]| {
         v.iter().fold((0.0f64, 0.0f64), |(a, b), r| {
             (a.max(r.1.abs()), b.max(r.2.abs()))
         })
     };
     println!(
-        "worst |DEM - FE| / FE: series {:?}, harmonic {:?}",
+        "worst |DEM - FE| / FE: matrix-bound {:?}, series {:?}, harmonic {:?}",
+        worst(&matrix_bound),
         worst(&series),
         worst(&harmonic)
     );
-    // The claim: E within 5 % at every contrast (measured 1.6 %, c = 0.01).
-    // G is stated as measured (6.8 % at c = 0.01; 1.8 % at c = 1), band 8 %.
-    for (c, re, rg) in series {
+    // The claim: E within 5 % at every contrast, with the default rule
+    // `matrix-bound` (measured 0.62 %, c = 0.01; `series` 1.7 %). G is stated as measured
+    // (4.6 % at c = 0.01, `series` 6.2 %; 1.65 % at c = 1), band 6 %.
+    for (c, re, rg) in matrix_bound {
         assert!(re.abs() < 0.05, "E at c = {c}: {re:+.4}");
-        assert!(rg.abs() < 0.08, "G at c = {c}: {rg:+.4}");
+        assert!(rg.abs() < 0.06, "G at c = {c}: {rg:+.4}");
     }
 }

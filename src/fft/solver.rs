@@ -219,6 +219,77 @@ fn norm<const D: usize>(v: &[f64; D]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// The pointwise pass over one block of grid rows `y0..y0 + rows`: for every pixel x,
+/// `out = laws[id] e` with `e = field(state, r, x)` (r the row within the block; `out` laid
+/// out `[row][component][x]`). Returns the sum of `e . laws[id] e` over the block (CG's
+/// <p, C p>; unused, and optimized away, elsewhere).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn apply_laws<const D: usize>(
+    ids: &[u32],
+    laws: &[Mat<D>],
+    n: usize,
+    y0: usize,
+    rows: usize,
+    state: &mut [f64],
+    out: &mut [f64],
+    field: impl Fn(&mut [f64], usize, usize) -> [f64; D],
+) -> f64 {
+    let mut energy = 0.0;
+    for r in 0..rows {
+        let row_ids = &ids[(y0 + r) * n..][..n];
+        for (x, &id) in row_ids.iter().enumerate() {
+            let e = field(state, r, x);
+            let s = mat_vec(&laws[id as usize], &e);
+            for c in 0..D {
+                out[(r * D + c) * n + x] = s[c];
+                energy += e[c] * s[c];
+            }
+        }
+    }
+    energy
+}
+
+/// The Green step of the basic scheme and of CG's restart on the stress spectrum `v`:
+/// adds |xi . s^|^2 to `sums[0]`, records the mean stress in `sums[1..1 + D]`, and
+/// replaces `v` by -Gamma0 v scaled for the inverse transform (zero at xi = 0).
+#[inline(always)]
+fn minus_gamma_step<const D: usize>(
+    f: &Freq,
+    reference: &Iso,
+    scale: f64,
+    v: &mut [Complex64; D],
+    sums: &mut [f64; SUMS],
+) {
+    sums[0] += f.weight * divergence2::<D>(f, v);
+    if f.mean {
+        for c in 0..D {
+            sums[1 + c] = v[c].re * scale;
+            v[c] = Complex64::new(0.0, 0.0);
+        }
+    } else {
+        let d = gamma(f, reference, v);
+        for c in 0..D {
+            v[c] = -d[c] * scale;
+        }
+    }
+}
+
+/// A load solution with the equilibrium error only (the basic scheme and CG).
+fn equilibrated<const D: usize>(
+    mean: [f64; D],
+    iterations: usize,
+    history: Vec<f64>,
+) -> LoadSolution<D> {
+    LoadSolution {
+        mean,
+        iterations,
+        equilibrium: *history.last().expect("one error per iteration"),
+        compatibility: None,
+        history,
+    }
+}
+
 /// A solver for one grid size and scheme: plans and buffers are made once and reused by
 /// every load and every map of that size.
 pub struct Solver<const D: usize> {
@@ -344,48 +415,20 @@ impl<const D: usize> Solver<D> {
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         for iteration in 1..=options.max_iterations {
             g.forward_rows(|y0, rows, state, out| {
-                for r in 0..rows {
-                    let row_ids = &ids[(y0 + r) * n..][..n];
-                    for (x, &id) in row_ids.iter().enumerate() {
-                        let mut e = [0.0; D];
-                        for (c, v) in e.iter_mut().enumerate() {
-                            *v = state[(r * D + c) * n + x];
-                        }
-                        let s = mat_vec(&laws[id as usize], &e);
-                        for (c, v) in s.iter().enumerate() {
-                            out[(r * D + c) * n + x] = *v;
-                        }
-                    }
-                }
+                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                });
                 [0.0; SUMS]
             });
             let sums = g.columns(true, |f, v, _store, sums| {
-                let w = f.weight;
-                sums[0] += w * divergence2::<D>(&f, v);
-                if f.mean {
-                    for c in 0..D {
-                        sums[1 + c] = v[c].re * scale;
-                        v[c] = Complex64::new(0.0, 0.0);
-                    }
-                } else {
-                    let d = gamma(&f, reference, v);
-                    for c in 0..D {
-                        v[c] = -d[c] * scale;
-                    }
-                }
+                minus_gamma_step(&f, reference, scale, v, sums)
             });
             let mut mean = [0.0; D];
             mean.copy_from_slice(&sums[1..1 + D]);
             let error = sums[0].sqrt() / (norm(&mean) / scale);
             history.push(error);
             if error < options.tolerance {
-                return Ok(LoadSolution {
-                    mean,
-                    iterations: iteration,
-                    equilibrium: error,
-                    compatibility: None,
-                    history,
-                });
+                return Ok(equilibrated(mean, iteration, history));
             }
             if !error.is_finite() || iteration == options.max_iterations {
                 return Err(self.not_converged(iteration, error, options));
@@ -451,19 +494,9 @@ impl<const D: usize> Solver<D> {
         let load_norm = norm(&load);
         for iteration in 1..=options.max_iterations {
             g.forward_rows(|y0, rows, state, out| {
-                for r in 0..rows {
-                    let row_ids = &ids[(y0 + r) * n..][..n];
-                    for (x, &id) in row_ids.iter().enumerate() {
-                        let mut w = [0.0; D];
-                        for (c, v) in w.iter_mut().enumerate() {
-                            *v = state[(r * D + c) * n + x];
-                        }
-                        let v = mat_vec(&cayley[id as usize], &w);
-                        for (c, val) in v.iter().enumerate() {
-                            out[(r * D + c) * n + x] = *val;
-                        }
-                    }
-                }
+                apply_laws(ids, &cayley, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                });
                 [0.0; SUMS]
             });
             let sums = g.columns(true, |f, v, store, sums| {
@@ -547,36 +580,14 @@ impl<const D: usize> Solver<D> {
             // Restart: s = C (E + x); r = -Gamma0 s; p = r.
             iteration += 1;
             g.forward_rows(|y0, rows, state, out| {
-                for r in 0..rows {
-                    let row_ids = &ids[(y0 + r) * n..][..n];
-                    for (x, &id) in row_ids.iter().enumerate() {
-                        let mut e = load;
-                        for (c, v) in e.iter_mut().enumerate() {
-                            *v += state[at(r, 0, c, x)];
-                        }
-                        let s = mat_vec(&laws[id as usize], &e);
-                        for (c, v) in s.iter().enumerate() {
-                            out[(r * D + c) * n + x] = *v;
-                        }
-                    }
-                }
+                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| load[c] + state[at(r, 0, c, x)])
+                });
                 [0.0; SUMS]
             });
             let sums = g.columns(true, |f, v, store, sums| {
-                let w = f.weight;
                 store.copy_from_slice(&v[..]);
-                sums[0] += w * divergence2::<D>(&f, v);
-                if f.mean {
-                    for c in 0..D {
-                        sums[1 + c] = v[c].re * scale;
-                        v[c] = Complex64::new(0.0, 0.0);
-                    }
-                } else {
-                    let d = gamma(&f, reference, v);
-                    for c in 0..D {
-                        v[c] = -d[c] * scale;
-                    }
-                }
+                minus_gamma_step(&f, reference, scale, v, sums)
             });
             let mut mean = [0.0; D];
             mean.copy_from_slice(&sums[1..1 + D]);
@@ -584,13 +595,7 @@ impl<const D: usize> Solver<D> {
             let error = sums[0].sqrt() / (mean_norm / scale);
             history.push(error);
             if error < options.tolerance {
-                return Ok(LoadSolution {
-                    mean,
-                    iterations: iteration,
-                    equilibrium: error,
-                    compatibility: None,
-                    history,
-                });
+                return Ok(equilibrated(mean, iteration, history));
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(self.not_converged(iteration, error, options));
@@ -621,23 +626,13 @@ impl<const D: usize> Solver<D> {
                 iteration += 1;
                 // p = r + beta p; q-input = C p; <p, C p>.
                 let sums = g.forward_rows(|y0, rows, state, out| {
-                    let mut pcp = 0.0;
-                    for r in 0..rows {
-                        let row_ids = &ids[(y0 + r) * n..][..n];
-                        for (x, &id) in row_ids.iter().enumerate() {
-                            let mut p = [0.0; D];
-                            for (c, v) in p.iter_mut().enumerate() {
-                                let next = state[at(r, 1, c, x)] + beta * state[at(r, 2, c, x)];
-                                state[at(r, 2, c, x)] = next;
-                                *v = next;
-                            }
-                            let cp = mat_vec(&laws[id as usize], &p);
-                            for c in 0..D {
-                                out[(r * D + c) * n + x] = cp[c];
-                                pcp += p[c] * cp[c];
-                            }
-                        }
-                    }
+                    let pcp = apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                        std::array::from_fn(|c| {
+                            let next = state[at(r, 1, c, x)] + beta * state[at(r, 2, c, x)];
+                            state[at(r, 2, c, x)] = next;
+                            next
+                        })
+                    });
                     let mut s = [0.0; SUMS];
                     s[0] = pcp;
                     s

@@ -100,14 +100,7 @@ pub fn solve_explicit(
     // omega_max: Gershgorin bound of M^-1/2 K M^-1/2 (global, conservative).
     let mut row = vec![0.0; ndof];
     for bond in &lattice.bonds {
-        let idx = [
-            3 * bond.i,
-            3 * bond.i + 1,
-            3 * bond.i + 2,
-            3 * bond.j,
-            3 * bond.j + 1,
-            3 * bond.j + 2,
-        ];
+        let idx = bond.dofs();
         for (r, &gr) in idx.iter().enumerate() {
             for (col, &gc) in idx.iter().enumerate() {
                 row[gr] += bond.stiffness[r][col].abs() / (mass[gr] * mass[gc]).sqrt();

@@ -20,11 +20,17 @@ pub enum InterfaceRule {
     /// Two half-beams in series: the segment i-j is split where it crosses the fibre
     /// circle; the part on i's side has i's modulus, the rest j's; the inner node is
     /// condensed out exactly.
-    #[default]
     Series,
     /// One uniform beam with the harmonic mean 2 E_i E_j / (E_i + E_j) of the two moduli
     /// (independent of where the boundary crosses the bond).
     Harmonic,
+    /// The segment's fibre fraction f (as for `Series`) mixed on the matrix side of the
+    /// Wiener bounds: two half-beams in series when the fibre is stiffer, one uniform beam
+    /// with the Voigt modulus f E_f + (1 - f) E_m when it is softer (the thermal
+    /// `matrix-bound` rule). The cut bonds then lean to the matrix on both sides of c = 1,
+    /// which offsets the enlargement of a soft inclusion by the staircase of whole cells.
+    #[default]
+    MatrixBound,
 }
 
 /// Microscopic beam parameters of one lattice.
@@ -64,6 +70,14 @@ pub struct LatticeBond {
     pub stiffness: Mat6,
     /// True when the two end particles lie in different phases.
     pub interface: bool,
+}
+
+impl LatticeBond {
+    /// The global indices of the six degrees of freedom of `stiffness`, in its order.
+    pub fn dofs(&self) -> [usize; 6] {
+        let (i, j) = (3 * self.i, 3 * self.j);
+        [i, i + 1, i + 2, j, j + 1, j + 2]
+    }
 }
 
 /// The beam lattice of one case: geometry, phases and bond stiffnesses.
@@ -170,6 +184,17 @@ impl Lattice {
                     InterfaceRule::Harmonic => {
                         local_stiffness(2.0 * ei * ej / (ei + ej), section, length)
                     }
+                    InterfaceRule::MatrixBound => {
+                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
+                        if p.e_mu_inclusion >= p.e_mu_matrix {
+                            series_stiffness(ei, ej, section, length, t)
+                        } else {
+                            // t is the fraction of the segment on i's side.
+                            let f = if in_fibre[b.i] { t } else { 1.0 - t };
+                            let voigt = f * p.e_mu_inclusion + (1.0 - f) * p.e_mu_matrix;
+                            local_stiffness(voigt, section, length)
+                        }
+                    }
                 }
             };
             bonds.push(LatticeBond {
@@ -233,14 +258,7 @@ impl Lattice {
         let n = self.dofs();
         let mut k = nalgebra::DMatrix::zeros(n, n);
         for bond in &self.bonds {
-            let idx = [
-                3 * bond.i,
-                3 * bond.i + 1,
-                3 * bond.i + 2,
-                3 * bond.j,
-                3 * bond.j + 1,
-                3 * bond.j + 2,
-            ];
+            let idx = bond.dofs();
             for (r, &gr) in idx.iter().enumerate() {
                 for (c, &gc) in idx.iter().enumerate() {
                     k[(gr, gc)] += bond.stiffness[r][c];

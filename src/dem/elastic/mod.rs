@@ -107,7 +107,9 @@ pub struct DemElasticConfig {
     /// Beam modulus E_mu of the matrix (Pa), or `"calibrate"` (E_M = E_m). The fibre's
     /// beams take E_mu times the contrast.
     pub e_mu: MicroParameter,
-    /// Rule for bonds between phases: `series` (two half-beams) or `harmonic`.
+    /// Rule for bonds between phases: `matrix-bound` (default: series half-beams for a
+    /// stiffer fibre, the Voigt mean of the segment for a softer one), `series` (two
+    /// half-beams, the spec's rule) or `harmonic`.
     pub interface: InterfaceRule,
     /// Top edge of the tension test in the sweeps of the report's artifacts (the command
     /// line's `--top` sets the problem of `demhom elastic` itself).
@@ -139,7 +141,7 @@ impl Default for DemElasticConfig {
             solver: ElasticSolver::Static,
             r_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
             e_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
-            interface: InterfaceRule::Series,
+            interface: InterfaceRule::MatrixBound,
             top: TopEdge::Plane,
             strain: 1e-3,
             damping_ratio: 1.0,

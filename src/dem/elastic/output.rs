@@ -109,26 +109,43 @@ fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
     })
 }
 
-/// One sweep row: contrast, normalized E (series), nu, G (series), E and G (harmonic).
+/// The interface rules compared in the sweep, in column order.
+const RULES: [InterfaceRule; 3] = [
+    InterfaceRule::Series,
+    InterfaceRule::Harmonic,
+    InterfaceRule::MatrixBound,
+];
+
+/// The kebab-case name of an interface rule, as on the command line.
+fn rule_name(rule: InterfaceRule) -> &'static str {
+    match rule {
+        InterfaceRule::Series => "series",
+        InterfaceRule::Harmonic => "harmonic",
+        InterfaceRule::MatrixBound => "matrix-bound",
+    }
+}
+
+/// One sweep row: contrast, normalized E and G for each rule of [`RULES`], Mori-Tanaka,
+/// and nu* with the configured rule.
 struct Row {
     contrast: f64,
-    young: f64,
+    young: [f64; 3],
+    shear: [f64; 3],
     poisson: f64,
-    shear: f64,
-    young_harmonic: f64,
-    shear_harmonic: f64,
     young_mt: f64,
     shear_mt: f64,
 }
 
 fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
     let err = crate::plot::plot_err("modulus versus contrast");
+    // The three rules, then Mori-Tanaka.
     let pick = |r: &Row| {
-        if shear {
-            (r.shear, r.shear_harmonic, r.shear_mt)
+        let (dem, mt) = if shear {
+            (r.shear, r.shear_mt)
         } else {
-            (r.young, r.young_harmonic, r.young_mt)
-        }
+            (r.young, r.young_mt)
+        };
+        [dem[0], dem[1], dem[2], mt]
     };
     let what = if shear { "G*/G_m" } else { "E*/E_m" };
     crate::plot::save_png(path, 1400, 600, |root| {
@@ -149,13 +166,7 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
             }
             let cmin = sel.iter().map(|r| r.contrast).fold(f64::INFINITY, f64::min);
             let cmax = sel.iter().map(|r| r.contrast).fold(0.0, f64::max);
-            let vals: Vec<f64> = sel
-                .iter()
-                .flat_map(|r| {
-                    let (a, b, c) = pick(r);
-                    [a, b, c]
-                })
-                .collect();
+            let vals: Vec<f64> = sel.iter().flat_map(|r| pick(r)).collect();
             let vmin = vals.iter().cloned().fold(f64::INFINITY, f64::min);
             let vmax = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             let pad = 0.05 * (vmax - vmin).max(1e-3);
@@ -175,19 +186,14 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                 .y_desc(what)
                 .draw()
                 .map_err(&err)?;
-            let series: [(&str, RGBColor, usize); 3] = [
-                ("DEM (series)", RED, 0),
-                ("DEM (harmonic)", GREEN, 1),
-                ("Mori-Tanaka", BLUE, 2),
+            let lines: [(String, RGBColor); 4] = [
+                (format!("DEM ({})", rule_name(RULES[0])), RED),
+                (format!("DEM ({})", rule_name(RULES[1])), GREEN),
+                (format!("DEM ({})", rule_name(RULES[2])), MAGENTA),
+                ("Mori-Tanaka".to_string(), BLUE),
             ];
-            for (name, color, idx) in series {
-                let pts: Vec<(f64, f64)> = sel
-                    .iter()
-                    .map(|r| {
-                        let (a, b, c) = pick(r);
-                        (r.contrast, [a, b, c][idx])
-                    })
-                    .collect();
+            for (idx, (name, color)) in lines.into_iter().enumerate() {
+                let pts: Vec<(f64, f64)> = sel.iter().map(|r| (r.contrast, pick(r)[idx])).collect();
                 chart
                     .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                     .map_err(&err)?
@@ -195,7 +201,7 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                     });
-                if idx < 2 {
+                if idx < RULES.len() {
                     chart
                         .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
                         .map_err(&err)?;
@@ -255,9 +261,9 @@ pub fn artifacts_for_network(
     plot_model(network, &case10, &fig7)?;
     files.push(fig7);
 
-    // Sweeps: tension (plane) and shear, series and harmonic rules, static solver.
+    // Sweeps: tension (plane) and shear, every interface rule, static solver.
     let problems = [Problem::Tension { top: cfg.top }, Problem::Shear];
-    let mut values = vec![[[0.0f64; 2]; 2]; config.sweep.contrasts.len()];
+    let mut values = vec![[[0.0f64; 3]; 2]; config.sweep.contrasts.len()];
     let mut poisson = vec![0.0; config.sweep.contrasts.len()];
     for (pi, &problem) in problems.iter().enumerate() {
         let base = config.case(problem, 1.0)?;
@@ -267,10 +273,7 @@ pub fn artifacts_for_network(
             first.constraints.clone(),
             StaticSolver::new(&first.lattice, &first.constraints)?,
         );
-        for (ri, rule) in [InterfaceRule::Series, InterfaceRule::Harmonic]
-            .into_iter()
-            .enumerate()
-        {
+        for (ri, rule) in RULES.into_iter().enumerate() {
             for (k, &c) in config.sweep.contrasts.iter().enumerate() {
                 let case = config.case(problem, c)?;
                 let params = case_parameters(&case, &cal, rule)?;
@@ -284,10 +287,11 @@ pub fn artifacts_for_network(
                 )?;
                 let eff = sol.effective(&case)?;
                 values[k][pi][ri] = eff.values[0].1;
-                if pi == 0 && ri == 0 {
+                let configured = rule == cfg.interface;
+                if pi == 0 && configured {
                     poisson[k] = sol.measured.poisson;
                 }
-                if pi == 0 && ri == 0 && c == 10.0 {
+                if pi == 0 && configured && c == 10.0 {
                     let vtk = out.join("dem_elastic_tension_c10.vtk");
                     write_vtk_cells(&sol, Some(network), &vtk)?;
                     files.push(vtk);
@@ -306,32 +310,35 @@ pub fn artifacts_for_network(
             let mt = crate::analytic::mori_tanaka(&case.matrix, &case.inclusion, f);
             Row {
                 contrast: c,
-                young: values[k][0][0],
-                young_harmonic: values[k][0][1],
-                shear: values[k][1][0],
-                shear_harmonic: values[k][1][1],
+                young: values[k][0],
+                shear: values[k][1],
                 poisson: poisson[k],
                 young_mt: mt.young() / matrix.young,
                 shear_mt: mt.shear / matrix.shear(),
             }
         })
         .collect();
-    let mut table = String::from(
-        "contrast,young_series,young_harmonic,young_mori_tanaka,shear_series,shear_harmonic,shear_mori_tanaka,poisson_series\n",
+    let names = RULES.map(|r| rule_name(r).replace('-', "_"));
+    let mut table = String::from("contrast");
+    for what in ["young", "shear"] {
+        for n in &names {
+            let _ = write!(table, ",{what}_{n}");
+        }
+        let _ = write!(table, ",{what}_mori_tanaka");
+    }
+    let _ = writeln!(
+        table,
+        ",poisson_{}",
+        rule_name(cfg.interface).replace('-', "_")
     );
     for r in &rows {
-        let _ = writeln!(
-            table,
-            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-            r.contrast,
-            r.young,
-            r.young_harmonic,
-            r.young_mt,
-            r.shear,
-            r.shear_harmonic,
-            r.shear_mt,
-            r.poisson
-        );
+        let _ = write!(table, "{}", r.contrast);
+        for (dem, mt) in [(r.young, r.young_mt), (r.shear, r.shear_mt)] {
+            for v in dem.iter().chain([&mt]) {
+                let _ = write!(table, ",{v:.6}");
+            }
+        }
+        let _ = writeln!(table, ",{:.6}", r.poisson);
     }
     let tpath = out.join("dem_elastic_moduli.csv");
     crate::io::write_atomic(&tpath, table.as_bytes())?;
@@ -377,10 +384,10 @@ pub fn artifacts_for_network(
     );
     let _ = writeln!(
         md,
-        "Packing: {} particles, {} bonds. Interface rule of the tables: `{:?}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
+        "Packing: {} particles, {} bonds. Interface rule of the tables: `{}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
         network.centres.len(),
         network.bonds.len(),
-        cfg.interface
+        rule_name(cfg.interface)
     );
     let _ = writeln!(md, "### Calibration (Fig. 6)\n");
     let _ = writeln!(
@@ -404,24 +411,23 @@ pub fn artifacts_for_network(
         "![calibration](fig6_calibration.png)\n\n![model](fig7_single_inclusion.png)\n"
     );
     let _ = writeln!(md, "### Moduli versus contrast (Fig. 8)\n");
-    let _ = writeln!(
-        md,
-        "| c | E*/E_m series | E*/E_m harmonic | MT | G*/G_m series | G*/G_m harmonic | MT | nu* |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = write!(md, "| c |");
+    for what in ["E*/E_m", "G*/G_m"] {
+        for rule in RULES {
+            let _ = write!(md, " {what} {} |", rule_name(rule));
+        }
+        let _ = write!(md, " {what} MT |");
+    }
+    let _ = writeln!(md, " nu* ({}) |", rule_name(cfg.interface));
+    let _ = writeln!(md, "|---{}|", "|---".repeat(2 * (RULES.len() + 1) + 1));
     for r in &rows {
-        let _ = writeln!(
-            md,
-            "| {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            r.contrast,
-            r.young,
-            r.young_harmonic,
-            r.young_mt,
-            r.shear,
-            r.shear_harmonic,
-            r.shear_mt,
-            r.poisson
-        );
+        let _ = write!(md, "| {} |", r.contrast);
+        for (dem, mt) in [(r.young, r.young_mt), (r.shear, r.shear_mt)] {
+            for v in dem.iter().chain([&mt]) {
+                let _ = write!(md, " {v:.4} |");
+            }
+        }
+        let _ = writeln!(md, " {:.4} |", r.poisson);
     }
     let _ = writeln!(
         md,

@@ -26,14 +26,7 @@ fn assemble(lattice: &Lattice, c: &Constraints) -> (Vec<Triplet<usize, usize, f6
     let mut triplets = Vec::with_capacity(lattice.bonds.len() * 21);
     let mut rhs = vec![0.0; c.free];
     for bond in &lattice.bonds {
-        let idx = [
-            3 * bond.i,
-            3 * bond.i + 1,
-            3 * bond.i + 2,
-            3 * bond.j,
-            3 * bond.j + 1,
-            3 * bond.j + 2,
-        ];
+        let idx = bond.dofs();
         for (r, &gr) in idx.iter().enumerate() {
             let Dof::Free(p) = c.map[gr] else { continue };
             for (col, &gc) in idx.iter().enumerate() {
