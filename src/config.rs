@@ -8,6 +8,15 @@ use serde::{Deserialize, Serialize};
 use crate::case::{Case, Cell, Material, Problem};
 use crate::error::{Error, Result};
 
+/// The name of a setting's value as written on the command line and in the TOML file
+/// (kebab-case, e.g. `matrix-bound`), for reports and messages.
+pub fn value_name<T: clap::ValueEnum>(value: &T) -> String {
+    value
+        .to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_default()
+}
+
 /// The paper's 13 contrasts (Table 2 columns).
 pub const PAPER_CONTRASTS: [f64; 13] = [
     0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0,

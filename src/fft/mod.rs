@@ -300,16 +300,9 @@ impl FftMethod {
         eff.info.dofs = Some(n * n);
         eff.info.solver = Some(format!(
             "{} N={} pixels={}{}",
-            match cfg.scheme {
-                Scheme::Basic => "basic",
-                Scheme::EyreMilton => "eyre-milton",
-                Scheme::Cg => "cg",
-            },
+            crate::config::value_name(&cfg.scheme),
             n,
-            match cfg.pixels {
-                PixelRule::Centre => "centre",
-                PixelRule::Composite => "composite",
-            },
+            crate::config::value_name(&cfg.pixels),
             if cfg.full_tensor { " full-tensor" } else { "" }
         ));
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);

@@ -10,7 +10,7 @@ use super::{
     ElasticSolution, ElasticSolver, InterfaceRule, StaticSolver,
 };
 use crate::case::{Case, Problem, TopEdge};
-use crate::config::Config;
+use crate::config::{value_name, Config};
 use crate::error::Result;
 use crate::io::{cell_type, Field, UnstructuredGrid};
 use crate::method::Artifacts;
@@ -116,15 +116,6 @@ const RULES: [InterfaceRule; 3] = [
     InterfaceRule::MatrixBound,
 ];
 
-/// The kebab-case name of an interface rule, as on the command line.
-fn rule_name(rule: InterfaceRule) -> &'static str {
-    match rule {
-        InterfaceRule::Series => "series",
-        InterfaceRule::Harmonic => "harmonic",
-        InterfaceRule::MatrixBound => "matrix-bound",
-    }
-}
-
 /// One sweep row: contrast, normalized E and G for each rule of [`RULES`], Mori-Tanaka,
 /// and nu* with the configured rule.
 struct Row {
@@ -187,9 +178,9 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                 .draw()
                 .map_err(&err)?;
             let lines: [(String, RGBColor); 4] = [
-                (format!("DEM ({})", rule_name(RULES[0])), RED),
-                (format!("DEM ({})", rule_name(RULES[1])), GREEN),
-                (format!("DEM ({})", rule_name(RULES[2])), MAGENTA),
+                (format!("DEM ({})", value_name(&RULES[0])), RED),
+                (format!("DEM ({})", value_name(&RULES[1])), GREEN),
+                (format!("DEM ({})", value_name(&RULES[2])), MAGENTA),
                 ("Mori-Tanaka".to_string(), BLUE),
             ];
             for (idx, (name, color)) in lines.into_iter().enumerate() {
@@ -318,7 +309,7 @@ pub fn artifacts_for_network(
             }
         })
         .collect();
-    let names = RULES.map(|r| rule_name(r).replace('-', "_"));
+    let names = RULES.map(|r| value_name(&r).replace('-', "_"));
     let mut table = String::from("contrast");
     for what in ["young", "shear"] {
         for n in &names {
@@ -329,7 +320,7 @@ pub fn artifacts_for_network(
     let _ = writeln!(
         table,
         ",poisson_{}",
-        rule_name(cfg.interface).replace('-', "_")
+        value_name(&cfg.interface).replace('-', "_")
     );
     for r in &rows {
         let _ = write!(table, "{}", r.contrast);
@@ -387,7 +378,7 @@ pub fn artifacts_for_network(
         "Packing: {} particles, {} bonds. Interface rule of the tables: `{}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
         network.centres.len(),
         network.bonds.len(),
-        rule_name(cfg.interface)
+        value_name(&cfg.interface)
     );
     let _ = writeln!(md, "### Calibration (Fig. 6)\n");
     let _ = writeln!(
@@ -414,11 +405,11 @@ pub fn artifacts_for_network(
     let _ = write!(md, "| c |");
     for what in ["E*/E_m", "G*/G_m"] {
         for rule in RULES {
-            let _ = write!(md, " {what} {} |", rule_name(rule));
+            let _ = write!(md, " {what} {} |", value_name(&rule));
         }
         let _ = write!(md, " {what} MT |");
     }
-    let _ = writeln!(md, " nu* ({}) |", rule_name(cfg.interface));
+    let _ = writeln!(md, " nu* ({}) |", value_name(&cfg.interface));
     let _ = writeln!(md, "|---{}|", "|---".repeat(2 * (RULES.len() + 1) + 1));
     for r in &rows {
         let _ = write!(md, "| {} |", r.contrast);

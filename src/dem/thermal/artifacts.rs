@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use crate::analytic::perrins_conductivity;
 use crate::analytic::transient::SlabProblem;
 use crate::case::{Case, Problem};
-use crate::config::Config;
+use crate::config::{value_name, Config};
 use crate::dem::thermal::{
     bond_phases, build_network, flux_summary, solve_steady, solve_transient, transient_settings,
     BoundaryRule, FluxSummary, InterfaceRule, ThermalNetwork, TransientRun,
@@ -409,13 +409,13 @@ pub fn artifacts_on(
     let _ = writeln!(md, "## DEM heat conduction (paper eqs. 1-5, 10-12)\n");
     let _ = writeln!(
         md,
-        "Packing: {} particles, {} bonds (seed {}{}). Interface rule `{:?}`; the table rows use the `{:?}` boundary rule and the `{}` solver.\n",
+        "Packing: {} particles, {} bonds (seed {}{}). Interface rule `{}`; the table rows use the `{}` boundary rule and the `{}` solver.\n",
         network.len(),
         network.bonds.len(),
         config.packing.seed,
         if quick { ", quick profile" } else { "" },
-        config.dem_thermal.interface,
-        config.dem_thermal.boundary,
+        value_name(&config.dem_thermal.interface),
+        value_name(&config.dem_thermal.boundary),
         config.dem_thermal.solver.name()
     );
     let _ = writeln!(
@@ -462,7 +462,7 @@ pub fn artifacts_on(
         InterfaceRule::Harmonic,
         InterfaceRule::Centre,
     ] {
-        let mut row = format!("| {rule:?} |");
+        let mut row = format!("| {} |", value_name(&rule));
         let mut worst: f64 = 0.0;
         for &c in contrasts {
             let inc = config.case(Problem::Thermal, c)?;
@@ -490,10 +490,10 @@ pub fn artifacts_on(
     let _ = writeln!(md, "### Transient (explicit eq. 5, wall faces)\n");
     let _ = writeln!(
         md,
-        "Step {:.4e} s = {} x the {:?} limit {:.4e} s; {} steps to t = {:.1} s; stationary when max |dT/dt| L^2/(pi^2 alpha) <= {:.0e} |Delta T| ({}). Energy balance error {:.1e} (relative); end state vs steady solve: {:.1e} (max relative).\n",
+        "Step {:.4e} s = {} x the {} limit {:.4e} s; {} steps to t = {:.1} s; stationary when max |dT/dt| L^2/(pi^2 alpha) <= {:.0e} |Delta T| ({}). Energy balance error {:.1e} (relative); end state vs steady solve: {:.1e} (max relative).\n",
         run.time_step,
         config.dem_thermal.safety_factor,
-        config.dem_thermal.stability,
+        value_name(&config.dem_thermal.stability),
         run.stability_limit,
         run.steps,
         run.time,
