@@ -224,14 +224,6 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
                                 .unwrap_or_else(|p| p.into_inner())
                                 .push(e.to_string()),
                         }
-                        if !terminal && seconds >= 1.0 {
-                            eprintln!(
-                                "done {} {} c={} in {seconds:.2} s",
-                                spec.method,
-                                spec.case.problem.name(),
-                                spec.case.contrast
-                            );
-                        }
                     }
                     Err(e) => {
                         eprintln!(
@@ -247,6 +239,18 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
                     }
                 }
                 bar.inc(1);
+                if !terminal && seconds >= 1.0 {
+                    // Plain progress lines with the sweep's position and ETA.
+                    eprintln!(
+                        "done {} {} c={} in {seconds:.2} s ({}/{}, eta {} s)",
+                        spec.method,
+                        spec.case.problem.name(),
+                        spec.case.contrast,
+                        bar.position(),
+                        specs.len(),
+                        bar.eta().as_secs()
+                    );
+                }
             });
             bar.finish();
             if !terminal {
