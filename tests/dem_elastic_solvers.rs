@@ -136,14 +136,7 @@ fn work_balance_and_reactions() {
         let case = config.case(problem, 20.0).unwrap();
         let p = case_parameters(&case, &cal, InterfaceRule::Series).unwrap();
         let sol = solve_network(&net, &case, &p, &cfg, ElasticSolver::Static, None).unwrap();
-        let energy = 0.5 * sol.u.iter().zip(&sol.g).map(|(a, b)| a * b).sum::<f64>();
-        let work = 0.5
-            * sol
-                .reactions()
-                .iter()
-                .zip(&sol.u)
-                .map(|(r, u)| r * u)
-                .sum::<f64>();
+        let (energy, work) = (sol.strain_energy(), sol.reaction_work());
         assert!(
             ((energy - work) / energy).abs() < 1e-10,
             "{energy} vs {work}"

@@ -157,12 +157,7 @@ fn transient_end_state_equals_steady_solve() {
         let run = solve_transient(&net, &settings(vec![], Some(1e-9))).unwrap();
         assert!(run.stationary);
         let steady = solve_steady(&net).unwrap();
-        let worst = run
-            .temperatures
-            .iter()
-            .zip(&steady.temperatures)
-            .map(|(a, b)| ((a - b) / b).abs())
-            .fold(0.0, f64::max);
+        let worst = run.end_state_difference(&steady.temperatures);
         assert!(worst < 1e-6, "{boundary:?}: relative difference {worst}");
         let gained = run.heat_content_end - run.heat_content_start;
         assert!((gained - run.boundary_heat).abs() <= 1e-10 * run.boundary_heat.abs());

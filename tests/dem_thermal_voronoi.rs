@@ -132,12 +132,7 @@ fn transient_against_analytic_with_energy_balance() {
     assert!((gained - run.boundary_heat).abs() <= 1e-10 * run.boundary_heat.abs());
     assert!(run.stationary);
     let steady = solve_steady(&tn).unwrap();
-    let worst = run
-        .temperatures
-        .iter()
-        .zip(&steady.temperatures)
-        .map(|(a, b)| ((a - b) / b).abs())
-        .fold(0.0, f64::max);
+    let worst = run.end_state_difference(&steady.temperatures);
     assert!(worst < 1e-6, "end state vs steady: {worst}");
 }
 
@@ -158,12 +153,7 @@ fn transient_end_state_equals_steady_with_inclusion() {
         };
         let run = solve_transient(&tn, &settings).unwrap();
         let steady = solve_steady(&tn).unwrap();
-        let worst = run
-            .temperatures
-            .iter()
-            .zip(&steady.temperatures)
-            .map(|(a, b)| ((a - b) / b).abs())
-            .fold(0.0, f64::max);
+        let worst = run.end_state_difference(&steady.temperatures);
         assert!(worst < 1e-6, "{boundary:?}: {worst}");
     }
 }

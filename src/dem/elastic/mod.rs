@@ -378,6 +378,22 @@ impl ElasticSolution {
             .collect()
     }
 
+    /// Stored energy 1/2 u . K u = 1/2 u . g (J; g = K u the internal forces).
+    pub fn strain_energy(&self) -> f64 {
+        0.5 * self.u.iter().zip(&self.g).map(|(a, b)| a * b).sum::<f64>()
+    }
+
+    /// Half the work of the reactions on the imposed displacements, 1/2 r . u (J); equals
+    /// [`Self::strain_energy`] at equilibrium (Clapeyron).
+    pub fn reaction_work(&self) -> f64 {
+        0.5 * self
+            .reactions()
+            .iter()
+            .zip(&self.u)
+            .map(|(r, u)| r * u)
+            .sum::<f64>()
+    }
+
     /// Love-Weber stress per particle (Pa), Voigt (s_xx, s_yy, s_xy).
     pub fn stress(&self) -> Vec<[f64; 3]> {
         self.lattice.love_weber_stress(

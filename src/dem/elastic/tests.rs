@@ -230,14 +230,7 @@ fn work_of_the_reactions_equals_the_strain_energy() {
         Problem::Shear,
     ] {
         let sol = solve_grid(problem, ElasticSolver::Static, 5.0, 8);
-        let energy: f64 = 0.5 * sol.u.iter().zip(&sol.g).map(|(a, b)| a * b).sum::<f64>();
-        let work: f64 = 0.5
-            * sol
-                .reactions()
-                .iter()
-                .zip(&sol.u)
-                .map(|(r, u)| r * u)
-                .sum::<f64>();
+        let (energy, work) = (sol.strain_energy(), sol.reaction_work());
         assert!(
             ((energy - work) / energy).abs() < 1e-10,
             "{problem:?}: {energy} vs {work}"

@@ -324,12 +324,7 @@ pub fn artifacts_on(
     slab.validate()?;
     let errors = profile_errors(&net, &run, &slab);
     let steady = solve_steady(&net)?;
-    let end_vs_steady = run
-        .temperatures
-        .iter()
-        .zip(&steady.temperatures)
-        .map(|(a, b)| ((a - b) / b).abs())
-        .fold(0.0, f64::max);
+    let end_vs_steady = run.end_state_difference(&steady.temperatures);
     let linear_error = net
         .centres
         .iter()

@@ -302,6 +302,18 @@ pub struct TransientRun {
     pub stationary: bool,
 }
 
+impl TransientRun {
+    /// max_i |T_i(end) / T_i(reference) - 1|: how far the end state is from a reference
+    /// field (e.g. the steady solve); temperatures in deg C, nonzero in the reference.
+    pub fn end_state_difference(&self, reference: &[f64]) -> f64 {
+        self.temperatures
+            .iter()
+            .zip(reference)
+            .map(|(a, b)| ((a - b) / b).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
 /// Runs the explicit scheme of eq. 5: T_i += dt / C_i [Q_i + sum_j H_ij (T_j - T_i)], with
 /// Q_i the wall-face inflow (or, with fixed boundary particles, those held at the wall
 /// temperature). Steps are shortened to land exactly on the profile times.
