@@ -222,7 +222,7 @@ fn norm<const D: usize>(v: &[f64; D]) -> f64 {
 /// The pointwise pass over one block of grid rows `y0..y0 + rows`: for every pixel x,
 /// `out = laws[id] e` with `e = field(state, r, x)` (r the row within the block; `out` laid
 /// out `[row][component][x]`). Returns the sum of `e . laws[id] e` over the block (CG's
-/// <p, C p>; unused, and optimized away, elsewhere).
+/// <p, C p>; ignored by the other passes, at no measurable cost per iteration).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn apply_laws<const D: usize>(

@@ -176,24 +176,21 @@ impl Lattice {
             let local = if !interface || ei == ej {
                 local_stiffness(ei, section, length)
             } else {
+                let softer_fibre = p.e_mu_inclusion < p.e_mu_matrix;
                 match p.interface {
-                    InterfaceRule::Series => {
-                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
-                        series_stiffness(ei, ej, section, length, t)
-                    }
                     InterfaceRule::Harmonic => {
                         local_stiffness(2.0 * ei * ej / (ei + ej), section, length)
                     }
-                    InterfaceRule::MatrixBound => {
+                    InterfaceRule::MatrixBound if softer_fibre => {
+                        // t is the fraction of the segment on i's side.
                         let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
-                        if p.e_mu_inclusion >= p.e_mu_matrix {
-                            series_stiffness(ei, ej, section, length, t)
-                        } else {
-                            // t is the fraction of the segment on i's side.
-                            let f = if in_fibre[b.i] { t } else { 1.0 - t };
-                            let voigt = f * p.e_mu_inclusion + (1.0 - f) * p.e_mu_matrix;
-                            local_stiffness(voigt, section, length)
-                        }
+                        let f = if in_fibre[b.i] { t } else { 1.0 - t };
+                        let voigt = f * p.e_mu_inclusion + (1.0 - f) * p.e_mu_matrix;
+                        local_stiffness(voigt, section, length)
+                    }
+                    InterfaceRule::Series | InterfaceRule::MatrixBound => {
+                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
+                        series_stiffness(ei, ej, section, length, t)
                     }
                 }
             };
