@@ -7,13 +7,13 @@
 
 use std::time::Instant;
 
-use demhom::case::Problem;
-use demhom::config::Config;
-use demhom::dem::thermal::{
+use demhom::app::config::Config;
+use demhom::core::case::Problem;
+use demhom::stages::dem::thermal::{
     bond_phases, flux_summary, solve_transient, BoundaryRule, InterfaceRule, StabilityEstimate,
     SteadySolver, ThermalNetwork, TransientSettings,
 };
-use demhom::tessellation::{synthetic_packing, tessellate};
+use demhom::stages::tessellation::{synthetic_packing, tessellate};
 
 fn main() {
     let config = Config::default();

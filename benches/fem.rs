@@ -9,12 +9,12 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use demhom::case::{Problem, TopEdge};
-use demhom::config::Config;
-use demhom::fem::ordering::FillOrdering;
-use demhom::fem::problems::{Bvp, Prepared, Temperatures};
-use demhom::fem::solver::SupernodalThreshold;
-use demhom::fem::{physics_of, Diagonal, Mesh, MeshKind};
+use demhom::app::config::Config;
+use demhom::core::case::{Problem, TopEdge};
+use demhom::stages::fem::ordering::FillOrdering;
+use demhom::stages::fem::problems::{Bvp, Prepared, Temperatures};
+use demhom::stages::fem::solver::SupernodalThreshold;
+use demhom::stages::fem::{physics_of, Diagonal, Mesh, MeshKind};
 
 fn peak_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -103,18 +103,20 @@ fn main() {
                 .and_then(|mut p| {
                     if simplicial {
                         p.symbolic = match ordering {
-                            FillOrdering::Amd => demhom::fem::solver::Symbolic::analyse_with(
-                                &p.pattern,
-                                None,
-                                SupernodalThreshold::FORCE_SIMPLICIAL,
-                            )?,
+                            FillOrdering::Amd => {
+                                demhom::stages::fem::solver::Symbolic::analyse_with(
+                                    &p.pattern,
+                                    None,
+                                    SupernodalThreshold::FORCE_SIMPLICIAL,
+                                )?
+                            }
                             FillOrdering::NestedDissection => {
-                                let (f, i) = demhom::fem::ordering::nested_dissection(
+                                let (f, i) = demhom::stages::fem::ordering::nested_dissection(
                                     &p.mesh,
                                     &p.dofs,
                                     bvp.is_periodic(),
                                 )?;
-                                demhom::fem::solver::Symbolic::analyse_with(
+                                demhom::stages::fem::solver::Symbolic::analyse_with(
                                     &p.pattern,
                                     Some((&f, &i)),
                                     SupernodalThreshold::FORCE_SIMPLICIAL,
@@ -137,7 +139,8 @@ fn main() {
                 let case = config.case(problem, c).expect("valid case");
                 match prepared.solve_timed(&physics_of(&case)) {
                     Ok((sol, t)) => {
-                        let method = demhom::fem::FemMethod::new(&config, bvp.is_periodic());
+                        let method =
+                            demhom::stages::fem::FemMethod::new(&config, bvp.is_periodic());
                         let eff = method
                             .effective(&case, &prepared.mesh, &sol)
                             .expect("effective");

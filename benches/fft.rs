@@ -16,12 +16,12 @@
 
 use std::time::Instant;
 
-use demhom::analytic::perrins_conductivity;
-use demhom::case::{Cell, Problem};
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::fft::transform::{Grid, SUMS};
-use demhom::fft::{FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver};
-use demhom::method::Method;
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::{Cell, Problem};
+use demhom::core::method::Method;
+use demhom::stages::analytic::perrins_conductivity;
+use demhom::stages::fft::transform::{Grid, SUMS};
+use demhom::stages::fft::{FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver};
 
 fn cell() -> Cell {
     let c = Config::default();

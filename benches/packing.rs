@@ -6,8 +6,8 @@
 
 use std::time::Instant;
 
-use demhom::packing::{pack, PackingConfig};
-use demhom::tessellation::tessellate;
+use demhom::stages::packing::{pack, PackingConfig};
+use demhom::stages::tessellation::tessellate;
 
 fn main() {
     let max_n: usize = std::env::args()

@@ -2,24 +2,17 @@
 //! packing, Voronoi heat conduction, cohesive beams), side by side with FFT, FE and
 //! analytical homogenization, after Leclerc, Haddad, Machado and Guessasma.
 //!
-//! Data flows one way: [`case`] and [`config`] -> [`packing`] -> [`tessellation`] ->
-//! [`dem`] | [`fft`] | [`fem`] | [`analytic`] -> [`harness`]. Every method answers a
-//! [`case::Case`] through the [`method::Method`] trait.
+//! Layers depend only downward: [`core`] (cases, results, errors, I/O) <- [`stages`]
+//! (packing, tessellation, DEM, FFT, FE, analytic: physics only) <- [`studies`] <-
+//! [`harness`] (plan, run, store, check) <- [`report`] (renders, never solves) <- [`app`]
+//! (configuration, method registry, command line). Every method answers a
+//! [`core::case::Case`] through the [`core::method::Method`] trait.
 
-pub mod analytic;
-pub mod case;
-pub mod cli;
-pub mod config;
-pub mod dem;
-pub mod error;
-pub mod fem;
-pub mod fft;
+pub mod app;
+pub mod core;
 pub mod harness;
-pub mod io;
-pub mod memo;
-pub mod method;
-pub mod packing;
-pub mod plot;
-pub mod tessellation;
+pub mod report;
+pub mod stages;
+pub mod studies;
 
-pub use error::{Error, Result};
+pub use crate::core::error::{Error, Result};

@@ -3,8 +3,8 @@
 use clap::Parser;
 
 fn main() {
-    let cli = demhom::cli::Cli::parse();
-    match demhom::cli::run(cli) {
+    let cli = demhom::app::cli::Cli::parse();
+    match demhom::app::cli::run(cli) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
             eprintln!("error: {e}");

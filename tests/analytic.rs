@@ -1,13 +1,13 @@
 //! Analytical models (issue 2): published values, limits, bounds, and the transient
 //! series against an independent finite-difference solution.
 
-use demhom::analytic::transient::SlabProblem;
-use demhom::analytic::{
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::Material;
+use demhom::harness::check::PaperTable;
+use demhom::stages::analytic::transient::SlabProblem;
+use demhom::stages::analytic::{
     hashin_conductivity, hs_conductivity, hs_moduli, mori_tanaka, perrins_conductivity, Moduli2d,
 };
-use demhom::case::Material;
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::harness::check::PaperTable;
 
 const F: f64 = std::f64::consts::PI / 16.0;
 

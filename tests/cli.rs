@@ -101,8 +101,8 @@ fn default_config_round_trips() {
     let out = demhom(&["config", "--print-default"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    let parsed = demhom::config::Config::from_toml(&text).expect("default config parses");
-    assert_eq!(parsed, demhom::config::Config::default());
+    let parsed = demhom::app::config::Config::from_toml(&text).expect("default config parses");
+    assert_eq!(parsed, demhom::app::config::Config::default());
     assert!(text.contains("fibre_radius") && text.contains("contrasts"));
 }
 
@@ -144,7 +144,7 @@ fn json_lines_have_the_documented_keys() {
         "json",
     ]);
     let v: serde_json::Value = serde_json::from_slice(&small.stdout).unwrap();
-    let expected = demhom::analytic::hashin_conductivity(10.0, 0.05);
+    let expected = demhom::stages::analytic::hashin_conductivity(10.0, 0.05);
     assert!((v["value"].as_f64().unwrap() - expected).abs() < 1e-12);
 }
 

@@ -1,10 +1,10 @@
 //! The elastic `dem` method through the `Method` interface, and its artifact writer.
 
-use demhom::case::{Problem, Property, TopEdge};
-use demhom::config::Config;
-use demhom::dem::elastic::artifacts_for_network;
-use demhom::method::find;
-use demhom::tessellation::{synthetic_packing, tessellate};
+use demhom::app::config::Config;
+use demhom::core::case::{Problem, Property, TopEdge};
+use demhom::core::method::find;
+use demhom::stages::dem::elastic::artifacts_for_network;
+use demhom::stages::tessellation::{synthetic_packing, tessellate};
 
 /// Lubachevsky-Stillinger packing of 300 particles (a few seconds): sweep through the
 /// registry, answers complete, deterministic, and consistent with the calibration.

@@ -15,13 +15,13 @@
 //! dem_elastic_single_inclusion -- --ignored --nocapture` (packs 5000 disks, about 13
 //! minutes on a loaded machine; or set `DEM_ELASTIC_NETWORK` to a network JSON).
 
-use demhom::case::{Case, Material, Problem, TopEdge};
-use demhom::config::Config;
-use demhom::dem::elastic::{
+use demhom::app::config::Config;
+use demhom::core::case::{Case, Material, Problem, TopEdge};
+use demhom::stages::dem::elastic::{
     calibrate, calibration_target, case_parameters, solve_network, DemElasticConfig, ElasticSolver,
     InterfaceRule,
 };
-use demhom::tessellation::{synthetic_packing, tessellate, Network};
+use demhom::stages::tessellation::{synthetic_packing, tessellate, Network};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
@@ -219,9 +219,9 @@ fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64
             let dem = sol.effective(&case).unwrap().values[0].1;
             let fe = case.normalize(
                 if k == 0 {
-                    demhom::case::Property::Young
+                    demhom::core::case::Property::Young
                 } else {
-                    demhom::case::Property::Shear
+                    demhom::core::case::Property::Shear
                 },
                 fe_reference(&case, fe_n),
             );
@@ -286,15 +286,17 @@ fn single_inclusion_within_band_of_fe_ci_size() {
 
 /// The paper-size network: the Lubachevsky-Stillinger packing of 5000 particles (about
 /// 13 minutes on a loaded 2-core machine), or the network JSON named by
-/// `DEM_ELASTIC_NETWORK` (written by `demhom::tessellation::output::write_network_json`).
+/// `DEM_ELASTIC_NETWORK` (written by `demhom::stages::tessellation::output::write_network_json`).
 fn paper_network() -> Network {
     if let Ok(path) = std::env::var("DEM_ELASTIC_NETWORK") {
-        return demhom::tessellation::output::read_network_json(std::path::Path::new(&path))
-            .unwrap();
+        return demhom::stages::tessellation::output::read_network_json(std::path::Path::new(
+            &path,
+        ))
+        .unwrap();
     }
     let mut config = Config::default();
     config.packing.particles = 5000;
-    demhom::dem::elastic::cached_network(&config.packing, config.cell.side)
+    demhom::stages::dem::elastic::cached_network(&config.packing, config.cell.side)
         .unwrap()
         .1
         .clone()
@@ -308,22 +310,22 @@ fn single_inclusion_within_five_percent_of_fe_n5000() {
     // same boundary conditions), at the extreme contrasts.
     let mut config = Config::default();
     config.fem.mesh_n = 300;
-    config.fem.mesh = demhom::fem::MeshKind::Fitted;
+    config.fem.mesh = demhom::stages::fem::MeshKind::Fitted;
     for problem in [
         Problem::Tension {
             top: TopEdge::Plane,
         },
         Problem::Shear,
     ] {
-        let fem = demhom::method::find(&config, "fem", &problem).unwrap();
+        let fem = demhom::core::method::find(&config, "fem", &problem).unwrap();
         for c in [0.01, 100.0] {
             let case = config.case(problem, c).unwrap();
             let crate_fe = fem.solve(&case).unwrap().values[0].1;
             let local = case.normalize(
                 if let Problem::Shear = problem {
-                    demhom::case::Property::Shear
+                    demhom::core::case::Property::Shear
                 } else {
-                    demhom::case::Property::Young
+                    demhom::core::case::Property::Young
                 },
                 fe_reference(&case, 200),
             );

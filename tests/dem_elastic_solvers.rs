@@ -6,10 +6,10 @@
 //! seconds and is exercised behind `#[ignore]`):
 //! `cargo test --release --test dem_elastic_solvers -- --ignored`.
 
-use demhom::case::{Problem, TopEdge};
-use demhom::config::Config;
-use demhom::dem::elastic::*;
-use demhom::tessellation::{synthetic_packing, tessellate, Network};
+use demhom::app::config::Config;
+use demhom::core::case::{Problem, TopEdge};
+use demhom::stages::dem::elastic::*;
+use demhom::stages::tessellation::{synthetic_packing, tessellate, Network};
 
 fn network(per_side: usize) -> Network {
     tessellate(&synthetic_packing(per_side, 0.035, 0.45, 11).unwrap()).unwrap()

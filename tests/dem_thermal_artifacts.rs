@@ -2,9 +2,9 @@
 //! every file is written, PNGs decode, the report carries both ETCs and the transient
 //! errors. Run: `cargo test --release --test dem_thermal_artifacts`.
 
-use demhom::config::Config;
-use demhom::dem::thermal::artifacts::artifacts_on;
-use demhom::tessellation::{synthetic_packing, tessellate};
+use demhom::app::config::Config;
+use demhom::stages::dem::thermal::artifacts::artifacts_on;
+use demhom::stages::tessellation::{synthetic_packing, tessellate};
 
 #[test]
 fn artifacts_are_written_and_report_both_etcs() {

@@ -5,16 +5,16 @@
 
 #![allow(clippy::needless_range_loop)] // dense matrix checks index rows and columns
 
-use demhom::analytic::transient::SlabProblem;
-use demhom::case::{Case, Problem};
-use demhom::config::Config;
-use demhom::dem::thermal::network::{bond_conductivity, segment_fraction_in_circle};
-use demhom::dem::thermal::solve::largest_rate;
-use demhom::dem::thermal::{
+use demhom::app::config::Config;
+use demhom::core::case::{Case, Problem};
+use demhom::stages::analytic::transient::SlabProblem;
+use demhom::stages::dem::thermal::network::{bond_conductivity, segment_fraction_in_circle};
+use demhom::stages::dem::thermal::solve::largest_rate;
+use demhom::stages::dem::thermal::{
     bond_phases, flux_summary, solve_steady, solve_transient, square_lattice_network, BoundaryRule,
     InterfaceRule, StabilityEstimate, ThermalNetwork, TransientSettings,
 };
-use demhom::tessellation::Network;
+use demhom::stages::tessellation::Network;
 
 fn homogeneous() -> Case {
     Config::default()
@@ -249,7 +249,7 @@ fn segment_circle_fractions_and_interface_rules() {
         segment_fraction_in_circle([0.1, 0.0], [0.2, 0.3], c, 1.0),
         1.0
     );
-    let ph = demhom::dem::thermal::BondPhases {
+    let ph = demhom::stages::dem::thermal::BondPhases {
         inside_fraction: 0.25,
         i_in_fibre: true,
         j_in_fibre: false,

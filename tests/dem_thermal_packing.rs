@@ -6,14 +6,14 @@
 
 use std::sync::Mutex;
 
-use demhom::analytic::perrins_conductivity;
-use demhom::case::{Problem, Property};
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::dem::thermal::{
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::{Problem, Property};
+use demhom::core::method::Method;
+use demhom::stages::analytic::perrins_conductivity;
+use demhom::stages::dem::thermal::{
     bond_phases, build_network, flux_summary, solve_steady, BoundaryRule, DemThermal,
     InterfaceRule, ThermalNetwork,
 };
-use demhom::method::Method;
 
 #[test]
 fn method_sweep_equals_single_solves_and_reports_info() {

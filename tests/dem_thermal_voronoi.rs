@@ -6,16 +6,16 @@
 
 #![allow(clippy::needless_range_loop)] // dense matrix checks index rows and columns
 
-use demhom::analytic::perrins_conductivity;
-use demhom::analytic::transient::SlabProblem;
-use demhom::case::{Case, Problem};
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::dem::thermal::artifacts::profile_errors;
-use demhom::dem::thermal::{
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::{Case, Problem};
+use demhom::stages::analytic::perrins_conductivity;
+use demhom::stages::analytic::transient::SlabProblem;
+use demhom::stages::dem::thermal::artifacts::profile_errors;
+use demhom::stages::dem::thermal::{
     bond_phases, flux_summary, solve_steady, solve_transient, BoundaryRule, InterfaceRule,
     StabilityEstimate, ThermalNetwork, TransientSettings,
 };
-use demhom::tessellation::{synthetic_packing, tessellate, Network};
+use demhom::stages::tessellation::{synthetic_packing, tessellate, Network};
 
 fn network(per_side: usize, seed: u64) -> Network {
     tessellate(&synthetic_packing(per_side, 0.035, 0.3, seed).unwrap()).unwrap()

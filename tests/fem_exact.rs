@@ -3,12 +3,12 @@
 
 use std::sync::Arc;
 
-use demhom::case::{Case, Cell, Problem, Property, TopEdge};
-use demhom::config::Config;
-use demhom::fem::assembly::{Constraint, DofMap, Physics};
-use demhom::fem::problems::{solve_dirichlet, Bvp, Outcome, Prepared, Temperatures};
-use demhom::fem::{physics_of, Diagonal, FemConfig, FemMethod, Mesh, MeshKind};
-use demhom::method::Method;
+use demhom::app::config::Config;
+use demhom::core::case::{Case, Cell, Problem, Property, TopEdge};
+use demhom::core::method::Method;
+use demhom::stages::fem::assembly::{Constraint, DofMap, Physics};
+use demhom::stages::fem::problems::{solve_dirichlet, Bvp, Outcome, Prepared, Temperatures};
+use demhom::stages::fem::{physics_of, Diagonal, FemConfig, FemMethod, Mesh, MeshKind};
 
 const TEMPS: Temperatures = Temperatures {
     bottom: 25.0,
@@ -80,7 +80,7 @@ fn patch_test_linear_temperature() {
 /// reproduced inside to round-off.
 #[test]
 fn patch_test_homogeneous_strain() {
-    let d = demhom::case::Material {
+    let d = demhom::core::case::Material {
         conductivity: 1.0,
         density: 1.0,
         specific_heat: 1.0,
@@ -176,7 +176,7 @@ fn homogeneous_cell_is_exact() {
 #[test]
 fn laminate_is_exact() {
     let (k0, k1) = (30.0, 3000.0);
-    let mat = |e: f64, nu: f64| demhom::case::Material {
+    let mat = |e: f64, nu: f64| demhom::core::case::Material {
         conductivity: 1.0,
         density: 1.0,
         specific_heat: 1.0,
@@ -417,7 +417,7 @@ fn prepared_rejects_wrong_physics() {
 fn artifacts_quick_profile() {
     let dir = tempfile::tempdir().unwrap();
     let config = Config::default().quick();
-    let art = demhom::fem::artifacts(&config, dir.path(), true).unwrap();
+    let art = demhom::stages::fem::artifacts(&config, dir.path(), true).unwrap();
     assert!(art.files.iter().all(|f| f.exists()));
     let vtk: Vec<_> = art
         .files

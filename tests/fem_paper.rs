@@ -5,11 +5,11 @@
 //! Full size (n = 700, about 1 min each on 2 cores):
 //! `cargo test --release --test fem_paper -- --ignored`.
 
-use demhom::analytic::perrins_conductivity;
-use demhom::case::Problem;
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::fem::{Diagonal, FemMethod, MeshKind};
-use demhom::method::Method;
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::Problem;
+use demhom::core::method::Method;
+use demhom::stages::analytic::perrins_conductivity;
+use demhom::stages::fem::{Diagonal, FemMethod, MeshKind};
 
 /// Table 2 of the paper, rows FEM and 2SFEM (normalized ETC).
 const PAPER_FEM: [f64; 13] = [
@@ -123,7 +123,8 @@ fn fitted_mesh_is_valid_and_follows_the_circle() {
             if diagonal == Diagonal::Mirrored && n % 2 == 1 {
                 continue;
             }
-            let mesh = demhom::fem::Mesh::for_cell(&cell, n, MeshKind::Fitted, diagonal).unwrap();
+            let mesh =
+                demhom::stages::fem::Mesh::for_cell(&cell, n, MeshKind::Fitted, diagonal).unwrap();
             let ratio = mesh.min_area_ratio();
             assert!(ratio > 0.01, "n={n} {diagonal:?}: min area ratio {ratio}");
             let exact = std::f64::consts::PI * cell.fibre_radius.powi(2);

@@ -5,13 +5,15 @@
 
 use std::sync::{Arc, Mutex};
 
-use demhom::case::{Case, Cell, Problem, TopEdge};
-use demhom::config::Config;
-use demhom::fem::assembly::Dof;
-use demhom::fem::ordering::nested_dissection;
-use demhom::fem::problems::{Bvp, Outcome, Prepared, Temperatures};
-use demhom::fem::{physics_of, Diagonal, FemConfig, FemMethod, FillOrdering, Mesh, MeshKind};
-use demhom::method::Method;
+use demhom::app::config::Config;
+use demhom::core::case::{Case, Cell, Problem, TopEdge};
+use demhom::core::method::Method;
+use demhom::stages::fem::assembly::Dof;
+use demhom::stages::fem::ordering::nested_dissection;
+use demhom::stages::fem::problems::{Bvp, Outcome, Prepared, Temperatures};
+use demhom::stages::fem::{
+    physics_of, Diagonal, FemConfig, FemMethod, FillOrdering, Mesh, MeshKind,
+};
 
 const TEMPS: Temperatures = Temperatures {
     bottom: 25.0,
@@ -143,7 +145,7 @@ fn fresh(method: &FemMethod, case: &Case) -> Vec<f64> {
     e.values.iter().map(|(_, v)| *v).collect()
 }
 
-fn values(e: &demhom::case::Effective) -> Vec<f64> {
+fn values(e: &demhom::core::case::Effective) -> Vec<f64> {
     e.values.iter().map(|(_, v)| *v).collect()
 }
 

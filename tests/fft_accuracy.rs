@@ -5,10 +5,10 @@
 //! composite pixels). The paper's resolution N = 1024 is checked by the ignored tests:
 //! `cargo test --release --test fft_accuracy -- --ignored` (about a minute on 2 cores).
 
-use demhom::analytic::perrins_conductivity;
-use demhom::case::Cell;
-use demhom::config::{Config, PAPER_CONTRASTS};
-use demhom::fft::{Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver};
+use demhom::app::config::{Config, PAPER_CONTRASTS};
+use demhom::core::case::Cell;
+use demhom::stages::analytic::perrins_conductivity;
+use demhom::stages::fft::{Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver};
 
 /// The paper's Table 2 FFT row (Eyre-Milton, 1024^2 pixels), printed to 3 decimals.
 const PAPER_FFT: [f64; 13] = [

@@ -1,12 +1,12 @@
 //! FFT solvers (issue 3): exact cases, symmetry, agreement between schemes, bad input.
 //! CI sizes only; the N = 1024 accuracy checks are in `fft_accuracy.rs` behind `#[ignore]`.
 
-use demhom::case::{Cell, Problem, TopEdge};
-use demhom::config::Config;
-use demhom::fft::{
+use demhom::app::config::Config;
+use demhom::core::case::{Cell, Problem, TopEdge};
+use demhom::core::method::Method;
+use demhom::stages::fft::{
     mandel_to_voigt, FftConfig, FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver,
 };
-use demhom::method::Method;
 use demhom::Error;
 
 const SCHEMES: [Scheme; 3] = [Scheme::Basic, Scheme::EyreMilton, Scheme::Cg];

@@ -1,13 +1,13 @@
 //! The packing artifacts writer (quick profile): `packing.csv` with one row per packing.
 
-use demhom::config::Config;
+use demhom::app::config::Config;
 
 #[test]
 fn artifacts_write_packing_csv() {
     let mut config = Config::default().quick();
     config.packing.particles = 300;
     let dir = tempfile::tempdir().unwrap();
-    let art = demhom::packing::artifacts(&config, dir.path(), true).unwrap();
+    let art = demhom::stages::packing::artifacts(&config, dir.path(), true).unwrap();
     assert_eq!(art.files.len(), 1);
     let text = std::fs::read_to_string(dir.path().join("packing.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -3,9 +3,9 @@
 //! Fast tests use N = 400..1000. The N = 5000 isotropy test is ignored (about 10-30 s):
 //! `cargo test --release --test packing_basic -- --ignored`.
 
-use demhom::packing::radii::{truncated_gaussian_radii, Rng, TRUNCATED_STD_FACTOR};
-use demhom::packing::stats::eigenvalues;
-use demhom::packing::{pack, Packing, PackingConfig};
+use demhom::stages::packing::radii::{truncated_gaussian_radii, Rng, TRUNCATED_STD_FACTOR};
+use demhom::stages::packing::stats::eigenvalues;
+use demhom::stages::packing::{pack, Packing, PackingConfig};
 use demhom::Error;
 
 const SIDE: f64 = 0.035;
@@ -65,7 +65,7 @@ fn statistics_are_consistent_and_jammed() {
     );
     assert!(s.rattlers < 250, "{s:?}");
     assert!(s.events > 0 && s.dem_steps > 0 && s.seconds > 0.0);
-    let line = demhom::packing::json_line(&p);
+    let line = demhom::stages::packing::json_line(&p);
     for key in [
         "particles",
         "compacity",

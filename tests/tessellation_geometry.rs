@@ -2,8 +2,8 @@
 //!
 //! Run: `cargo test --release --test tessellation_geometry`.
 
-use demhom::packing::{Packing, PackingStats};
-use demhom::tessellation::{
+use demhom::stages::packing::{Packing, PackingStats};
+use demhom::stages::tessellation::{
     synthetic_packing, tessellate, tessellate_with, Network, Side, TessellationOptions, Wall,
     FACE_TOLERANCE,
 };

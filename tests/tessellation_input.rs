@@ -2,8 +2,8 @@
 //!
 //! Run: `cargo test --release --test tessellation_input`.
 
-use demhom::packing::{Packing, PackingStats};
-use demhom::tessellation::{synthetic_packing, tessellate};
+use demhom::stages::packing::{Packing, PackingStats};
+use demhom::stages::tessellation::{synthetic_packing, tessellate};
 use demhom::Error;
 
 const L: f64 = 0.035;

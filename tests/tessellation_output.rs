@@ -2,12 +2,12 @@
 //!
 //! Run: `cargo test --release --test tessellation_output`.
 
-use demhom::case::Cell;
-use demhom::tessellation::output::{
+use demhom::core::case::Cell;
+use demhom::stages::tessellation::output::{
     bonds_csv, packing_csv, read_network_json, read_packing_json, save_figure1, write_network_json,
     write_network_vtk, write_packing_csv, write_packing_json,
 };
-use demhom::tessellation::{synthetic_packing, tessellate};
+use demhom::stages::tessellation::{synthetic_packing, tessellate};
 
 const L: f64 = 0.035;
 
@@ -188,7 +188,7 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
 
 #[test]
 fn packing_file_format_follows_the_extension_and_json_line_has_the_delaunay_coordination() {
-    use demhom::tessellation::output::{pack_json_line, write_packing_file};
+    use demhom::stages::tessellation::output::{pack_json_line, write_packing_file};
     let dir = tempfile::tempdir().unwrap();
     let packing = synthetic_packing(8, L, 0.3, 6).unwrap();
     for ext in ["json", "csv", "vtk"] {

@@ -1,15 +1,15 @@
-//! The tessellation on real packings of [`demhom::packing::pack`] and the artifacts
+//! The tessellation on real packings of [`demhom::stages::packing::pack`] and the artifacts
 //! writer (issue 4).
 //!
 //! Run: `cargo test --release --test tessellation_packing` (the N = 5000 table:
 //! `-- --ignored --nocapture`).
 
-use demhom::packing::{pack, PackingConfig};
-use demhom::tessellation::tessellate;
+use demhom::stages::packing::{pack, PackingConfig};
+use demhom::stages::tessellation::tessellate;
 
 const L: f64 = 0.035;
 
-fn describe(n: usize, seed: u64) -> demhom::tessellation::Network {
+fn describe(n: usize, seed: u64) -> demhom::stages::tessellation::Network {
     let config = PackingConfig {
         particles: n,
         seed,
@@ -73,9 +73,9 @@ fn paper_size_packing_network() {
 #[test]
 fn artifacts_write_the_figures_and_files() {
     let dir = tempfile::tempdir().unwrap();
-    let mut config = demhom::config::Config::default();
+    let mut config = demhom::app::config::Config::default();
     config.packing.particles = 300;
-    let a = demhom::tessellation::artifacts(&config, dir.path(), true).unwrap();
+    let a = demhom::stages::tessellation::artifacts(&config, dir.path(), true).unwrap();
     for f in &a.files {
         assert!(f.exists(), "{} missing", f.display());
     }
@@ -92,9 +92,10 @@ fn artifacts_write_the_figures_and_files() {
         assert!(a.report.contains(name) || !name.ends_with(".png"));
     }
     assert!(a.report.contains("paper 5.9"));
-    let back =
-        demhom::tessellation::output::read_packing_json(&dir.path().join("case_packing.json"))
-            .unwrap();
+    let back = demhom::stages::tessellation::output::read_packing_json(
+        &dir.path().join("case_packing.json"),
+    )
+    .unwrap();
     assert_eq!(back.centres.len(), 300);
     println!("{}", a.report);
 }

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::case::Property;
-use crate::error::{Error, Result};
-use crate::harness::tables::TABLES;
+use crate::core::case::Property;
+use crate::core::error::{Error, Result};
+use crate::report::tables::TABLES;
 
 /// Reads a CSV file whose lines starting with `#` are comments.
 fn read_commented_csv(path: &Path) -> Result<Vec<csv::StringRecord>> {
@@ -292,11 +292,11 @@ pub fn check(references: &Path, dir: &Path) -> Result<CheckReport> {
             report.checked += 1;
             let center = match &band.center {
                 Center::Value(v) => Some(*v),
-                Center::Perrins => Some(crate::analytic::perrins_conductivity(
+                Center::Perrins => Some(crate::stages::analytic::perrins_conductivity(
                     line.contrast,
                     run.fraction,
                 )),
-                Center::Hashin => Some(crate::analytic::hashin_conductivity(
+                Center::Hashin => Some(crate::stages::analytic::hashin_conductivity(
                     line.contrast,
                     run.fraction,
                 )),

@@ -3,10 +3,7 @@
 //! then writes the tables, figures, `results.csv`, `timings.csv` and `REPORT.md`.
 
 pub mod check;
-pub mod figures;
-pub mod report;
 pub mod store;
-pub mod tables;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -18,10 +15,10 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::case::{Problem, TopEdge};
-use crate::config::Config;
-use crate::error::{Error, Result};
-use crate::method::{registry, Method};
+use crate::app::config::Config;
+use crate::core::case::{Problem, TopEdge};
+use crate::core::error::{Error, Result};
+use crate::core::method::{registry, Method};
 use store::{CaseRecord, CaseSpec};
 
 /// The problems of the sweep, in order.
@@ -275,7 +272,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     log.computed.sort();
     log.failed.sort();
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;
-    crate::io::write_atomic(&options.out.join("run_log.json"), text.as_bytes())?;
+    crate::core::io::write_atomic(&options.out.join("run_log.json"), text.as_bytes())?;
     if options.shard.is_none() {
         let records = store::load_all(&options.out)?;
         write_outputs(
@@ -297,7 +294,7 @@ fn write_run_info(config: &Config, quick: bool, out: &Path) -> Result<()> {
         contrasts: config.sweep.contrasts.clone(),
     };
     let text = serde_json::to_string_pretty(&info).map_err(|e| Error::numerical(e.to_string()))?;
-    crate::io::write_atomic(&out.join("run.json"), text.as_bytes())
+    crate::core::io::write_atomic(&out.join("run.json"), text.as_bytes())
 }
 
 /// Builds the outputs of `out` from the case records of the shard folders `dirs`.
@@ -349,9 +346,9 @@ pub fn write_outputs(
 ) -> Result<()> {
     let methods = registry(config);
     let order: Vec<&str> = methods.iter().map(|m| m.id()).collect();
-    crate::io::write_atomic(
+    crate::core::io::write_atomic(
         &out.join("results.csv"),
-        tables::results_csv(records).as_bytes(),
+        crate::report::tables::results_csv(records).as_bytes(),
     )?;
     let mut timings: Vec<String> = records
         .iter()
@@ -367,7 +364,7 @@ pub fn write_outputs(
         .collect();
     timings.sort();
     let timings = format!("method,problem,contrast,seconds\n{}\n", timings.join("\n"));
-    crate::io::write_atomic(&out.join("timings.csv"), timings.as_bytes())?;
+    crate::core::io::write_atomic(&out.join("timings.csv"), timings.as_bytes())?;
 
     let bounds: Vec<&str> = methods
         .iter()
@@ -375,38 +372,39 @@ pub fn write_outputs(
         .map(|m| m.row())
         .collect();
     let mut built = Vec::new();
-    for spec in tables::TABLES {
-        let table = tables::Table::build(spec, &config.sweep.contrasts, &order, records);
+    for spec in crate::report::tables::TABLES {
+        let table =
+            crate::report::tables::Table::build(spec, &config.sweep.contrasts, &order, records);
         if table.rows.is_empty() {
             continue;
         }
-        crate::io::write_atomic(
+        crate::core::io::write_atomic(
             &out.join(format!("{}.csv", spec.stem)),
             table.to_csv().as_bytes(),
         )?;
         if let Some(rel) = table.reldiff_csv() {
-            crate::io::write_atomic(
+            crate::core::io::write_atomic(
                 &out.join(format!("{}_reldiff.csv", spec.stem)),
                 rel.as_bytes(),
             )?;
         }
-        let reference = [tables::REFERENCE_ROW, "PMM", "MT"]
+        let reference = [crate::report::tables::REFERENCE_ROW, "PMM", "MT"]
             .into_iter()
             .find(|r| table.row(r).is_some());
-        figures::plot_table(
+        crate::report::figures::plot_table(
             &table,
             reference,
             &bounds,
             &out.join(format!("{}.png", spec.stem)),
         )?;
         if spec.stem == "table_young" {
-            figures::plot_two_panels(&table, &bounds, &out.join("fig8_young.png"))?;
+            crate::report::figures::plot_two_panels(&table, &bounds, &out.join("fig8_young.png"))?;
         }
         built.push(table);
     }
 
     let mut sections = Vec::new();
-    for (name, writer) in crate::method::artifact_writers() {
+    for (name, writer) in crate::core::method::artifact_writers() {
         match writer(config, out, quick) {
             Ok(a) => sections.push((name.to_string(), Ok(a))),
             Err(e) => sections.push((name.to_string(), Err(e.to_string()))),
@@ -419,7 +417,7 @@ pub fn write_outputs(
     } else {
         None
     };
-    let text = report::render(&report::ReportInput {
+    let text = crate::report::render(&crate::report::ReportInput {
         config,
         quick,
         methods: &methods,
@@ -430,7 +428,7 @@ pub fn write_outputs(
         check: checked.as_ref(),
         log,
     });
-    crate::io::write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
+    crate::core::io::write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
     if let Some((name, Err(e))) = sections.iter().find(|(_, a)| a.is_err()) {
         return Err(Error::numerical(format!(
             "stage {name} could not write its artifacts: {e}"

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::case::{Case, Effective, Problem, Property, SolveInfo};
-use crate::error::{Error, Result};
-use crate::method::Method;
+use crate::core::case::{Case, Effective, Problem, Property, SolveInfo};
+use crate::core::error::{Error, Result};
+use crate::core::method::Method;
 
 /// One planned case of a sweep.
 #[derive(Debug, Clone)]
@@ -98,7 +98,7 @@ pub fn cases_dir(out: &Path) -> PathBuf {
 pub fn save(out: &Path, spec: &CaseSpec, record: &CaseRecord) -> Result<()> {
     let text = serde_json::to_string_pretty(record)
         .map_err(|e| Error::numerical(format!("serializing a case: {e}")))?;
-    crate::io::write_atomic(&cases_dir(out).join(spec.file_name()), text.as_bytes())
+    crate::core::io::write_atomic(&cases_dir(out).join(spec.file_name()), text.as_bytes())
 }
 
 /// The stored record of `spec` if it exists, parses and has the same key.

@@ -1,0 +1,473 @@
+//! Command-line interface: argument parsing and printing only; the physics is in the
+//! library. `demhom --help` lists the subcommands.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::app::config::Config;
+use crate::core::case::{Problem, TopEdge};
+use crate::core::error::{Error, Result};
+use crate::harness;
+
+/// Homogenization benchmark harness: DEM against FFT, FE and analytical models.
+#[derive(Debug, Parser)]
+#[command(name = "demhom", version, about, long_about = None)]
+pub struct Cli {
+    /// TOML configuration (see `demhom config --print-default`); missing keys take the
+    /// paper's values.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Output format of result lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// A human-readable table.
+    Table,
+    /// One JSON object per result line.
+    Json,
+}
+
+/// The elastic test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TestKind {
+    /// Tensile test along x (paper Fig. 5a): Young modulus and Poisson ratio.
+    Tension,
+    /// Anti-symmetric shear test (paper Fig. 5b): shear modulus.
+    Shear,
+}
+
+/// Options shared by `thermal` and `elastic`.
+#[derive(Debug, Clone, Args)]
+pub struct CaseArgs {
+    /// Method id (`demhom methods` lists them).
+    #[arg(long)]
+    pub method: String,
+    /// Contrast(s) c = inclusion/matrix property; repeat or separate by commas.
+    /// Default: the config's sweep (the paper's 13 contrasts).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub contrast: Vec<f64>,
+    /// Fibre area fraction f (sets the radius to L sqrt(f / pi)).
+    #[arg(long, conflicts_with = "radius", allow_negative_numbers = true)]
+    pub fraction: Option<f64>,
+    /// Fibre radius (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
+    #[command(flatten)]
+    pub packing: crate::stages::packing::PackingArgs,
+    #[command(flatten)]
+    pub fft: crate::stages::fft::FftArgs,
+    #[command(flatten)]
+    pub fem: crate::stages::fem::FemArgs,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Effective conductivity of the single-inclusion cell.
+    Thermal {
+        #[command(flatten)]
+        case: CaseArgs,
+        #[command(flatten)]
+        dem: crate::stages::dem::thermal::DemThermalArgs,
+    },
+    /// Effective Young modulus, Poisson ratio (tension) or shear modulus (shear).
+    Elastic {
+        #[command(flatten)]
+        case: CaseArgs,
+        /// Elastic test.
+        #[arg(long, value_enum, default_value = "tension")]
+        test: TestKind,
+        /// Top edge of the tensile test.
+        #[arg(long, value_enum, default_value = "plane")]
+        top: TopEdge,
+        #[command(flatten)]
+        dem: crate::stages::dem::elastic::DemElasticArgs,
+    },
+    /// Packs disks in the plate (Lubachevsky-Stillinger + soft DEM), tessellates, and
+    /// prints the packing statistics.
+    Pack {
+        #[command(flatten)]
+        packing: crate::stages::packing::PackingArgs,
+        /// Write the packing to FILE (.json, .csv of x, y, r, or .vtk).
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
+    },
+    /// Calibrates the beam lattice on the homogeneous packing (paper Fig. 6): sweeps
+    /// E_mu and r_mu, inverts nu_M = nu_m and E_M = E_m, writes calibration.csv and the
+    /// Fig. 6 PNG into --out.
+    Calibrate {
+        #[command(flatten)]
+        packing: crate::stages::packing::PackingArgs,
+        /// Output folder.
+        #[arg(long, default_value = ".")]
+        out: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
+    },
+    /// Lists the registered methods and the problems they answer.
+    Methods,
+    /// Prints or checks the configuration.
+    Config {
+        /// Print the default configuration (every parameter, the paper's values) as TOML.
+        #[arg(long)]
+        print_default: bool,
+    },
+    /// Runs every case with every method and writes tables, figures and REPORT.md.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+        /// CI profile: small discretizations, checked against the quick bands.
+        #[arg(long)]
+        quick: bool,
+        /// Recompute every case even when its result exists.
+        #[arg(long)]
+        force: bool,
+        /// Run only part K of N of the case list (e.g. 2/8), for a job array.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<harness::Shard>,
+        /// Only these methods (comma-separated ids).
+        #[arg(long, value_delimiter = ',')]
+        methods: Vec<String>,
+        /// References folder (tolerance bands, published values).
+        #[arg(long, default_value = "references")]
+        references: PathBuf,
+    },
+    /// Builds tables, figures and the report from the case results of shard folders.
+    Merge {
+        /// Output folder.
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+        /// References folder.
+        #[arg(long, default_value = "references")]
+        references: PathBuf,
+        /// Shard output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
+    /// Compares the results of a run with the tolerance bands; non-zero exit if any
+    /// value lies outside its band.
+    Check {
+        /// References folder.
+        #[arg(long, default_value = "references")]
+        against: PathBuf,
+        /// Results folder (holds results.csv and run.json).
+        dir: PathBuf,
+    },
+}
+
+fn load_config(path: &Option<PathBuf>) -> Result<Config> {
+    match path {
+        Some(p) => Config::from_file(p),
+        None => Ok(Config::default()),
+    }
+}
+
+impl CaseArgs {
+    fn apply(&self, config: &mut Config) -> Result<()> {
+        if let Some(f) = self.fraction {
+            if !(f.is_finite() && f > 0.0 && f < std::f64::consts::PI / 4.0) {
+                return Err(Error::invalid(format!(
+                    "fibre fraction must lie in (0, pi/4) for a fibre inside the cell, got {f}"
+                )));
+            }
+            config.cell.fibre_radius =
+                crate::core::case::Cell::radius_for_fraction(config.cell.side, f);
+        }
+        if let Some(r) = self.radius {
+            config.cell.fibre_radius = r;
+        }
+        self.packing.apply(config);
+        self.fft.apply(config);
+        self.fem.apply(config);
+        Ok(())
+    }
+}
+
+/// Solves the cases of one subcommand and prints one line per property.
+fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
+    config.validate()?;
+    let method = crate::core::method::find(config, &args.method, &problem)?;
+    let contrasts = if args.contrast.is_empty() {
+        config.sweep.contrasts.clone()
+    } else {
+        args.contrast.clone()
+    };
+    let cases = contrasts
+        .iter()
+        .map(|&c| config.case(problem, c))
+        .collect::<Result<Vec<_>>>()?;
+    let answers = std::sync::Mutex::new(Vec::new());
+    let start = Instant::now();
+    let last = std::sync::Mutex::new(start);
+    method.solve_sweep(&cases, &|k, answer| {
+        let mut t = last.lock().unwrap_or_else(|p| p.into_inner());
+        let seconds = t.elapsed().as_secs_f64();
+        *t = Instant::now();
+        answers
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((k, answer, seconds));
+    });
+    let mut answers = answers.into_inner().unwrap_or_default();
+    answers.sort_by_key(|a| a.0);
+    if args.format == Format::Table {
+        println!(
+            "{:<14} {:<14} {:>10} {:>14} {:>10}",
+            "method", "property", "contrast", "value", "seconds"
+        );
+    }
+    let mut first_error = None;
+    for (k, answer, seconds) in answers {
+        let effective = match answer {
+            Ok(e) => e,
+            Err(e) => {
+                eprintln!(
+                    "error: {} at contrast {}: {e}",
+                    method.id(),
+                    cases[k].contrast
+                );
+                first_error.get_or_insert(e);
+                continue;
+            }
+        };
+        for (property, value) in &effective.values {
+            match args.format {
+                Format::Table => println!(
+                    "{:<14} {:<14} {:>10} {:>14.6} {:>10.3}",
+                    method.id(),
+                    property.name(),
+                    cases[k].contrast,
+                    value,
+                    seconds
+                ),
+                Format::Json => {
+                    let mut line = serde_json::json!({
+                        "method": method.id(),
+                        "row": method.row(),
+                        "problem": problem.name(),
+                        "property": property.name(),
+                        "contrast": cases[k].contrast,
+                        "value": value,
+                        "seconds": seconds,
+                    });
+                    if let (Some(obj), Ok(serde_json::Value::Object(info))) =
+                        (line.as_object_mut(), serde_json::to_value(&effective.info))
+                    {
+                        for (key, v) in info {
+                            if key == "extra" {
+                                if let serde_json::Value::Object(extra) = v {
+                                    obj.extend(extra);
+                                }
+                            } else {
+                                obj.insert(key, v);
+                            }
+                        }
+                        if let Some(t) = &effective.tensor {
+                            obj.insert("tensor".into(), serde_json::json!(t));
+                        }
+                    }
+                    println!("{line}");
+                }
+            }
+        }
+    }
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Prints one JSON object as a json line or as `key value` lines.
+fn print_record(format: Format, line: &serde_json::Value) {
+    match (format, line.as_object()) {
+        (Format::Table, Some(map)) => {
+            for (k, v) in map {
+                println!("{k:<26} {v}");
+            }
+        }
+        _ => println!("{line}"),
+    }
+}
+
+/// Runs the command line; returns the process exit code.
+pub fn run(cli: Cli) -> Result<i32> {
+    let mut config = load_config(&cli.config)?;
+    match cli.command {
+        Command::Thermal { case, dem } => {
+            case.apply(&mut config)?;
+            dem.apply(&mut config);
+            run_cases(&config, &case, Problem::Thermal)?;
+        }
+        Command::Elastic {
+            case,
+            test,
+            top,
+            dem,
+        } => {
+            case.apply(&mut config)?;
+            dem.apply(&mut config);
+            let problem = match test {
+                TestKind::Tension => Problem::Tension { top },
+                TestKind::Shear => Problem::Shear,
+            };
+            run_cases(&config, &case, problem)?;
+        }
+        Command::Pack {
+            packing,
+            out,
+            format,
+        } => {
+            packing.apply(&mut config);
+            config.validate()?;
+            let start = Instant::now();
+            let shared =
+                crate::stages::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let (packed, network) = (&shared.0, &shared.1);
+            if let Some(path) = &out {
+                let cell = config.cell();
+                crate::stages::tessellation::output::write_packing_file(packed, path, Some(&cell))?;
+            }
+            let mut line = crate::stages::tessellation::output::pack_json_line(packed, network);
+            if let Some(map) = line.as_object_mut() {
+                map.insert("seconds".into(), start.elapsed().as_secs_f64().into());
+            }
+            print_record(format, &line);
+        }
+        Command::Calibrate {
+            packing,
+            out,
+            format,
+        } => {
+            packing.apply(&mut config);
+            config.validate()?;
+            let start = Instant::now();
+            let network =
+                crate::stages::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let target = crate::stages::dem::elastic::calibration_target(
+                &config.dem_elastic,
+                config.matrix.young,
+                config.matrix.poisson,
+            );
+            let cal = crate::stages::dem::elastic::calibration::calibrate(
+                &network.1,
+                config.cell(),
+                &target,
+            )?;
+            let csv = out.join("calibration.csv");
+            crate::core::io::write_atomic(&csv, cal.csv().as_bytes())?;
+            let png = out.join("fig6_calibration.png");
+            cal.plot(&png)?;
+            let (slope_error, nu_spread) = cal.linearity();
+            let line = serde_json::json!({
+                "particles": network.0.centres.len(),
+                "r_mu": cal.r_mu,
+                "e_mu": cal.e_mu,
+                "young": cal.young,
+                "poisson": cal.poisson,
+                "linearity_error": slope_error,
+                "poisson_spread_over_e_mu": nu_spread,
+                "grid_points": cal.grid.len(),
+                "seconds": start.elapsed().as_secs_f64(),
+            });
+            print_record(format, &line);
+            if format == Format::Table {
+                println!("wrote {} and {}", csv.display(), png.display());
+            }
+        }
+        Command::Methods => {
+            for m in crate::core::method::registry(&config) {
+                let problems: Vec<&str> = harness::PROBLEMS
+                    .iter()
+                    .filter(|p| m.supports(p))
+                    .map(|p| p.name())
+                    .collect();
+                println!(
+                    "{:<14} {:<6} {:<50} {}",
+                    m.id(),
+                    m.row(),
+                    m.description(),
+                    problems.join(", ")
+                );
+            }
+        }
+        Command::Config { print_default } => {
+            if print_default {
+                print!("{}", Config::default_toml());
+            } else {
+                config.validate()?;
+                print!(
+                    "{}",
+                    toml::to_string_pretty(&config).map_err(|e| Error::invalid(e.to_string()))?
+                );
+            }
+        }
+        Command::Reproduce {
+            out,
+            quick,
+            force,
+            shard,
+            methods,
+            references,
+        } => {
+            let options = harness::Options {
+                out: out.clone(),
+                quick,
+                force,
+                shard,
+                methods,
+                references,
+            };
+            let log = harness::reproduce(&config, &options)?;
+            println!(
+                "{} cases computed, {} reused, {} failed; results in {}",
+                log.computed.len(),
+                log.reused.len(),
+                log.failed.len(),
+                out.display()
+            );
+            if !log.failed.is_empty() {
+                for (f, e) in &log.failed {
+                    eprintln!("failed: {f}: {e}");
+                }
+                return Ok(1);
+            }
+        }
+        Command::Merge {
+            out,
+            references,
+            dirs,
+        } => {
+            harness::merge(&config, &out, &dirs, &references)?;
+            println!("merged {} folders into {}", dirs.len(), out.display());
+        }
+        Command::Check { against, dir } => {
+            let report = harness::check::check(&against, &dir)?;
+            for v in &report.violations {
+                println!("{v}");
+            }
+            println!(
+                "{} values checked against the {} bands, {} outside or missing",
+                report.checked,
+                report.profile,
+                report.violations.len()
+            );
+            if !report.violations.is_empty() {
+                return Ok(1);
+            }
+        }
+    }
+    Ok(0)
+}

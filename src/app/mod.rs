@@ -1,0 +1,4 @@
+//! The application: the aggregate configuration, the method registry and the command line.
+
+pub mod cli;
+pub mod config;

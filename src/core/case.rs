@@ -1,0 +1,439 @@
+//! Core types shared by every method: the cell, the phases, the case, the effective result.
+//!
+//! Units are SI throughout: lengths in m, conductivity in W/(m K), density in kg/m^3,
+//! specific heat in J/(kg K), moduli in Pa. Strains in Voigt form use the engineering
+//! shear strain gamma_xy = 2 eps_xy, so the plane-stress stiffness is
+//! `[sxx, syy, sxy] = C [exx, eyy, gxy]`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::error::{require_positive, Error, Result};
+
+/// The square unit cell of side `side` with a centred circular fibre of radius `fibre_radius`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Side L of the square plate (m).
+    pub side: f64,
+    /// Radius R_f of the centred fibre (m); 0 < R_f < L/2.
+    pub fibre_radius: f64,
+    /// Out-of-plane thickness e (m); results are per this thickness.
+    pub thickness: f64,
+}
+
+impl Cell {
+    /// Checks 0 < R_f < L/2, L > 0, e > 0, all finite.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("cell side L", self.side)?;
+        require_positive("thickness e", self.thickness)?;
+        require_positive("fibre radius", self.fibre_radius)?;
+        if self.fibre_radius >= 0.5 * self.side {
+            return Err(Error::invalid(format!(
+                "fibre radius {} must be < L/2 = {}",
+                self.fibre_radius,
+                0.5 * self.side
+            )));
+        }
+        Ok(())
+    }
+
+    /// Fibre area fraction f = pi R_f^2 / L^2.
+    pub fn fraction(&self) -> f64 {
+        std::f64::consts::PI * self.fibre_radius * self.fibre_radius / (self.side * self.side)
+    }
+
+    /// Centre of the fibre (L/2, L/2), with the cell spanning [0, L]^2.
+    pub fn centre(&self) -> [f64; 2] {
+        [0.5 * self.side, 0.5 * self.side]
+    }
+
+    /// True when point (x, y) lies inside the fibre (distance to the centre < R_f).
+    pub fn in_fibre(&self, x: f64, y: f64) -> bool {
+        let [cx, cy] = self.centre();
+        (x - cx).powi(2) + (y - cy).powi(2) < self.fibre_radius * self.fibre_radius
+    }
+
+    /// Radius giving area fraction `f` in a cell of side `side`.
+    pub fn radius_for_fraction(side: f64, f: f64) -> f64 {
+        side * (f / std::f64::consts::PI).sqrt()
+    }
+}
+
+/// An isotropic phase: thermal and elastic properties (plane stress).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// Thermal conductivity lambda (W/(m K)).
+    pub conductivity: f64,
+    /// Density rho_c (kg/m^3).
+    pub density: f64,
+    /// Specific heat c_p (J/(kg K)).
+    pub specific_heat: f64,
+    /// Young modulus E (Pa).
+    pub young: f64,
+    /// Poisson ratio nu, in (-1, 0.5].
+    pub poisson: f64,
+}
+
+impl Material {
+    /// Checks positivity of every property and -1 < nu < 0.5.
+    pub fn validate(&self, name: &str) -> Result<()> {
+        require_positive(&format!("{name} conductivity"), self.conductivity)?;
+        require_positive(&format!("{name} density"), self.density)?;
+        require_positive(&format!("{name} specific heat"), self.specific_heat)?;
+        require_positive(&format!("{name} Young modulus"), self.young)?;
+        if !(self.poisson.is_finite() && self.poisson > -1.0 && self.poisson < 0.5) {
+            return Err(Error::invalid(format!(
+                "{name} Poisson ratio must lie in (-1, 0.5), got {}",
+                self.poisson
+            )));
+        }
+        Ok(())
+    }
+
+    /// Thermal diffusivity lambda / (rho c_p) (m^2/s).
+    pub fn diffusivity(&self) -> f64 {
+        self.conductivity / (self.density * self.specific_heat)
+    }
+
+    /// 2D plane-stress bulk modulus K = E / (2 (1 - nu)) (Pa).
+    pub fn bulk_2d(&self) -> f64 {
+        self.young / (2.0 * (1.0 - self.poisson))
+    }
+
+    /// Shear modulus G = E / (2 (1 + nu)) (Pa).
+    pub fn shear(&self) -> f64 {
+        self.young / (2.0 * (1.0 + self.poisson))
+    }
+
+    /// Plane-stress stiffness in Voigt form (engineering shear strain), row-major.
+    pub fn plane_stress_stiffness(&self) -> [[f64; 3]; 3] {
+        let (e, nu) = (self.young, self.poisson);
+        let a = e / (1.0 - nu * nu);
+        [
+            [a, a * nu, 0.0],
+            [a * nu, a, 0.0],
+            [0.0, 0.0, e / (2.0 * (1.0 + nu))],
+        ]
+    }
+}
+
+/// Top-edge condition of the tensile test (SPEC 2.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TopEdge {
+    /// The top stays straight: one common u_y with zero resultant (periodic uniaxial stress).
+    Plane,
+    /// Traction-free top edge.
+    Free,
+}
+
+/// The boundary value problem a method is asked to solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum Problem {
+    /// Steady conduction, Delta T between y = 0 and y = L: the effective conductivity.
+    Thermal,
+    /// Tensile test along x (paper Fig. 5a): apparent Young modulus and Poisson ratio.
+    Tension { top: TopEdge },
+    /// Anti-symmetric shear test (paper Fig. 5b): shear modulus.
+    Shear,
+}
+
+impl Problem {
+    /// The properties this problem yields, in table order.
+    pub fn properties(&self) -> &'static [Property] {
+        match self {
+            Problem::Thermal => &[Property::Conductivity],
+            Problem::Tension { .. } => &[Property::Young, Property::Poisson],
+            Problem::Shear => &[Property::Shear],
+        }
+    }
+
+    /// Short name used in file names and json: `thermal`, `tension-plane`, `tension-free`, `shear`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Problem::Thermal => "thermal",
+            Problem::Tension {
+                top: TopEdge::Plane,
+            } => "tension-plane",
+            Problem::Tension { top: TopEdge::Free } => "tension-free",
+            Problem::Shear => "shear",
+        }
+    }
+
+    /// Parses [`Problem::name`].
+    pub fn from_name(name: &str) -> Result<Problem> {
+        Ok(match name {
+            "thermal" => Problem::Thermal,
+            "tension-plane" | "tension" => Problem::Tension {
+                top: TopEdge::Plane,
+            },
+            "tension-free" => Problem::Tension { top: TopEdge::Free },
+            "shear" => Problem::Shear,
+            other => return Err(Error::invalid(format!("unknown problem '{other}'"))),
+        })
+    }
+
+    /// True for the elastic problems.
+    pub fn is_elastic(&self) -> bool {
+        !matches!(self, Problem::Thermal)
+    }
+}
+
+/// An effective property, normalized by the matrix value (the Poisson ratio as is).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Property {
+    /// lambda* / lambda_m.
+    Conductivity,
+    /// E* / E_m.
+    Young,
+    /// G* / G_m.
+    Shear,
+    /// nu* (not normalized).
+    Poisson,
+}
+
+impl Property {
+    /// All properties, in table order.
+    pub const ALL: [Property; 4] = [
+        Property::Conductivity,
+        Property::Young,
+        Property::Shear,
+        Property::Poisson,
+    ];
+
+    /// The json / file name: `conductivity`, `young`, `shear`, `poisson`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Property::Conductivity => "conductivity",
+            Property::Young => "young",
+            Property::Shear => "shear",
+            Property::Poisson => "poisson",
+        }
+    }
+
+    /// Parses [`Property::name`].
+    pub fn from_name(name: &str) -> Result<Property> {
+        Property::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| Error::invalid(format!("unknown property '{name}'")))
+    }
+
+    /// Axis label for plots.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Property::Conductivity => "normalized conductivity lambda*/lambda_m",
+            Property::Young => "normalized Young modulus E*/E_m",
+            Property::Shear => "normalized shear modulus G*/G_m",
+            Property::Poisson => "Poisson ratio nu*",
+        }
+    }
+}
+
+/// One question asked of a method: a cell, two phases, a contrast and a problem.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Case {
+    pub cell: Cell,
+    pub matrix: Material,
+    /// The fibre's material: the matrix's with the contrasted property scaled.
+    pub inclusion: Material,
+    /// c = lambda_i / lambda_m (thermal) or E_i / E_m (elastic).
+    pub contrast: f64,
+    pub problem: Problem,
+}
+
+impl Case {
+    /// The single-inclusion case: the inclusion has the matrix's properties with the
+    /// conductivity (thermal) or the Young modulus (elastic) multiplied by `contrast`;
+    /// the inclusion's Poisson ratio is `inclusion_poisson`.
+    pub fn single_inclusion(
+        cell: Cell,
+        matrix: Material,
+        inclusion_poisson: f64,
+        contrast: f64,
+        problem: Problem,
+    ) -> Result<Case> {
+        require_positive("contrast", contrast)?;
+        let mut inclusion = matrix;
+        inclusion.poisson = inclusion_poisson;
+        match problem {
+            Problem::Thermal => inclusion.conductivity *= contrast,
+            _ => inclusion.young *= contrast,
+        }
+        let case = Case {
+            cell,
+            matrix,
+            inclusion,
+            contrast,
+            problem,
+        };
+        case.validate()?;
+        Ok(case)
+    }
+
+    /// Validates the cell and both phases.
+    pub fn validate(&self) -> Result<()> {
+        self.cell.validate()?;
+        self.matrix.validate("matrix")?;
+        self.inclusion.validate("inclusion")?;
+        require_positive("contrast", self.contrast)
+    }
+
+    /// The material at point (x, y): inclusion inside the fibre, matrix elsewhere.
+    pub fn material_at(&self, x: f64, y: f64) -> &Material {
+        if self.cell.in_fibre(x, y) {
+            &self.inclusion
+        } else {
+            &self.matrix
+        }
+    }
+
+    /// Normalizes a raw property value by the matrix value (Poisson ratio returned as is).
+    pub fn normalize(&self, property: Property, raw: f64) -> f64 {
+        match property {
+            Property::Conductivity => raw / self.matrix.conductivity,
+            Property::Young => raw / self.matrix.young,
+            Property::Shear => raw / self.matrix.shear(),
+            Property::Poisson => raw,
+        }
+    }
+}
+
+/// Diagnostics a method may attach to its answer.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveInfo {
+    /// Iterations of an iterative solver.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
+    /// Final residual of an iterative solver.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub residual: Option<f64>,
+    /// Unknowns of a discretized system.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dofs: Option<usize>,
+    /// Particles of a DEM packing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particles: Option<usize>,
+    /// Bonds of a DEM network.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bonds: Option<usize>,
+    /// Solver variant used.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    /// Further named scalar diagnostics (e.g. `boundary_flux`, `eq12_flux`).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub extra: std::collections::BTreeMap<String, f64>,
+}
+
+/// A method's answer to a case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Effective {
+    /// Normalized values for the properties of the case's problem.
+    pub values: Vec<(Property, f64)>,
+    /// Full effective tensor in SI units, row-major, when the method has one:
+    /// 2x2 conductivity (W/(m K)) or 3x3 plane-stress Voigt stiffness (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tensor: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    pub info: SolveInfo,
+}
+
+impl Effective {
+    /// An answer without tensor or diagnostics; fails on a non-finite value.
+    pub fn new(values: Vec<(Property, f64)>) -> Result<Effective> {
+        for (p, v) in &values {
+            if !v.is_finite() {
+                return Err(Error::numerical(format!(
+                    "non-finite {} value {v}",
+                    p.name()
+                )));
+            }
+        }
+        Ok(Effective {
+            values,
+            tensor: None,
+            info: SolveInfo::default(),
+        })
+    }
+
+    /// The value of `property`, if present.
+    pub fn get(&self, property: Property) -> Option<f64> {
+        self.values
+            .iter()
+            .find(|(p, _)| *p == property)
+            .map(|(_, v)| *v)
+    }
+
+    /// Builds the answer to `case` from a full 2x2 conductivity tensor (W/(m K)):
+    /// the normalized value is lambda_yy / lambda_m, the direction of the DEM and FE test.
+    pub fn from_conductivity_tensor(case: &Case, k: [[f64; 2]; 2]) -> Result<Effective> {
+        let mut eff = Effective::new(vec![(
+            Property::Conductivity,
+            case.normalize(Property::Conductivity, k[1][1]),
+        )])?;
+        eff.tensor = Some(k.iter().map(|r| r.to_vec()).collect());
+        Ok(eff)
+    }
+
+    /// Builds the answer to `case` from a plane-stress Voigt stiffness (Pa): for tension,
+    /// E = 1/S11 and nu = -S12/S11 (loading along x); for shear, G = C66 = 1/S66 when C has
+    /// no normal-shear coupling (square symmetry).
+    pub fn from_stiffness(case: &Case, c: [[f64; 3]; 3]) -> Result<Effective> {
+        let moduli = plane_stress_moduli(c)?;
+        let values = match case.problem {
+            Problem::Thermal => {
+                return Err(Error::invalid("a stiffness answers an elastic problem"))
+            }
+            Problem::Tension { .. } => vec![
+                (
+                    Property::Young,
+                    case.normalize(Property::Young, moduli.young_x),
+                ),
+                (Property::Poisson, moduli.poisson_xy),
+            ],
+            Problem::Shear => vec![(
+                Property::Shear,
+                case.normalize(Property::Shear, moduli.shear),
+            )],
+        };
+        let mut eff = Effective::new(values)?;
+        eff.tensor = Some(c.iter().map(|r| r.to_vec()).collect());
+        Ok(eff)
+    }
+}
+
+/// Apparent moduli of a plane-stress stiffness (Voigt, engineering shear).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneStressModuli {
+    /// E_x = 1 / S11 (Pa).
+    pub young_x: f64,
+    /// E_y = 1 / S22 (Pa).
+    pub young_y: f64,
+    /// nu_xy = -S12 / S11.
+    pub poisson_xy: f64,
+    /// G = 1 / S66 (Pa).
+    pub shear: f64,
+}
+
+/// Inverts the 3x3 stiffness to the compliance S and reads E_x, E_y, nu_xy, G from it.
+pub fn plane_stress_moduli(c: [[f64; 3]; 3]) -> Result<PlaneStressModuli> {
+    let m = nalgebra::Matrix3::from_fn(|i, j| c[i][j]);
+    let s = m
+        .try_inverse()
+        .ok_or_else(|| Error::numerical("singular stiffness tensor"))?;
+    let out = PlaneStressModuli {
+        young_x: 1.0 / s[(0, 0)],
+        young_y: 1.0 / s[(1, 1)],
+        poisson_xy: -s[(0, 1)] / s[(0, 0)],
+        shear: 1.0 / s[(2, 2)],
+    };
+    if [out.young_x, out.young_y, out.poisson_xy, out.shear]
+        .iter()
+        .all(|v| v.is_finite())
+    {
+        Ok(out)
+    } else {
+        Err(Error::numerical("non-finite moduli from stiffness tensor"))
+    }
+}

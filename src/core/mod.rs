@@ -1,0 +1,8 @@
+//! The shared vocabulary of every layer: the case and result types, errors, file I/O,
+//! the method interface and the memo of intermediate results.
+
+pub mod case;
+pub mod error;
+pub mod io;
+pub mod memo;
+pub mod method;

@@ -1,0 +1,238 @@
+//! Comparison tables in the paper's Table 2 layout: one row per method, one column per
+//! contrast, for each property; and their relative differences to the FEM row.
+
+use std::fmt::Write as _;
+
+use crate::core::case::{Problem, Property, TopEdge};
+use crate::harness::store::CaseRecord;
+
+/// Which problem feeds which table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableSpec {
+    /// File stem, e.g. `table_conductivity`.
+    pub stem: &'static str,
+    pub property: Property,
+    pub problem: Problem,
+    pub title: &'static str,
+}
+
+/// The tables the harness writes.
+pub const TABLES: [TableSpec; 5] = [
+    TableSpec {
+        stem: "table_conductivity",
+        property: Property::Conductivity,
+        problem: Problem::Thermal,
+        title: "Normalized effective conductivity (paper Table 2)",
+    },
+    TableSpec {
+        stem: "table_young",
+        property: Property::Young,
+        problem: Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        title: "Normalized Young modulus, tension test with plane top (paper Fig. 8)",
+    },
+    TableSpec {
+        stem: "table_shear",
+        property: Property::Shear,
+        problem: Problem::Shear,
+        title: "Normalized shear modulus, anti-symmetric shear test",
+    },
+    TableSpec {
+        stem: "table_poisson",
+        property: Property::Poisson,
+        problem: Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        title: "Poisson ratio, tension test with plane top",
+    },
+    TableSpec {
+        stem: "table_young_free",
+        property: Property::Young,
+        problem: Problem::Tension { top: TopEdge::Free },
+        title: "Normalized Young modulus, tension test with free top",
+    },
+];
+
+/// The row label that relative differences are taken against.
+pub const REFERENCE_ROW: &str = "FEM";
+
+/// One row of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableRow {
+    /// Method id (`fem`, `hashin`, ...).
+    pub method: String,
+    /// Row label (`FEM`, `HM`, ...).
+    pub label: String,
+    /// One value per contrast column; `None` where the case is missing or failed.
+    pub values: Vec<Option<f64>>,
+}
+
+/// A filled table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub spec: TableSpec,
+    pub contrasts: Vec<f64>,
+    pub rows: Vec<TableRow>,
+}
+
+impl Table {
+    /// Builds the table of `spec` from `records`; rows follow `order` (method ids in
+    /// registry order), then any other method in alphabetical order.
+    pub fn build(
+        spec: TableSpec,
+        contrasts: &[f64],
+        order: &[&str],
+        records: &[CaseRecord],
+    ) -> Table {
+        let relevant: Vec<&CaseRecord> = records
+            .iter()
+            .filter(|r| {
+                r.problem == spec.problem && r.values.iter().any(|(p, _)| *p == spec.property)
+            })
+            .collect();
+        // Two registered methods may share an id (the thermal and elastic DEM): one row.
+        let mut methods: Vec<String> = Vec::new();
+        for id in order {
+            if relevant.iter().any(|r| r.method == *id) && !methods.iter().any(|m| m == id) {
+                methods.push(id.to_string());
+            }
+        }
+        let mut others: Vec<String> = relevant
+            .iter()
+            .map(|r| r.method.clone())
+            .filter(|m| !methods.contains(m))
+            .collect();
+        others.sort();
+        others.dedup();
+        methods.extend(others);
+        let rows = methods
+            .into_iter()
+            .map(|method| {
+                let label = relevant
+                    .iter()
+                    .find(|r| r.method == method)
+                    .map(|r| r.row.clone())
+                    .unwrap_or_default();
+                let values = contrasts
+                    .iter()
+                    .map(|&c| {
+                        relevant
+                            .iter()
+                            .find(|r| r.method == method && r.contrast == c)
+                            .and_then(|r| r.values.iter().find(|(p, _)| *p == spec.property))
+                            .map(|(_, v)| *v)
+                    })
+                    .collect();
+                TableRow {
+                    method,
+                    label,
+                    values,
+                }
+            })
+            .collect();
+        Table {
+            spec,
+            contrasts: contrasts.to_vec(),
+            rows,
+        }
+    }
+
+    /// The row with label `label`.
+    pub fn row(&self, label: &str) -> Option<&TableRow> {
+        self.rows.iter().find(|r| r.label == label)
+    }
+
+    /// CSV text: `method,<c1>,...`, values with 6 decimals, empty where missing.
+    pub fn to_csv(&self) -> String {
+        self.csv_with(|_, v| v.map(|x| format!("{x:.6}")))
+    }
+
+    /// Relative differences (percent, 4 decimals) of every row to the FEM row, if any.
+    pub fn reldiff_csv(&self) -> Option<String> {
+        let reference = self.row(REFERENCE_ROW)?.values.clone();
+        Some(self.csv_with(|k, v| match (v, reference[k]) {
+            (Some(x), Some(r)) if r != 0.0 => Some(format!("{:.4}", 100.0 * (x - r) / r)),
+            _ => None,
+        }))
+    }
+
+    fn csv_with(&self, cell: impl Fn(usize, Option<f64>) -> Option<String>) -> String {
+        let mut s = String::from("method");
+        for c in &self.contrasts {
+            let _ = write!(s, ",{c}");
+        }
+        s.push('\n');
+        for row in &self.rows {
+            s.push_str(&row.label);
+            for (k, v) in row.values.iter().enumerate() {
+                s.push(',');
+                if let Some(text) = cell(k, *v) {
+                    s.push_str(&text);
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Markdown table with `decimals` decimals.
+    pub fn to_markdown(&self, decimals: usize) -> String {
+        let mut s = markdown_header("method", &self.contrasts);
+        for row in &self.rows {
+            let _ = write!(s, "| {} |", row.label);
+            for v in &row.values {
+                match v {
+                    Some(x) => {
+                        let _ = write!(s, " {x:.decimals$} |");
+                    }
+                    None => s.push_str(" - |"),
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+/// The header and rule of a Markdown table with one column per contrast.
+pub fn markdown_header(first: &str, contrasts: &[f64]) -> String {
+    let mut s = format!("| {first} |");
+    for c in contrasts {
+        let _ = write!(s, " {c} |");
+    }
+    s.push_str("\n|---|");
+    for _ in contrasts {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    s
+}
+
+/// Long-form results (`method,row,problem,property,contrast,value`), full precision: the
+/// input of `demhom check`.
+pub fn results_csv(records: &[CaseRecord]) -> String {
+    let mut lines: Vec<String> = records
+        .iter()
+        .flat_map(|r| {
+            r.values.iter().map(move |(p, v)| {
+                format!(
+                    "{},{},{},{},{},{:e}",
+                    r.method,
+                    r.row,
+                    r.problem.name(),
+                    p.name(),
+                    r.contrast,
+                    v
+                )
+            })
+        })
+        .collect();
+    lines.sort();
+    let mut s = String::from("method,row,problem,property,contrast,value\n");
+    for l in lines {
+        s.push_str(&l);
+        s.push('\n');
+    }
+    s
+}

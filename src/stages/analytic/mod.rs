@@ -1,0 +1,243 @@
+//! Analytical models (SPEC 2.7): Hashin (2D Maxwell-Garnett) conductivity, Mori-Tanaka
+//! plane-stress moduli, Hashin-Shtrikman bounds, the Perrins-McKenzie-McPhedran exact
+//! conductivity of the square array, and the 1D transient series of case A.
+//!
+//! All moduli here are 2D: bulk K = E / (2 (1 - nu)) and shear G = E / (2 (1 + nu)) of
+//! plane stress; E = 4 K G / (K + G) and nu = (K - G) / (K + G).
+
+pub mod transient;
+
+use crate::app::config::Config;
+use crate::core::case::{Case, Effective, Material, Problem, Property};
+use crate::core::error::{Error, Result};
+use crate::core::method::Method;
+
+/// Hashin (2D Maxwell-Garnett) normalized conductivity lambda*/lambda_m at contrast c and
+/// fibre fraction f: (1 + c + f (c - 1)) / (1 + c - f (c - 1)).
+pub fn hashin_conductivity(contrast: f64, fraction: f64) -> f64 {
+    let (c, f) = (contrast, fraction);
+    (1.0 + c + f * (c - 1.0)) / (1.0 + c - f * (c - 1.0))
+}
+
+/// Perrins, McKenzie and McPhedran (1979) conductivity of the square array of cylinders,
+/// normalized by the matrix: 1 - 2 f / (T + f - 0.305827 f^4 T / (T^2 - 1.402958 f^8)
+/// - 0.013362 f^8), T = (1 + c) / (1 - c). Written in 1/T so that c = 1 is exact.
+pub fn perrins_conductivity(contrast: f64, fraction: f64) -> f64 {
+    let f = fraction;
+    // inv_t = 1/T = (1 - c)/(1 + c); multiply the denominator by 1/T:
+    // 2 f / D = 2 f inv_t / (1 + f inv_t - 0.305827 f^4 inv_t^2 / (1 - 1.402958 f^8 inv_t^2)
+    //           - 0.013362 f^8 inv_t)
+    let inv_t = (1.0 - contrast) / (1.0 + contrast);
+    let f4 = f.powi(4);
+    let f8 = f4 * f4;
+    let d = 1.0 + f * inv_t
+        - 0.305827 * f4 * inv_t * inv_t / (1.0 - 1.402958 * f8 * inv_t * inv_t)
+        - 0.013362 * f8 * inv_t;
+    1.0 - 2.0 * f * inv_t / d
+}
+
+/// Hashin-Shtrikman (Walpole form) bound on the 2D conductivity for phase conductivities
+/// `k` and fractions `f`, with reference conductivity `k_ref` (the largest for the upper
+/// bound, the smallest for the lower): [sum f_i / (k_i + k_ref)]^-1 - k_ref.
+pub fn hs_conductivity(k: &[f64], f: &[f64], k_ref: f64) -> f64 {
+    let s: f64 = k.iter().zip(f).map(|(ki, fi)| fi / (ki + k_ref)).sum();
+    1.0 / s - k_ref
+}
+
+/// 2D bulk and shear moduli (K, G) of a two-phase fibre composite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moduli2d {
+    /// Plane-stress bulk modulus K (Pa).
+    pub bulk: f64,
+    /// Shear modulus G (Pa).
+    pub shear: f64,
+}
+
+impl Moduli2d {
+    /// The moduli of an isotropic material.
+    pub fn of(m: &Material) -> Moduli2d {
+        Moduli2d {
+            bulk: m.bulk_2d(),
+            shear: m.shear(),
+        }
+    }
+    /// E = 4 K G / (K + G) (Pa).
+    pub fn young(&self) -> f64 {
+        4.0 * self.bulk * self.shear / (self.bulk + self.shear)
+    }
+    /// nu = (K - G) / (K + G).
+    pub fn poisson(&self) -> f64 {
+        (self.bulk - self.shear) / (self.bulk + self.shear)
+    }
+}
+
+/// Hashin-Shtrikman-Walpole bounds in 2D with reference moduli (K_ref, G_ref):
+/// K = [sum f_i / (K_i + G_ref)]^-1 - G_ref,
+/// G = [sum f_i / (G_i + H_ref)]^-1 - H_ref, H_ref = K_ref G_ref / (K_ref + 2 G_ref).
+/// The upper bound takes the largest K and G of the phases, the lower the smallest.
+pub fn hs_moduli(phases: &[Moduli2d], f: &[f64], reference: Moduli2d) -> Moduli2d {
+    let g_ref = reference.shear;
+    let h_ref = reference.bulk * reference.shear / (reference.bulk + 2.0 * reference.shear);
+    let sk: f64 = phases
+        .iter()
+        .zip(f)
+        .map(|(p, fi)| fi / (p.bulk + g_ref))
+        .sum();
+    let sg: f64 = phases
+        .iter()
+        .zip(f)
+        .map(|(p, fi)| fi / (p.shear + h_ref))
+        .sum();
+    Moduli2d {
+        bulk: 1.0 / sk - g_ref,
+        shear: 1.0 / sg - h_ref,
+    }
+}
+
+/// Mori-Tanaka estimate (SPEC 2.7) for a fibre fraction f in a matrix; it equals the HS
+/// bound with the matrix as reference:
+/// K* = K_m + f (K_i - K_m)(K_m + G_m) / (K_m + G_m + (1 - f)(K_i - K_m)),
+/// G* = G_m + f (G_i - G_m)(G_m + H_m) / (G_m + H_m + (1 - f)(G_i - G_m)).
+pub fn mori_tanaka(matrix: &Material, inclusion: &Material, f: f64) -> Moduli2d {
+    let (km, gm) = (matrix.bulk_2d(), matrix.shear());
+    let (ki, gi) = (inclusion.bulk_2d(), inclusion.shear());
+    let hm = km * gm / (km + 2.0 * gm);
+    Moduli2d {
+        bulk: km + f * (ki - km) * (km + gm) / (km + gm + (1.0 - f) * (ki - km)),
+        shear: gm + f * (gi - gm) * (gm + hm) / (gm + hm + (1.0 - f) * (gi - gm)),
+    }
+}
+
+/// The values of an isotropic 2D estimate for the case's elastic problem.
+fn elastic_values(case: &Case, m: Moduli2d) -> Result<Effective> {
+    let values = match case.problem {
+        Problem::Tension { .. } => vec![
+            (Property::Young, case.normalize(Property::Young, m.young())),
+            (Property::Poisson, m.poisson()),
+        ],
+        Problem::Shear => vec![(Property::Shear, case.normalize(Property::Shear, m.shear))],
+        Problem::Thermal => return Err(Error::invalid("not an elastic problem")),
+    };
+    Effective::new(values)
+}
+
+/// Which of the two Hashin-Shtrikman bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bound {
+    Lower,
+    Upper,
+}
+
+/// An analytical model as a [`Method`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Analytic {
+    /// Hashin 2D conductivity (paper's HM row).
+    Hashin,
+    /// Perrins-McKenzie-McPhedran exact square-array conductivity.
+    Perrins,
+    /// Mori-Tanaka moduli (paper's MT row).
+    MoriTanaka,
+    /// Hashin-Shtrikman bound (conductivity and moduli).
+    HashinShtrikman(Bound),
+}
+
+impl Method for Analytic {
+    fn id(&self) -> &'static str {
+        match self {
+            Analytic::Hashin => "hashin",
+            Analytic::Perrins => "perrins",
+            Analytic::MoriTanaka => "mori-tanaka",
+            Analytic::HashinShtrikman(Bound::Lower) => "hs-lower",
+            Analytic::HashinShtrikman(Bound::Upper) => "hs-upper",
+        }
+    }
+    fn row(&self) -> &'static str {
+        match self {
+            Analytic::Hashin => "HM",
+            Analytic::Perrins => "PMM",
+            Analytic::MoriTanaka => "MT",
+            Analytic::HashinShtrikman(Bound::Lower) => "HS-",
+            Analytic::HashinShtrikman(Bound::Upper) => "HS+",
+        }
+    }
+    fn description(&self) -> &'static str {
+        match self {
+            Analytic::Hashin => "Hashin 2D (Maxwell-Garnett) conductivity",
+            Analytic::Perrins => {
+                "exact conductivity of the square array (Perrins, McKenzie, McPhedran 1979)"
+            }
+            Analytic::MoriTanaka => "Mori-Tanaka 2D plane-stress moduli",
+            Analytic::HashinShtrikman(Bound::Lower) => "Hashin-Shtrikman lower bound",
+            Analytic::HashinShtrikman(Bound::Upper) => "Hashin-Shtrikman upper bound",
+        }
+    }
+    fn is_bound(&self) -> bool {
+        matches!(self, Analytic::HashinShtrikman(_))
+    }
+    fn supports(&self, problem: &Problem) -> bool {
+        match self {
+            Analytic::Hashin | Analytic::Perrins => !problem.is_elastic(),
+            Analytic::MoriTanaka => problem.is_elastic(),
+            Analytic::HashinShtrikman(_) => true,
+        }
+    }
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        case.validate()?;
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(format!(
+                "method {} does not solve the {} problem",
+                self.id(),
+                case.problem.name()
+            )));
+        }
+        let f = case.cell.fraction();
+        let c_thermal = case.inclusion.conductivity / case.matrix.conductivity;
+        let conductivity = |v: f64| Effective::new(vec![(Property::Conductivity, v)]);
+        match self {
+            Analytic::Hashin => conductivity(hashin_conductivity(c_thermal, f)),
+            Analytic::Perrins => conductivity(perrins_conductivity(c_thermal, f)),
+            Analytic::MoriTanaka => {
+                elastic_values(case, mori_tanaka(&case.matrix, &case.inclusion, f))
+            }
+            Analytic::HashinShtrikman(bound) => {
+                let pick = |a: f64, b: f64| match bound {
+                    Bound::Lower => a.min(b),
+                    Bound::Upper => a.max(b),
+                };
+                if case.problem.is_elastic() {
+                    let phases = [Moduli2d::of(&case.matrix), Moduli2d::of(&case.inclusion)];
+                    let reference = Moduli2d {
+                        bulk: pick(phases[0].bulk, phases[1].bulk),
+                        shear: pick(phases[0].shear, phases[1].shear),
+                    };
+                    elastic_values(case, hs_moduli(&phases, &[1.0 - f, f], reference))
+                } else {
+                    let k = [case.matrix.conductivity, case.inclusion.conductivity];
+                    let raw = hs_conductivity(&k, &[1.0 - f, f], pick(k[0], k[1]));
+                    conductivity(case.normalize(Property::Conductivity, raw))
+                }
+            }
+        }
+    }
+}
+
+/// The analytical methods, in table row order.
+pub fn methods(_config: &Config) -> Vec<Box<dyn Method>> {
+    vec![
+        Box::new(Analytic::Hashin),
+        Box::new(Analytic::MoriTanaka),
+        Box::new(Analytic::Perrins),
+        Box::new(Analytic::HashinShtrikman(Bound::Lower)),
+        Box::new(Analytic::HashinShtrikman(Bound::Upper)),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perrins_at_unit_contrast_is_one() {
+        assert_eq!(perrins_conductivity(1.0, 0.2), 1.0);
+    }
+}

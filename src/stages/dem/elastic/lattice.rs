@@ -1,0 +1,343 @@
+//! Assembly of the beam lattice on the densified network (3 DOF per particle).
+//!
+//! Global unknowns: particle k carries (u_x, u_y, theta) at indices 3k, 3k + 1, 3k + 2.
+//! The phase of a particle is where its centre lies (`Cell::in_fibre`). A bond between
+//! phases follows [`InterfaceRule`].
+
+use serde::{Deserialize, Serialize};
+
+use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection, Mat6};
+use crate::core::case::Cell;
+use crate::core::error::{Error, Result};
+use crate::stages::tessellation::Network;
+
+/// How a bond whose end particles lie in different phases gets its stiffness.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum, Default,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum InterfaceRule {
+    /// Two half-beams in series: the segment i-j is split where it crosses the fibre
+    /// circle; the part on i's side has i's modulus, the rest j's; the inner node is
+    /// condensed out exactly.
+    Series,
+    /// One uniform beam with the harmonic mean 2 E_i E_j / (E_i + E_j) of the two moduli
+    /// (independent of where the boundary crosses the bond).
+    Harmonic,
+    /// The segment's fibre fraction f (as for `Series`) mixed on the matrix side of the
+    /// Wiener bounds: two half-beams in series when the fibre is stiffer, one uniform beam
+    /// with the Voigt modulus f E_f + (1 - f) E_m when it is softer (the thermal
+    /// `matrix-bound` rule). The cut bonds then lean to the matrix on both sides of c = 1,
+    /// which offsets the enlargement of a soft inclusion by the staircase of whole cells.
+    #[default]
+    MatrixBound,
+}
+
+/// Microscopic beam parameters of one lattice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamParameters {
+    /// Dimensionless radius r_mu of eq. 6, in (0, 1].
+    pub r_mu: f64,
+    /// Beam modulus E_mu of the matrix bonds (Pa).
+    pub e_mu_matrix: f64,
+    /// Beam modulus of the fibre bonds (Pa): E_mu of the matrix times the contrast.
+    pub e_mu_inclusion: f64,
+    pub interface: InterfaceRule,
+}
+
+impl BeamParameters {
+    /// Checks 0 < r_mu <= 1 and positive finite moduli.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.r_mu.is_finite() && self.r_mu > 0.0 && self.r_mu <= 1.0) {
+            return Err(Error::invalid(format!(
+                "r_mu must lie in (0, 1], got {}",
+                self.r_mu
+            )));
+        }
+        crate::core::error::require_positive("E_mu (matrix beams)", self.e_mu_matrix)?;
+        crate::core::error::require_positive("E_mu (fibre beams)", self.e_mu_inclusion)
+    }
+}
+
+/// One beam of the lattice with its global 6 x 6 stiffness.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatticeBond {
+    pub i: usize,
+    pub j: usize,
+    /// Vector from centre i to centre j (m).
+    pub branch: [f64; 2],
+    /// Stiffness in global axes on (u_x^i, u_y^i, theta_i, u_x^j, u_y^j, theta_j).
+    pub stiffness: Mat6,
+    /// True when the two end particles lie in different phases.
+    pub interface: bool,
+}
+
+impl LatticeBond {
+    /// The global indices of the six degrees of freedom of `stiffness`, in its order.
+    pub fn dofs(&self) -> [usize; 6] {
+        let (i, j) = (3 * self.i, 3 * self.j);
+        [i, i + 1, i + 2, j, j + 1, j + 2]
+    }
+}
+
+/// The beam lattice of one case: geometry, phases and bond stiffnesses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lattice {
+    /// Side L (m).
+    pub side: f64,
+    /// Thickness e (m).
+    pub thickness: f64,
+    pub centres: Vec<[f64; 2]>,
+    pub radii: Vec<f64>,
+    /// Voronoi cell areas V_poly / e (m^2).
+    pub areas: Vec<f64>,
+    /// True for particles whose centre lies in the fibre.
+    pub in_fibre: Vec<bool>,
+    pub bonds: Vec<LatticeBond>,
+}
+
+/// Parameter t in (0, 1) where the segment a + t (b - a) crosses the circle of radius
+/// `radius` about `centre`, for `a` and `b` on opposite sides of it.
+pub fn circle_crossing(a: [f64; 2], b: [f64; 2], centre: [f64; 2], radius: f64) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let f = [a[0] - centre[0], a[1] - centre[1]];
+    let qa = d[0] * d[0] + d[1] * d[1];
+    let qb = 2.0 * (f[0] * d[0] + f[1] * d[1]);
+    let qc = f[0] * f[0] + f[1] * f[1] - radius * radius;
+    let disc = (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
+    let roots = [(-qb - disc) / (2.0 * qa), (-qb + disc) / (2.0 * qa)];
+    // One end inside (qc < 0 means a inside: the crossing is the larger root).
+    let t = if qc < 0.0 { roots[1] } else { roots[0] };
+    t.clamp(1e-9, 1.0 - 1e-9)
+}
+
+impl Lattice {
+    /// Builds the lattice of `network` in `cell` with beams of parameters `p`.
+    ///
+    /// Fails on bad parameters, on a network whose side differs from the cell's, on a
+    /// particle without any bond, and on a disconnected network (a singular stiffness).
+    pub fn new(network: &Network, cell: &Cell, p: &BeamParameters) -> Result<Lattice> {
+        p.validate()?;
+        let n = network.centres.len();
+        if n < 2 {
+            return Err(Error::invalid("the lattice needs at least 2 particles"));
+        }
+        if network.radii.len() != n || network.cells.len() != n {
+            return Err(Error::invalid(
+                "network: centres, radii and cells differ in length",
+            ));
+        }
+        if ((network.side - cell.side) / cell.side).abs() > 1e-12 {
+            return Err(Error::invalid(format!(
+                "network side {} differs from the cell side {}",
+                network.side, cell.side
+            )));
+        }
+        check_connected(n, network)?;
+        let in_fibre: Vec<bool> = network
+            .centres
+            .iter()
+            .map(|c| cell.in_fibre(c[0], c[1]))
+            .collect();
+        let centre = cell.centre();
+        let mut bonds = Vec::with_capacity(network.bonds.len());
+        for b in &network.bonds {
+            if b.i >= n || b.j >= n || b.i == b.j {
+                return Err(Error::invalid(format!(
+                    "network bond ({}, {}) refers to a missing particle",
+                    b.i, b.j
+                )));
+            }
+            let (xi, xj) = (network.centres[b.i], network.centres[b.j]);
+            let branch = [xj[0] - xi[0], xj[1] - xi[1]];
+            let length = (branch[0] * branch[0] + branch[1] * branch[1]).sqrt();
+            if !(length.is_finite() && length > 0.0) {
+                return Err(Error::invalid(format!(
+                    "bond ({}, {}) has zero length",
+                    b.i, b.j
+                )));
+            }
+            let normal = [branch[0] / length, branch[1] / length];
+            let section = BeamSection::new(
+                p.r_mu,
+                network.radii[b.i],
+                network.radii[b.j],
+                cell.thickness,
+            );
+            let e_of = |fibre: bool| {
+                if fibre {
+                    p.e_mu_inclusion
+                } else {
+                    p.e_mu_matrix
+                }
+            };
+            let (ei, ej) = (e_of(in_fibre[b.i]), e_of(in_fibre[b.j]));
+            let interface = in_fibre[b.i] != in_fibre[b.j];
+            let local = if !interface || ei == ej {
+                local_stiffness(ei, section, length)
+            } else {
+                let softer_fibre = p.e_mu_inclusion < p.e_mu_matrix;
+                match p.interface {
+                    InterfaceRule::Harmonic => {
+                        local_stiffness(2.0 * ei * ej / (ei + ej), section, length)
+                    }
+                    InterfaceRule::MatrixBound if softer_fibre => {
+                        // t is the fraction of the segment on i's side.
+                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
+                        let f = if in_fibre[b.i] { t } else { 1.0 - t };
+                        let voigt = f * p.e_mu_inclusion + (1.0 - f) * p.e_mu_matrix;
+                        local_stiffness(voigt, section, length)
+                    }
+                    InterfaceRule::Series | InterfaceRule::MatrixBound => {
+                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
+                        series_stiffness(ei, ej, section, length, t)
+                    }
+                }
+            };
+            bonds.push(LatticeBond {
+                i: b.i,
+                j: b.j,
+                branch,
+                stiffness: to_global(&local, normal),
+                interface,
+            });
+        }
+        Ok(Lattice {
+            side: cell.side,
+            thickness: cell.thickness,
+            centres: network.centres.clone(),
+            radii: network.radii.clone(),
+            areas: network.cells.iter().map(|c| c.area).collect(),
+            in_fibre,
+            bonds,
+        })
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.centres.len()
+    }
+
+    /// True when there is no particle.
+    pub fn is_empty(&self) -> bool {
+        self.centres.is_empty()
+    }
+
+    /// Global degrees of freedom 3 N.
+    pub fn dofs(&self) -> usize {
+        3 * self.len()
+    }
+
+    /// The element displacement vector of a bond from the global vector `u`.
+    #[inline]
+    pub fn element_displacement(bond: &LatticeBond, u: &[f64]) -> [f64; 6] {
+        let (a, b) = (3 * bond.i, 3 * bond.j);
+        [u[a], u[a + 1], u[a + 2], u[b], u[b + 1], u[b + 2]]
+    }
+
+    /// g = K u: the external generalized forces (N, N m) that hold the lattice at the
+    /// global displacement `u`, summed bond by bond in a fixed order (matrix-free; the
+    /// DEM force loop of eqs. 8-9 with the sign reversed).
+    pub fn apply(&self, u: &[f64], g: &mut [f64]) {
+        g.iter_mut().for_each(|x| *x = 0.0);
+        for bond in &self.bonds {
+            let f = mul6(&bond.stiffness, &Self::element_displacement(bond, u));
+            let (a, b) = (3 * bond.i, 3 * bond.j);
+            for r in 0..3 {
+                g[a + r] += f[r];
+                g[b + r] += f[r + 3];
+            }
+        }
+    }
+
+    /// The full (unconstrained) stiffness as a dense matrix (small lattices, tests).
+    pub fn dense_stiffness(&self) -> nalgebra::DMatrix<f64> {
+        let n = self.dofs();
+        let mut k = nalgebra::DMatrix::zeros(n, n);
+        for bond in &self.bonds {
+            let idx = bond.dofs();
+            for (r, &gr) in idx.iter().enumerate() {
+                for (c, &gc) in idx.iter().enumerate() {
+                    k[(gr, gc)] += bond.stiffness[r][c];
+                }
+            }
+        }
+        k
+    }
+
+    /// Love-Weber stress of each particle (Pa), Voigt (s_xx, s_yy, s_xy):
+    /// sigma_i = 1 / V_i sum_c sym(x_c (x) f_c), with V_i = area e, f_c the force on
+    /// particle i from bond c (minus the bond's holding force) acting at the bond's
+    /// midpoint (where the Voronoi face cuts the segment), and the external forces
+    /// `external` (global vector, the reactions) acting at the particle's wall faces,
+    /// branch `wall_branch[i]` (m) from the centre (zero where there is none).
+    pub fn love_weber_stress(
+        &self,
+        u: &[f64],
+        external: &[f64],
+        wall_branch: &[[f64; 2]],
+    ) -> Vec<[f64; 3]> {
+        let mut s = vec![[0.0; 3]; self.len()];
+        let mut add = |k: usize, x: [f64; 2], f: [f64; 2]| {
+            s[k][0] += x[0] * f[0];
+            s[k][1] += x[1] * f[1];
+            s[k][2] += 0.5 * (x[0] * f[1] + x[1] * f[0]);
+        };
+        for bond in &self.bonds {
+            let g = mul6(&bond.stiffness, &Self::element_displacement(bond, u));
+            let half = [0.5 * bond.branch[0], 0.5 * bond.branch[1]];
+            // Force on i from the bond is -g_i; on j it is -g_j.
+            add(bond.i, half, [-g[0], -g[1]]);
+            add(bond.j, [-half[0], -half[1]], [-g[3], -g[4]]);
+        }
+        for k in 0..self.len() {
+            add(k, wall_branch[k], [external[3 * k], external[3 * k + 1]]);
+        }
+        for (k, sk) in s.iter_mut().enumerate() {
+            let v = self.areas[k] * self.thickness;
+            for x in sk.iter_mut() {
+                *x /= v;
+            }
+        }
+        s
+    }
+}
+
+/// Fails when a particle has no bond or when the bond graph has several components.
+fn check_connected(n: usize, network: &Network) -> Result<()> {
+    let mut degree = vec![0usize; n];
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    for b in &network.bonds {
+        if b.i >= n || b.j >= n {
+            return Err(Error::invalid(format!(
+                "network bond ({}, {}) refers to a missing particle",
+                b.i, b.j
+            )));
+        }
+        degree[b.i] += 1;
+        degree[b.j] += 1;
+        let (ri, rj) = (root(&mut parent, b.i), root(&mut parent, b.j));
+        if ri != rj {
+            parent[ri.max(rj)] = ri.min(rj);
+        }
+    }
+    if let Some(k) = degree.iter().position(|&d| d == 0) {
+        return Err(Error::invalid(format!(
+            "particle {k} has no bond: the lattice stiffness is singular"
+        )));
+    }
+    let r0 = root(&mut parent, 0);
+    if let Some(k) = (0..n).find(|&k| root(&mut parent, k) != r0) {
+        return Err(Error::invalid(format!(
+            "the bond network is disconnected (particle {k} is not linked to particle 0): singular stiffness"
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,635 @@
+//! DEM elasticity: the cohesive Euler-Bernoulli beam lattice (paper eqs. 6-9), issue 6.
+//!
+//! Pipeline: packing -> Delaunay/Voronoi network -> one beam per bond ([`beam`], eqs. 6-7,
+//! assembled by [`lattice`]) -> the tests of the paper's Fig. 5 ([`loading`]) solved
+//! directly ([`static_solver`], sparse Cholesky) or by damped explicit dynamics
+//! ([`explicit`], eqs. 8-9) -> E, nu or G. The microscopic parameters (r_mu, E_mu) are
+//! calibrated on the homogeneous packing ([`calibration`], Fig. 6) unless given.
+//!
+//! Units: SI (m, Pa, N per thickness e). Plane stress; the section of a beam is e x h.
+
+// Small dense element matrices read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+pub mod beam;
+pub mod calibration;
+pub mod explicit;
+pub mod fixtures;
+pub mod lattice;
+pub mod loading;
+mod output;
+pub mod static_solver;
+#[cfg(test)]
+mod tests;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::app::config::Config;
+use crate::core::case::{Case, Effective, Problem, Property, TopEdge};
+use crate::core::error::{Error, Result};
+use crate::core::method::Method;
+use crate::stages::packing::PackingConfig;
+use crate::stages::tessellation::Network;
+use crate::stages::tessellation::PackedNetwork;
+
+pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarget};
+pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
+pub use lattice::{BeamParameters, InterfaceRule, Lattice};
+pub use loading::{measure, Constraints, Edges, Measured};
+pub use output::{artifacts, artifacts_for_network, write_vtk};
+pub use static_solver::StaticSolver;
+
+/// Static (sparse direct) or explicit (damped velocity Verlet, eqs. 8-9) solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ElasticSolver {
+    Static,
+    Explicit,
+}
+
+impl ElasticSolver {
+    /// `static` or `explicit`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ElasticSolver::Static => "static",
+            ElasticSolver::Explicit => "explicit",
+        }
+    }
+}
+
+/// The keyword `"calibrate"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Calibrate {
+    Calibrate,
+}
+
+/// A microscopic parameter: a number, or `"calibrate"` (found on the homogeneous packing).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MicroParameter {
+    Value(f64),
+    Calibrate(Calibrate),
+}
+
+impl MicroParameter {
+    /// The number, if given.
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            MicroParameter::Value(v) => Some(*v),
+            MicroParameter::Calibrate(_) => None,
+        }
+    }
+
+    /// Parses a number or `calibrate`.
+    pub fn parse(text: &str) -> std::result::Result<MicroParameter, String> {
+        if text.eq_ignore_ascii_case("calibrate") {
+            return Ok(MicroParameter::Calibrate(Calibrate::Calibrate));
+        }
+        text.parse::<f64>()
+            .map(MicroParameter::Value)
+            .map_err(|_| format!("expected a number or 'calibrate', got '{text}'"))
+    }
+}
+
+/// Parameters of the DEM beam lattice.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DemElasticConfig {
+    /// Solver of the tests: `static` (sparse Cholesky, the sweeps) or `explicit`.
+    pub solver: ElasticSolver,
+    /// Dimensionless beam radius r_mu of eq. 6 in (0, 1], or `"calibrate"` (nu_M = nu_m).
+    pub r_mu: MicroParameter,
+    /// Beam modulus E_mu of the matrix (Pa), or `"calibrate"` (E_M = E_m). The fibre's
+    /// beams take E_mu times the contrast.
+    pub e_mu: MicroParameter,
+    /// Rule for bonds between phases: `matrix-bound` (default: series half-beams for a
+    /// stiffer fibre, the Voigt mean of the segment for a softer one), `series` (two
+    /// half-beams, the spec's rule) or `harmonic`.
+    pub interface: InterfaceRule,
+    /// Top edge of the tension test in the sweeps of the report's artifacts (the command
+    /// line's `--top` sets the problem of `demhom elastic` itself).
+    pub top: TopEdge,
+    /// Imposed strain delta / L of the tests (dimensionless; the lattice is linear).
+    pub strain: f64,
+    /// Explicit solver: damping ratio zeta of the viscous damping c = 2 zeta omega_0 m.
+    pub damping_ratio: f64,
+    /// Explicit solver: time step as a fraction of the stability limit 2 / omega_max.
+    pub explicit_safety: f64,
+    /// Explicit solver: loading ramp duration in periods 2 pi / omega_0.
+    pub ramp_periods: f64,
+    /// Explicit solver: equilibrium when ||F_free|| <= tolerance ||F_prescribed||.
+    pub explicit_tolerance: f64,
+    /// Explicit solver: step limit.
+    pub explicit_max_steps: usize,
+    /// Calibration map: r_mu values (paper: [0.1, 0.9]).
+    pub calibration_r_mu: Vec<f64>,
+    /// Calibration map: E_mu values (Pa) (paper: [2, 1000] GPa).
+    pub calibration_e_mu: Vec<f64>,
+    /// Folder for a VTK file of every solved case (displacement, Love-Weber stress).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vtk_dir: Option<String>,
+}
+
+impl Default for DemElasticConfig {
+    fn default() -> Self {
+        DemElasticConfig {
+            solver: ElasticSolver::Static,
+            r_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
+            e_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
+            interface: InterfaceRule::MatrixBound,
+            top: TopEdge::Plane,
+            strain: 1e-3,
+            damping_ratio: 1.0,
+            explicit_safety: 0.9,
+            ramp_periods: 0.5,
+            explicit_tolerance: 1e-7,
+            explicit_max_steps: 5_000_000,
+            calibration_r_mu: vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9],
+            calibration_e_mu: [2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0]
+                .iter()
+                .map(|g| g * 1e9)
+                .collect(),
+            vtk_dir: None,
+        }
+    }
+}
+
+impl DemElasticConfig {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(r) = self.r_mu.value() {
+            if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+                return Err(Error::invalid(format!(
+                    "dem_elastic.r_mu must lie in (0, 1], got {r}"
+                )));
+            }
+        }
+        if let Some(e) = self.e_mu.value() {
+            crate::core::error::require_positive("dem_elastic.e_mu (Pa)", e)?;
+        }
+        if !(self.strain.is_finite() && self.strain != 0.0 && self.strain.abs() < 0.1) {
+            return Err(Error::invalid(format!(
+                "dem_elastic.strain (delta / L) must be non-zero, finite and below 0.1, got {}",
+                self.strain
+            )));
+        }
+        crate::core::error::require_positive("dem_elastic.damping_ratio", self.damping_ratio)?;
+        if !(self.explicit_safety > 0.0 && self.explicit_safety < 1.0) {
+            return Err(Error::invalid(format!(
+                "dem_elastic.explicit_safety must lie in (0, 1), got {}",
+                self.explicit_safety
+            )));
+        }
+        crate::core::error::require_positive("dem_elastic.ramp_periods", self.ramp_periods)?;
+        crate::core::error::require_positive(
+            "dem_elastic.explicit_tolerance",
+            self.explicit_tolerance,
+        )?;
+        if self.explicit_max_steps == 0 {
+            return Err(Error::invalid("dem_elastic.explicit_max_steps must be > 0"));
+        }
+        if self.calibration_r_mu.len() < 2 || self.calibration_e_mu.is_empty() {
+            return Err(Error::invalid(
+                "dem_elastic: the calibration map needs at least 2 r_mu and 1 E_mu values",
+            ));
+        }
+        for &r in &self.calibration_r_mu {
+            if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+                return Err(Error::invalid(format!(
+                    "dem_elastic.calibration_r_mu values must lie in (0, 1], got {r}"
+                )));
+            }
+        }
+        for &e in &self.calibration_e_mu {
+            crate::core::error::require_positive("dem_elastic.calibration_e_mu (Pa)", e)?;
+        }
+        Ok(())
+    }
+
+    /// The explicit solver's settings for material density `density` (kg/m^3).
+    pub fn explicit_settings(&self, density: f64) -> ExplicitSettings {
+        ExplicitSettings {
+            density,
+            damping_ratio: self.damping_ratio,
+            safety: self.explicit_safety,
+            ramp_periods: self.ramp_periods,
+            tolerance: self.explicit_tolerance,
+            max_steps: self.explicit_max_steps,
+        }
+    }
+}
+
+/// Command-line overrides of [`DemElasticConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DemElasticArgs {
+    /// DEM elastic solver.
+    #[arg(long, value_enum)]
+    pub solver: Option<ElasticSolver>,
+    /// Beam radius r_mu in (0, 1], or `calibrate`.
+    #[arg(long, value_parser = MicroParameter::parse)]
+    pub r_mu: Option<MicroParameter>,
+    /// Matrix beam modulus E_mu in Pa, or `calibrate`.
+    #[arg(long, value_parser = MicroParameter::parse)]
+    pub e_mu: Option<MicroParameter>,
+    /// Rule for bonds between phases.
+    #[arg(long, value_enum)]
+    pub interface: Option<InterfaceRule>,
+    /// Imposed strain delta / L.
+    #[arg(long)]
+    pub strain: Option<f64>,
+    /// Damping ratio of the explicit solver.
+    #[arg(long)]
+    pub damping: Option<f64>,
+    /// Equilibrium tolerance of the explicit solver (residual / reaction force).
+    #[arg(long)]
+    pub explicit_tolerance: Option<f64>,
+    /// Write a VTK file per solved case into this folder.
+    #[arg(long)]
+    pub vtk_dir: Option<String>,
+}
+
+impl DemElasticArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.dem_elastic;
+        if let Some(v) = self.solver {
+            c.solver = v;
+        }
+        if let Some(v) = self.r_mu {
+            c.r_mu = v;
+        }
+        if let Some(v) = self.e_mu {
+            c.e_mu = v;
+        }
+        if let Some(v) = self.interface {
+            c.interface = v;
+        }
+        if let Some(v) = self.strain {
+            c.strain = v;
+        }
+        if let Some(v) = self.damping {
+            c.damping_ratio = v;
+        }
+        if let Some(v) = self.explicit_tolerance {
+            c.explicit_tolerance = v;
+        }
+        if let Some(v) = &self.vtk_dir {
+            c.vtk_dir = Some(v.clone());
+        }
+    }
+}
+
+fn calibration_cache() -> &'static Mutex<HashMap<String, Arc<Calibration>>> {
+    static CACHE: OnceLock<Mutex<HashMap<String, Arc<Calibration>>>> = OnceLock::new();
+    CACHE.get_or_init(|| Mutex::new(HashMap::new()))
+}
+
+/// The network of `packing` in a square of side `side`, shared with every other stage
+/// of the run ([`crate::stages::tessellation::packed_network`]).
+pub fn cached_network(packing: &PackingConfig, side: f64) -> Result<PackedNetwork> {
+    crate::stages::tessellation::packed_network(packing, side)
+}
+
+/// The calibration target of `config` for a matrix of Young modulus `young` (Pa) and
+/// Poisson ratio `poisson`.
+pub fn calibration_target(
+    config: &DemElasticConfig,
+    young: f64,
+    poisson: f64,
+) -> CalibrationTarget {
+    CalibrationTarget {
+        young,
+        poisson,
+        fixed_r_mu: config.r_mu.value(),
+        fixed_e_mu: config.e_mu.value(),
+        r_grid: config.calibration_r_mu.clone(),
+        e_grid: config.calibration_e_mu.clone(),
+        strain: config.strain,
+    }
+}
+
+/// The calibration of `network` for `target`, computed once per process and packing.
+pub fn cached_calibration(
+    key: &str,
+    network: &Network,
+    cell: crate::core::case::Cell,
+    target: &CalibrationTarget,
+) -> Result<Arc<Calibration>> {
+    let key = format!("{key}|{cell:?}|{target:?}");
+    let mut cache = calibration_cache()
+        .lock()
+        .map_err(|_| Error::numerical("calibration cache poisoned"))?;
+    if let Some(c) = cache.get(&key) {
+        return Ok(c.clone());
+    }
+    let cal = Arc::new(calibrate(network, cell, target)?);
+    cache.insert(key, cal.clone());
+    Ok(cal)
+}
+
+/// The beam parameters of `case` from the calibration (fibre E_mu = E_mu E_i / E_m).
+pub fn case_parameters(
+    case: &Case,
+    cal: &Calibration,
+    interface: InterfaceRule,
+) -> Result<BeamParameters> {
+    if (case.inclusion.poisson - case.matrix.poisson).abs() > 1e-12 {
+        return Err(Error::invalid(
+            "the DEM lattice uses one r_mu for both phases: the fibre's Poisson ratio must equal the matrix's",
+        ));
+    }
+    let p = BeamParameters {
+        r_mu: cal.r_mu,
+        e_mu_matrix: cal.e_mu,
+        e_mu_inclusion: cal.e_mu * case.inclusion.young / case.matrix.young,
+        interface,
+    };
+    p.validate()?;
+    Ok(p)
+}
+
+/// A solved test on one lattice.
+#[derive(Debug, Clone)]
+pub struct ElasticSolution {
+    pub lattice: Lattice,
+    pub constraints: Constraints,
+    /// Global displacement (m, rad).
+    pub u: Vec<f64>,
+    /// Holding forces g = K u (N, N m): the reactions on the prescribed DOFs, round-off
+    /// (static) or the residual (explicit) elsewhere.
+    pub g: Vec<f64>,
+    pub measured: Measured,
+    /// Diagnostics of the explicit run.
+    pub explicit: Option<ExplicitResult>,
+}
+
+impl ElasticSolution {
+    /// The reactions: g on the prescribed DOFs, zero on the unknowns.
+    pub fn reactions(&self) -> Vec<f64> {
+        self.g
+            .iter()
+            .zip(&self.constraints.map)
+            .map(|(g, d)| match d {
+                loading::Dof::Prescribed(_) => *g,
+                loading::Dof::Free(_) => 0.0,
+            })
+            .collect()
+    }
+
+    /// Stored energy 1/2 u . K u = 1/2 u . g (J; g = K u the internal forces).
+    pub fn strain_energy(&self) -> f64 {
+        0.5 * self.u.iter().zip(&self.g).map(|(a, b)| a * b).sum::<f64>()
+    }
+
+    /// Half the work of the reactions on the imposed displacements, 1/2 r . u (J); equals
+    /// [`Self::strain_energy`] at equilibrium (Clapeyron).
+    pub fn reaction_work(&self) -> f64 {
+        0.5 * self
+            .reactions()
+            .iter()
+            .zip(&self.u)
+            .map(|(r, u)| r * u)
+            .sum::<f64>()
+    }
+
+    /// Love-Weber stress per particle (Pa), Voigt (s_xx, s_yy, s_xy).
+    pub fn stress(&self) -> Vec<[f64; 3]> {
+        self.lattice.love_weber_stress(
+            &self.u,
+            &self.reactions(),
+            &self.constraints.edges.wall_branch,
+        )
+    }
+
+    /// The answer to `case`: normalized E and nu (tension) or G (shear).
+    pub fn effective(&self, case: &Case) -> Result<Effective> {
+        let m = &self.measured;
+        let values = match case.problem {
+            Problem::Tension { .. } => vec![
+                (Property::Young, case.normalize(Property::Young, m.modulus)),
+                (Property::Poisson, m.poisson),
+            ],
+            Problem::Shear => vec![(Property::Shear, case.normalize(Property::Shear, m.modulus))],
+            Problem::Thermal => return Err(Error::invalid("not an elastic problem")),
+        };
+        let mut eff = Effective::new(values)?;
+        eff.info.particles = Some(self.lattice.len());
+        eff.info.bonds = Some(self.lattice.bonds.len());
+        eff.info.dofs = Some(self.constraints.free);
+        let e = &self.constraints.edges;
+        eff.info.extra.insert("gauge_x_m".into(), e.gauge_x);
+        eff.info.extra.insert("gauge_y_m".into(), e.gauge_y);
+        eff.info.extra.insert("reaction_n".into(), m.reaction);
+        match &self.explicit {
+            Some(x) => {
+                eff.info.solver = Some("explicit".into());
+                eff.info.iterations = Some(x.steps);
+                eff.info.residual = Some(x.residual);
+                eff.info.extra.insert("explicit_dt_s".into(), x.dt);
+                eff.info.extra.insert("explicit_seconds".into(), x.seconds);
+            }
+            None => eff.info.solver = Some("static".into()),
+        }
+        Ok(eff)
+    }
+}
+
+/// Solves `problem` on `network` in the case's cell with beams `params`, by `solver`
+/// (the static solver may be given to reuse its symbolic factorization).
+pub fn solve_network(
+    network: &Network,
+    case: &Case,
+    params: &BeamParameters,
+    config: &DemElasticConfig,
+    solver: ElasticSolver,
+    prepared: Option<&(Constraints, StaticSolver)>,
+) -> Result<ElasticSolution> {
+    let lattice = Lattice::new(network, &case.cell, params)?;
+    let constraints = match prepared {
+        Some((c, _)) => c.clone(),
+        None => Constraints::new(
+            case.problem,
+            config.strain * case.cell.side,
+            lattice.len(),
+            Edges::new(network)?,
+        )?,
+    };
+    let (u, explicit) = match solver {
+        ElasticSolver::Static => {
+            let u = match prepared {
+                Some((_, s)) => s.solve(&lattice, &constraints)?,
+                None => StaticSolver::new(&lattice, &constraints)?.solve(&lattice, &constraints)?,
+            };
+            (u, None)
+        }
+        ElasticSolver::Explicit => {
+            // The masses use the matrix density (the quasi-static answer does not
+            // depend on the masses).
+            let density = case.matrix.density;
+            let r = solve_explicit(&lattice, &constraints, &config.explicit_settings(density))?;
+            (r.u.clone(), Some(r))
+        }
+    };
+    let mut g = vec![0.0; u.len()];
+    lattice.apply(&u, &mut g);
+    let measured = measure(&lattice, &constraints, &u, &g)?;
+    Ok(ElasticSolution {
+        lattice,
+        constraints,
+        u,
+        g,
+        measured,
+        explicit,
+    })
+}
+
+/// The DEM beam-lattice method.
+pub struct DemElastic {
+    config: Config,
+}
+
+impl DemElastic {
+    /// The method with the given configuration.
+    pub fn new(config: &Config) -> DemElastic {
+        DemElastic {
+            config: config.clone(),
+        }
+    }
+
+    /// Network and calibration for cases in `cell` with matrix `matrix`.
+    pub fn prepare(
+        &self,
+        cell: crate::core::case::Cell,
+        matrix: &crate::core::case::Material,
+    ) -> Result<(PackedNetwork, Arc<Calibration>)> {
+        let network = cached_network(&self.config.packing, cell.side)?;
+        let target = calibration_target(&self.config.dem_elastic, matrix.young, matrix.poisson);
+        let key = serde_json::to_string(&self.config.packing).unwrap_or_default();
+        let cal = cached_calibration(&key, &network.1, cell, &target)?;
+        Ok((network, cal))
+    }
+
+    fn solve_one(
+        &self,
+        network: &Network,
+        cal: &Calibration,
+        case: &Case,
+        prepared: Option<&(Constraints, StaticSolver)>,
+    ) -> Result<Effective> {
+        case.validate()?;
+        let cfg = &self.config.dem_elastic;
+        let params = case_parameters(case, cal, cfg.interface)?;
+        let sol = solve_network(network, case, &params, cfg, cfg.solver, prepared)?;
+        if let Some(dir) = &cfg.vtk_dir {
+            let path = std::path::Path::new(dir).join(format!(
+                "dem_elastic_{}_c{}.vtk",
+                case.problem.name(),
+                case.contrast
+            ));
+            write_vtk(&sol, &path)?;
+        }
+        let mut eff = sol.effective(case)?;
+        eff.info.extra.insert("r_mu".into(), cal.r_mu);
+        eff.info.extra.insert("e_mu_pa".into(), cal.e_mu);
+        Ok(eff)
+    }
+}
+
+impl Method for DemElastic {
+    fn id(&self) -> &'static str {
+        "dem"
+    }
+
+    fn row(&self) -> &'static str {
+        "DEM"
+    }
+
+    fn description(&self) -> &'static str {
+        "DEM cohesive Euler-Bernoulli beam lattice on the Delaunay-densified packing (paper eqs. 6-9), calibrated on the homogeneous packing"
+    }
+
+    fn supports(&self, problem: &Problem) -> bool {
+        matches!(problem, Problem::Tension { .. } | Problem::Shear)
+    }
+
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({
+            "dem_elastic": self.config.dem_elastic,
+            "packing": self.config.packing,
+        })
+    }
+
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        let (network, cal) = self.prepare(case.cell, &case.matrix)?;
+        self.solve_one(&network.1, &cal, case, None)
+    }
+
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        if cases.is_empty() {
+            return;
+        }
+        // Cases of one sweep share the cell and matrix; group by problem so that each
+        // group reuses one symbolic factorization.
+        let first = cases[0];
+        let prepared = self.prepare(first.cell, &first.matrix);
+        let (network, cal) = match prepared {
+            Ok(p) => p,
+            Err(e) => {
+                let msg = e.to_string();
+                for k in 0..cases.len() {
+                    done(
+                        k,
+                        Err(Error::numerical(format!("DEM elastic setup: {msg}"))),
+                    );
+                }
+                return;
+            }
+        };
+        let mut by_problem: Vec<(Problem, Result<(Constraints, StaticSolver)>)> = Vec::new();
+        for case in cases {
+            if by_problem.iter().any(|(p, _)| *p == case.problem) || !self.supports(&case.problem) {
+                continue;
+            }
+            let setup = (|| {
+                let params = case_parameters(case, &cal, self.config.dem_elastic.interface)?;
+                let lattice = Lattice::new(&network.1, &case.cell, &params)?;
+                let c = Constraints::new(
+                    case.problem,
+                    self.config.dem_elastic.strain * case.cell.side,
+                    lattice.len(),
+                    Edges::new(&network.1)?,
+                )?;
+                let s = StaticSolver::new(&lattice, &c)?;
+                Ok((c, s))
+            })();
+            by_problem.push((case.problem, setup));
+        }
+        cases.par_iter().enumerate().for_each(|(k, case)| {
+            let result = if !self.supports(&case.problem) {
+                Err(Error::invalid(format!(
+                    "the elastic DEM (dem) does not solve the {} problem",
+                    case.problem.name()
+                )))
+            } else if case.cell != first.cell || case.matrix != first.matrix {
+                self.solve(case)
+            } else {
+                match by_problem.iter().find(|(p, _)| *p == case.problem) {
+                    Some((_, Ok(prep))) => self.solve_one(&network.1, &cal, case, Some(prep)),
+                    Some((_, Err(e))) => Err(Error::numerical(format!("DEM elastic setup: {e}"))),
+                    None => self.solve(case),
+                }
+            };
+            done(k, result);
+        });
+    }
+}
+
+/// The DEM elastic method of `config`.
+pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
+    vec![Box::new(DemElastic::new(config))]
+}

@@ -1,0 +1,440 @@
+//! VTK fields, the figures of the paper's Figs. 6-8 and the report section.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use super::{
+    cached_network, calibrate, calibration_target, case_parameters, solve_network, Calibration,
+    ElasticSolution, ElasticSolver, InterfaceRule, StaticSolver,
+};
+use crate::app::config::{value_name, Config};
+use crate::core::case::{Case, Problem, TopEdge};
+use crate::core::error::Result;
+use crate::core::io::{cell_type, Field, UnstructuredGrid};
+use crate::core::method::Artifacts;
+use crate::stages::tessellation::Network;
+
+/// Writes the Voronoi cells of a solved lattice with cell data: displacement (m),
+/// rotation (rad), Love-Weber stress s_xx, s_yy, s_xy and von Mises (Pa), phase (1 fibre).
+pub fn write_vtk(sol: &ElasticSolution, path: &Path) -> Result<()> {
+    write_vtk_cells(sol, None, path)
+}
+
+fn write_vtk_cells(sol: &ElasticSolution, network: Option<&Network>, path: &Path) -> Result<()> {
+    let l = &sol.lattice;
+    let stress = sol.stress();
+    let mut grid = UnstructuredGrid::default();
+    for k in 0..l.len() {
+        // Cells as polygons when the network is known, else the particle centres.
+        match network.map(|n| &n.cells[k].polygon) {
+            Some(poly) if poly.len() >= 3 => {
+                let start = grid.points.len();
+                grid.points.extend(poly.iter().map(|p| [p[0], p[1], 0.0]));
+                grid.push_cell(cell_type::POLYGON, (start..start + poly.len()).collect());
+            }
+            _ => {
+                grid.points.push([l.centres[k][0], l.centres[k][1], 0.0]);
+                grid.push_cell(cell_type::VERTEX, vec![grid.points.len() - 1]);
+            }
+        }
+    }
+    let u = &sol.u;
+    grid.cell_data.push((
+        "displacement".into(),
+        Field::Vector(
+            (0..l.len())
+                .map(|k| [u[3 * k], u[3 * k + 1], 0.0])
+                .collect(),
+        ),
+    ));
+    grid.cell_data.push((
+        "rotation".into(),
+        Field::Scalar((0..l.len()).map(|k| u[3 * k + 2]).collect()),
+    ));
+    for (c, name) in ["stress_xx", "stress_yy", "stress_xy"].iter().enumerate() {
+        grid.cell_data.push((
+            name.to_string(),
+            Field::Scalar(stress.iter().map(|s| s[c]).collect()),
+        ));
+    }
+    grid.cell_data.push((
+        "von_mises".into(),
+        Field::Scalar(
+            stress
+                .iter()
+                .map(|s| (s[0] * s[0] - s[0] * s[1] + s[1] * s[1] + 3.0 * s[2] * s[2]).sqrt())
+                .collect(),
+        ),
+    ));
+    grid.cell_data.push((
+        "phase".into(),
+        Field::Scalar(l.in_fibre.iter().map(|&f| f as u8 as f64).collect()),
+    ));
+    grid.write(path, "demhom DEM beam lattice")
+}
+
+/// Fig. 7: the discrete single-inclusion model, particles coloured by phase.
+fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
+    let err = crate::report::plot::plot_err("single-inclusion model");
+    let px = 800u32;
+    crate::report::plot::save_png(path, px, px + 40, |root| {
+        let root = root
+            .titled("Discrete single-inclusion model", ("sans-serif", 22))
+            .map_err(&err)?;
+        let scale = px as f64 / network.side;
+        for (k, c) in network.centres.iter().enumerate() {
+            let color = if case.cell.in_fibre(c[0], c[1]) {
+                RGBColor(200, 60, 40)
+            } else {
+                RGBColor(70, 110, 190)
+            };
+            let centre = (
+                (c[0] * scale) as i32,
+                ((network.side - c[1]) * scale) as i32,
+            );
+            let r = (network.radii[k] * scale).max(1.0) as i32;
+            root.draw(&Circle::new(centre, r, color.filled()))
+                .map_err(&err)?;
+        }
+        let [cx, cy] = case.cell.centre();
+        root.draw(&Circle::new(
+            ((cx * scale) as i32, ((network.side - cy) * scale) as i32),
+            (case.cell.fibre_radius * scale) as i32,
+            BLACK.stroke_width(2),
+        ))
+        .map_err(&err)?;
+        Ok(())
+    })
+}
+
+/// The interface rules compared in the sweep, in column order.
+const RULES: [InterfaceRule; 3] = [
+    InterfaceRule::Series,
+    InterfaceRule::Harmonic,
+    InterfaceRule::MatrixBound,
+];
+
+/// One sweep row: contrast, normalized E and G for each rule of [`RULES`], Mori-Tanaka,
+/// and nu* with the configured rule.
+struct Row {
+    contrast: f64,
+    young: [f64; 3],
+    shear: [f64; 3],
+    poisson: f64,
+    young_mt: f64,
+    shear_mt: f64,
+}
+
+fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
+    let err = crate::report::plot::plot_err("modulus versus contrast");
+    // The three rules, then Mori-Tanaka.
+    let pick = |r: &Row| {
+        let (dem, mt) = if shear {
+            (r.shear, r.shear_mt)
+        } else {
+            (r.young, r.young_mt)
+        };
+        [dem[0], dem[1], dem[2], mt]
+    };
+    let what = if shear { "G*/G_m" } else { "E*/E_m" };
+    crate::report::plot::save_png(path, 1400, 600, |root| {
+        let panels = root.split_horizontally(700);
+        for (panel, low) in [(&panels.0, true), (&panels.1, false)] {
+            let sel: Vec<&Row> = rows
+                .iter()
+                .filter(|r| {
+                    if low {
+                        r.contrast <= 1.0
+                    } else {
+                        r.contrast >= 1.0
+                    }
+                })
+                .collect();
+            if sel.len() < 2 {
+                continue;
+            }
+            let cmin = sel.iter().map(|r| r.contrast).fold(f64::INFINITY, f64::min);
+            let cmax = sel.iter().map(|r| r.contrast).fold(0.0, f64::max);
+            let vals: Vec<f64> = sel.iter().flat_map(|r| pick(r)).collect();
+            let vmin = vals.iter().cloned().fold(f64::INFINITY, f64::min);
+            let vmax = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let pad = 0.05 * (vmax - vmin).max(1e-3);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!("{what}, {}", if low { "c <= 1" } else { "c >= 1" }),
+                    ("sans-serif", 24),
+                )
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(60)
+                .build_cartesian_2d((cmin..cmax).log_scale(), (vmin - pad)..(vmax + pad))
+                .map_err(&err)?;
+            chart
+                .configure_mesh()
+                .x_desc("contrast c = E_i / E_m")
+                .y_desc(what)
+                .draw()
+                .map_err(&err)?;
+            let lines: [(String, RGBColor); 4] = [
+                (format!("DEM ({})", value_name(&RULES[0])), RED),
+                (format!("DEM ({})", value_name(&RULES[1])), GREEN),
+                (format!("DEM ({})", value_name(&RULES[2])), MAGENTA),
+                ("Mori-Tanaka".to_string(), BLUE),
+            ];
+            for (idx, (name, color)) in lines.into_iter().enumerate() {
+                let pts: Vec<(f64, f64)> = sel.iter().map(|r| (r.contrast, pick(r)[idx])).collect();
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                    .map_err(&err)?
+                    .label(name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+                if idx < RULES.len() {
+                    chart
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                        .map_err(&err)?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(if low {
+                    SeriesLabelPosition::UpperLeft
+                } else {
+                    SeriesLabelPosition::LowerRight
+                })
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(&err)?;
+        }
+        Ok(())
+    })
+}
+
+/// The stage's files for the report: `calibration.csv`, `fig6_calibration.png`,
+/// `fig7_single_inclusion.png`, `dem_elastic_rules_young.png`, `dem_elastic_rules_shear.png`,
+/// `dem_elastic_moduli.csv`, `dem_elastic_tension_c10.vtk` and a Markdown section.
+pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+    let network = cached_network(&config.packing, config.cell.side)?;
+    artifacts_for_network(config, &network.1, out, quick)
+}
+
+/// [`artifacts`] on a given network (the packing stage skipped).
+pub fn artifacts_for_network(
+    config: &Config,
+    network: &Network,
+    out: &Path,
+    quick: bool,
+) -> Result<Artifacts> {
+    let cfg = &config.dem_elastic;
+    let cell = config.cell();
+    let matrix = config.matrix();
+    std::fs::create_dir_all(out).map_err(|e| crate::core::error::Error::io(out, e))?;
+    let target = calibration_target(cfg, matrix.young, matrix.poisson);
+    let cal: Calibration = calibrate(network, cell, &target)?;
+    let mut files: Vec<PathBuf> = Vec::new();
+    let csv_path = out.join("calibration.csv");
+    crate::core::io::write_atomic(&csv_path, cal.csv().as_bytes())?;
+    files.push(csv_path);
+    let fig6 = out.join("fig6_calibration.png");
+    cal.plot(&fig6)?;
+    files.push(fig6);
+    let case10 = config.case(
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        10.0,
+    )?;
+    let fig7 = out.join("fig7_single_inclusion.png");
+    plot_model(network, &case10, &fig7)?;
+    files.push(fig7);
+
+    // Sweeps: tension (plane) and shear, every interface rule, static solver.
+    let problems = [Problem::Tension { top: cfg.top }, Problem::Shear];
+    let mut values = vec![[[0.0f64; 3]; 2]; config.sweep.contrasts.len()];
+    let mut poisson = vec![0.0; config.sweep.contrasts.len()];
+    for (pi, &problem) in problems.iter().enumerate() {
+        let base = config.case(problem, 1.0)?;
+        let params = case_parameters(&base, &cal, InterfaceRule::Series)?;
+        let first = solve_network(network, &base, &params, cfg, ElasticSolver::Static, None)?;
+        let prep = (
+            first.constraints.clone(),
+            StaticSolver::new(&first.lattice, &first.constraints)?,
+        );
+        for (ri, rule) in RULES.into_iter().enumerate() {
+            for (k, &c) in config.sweep.contrasts.iter().enumerate() {
+                let case = config.case(problem, c)?;
+                let params = case_parameters(&case, &cal, rule)?;
+                let sol = solve_network(
+                    network,
+                    &case,
+                    &params,
+                    cfg,
+                    ElasticSolver::Static,
+                    Some(&prep),
+                )?;
+                let eff = sol.effective(&case)?;
+                values[k][pi][ri] = eff.values[0].1;
+                let configured = rule == cfg.interface;
+                if pi == 0 && configured {
+                    poisson[k] = sol.measured.poisson;
+                }
+                if pi == 0 && configured && c == 10.0 {
+                    let vtk = out.join("dem_elastic_tension_c10.vtk");
+                    write_vtk_cells(&sol, Some(network), &vtk)?;
+                    files.push(vtk);
+                }
+            }
+        }
+    }
+    let f = cell.fraction();
+    let rows: Vec<Row> = config
+        .sweep
+        .contrasts
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| {
+            let case = config.case(Problem::Shear, c).expect("validated contrast");
+            let mt = crate::stages::analytic::mori_tanaka(&case.matrix, &case.inclusion, f);
+            Row {
+                contrast: c,
+                young: values[k][0],
+                shear: values[k][1],
+                poisson: poisson[k],
+                young_mt: mt.young() / matrix.young,
+                shear_mt: mt.shear / matrix.shear(),
+            }
+        })
+        .collect();
+    let names = RULES.map(|r| value_name(&r).replace('-', "_"));
+    let mut table = String::from("contrast");
+    for what in ["young", "shear"] {
+        for n in &names {
+            let _ = write!(table, ",{what}_{n}");
+        }
+        let _ = write!(table, ",{what}_mori_tanaka");
+    }
+    let _ = writeln!(
+        table,
+        ",poisson_{}",
+        value_name(&cfg.interface).replace('-', "_")
+    );
+    for r in &rows {
+        let _ = write!(table, "{}", r.contrast);
+        for (dem, mt) in [(r.young, r.young_mt), (r.shear, r.shear_mt)] {
+            for v in dem.iter().chain([&mt]) {
+                let _ = write!(table, ",{v:.6}");
+            }
+        }
+        let _ = writeln!(table, ",{:.6}", r.poisson);
+    }
+    let tpath = out.join("dem_elastic_moduli.csv");
+    crate::core::io::write_atomic(&tpath, table.as_bytes())?;
+    files.push(tpath);
+    let fig8 = out.join("dem_elastic_rules_young.png");
+    plot_sweep(&rows, false, &fig8)?;
+    files.push(fig8);
+    let fig8s = out.join("dem_elastic_rules_shear.png");
+    plot_sweep(&rows, true, &fig8s)?;
+    files.push(fig8s);
+
+    // Static against explicit on the homogeneous tests.
+    let mut agreement = String::new();
+    for problem in [Problem::Tension { top: cfg.top }, Problem::Shear] {
+        let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
+        let params = case_parameters(&case, &cal, cfg.interface)?;
+        let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
+        let x = solve_network(network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
+        let xr = x
+            .explicit
+            .as_ref()
+            .map(|r| (r.steps, r.seconds))
+            .unwrap_or_default();
+        let _ = writeln!(
+            agreement,
+            "| {} | {} | {:.6} | {:.6} | {:.2e} | {} | {:.2} |",
+            problem.name(),
+            case.contrast,
+            s.measured.modulus * 1e-9,
+            x.measured.modulus * 1e-9,
+            ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs(),
+            xr.0,
+            xr.1
+        );
+    }
+
+    let (ratio_spread, nu_spread) = cal.linearity();
+    let fit = cal.poisson_fit();
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## DEM elasticity: beam lattice (paper eqs. 6-9, Figs. 6-8)\n"
+    );
+    let _ = writeln!(
+        md,
+        "Packing: {} particles, {} bonds. Interface rule of the tables: `{}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
+        network.centres.len(),
+        network.bonds.len(),
+        value_name(&cfg.interface)
+    );
+    let _ = writeln!(md, "### Calibration (Fig. 6)\n");
+    let _ = writeln!(
+        md,
+        "Calibrated r_mu = {:.6}, E_mu = {:.4} GPa, giving E_M = {:.4} GPa and nu_M = {:.5} (targets {:.1} GPa, {}), {} inversion solves.\n",
+        cal.r_mu,
+        cal.e_mu * 1e-9,
+        cal.young * 1e-9,
+        cal.poisson,
+        matrix.young * 1e-9,
+        matrix.poisson,
+        cal.evaluations
+    );
+    let _ = writeln!(
+        md,
+        "Relations measured: E_M / E_mu is constant over E_mu at fixed r_mu (largest relative spread {ratio_spread:.1e}): E_M is exactly proportional to E_mu, as a linear lattice must be (the paper's 'quadratic in E_mu' is not what we find); nu_M does not depend on E_mu (spread {nu_spread:.1e}) and decreases with r_mu, least-squares nu_M ~ {:.4} {:+.4} r_mu {:+.4} r_mu^2.\n",
+        fit[0], fit[1], fit[2]
+    );
+    let _ = writeln!(
+        md,
+        "![calibration](fig6_calibration.png)\n\n![model](fig7_single_inclusion.png)\n"
+    );
+    let _ = writeln!(md, "### Moduli versus contrast (Fig. 8)\n");
+    let _ = write!(md, "| c |");
+    for what in ["E*/E_m", "G*/G_m"] {
+        for rule in RULES {
+            let _ = write!(md, " {what} {} |", value_name(&rule));
+        }
+        let _ = write!(md, " {what} MT |");
+    }
+    let _ = writeln!(md, " nu* ({}) |", value_name(&cfg.interface));
+    let _ = writeln!(md, "|---{}|", "|---".repeat(2 * (RULES.len() + 1) + 1));
+    for r in &rows {
+        let _ = write!(md, "| {} |", r.contrast);
+        for (dem, mt) in [(r.young, r.young_mt), (r.shear, r.shear_mt)] {
+            for v in dem.iter().chain([&mt]) {
+                let _ = write!(md, " {v:.4} |");
+            }
+        }
+        let _ = writeln!(md, " {:.4} |", r.poisson);
+    }
+    let _ = writeln!(
+        md,
+        "\n![Young](dem_elastic_rules_young.png)\n\n![shear](dem_elastic_rules_shear.png)\n"
+    );
+    let _ = writeln!(md, "### Static against explicit solver\n");
+    let _ = writeln!(
+        md,
+        "| test | c | static (GPa) | explicit (GPa) | rel. diff. | steps | seconds |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    md.push_str(&agreement);
+    let _ = writeln!(
+        md,
+        "\nExplicit: damping ratio {}, ramp {} periods, tolerance {:.0e} on residual / reaction.",
+        cfg.damping_ratio, cfg.ramp_periods, cfg.explicit_tolerance
+    );
+    Ok(Artifacts { files, report: md })
+}

@@ -1,0 +1,93 @@
+//! Direct static solve: the reduced stiffness K_r x = f_r with faer's sparse Cholesky.
+//!
+//! The reduced system sums the rows and columns of global DOFs sharing one unknown (the
+//! `plane` top edge) and moves the prescribed DOFs to the right-hand side. Its sparsity
+//! pattern depends only on the network and the boundary conditions, so one symbolic
+//! factorization serves every contrast of a sweep.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+
+use super::lattice::Lattice;
+use super::loading::{Constraints, Dof};
+use crate::core::error::{Error, Result};
+
+/// A reusable symbolic Cholesky factorization of the reduced stiffness pattern.
+#[derive(Debug, Clone)]
+pub struct StaticSolver {
+    symbolic: SymbolicLlt<usize>,
+    free: usize,
+}
+
+/// Lower-triangle triplets of K_r and the right-hand side f_r = -K_fp u_p.
+fn assemble(lattice: &Lattice, c: &Constraints) -> (Vec<Triplet<usize, usize, f64>>, Vec<f64>) {
+    let mut triplets = Vec::with_capacity(lattice.bonds.len() * 21);
+    let mut rhs = vec![0.0; c.free];
+    for bond in &lattice.bonds {
+        let idx = bond.dofs();
+        for (r, &gr) in idx.iter().enumerate() {
+            let Dof::Free(p) = c.map[gr] else { continue };
+            for (col, &gc) in idx.iter().enumerate() {
+                let k = bond.stiffness[r][col];
+                match c.map[gc] {
+                    Dof::Free(q) if p >= q => triplets.push(Triplet::new(p, q, k)),
+                    Dof::Free(_) => {}
+                    Dof::Prescribed(f) => rhs[p] -= k * f * c.delta,
+                }
+            }
+        }
+    }
+    (triplets, rhs)
+}
+
+fn matrix(free: usize, t: &[Triplet<usize, usize, f64>]) -> Result<SparseColMat<usize, f64>> {
+    SparseColMat::<usize, f64>::try_new_from_triplets(free, free, t)
+        .map_err(|e| Error::numerical(format!("assembling the lattice stiffness: {e:?}")))
+}
+
+impl StaticSolver {
+    /// The symbolic factorization for the pattern of `lattice` under `c`.
+    pub fn new(lattice: &Lattice, c: &Constraints) -> Result<StaticSolver> {
+        if c.free == 0 {
+            return Err(Error::invalid("every degree of freedom is prescribed"));
+        }
+        let (t, _) = assemble(lattice, c);
+        let a = matrix(c.free, &t)?;
+        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+            .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
+        Ok(StaticSolver {
+            symbolic,
+            free: c.free,
+        })
+    }
+
+    /// Solves for the global displacement (3 N, m and rad) of `lattice` under `c`; the
+    /// lattice must have the pattern this solver was built for (same network and
+    /// boundary conditions; the moduli may differ).
+    pub fn solve(&self, lattice: &Lattice, c: &Constraints) -> Result<Vec<f64>> {
+        if c.free != self.free {
+            return Err(Error::invalid(
+                "static solver reused on a system of another size",
+            ));
+        }
+        let (t, rhs) = assemble(lattice, c);
+        let a = matrix(c.free, &t)?;
+        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), a.as_ref(), Side::Lower)
+            .map_err(|e| {
+                Error::numerical(format!(
+                    "Cholesky of the lattice stiffness failed ({e:?}): singular or not positive definite"
+                ))
+            })?;
+        let mut x = Mat::<f64>::from_fn(c.free, 1, |r, _| rhs[r]);
+        llt.solve_in_place(x.as_mut());
+        let xs: Vec<f64> = (0..c.free).map(|r| x[(r, 0)]).collect();
+        if xs.iter().any(|v| !v.is_finite()) {
+            return Err(Error::numerical("non-finite lattice displacement"));
+        }
+        let mut u = vec![0.0; lattice.dofs()];
+        c.expand(&xs, 1.0, &mut u);
+        Ok(u)
+    }
+}

@@ -1,0 +1,441 @@
+//! DEM heat conduction on Voronoi cells (paper eqs. 1-5, 10-12), issue 5.
+//!
+//! Each particle of the densified packing owns its clipped Voronoi cell (area V_poly); bond
+//! i-j conducts H_ij = s_ij e lambda / d_ij (eq. 1) through the shared face of length s_ij.
+//! The plate [0, L]^2 has T = `t_bottom` on y = 0 and `t_top` on y = L, adiabatic lateral
+//! walls. The steady state is solved directly (sparse Cholesky, [`solve::SteadySolver`]) or
+//! reached by the explicit scheme of eq. 5 ([`solve::solve_transient`]); the heat-flux
+//! density of eq. 12 gives the ETC of eq. 10, lambda = phi L / Delta T
+//! ([`solve::flux_summary`]), cross-checked against the boundary heat flow.
+//!
+//! Sign conventions: heat flux density phi = -lambda grad T (W/m^2); with T_top > T_bottom
+//! phi_y < 0 and the ETC -phi_y L / Delta T is positive. Heat flows are per the thickness e
+//! given in the cell (results per unit thickness when e = 1 m).
+
+pub mod artifacts;
+pub mod network;
+pub mod solve;
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::app::config::Config;
+use crate::core::case::{Case, Effective, Problem, Property};
+use crate::core::error::{require_positive, Error, Result};
+use crate::core::method::Method;
+use crate::stages::tessellation::Network;
+
+pub use artifacts::artifacts;
+pub use network::{bond_phases, square_lattice_network, BondPhases, ThermalNetwork};
+pub use solve::{
+    flux_summary, solve_steady, solve_transient, FluxSummary, SteadySolver, TransientRun,
+    TransientSettings,
+};
+
+/// Steady (direct sparse solve) or transient (explicit eq. 5) solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ThermalSolver {
+    Steady,
+    Transient,
+}
+
+impl ThermalSolver {
+    /// Name reported in `info.solver`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ThermalSolver::Steady => "steady-cholesky",
+            ThermalSolver::Transient => "transient-explicit",
+        }
+    }
+}
+
+/// Conductance of a bond whose particles lie in different phases (see
+/// [`network::bond_conductivity`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum InterfaceRule {
+    /// Two conductances in series, split where the segment crosses the fibre boundary.
+    Series,
+    /// Harmonic mean of the two particles' conductivities (series split at mid-bond, on
+    /// the shared Voronoi face): each cell conducts with the phase of its centre.
+    Harmonic,
+    /// The bond conducts with the phase at its mid-point (one phase per bond).
+    Centre,
+    /// The segment's phase fractions mixed by the Wiener bound nearer the matrix (series
+    /// for a better-conducting fibre, parallel for a worse-conducting one).
+    MatrixBound,
+}
+
+/// Where the imposed temperatures act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryRule {
+    /// Through the wall faces of the boundary cells, conductance s_wall e lambda / (centre
+    /// to wall distance): a linear field is reproduced exactly.
+    WallFaces,
+    /// The paper's reading: the particles whose cells touch the bottom or top wall are
+    /// held at the wall temperature.
+    Particles,
+}
+
+/// Estimate of the explicit scheme's stability limit dt < 2 / lambda_max(C^-1 K).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum StabilityEstimate {
+    /// Gershgorin bound on lambda_max: a guaranteed-stable step (up to 2x conservative).
+    Gershgorin,
+    /// Power iteration: a sharp estimate from below; keep the safety factor below 1.
+    Power,
+}
+
+/// Parameters of the DEM thermal model.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DemThermalConfig {
+    pub solver: ThermalSolver,
+    pub interface: InterfaceRule,
+    pub boundary: BoundaryRule,
+    /// Stability estimate of the explicit scheme.
+    pub stability: StabilityEstimate,
+    /// dt = safety_factor * 2 / lambda_max, in (0, 1].
+    pub safety_factor: f64,
+    /// A forced explicit time step (s); an error if above the stability limit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<f64>,
+    /// Stationary state of the explicit scheme: max_i |dT_i/dt| L^2 / (pi^2 alpha_min)
+    /// <= tolerance * |Delta T| (the remaining deviation, relative to Delta T).
+    pub stationary_tolerance: f64,
+    /// Step limit of the explicit scheme (an error when reached).
+    pub max_steps: u64,
+}
+
+impl Default for DemThermalConfig {
+    fn default() -> Self {
+        DemThermalConfig {
+            solver: ThermalSolver::Steady,
+            interface: InterfaceRule::MatrixBound,
+            boundary: BoundaryRule::WallFaces,
+            stability: StabilityEstimate::Gershgorin,
+            safety_factor: 0.9,
+            time_step: None,
+            stationary_tolerance: 1e-9,
+            max_steps: 100_000_000,
+        }
+    }
+}
+
+impl DemThermalConfig {
+    /// Checks 0 < safety_factor <= 1, time_step > 0 if set, 0 < stationary_tolerance < 1,
+    /// max_steps > 0.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.safety_factor > 0.0 && self.safety_factor <= 1.0) {
+            return Err(Error::invalid(format!(
+                "dem_thermal.safety_factor must lie in (0, 1], got {}",
+                self.safety_factor
+            )));
+        }
+        if let Some(dt) = self.time_step {
+            require_positive("dem_thermal.time_step", dt)?;
+        }
+        if !(self.stationary_tolerance > 0.0 && self.stationary_tolerance < 1.0) {
+            return Err(Error::invalid(format!(
+                "dem_thermal.stationary_tolerance must lie in (0, 1), got {}",
+                self.stationary_tolerance
+            )));
+        }
+        if self.max_steps == 0 {
+            return Err(Error::invalid("dem_thermal.max_steps must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// Command-line overrides of [`DemThermalConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DemThermalArgs {
+    /// DEM thermal solver.
+    #[arg(long, value_enum)]
+    pub solver: Option<ThermalSolver>,
+    /// DEM rule for bonds across the fibre boundary.
+    #[arg(long, value_enum)]
+    pub interface: Option<InterfaceRule>,
+    /// DEM thermal boundary condition: through wall faces, or held boundary particles.
+    #[arg(long, value_enum)]
+    pub boundary: Option<BoundaryRule>,
+    /// DEM explicit scheme: stability estimate.
+    #[arg(long, value_enum)]
+    pub stability: Option<StabilityEstimate>,
+    /// DEM explicit scheme: dt = factor * 2 / lambda_max, factor in (0, 1].
+    #[arg(long)]
+    pub dt_safety: Option<f64>,
+    /// DEM explicit scheme: forced time step (s), rejected above the stability limit.
+    #[arg(long)]
+    pub time_step: Option<f64>,
+    /// DEM explicit scheme: stationary tolerance (relative to Delta T).
+    #[arg(long)]
+    pub stationary_tol: Option<f64>,
+}
+
+impl DemThermalArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.dem_thermal;
+        if let Some(v) = self.solver {
+            c.solver = v;
+        }
+        if let Some(v) = self.interface {
+            c.interface = v;
+        }
+        if let Some(v) = self.boundary {
+            c.boundary = v;
+        }
+        if let Some(v) = self.stability {
+            c.stability = v;
+        }
+        if let Some(v) = self.dt_safety {
+            c.safety_factor = v;
+        }
+        if let Some(v) = self.time_step {
+            c.time_step = Some(v);
+        }
+        if let Some(v) = self.stationary_tol {
+            c.stationary_tolerance = v;
+        }
+    }
+}
+
+/// The densified, tessellated packing of `config` in a square of side `side`, shared
+/// with the other stages through [`crate::stages::tessellation::packed_network`] (computed once
+/// per process).
+pub fn build_network(
+    config: &crate::stages::packing::PackingConfig,
+    side: f64,
+) -> Result<Arc<(crate::stages::packing::Packing, Network)>> {
+    crate::stages::tessellation::packed_network(config, side)
+}
+
+/// The transient settings of `config` for a run from `t_initial` recording `profile_times`.
+pub fn transient_settings(
+    config: &DemThermalConfig,
+    t_initial: f64,
+    profile_times: Vec<f64>,
+) -> TransientSettings {
+    TransientSettings {
+        t_initial,
+        safety: config.safety_factor,
+        estimate: config.stability,
+        time_step: config.time_step,
+        profile_times,
+        stationary_tolerance: Some(config.stationary_tolerance),
+        max_steps: config.max_steps,
+    }
+}
+
+/// The DEM thermal method (Table 2's DEM row).
+pub struct DemThermal {
+    config: DemThermalConfig,
+    packing: crate::stages::packing::PackingConfig,
+    t_bottom: f64,
+    t_top: f64,
+    t_initial: f64,
+}
+
+impl DemThermal {
+    /// The method with the settings of `config`.
+    pub fn new(config: &Config) -> DemThermal {
+        DemThermal {
+            config: config.dem_thermal.clone(),
+            packing: config.packing.clone(),
+            t_bottom: config.homogeneous_test.t_bottom,
+            t_top: config.homogeneous_test.t_top,
+            t_initial: config.homogeneous_test.t_initial,
+        }
+    }
+
+    /// The network for a cell of side `side` (built once per process, shared).
+    pub fn network(&self, side: f64) -> Result<Arc<(crate::stages::packing::Packing, Network)>> {
+        build_network(&self.packing, side)
+    }
+
+    fn thermal_network(&self, network: &Network, case: &Case) -> Result<ThermalNetwork> {
+        if case.problem != Problem::Thermal {
+            return Err(Error::invalid(
+                "the DEM thermal method answers the thermal problem only",
+            ));
+        }
+        let phases = bond_phases(network, case);
+        ThermalNetwork::build(
+            network,
+            &phases,
+            case,
+            self.config.interface,
+            self.config.boundary,
+            self.t_bottom,
+            self.t_top,
+        )
+    }
+
+    fn answer(
+        &self,
+        case: &Case,
+        net: &ThermalNetwork,
+        temperatures: &[f64],
+        bonds: usize,
+        mut info: crate::core::case::SolveInfo,
+    ) -> Result<Effective> {
+        let flux = flux_summary(net, temperatures);
+        let mut eff = Effective::new(vec![(
+            Property::Conductivity,
+            case.normalize(Property::Conductivity, flux.etc_eq12),
+        )])?;
+        info.particles = Some(net.len());
+        info.bonds = Some(bonds);
+        info.solver = Some(self.config.solver.name().to_string());
+        let x = &mut info.extra;
+        x.insert("etc_eq12".into(), flux.etc_eq12);
+        x.insert("etc_boundary".into(), flux.etc_boundary);
+        x.insert("etc_relative_difference".into(), flux.relative_difference());
+        x.insert("flow_top".into(), flux.flow_top);
+        x.insert("flow_bottom".into(), flux.flow_bottom);
+        x.insert("mean_flux_x".into(), flux.mean_flux[0]);
+        x.insert("mean_flux_y".into(), flux.mean_flux[1]);
+        eff.info = info;
+        Ok(eff)
+    }
+
+    fn solve_on(
+        &self,
+        network: &Network,
+        case: &Case,
+        steady: Option<&SteadySolver>,
+    ) -> Result<Effective> {
+        let net = self.thermal_network(network, case)?;
+        let mut info = crate::core::case::SolveInfo::default();
+        let temperatures = match self.config.solver {
+            ThermalSolver::Steady => {
+                let sol = match steady {
+                    Some(s) => s.solve(&net)?,
+                    None => solve_steady(&net)?,
+                };
+                info.residual = Some(sol.residual);
+                info.dofs = Some(sol.dofs);
+                sol.temperatures
+            }
+            ThermalSolver::Transient => {
+                let run = solve_transient(
+                    &net,
+                    &transient_settings(&self.config, self.t_initial, Vec::new()),
+                )?;
+                info.iterations = Some(run.steps as usize);
+                info.dofs = Some(net.fixed.iter().filter(|f| f.is_none()).count());
+                info.extra.insert("time_step".into(), run.time_step);
+                info.extra
+                    .insert("stability_limit".into(), run.stability_limit);
+                info.extra.insert("end_time".into(), run.time);
+                run.temperatures
+            }
+        };
+        self.answer(case, &net, &temperatures, network.bonds.len(), info)
+    }
+}
+
+/// A copy of an error for the other cases of a sweep that share its cause.
+fn replicate(e: &Error) -> Error {
+    match e {
+        Error::InvalidInput(m) => Error::InvalidInput(m.clone()),
+        Error::NotConverged {
+            solver,
+            iterations,
+            residual,
+            tolerance,
+        } => Error::NotConverged {
+            solver: solver.clone(),
+            iterations: *iterations,
+            residual: *residual,
+            tolerance: *tolerance,
+        },
+        Error::Numerical(m) => Error::Numerical(m.clone()),
+        other => Error::numerical(other.to_string()),
+    }
+}
+
+impl Method for DemThermal {
+    fn id(&self) -> &'static str {
+        "dem"
+    }
+    fn row(&self) -> &'static str {
+        "DEM"
+    }
+    fn description(&self) -> &'static str {
+        "DEM heat conduction on the Voronoi cells of a densified granular packing (paper eqs. 1-5, 10-12)"
+    }
+    fn supports(&self, problem: &Problem) -> bool {
+        matches!(problem, Problem::Thermal)
+    }
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({
+            "dem_thermal": self.config,
+            "packing": self.packing,
+            "t_bottom": self.t_bottom,
+            "t_top": self.t_top,
+            "t_initial": self.t_initial,
+        })
+    }
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(
+                "the DEM thermal method answers the thermal problem only",
+            ));
+        }
+        case.validate()?;
+        let network = self.network(case.cell.side)?;
+        self.solve_on(&network.1, case, None)
+    }
+    /// One packing and tessellation for all cases, one symbolic factorization for all
+    /// contrasts (the bond pattern does not depend on them), cases in parallel.
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        use rayon::prelude::*;
+        let Some(first) = cases.first() else {
+            return;
+        };
+        let network = match cases
+            .iter()
+            .find(|c| c.cell.side != first.cell.side)
+            .map_or(Ok(()), |_| {
+                Err(Error::invalid(
+                    "a DEM sweep needs one cell side for all cases",
+                ))
+            })
+            .and_then(|_| self.network(first.cell.side))
+        {
+            Ok(n) => n,
+            Err(e) => {
+                for k in 0..cases.len() {
+                    done(k, Err(replicate(&e)));
+                }
+                return;
+            }
+        };
+        let steady = match self.config.solver {
+            ThermalSolver::Steady => self
+                .thermal_network(&network.1, first)
+                .and_then(|net| SteadySolver::new(&net))
+                .ok(),
+            ThermalSolver::Transient => None,
+        };
+        (0..cases.len()).into_par_iter().for_each(|k| {
+            let case = &cases[k];
+            let result = case
+                .validate()
+                .and_then(|_| self.solve_on(&network.1, case, steady.as_ref()));
+            done(k, result);
+        });
+    }
+}
+
+/// The DEM thermal method of `config`.
+pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
+    vec![Box::new(DemThermal::new(config))]
+}

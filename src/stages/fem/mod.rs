@@ -1,0 +1,541 @@
+//! Finite element reference (issue 7): P1 triangles, the DEM-style tests (FEM row) and
+//! periodic homogenization (2SFEM row), thermal and plane-stress elastic.
+//!
+//! - [`mesh`]: the paper's structured mesh (n x n squares, 2 n^2 triangles, phase by
+//!   centroid) and a fitted variant (nodes next to the fibre moved onto the circle).
+//! - [`assembly`]: DOFs with Dirichlet values and identification, the lower-triangle
+//!   pattern with ordered element contributions (parallel, deterministic gather).
+//! - [`solver`]: faer supernodal Cholesky, the symbolic factorization shared by a sweep.
+//! - [`problems`]: the boundary value problems and their post-processing.
+//! - [`output`]: VTK fields and the report artifacts (mesh-convergence table).
+//!
+//! Method `fem` (row FEM) answers thermal, tension (`plane` and `free` top) and shear with
+//! the DEM's boundary conditions. Method `fem-periodic` (row 2SFEM) answers thermal,
+//! tension with the `plane` top and shear from the periodic tensors. It does not answer
+//! the `free` top: that test is not a periodic problem (the traction-free top is not the
+//! image of the bottom), and answering the periodic uniaxial-stress value under that name
+//! would hide the difference the `free` variant exists to show.
+
+pub mod assembly;
+pub mod mesh;
+pub mod ordering;
+pub mod output;
+pub mod problems;
+pub mod solver;
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use serde::{Deserialize, Serialize};
+
+use crate::app::config::Config;
+use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
+use crate::core::error::{Error, Result};
+use crate::core::method::Method;
+
+use assembly::Physics;
+pub use mesh::{Diagonal, Mesh, MeshKind};
+pub use ordering::FillOrdering;
+use problems::{Bvp, Outcome, Prepared, Solution, Temperatures};
+
+pub use output::artifacts;
+
+/// Parameters of the FE solver.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct FemConfig {
+    /// Squares per side n (2 n^2 triangles). Paper: 700.
+    pub mesh_n: usize,
+    /// Structured (the paper's) or fitted to the fibre.
+    pub mesh: MeshKind,
+    /// Split of the squares: `uniform` (one diagonal everywhere) or `mirrored` (mirror
+    /// symmetric about x = L/2 and y = L/2; needs an even n).
+    pub diagonal: Diagonal,
+    /// Contrasts of a sweep factorized at the same time (each holds its own Cholesky
+    /// factor: about 0.6 GB thermal, 1.5 GB elastic at n = 700). 1 = one after the other.
+    pub concurrent_solves: usize,
+    /// Mesh size n of the VTK field files written with the report (ASCII VTK grows as
+    /// n^2: n = 200 gives about 10 MB per file).
+    pub vtk_mesh_n: usize,
+    /// Fill-reducing ordering of the Cholesky factorization: `nested-dissection` (of the
+    /// node grid, the default; measured at n = 700 elastic: DEM-style tests about 31 %
+    /// fewer factor entries and 25-45 % less factorization time than `amd`, periodic
+    /// about 1 % fewer entries and 20 % less time) or `amd`. Results agree to round-off.
+    pub ordering: FillOrdering,
+}
+
+impl Default for FemConfig {
+    fn default() -> Self {
+        FemConfig {
+            mesh_n: 700,
+            mesh: MeshKind::Structured,
+            diagonal: Diagonal::Uniform,
+            concurrent_solves: 1,
+            vtk_mesh_n: 200,
+            ordering: FillOrdering::default(),
+        }
+    }
+}
+
+impl FemConfig {
+    /// Checks n >= 2 (even for the mirrored diagonal), n small enough for the element
+    /// encoding, and at least one concurrent solve.
+    pub fn validate(&self) -> Result<()> {
+        for (name, n) in [("mesh_n", self.mesh_n), ("vtk_mesh_n", self.vtk_mesh_n)] {
+            if n < 2 {
+                return Err(Error::invalid(format!("fem {name} must be >= 2, got {n}")));
+            }
+            if self.diagonal == Diagonal::Mirrored && n % 2 != 0 {
+                return Err(Error::invalid(format!(
+                    "fem {name} must be even with the mirrored diagonal, got {n}"
+                )));
+            }
+            if 2 * n * n >= (1 << 26) {
+                return Err(Error::invalid(format!(
+                    "fem {name} = {n} is too large (max 5792)"
+                )));
+            }
+        }
+        if self.concurrent_solves == 0 {
+            return Err(Error::invalid("fem concurrent_solves must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Command-line overrides of [`FemConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct FemArgs {
+    /// FE mesh size n (2 n^2 triangles).
+    #[arg(long)]
+    pub mesh_n: Option<usize>,
+    /// FE mesh kind.
+    #[arg(long, value_enum)]
+    pub mesh: Option<MeshKind>,
+    /// FE mesh diagonal split.
+    #[arg(long, value_enum)]
+    pub mesh_diagonal: Option<Diagonal>,
+    /// FE contrasts factorized at the same time in a sweep.
+    #[arg(long)]
+    pub fem_concurrent: Option<usize>,
+    /// FE fill-reducing ordering of the Cholesky factorization.
+    #[arg(long, value_enum)]
+    pub fem_ordering: Option<FillOrdering>,
+}
+
+impl FemArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(v) = self.mesh_n {
+            config.fem.mesh_n = v;
+        }
+        if let Some(v) = self.mesh {
+            config.fem.mesh = v;
+        }
+        if let Some(v) = self.mesh_diagonal {
+            config.fem.diagonal = v;
+        }
+        if let Some(v) = self.fem_concurrent {
+            config.fem.concurrent_solves = v;
+        }
+        if let Some(v) = self.fem_ordering {
+            config.fem.ordering = v;
+        }
+    }
+}
+
+/// The phase laws of a case: phase 0 the matrix, phase 1 the fibre.
+pub fn physics_of(case: &Case) -> Physics {
+    if case.problem.is_elastic() {
+        Physics::Elasticity(vec![
+            case.matrix.plane_stress_stiffness(),
+            case.inclusion.plane_stress_stiffness(),
+        ])
+    } else {
+        Physics::Conduction(vec![case.matrix.conductivity, case.inclusion.conductivity])
+    }
+}
+
+/// The FE method: DEM-style boundary conditions (`fem`, row FEM) or periodic (`fem-periodic`,
+/// row 2SFEM).
+#[derive(Debug, Clone)]
+pub struct FemMethod {
+    pub config: FemConfig,
+    pub periodic: bool,
+    /// Imposed temperatures of the DEM-style thermal test (the paper's 25 and 100 deg C).
+    pub temperatures: Temperatures,
+}
+
+impl FemMethod {
+    /// The method from the configuration.
+    pub fn new(config: &Config, periodic: bool) -> FemMethod {
+        FemMethod {
+            config: config.fem.clone(),
+            periodic,
+            temperatures: Temperatures {
+                bottom: config.homogeneous_test.t_bottom,
+                top: config.homogeneous_test.t_top,
+            },
+        }
+    }
+
+    /// The boundary value problem answering `problem`.
+    pub fn bvp(&self, problem: &Problem) -> Result<Bvp> {
+        Ok(match (self.periodic, problem) {
+            (false, Problem::Thermal) => Bvp::Thermal,
+            (false, Problem::Tension { top }) => Bvp::Tension(*top),
+            (false, Problem::Shear) => Bvp::Shear,
+            (true, Problem::Thermal) => Bvp::PeriodicThermal,
+            (true, Problem::Tension { top: TopEdge::Plane }) | (true, Problem::Shear) => {
+                Bvp::PeriodicElastic
+            }
+            (true, Problem::Tension { top: TopEdge::Free }) => {
+                return Err(Error::invalid(
+                    "fem-periodic does not answer tension with a free top edge (not a periodic problem); use --top plane or --method fem",
+                ))
+            }
+        })
+    }
+
+    /// The mesh of `cell` with this method's settings.
+    pub fn mesh(&self, cell: &Cell) -> Result<Mesh> {
+        self.config.validate()?;
+        Mesh::for_cell(
+            cell,
+            self.config.mesh_n,
+            self.config.mesh,
+            self.config.diagonal,
+        )
+    }
+
+    /// Prepares (DOFs, pattern, symbolic factorization) the problem of `case` on `mesh`.
+    pub fn prepare(&self, mesh: Arc<Mesh>, case: &Case) -> Result<Prepared> {
+        Prepared::with_ordering(
+            mesh,
+            self.bvp(&case.problem)?,
+            self.temperatures,
+            case.cell.thickness,
+            self.config.ordering,
+        )
+    }
+
+    /// Solves `case` and returns the full solution (fields included).
+    pub fn solve_fields(&self, case: &Case) -> Result<(Arc<Mesh>, Solution)> {
+        case.validate()?;
+        let mesh = Arc::new(self.mesh(&case.cell)?);
+        let prepared = self.prepare(mesh.clone(), case)?;
+        Ok((mesh, prepared.solve(&physics_of(case))?))
+    }
+
+    fn solver_label(&self) -> String {
+        format!(
+            "P1 {} mesh n={} ({:?} diagonal), faer sparse Cholesky ({:?} ordering)",
+            match self.config.mesh {
+                MeshKind::Structured => "structured",
+                MeshKind::Fitted => "fitted",
+            },
+            self.config.mesh_n,
+            self.config.diagonal,
+            self.config.ordering
+        )
+        .to_lowercase()
+    }
+
+    /// The answer to `case` from a solution.
+    pub fn effective(&self, case: &Case, mesh: &Mesh, solution: &Solution) -> Result<Effective> {
+        self.effective_of(case, &Answer::new(mesh, solution))
+    }
+
+    /// The answer to `case` from the outcome of its solve.
+    fn effective_of(&self, case: &Case, answer: &Answer) -> Result<Effective> {
+        let mut eff = match &answer.outcome {
+            Outcome::Conductivity {
+                value,
+                q_top,
+                q_bottom,
+            } => {
+                let mut e = Effective::new(vec![(
+                    Property::Conductivity,
+                    case.normalize(Property::Conductivity, *value),
+                )])?;
+                e.info.extra.insert("heat_flow_top_w".into(), *q_top);
+                e.info.extra.insert("heat_flow_bottom_w".into(), *q_bottom);
+                e
+            }
+            Outcome::Tension {
+                young,
+                poisson,
+                force,
+                top_uy,
+            } => {
+                let mut e = Effective::new(vec![
+                    (Property::Young, case.normalize(Property::Young, *young)),
+                    (Property::Poisson, *poisson),
+                ])?;
+                e.info.extra.insert("right_edge_force_n".into(), *force);
+                e.info.extra.insert("top_edge_uy_m".into(), *top_uy);
+                e
+            }
+            Outcome::Shear {
+                shear,
+                force_top_x,
+                force_right_y,
+            } => {
+                let mut e = Effective::new(vec![(
+                    Property::Shear,
+                    case.normalize(Property::Shear, *shear),
+                )])?;
+                e.info
+                    .extra
+                    .insert("top_edge_force_x_n".into(), *force_top_x);
+                e.info
+                    .extra
+                    .insert("right_edge_force_y_n".into(), *force_right_y);
+                e
+            }
+            Outcome::ConductivityTensor(k) => {
+                let mut e = Effective::from_conductivity_tensor(case, *k)?;
+                e.info.extra.insert(
+                    "conductivity_xx".into(),
+                    case.normalize(Property::Conductivity, k[0][0]),
+                );
+                e
+            }
+            Outcome::Stiffness(c) => Effective::from_stiffness(case, *c)?,
+        };
+        eff.info.dofs = Some(answer.dofs);
+        eff.info.solver = Some(self.solver_label());
+        eff.info
+            .extra
+            .insert("triangles".into(), answer.triangles as f64);
+        if self.config.mesh == MeshKind::Fitted {
+            eff.info
+                .extra
+                .insert("snapped_nodes".into(), answer.snapped_nodes as f64);
+            eff.info
+                .extra
+                .insert("min_area_ratio".into(), answer.min_area_ratio);
+        }
+        Ok(eff)
+    }
+
+    /// The memo key of `case`: everything that determines the outcome of its solve (the
+    /// boundary value problem, the cell, both phase laws, the FE settings that change the
+    /// discrete system or its round-off, the imposed temperatures). `{:?}` of an f64 is
+    /// its shortest round-trip representation, so equal keys mean bit-equal inputs.
+    fn memo_key(&self, case: &Case, bvp: Bvp) -> String {
+        format!(
+            "{bvp:?}|{:?}|{:?}|n={}|{:?}|{:?}|{:?}|{:?}",
+            case.cell,
+            physics_of(case),
+            self.config.mesh_n,
+            self.config.mesh,
+            self.config.diagonal,
+            self.config.ordering,
+            self.temperatures
+        )
+    }
+
+    /// The outcome of `case` through the process-wide memo: computed by `compute` on the
+    /// first request; a concurrent request for the same key waits for that computation
+    /// instead of repeating it (the tension-plane and shear rows of `fem-periodic` share
+    /// one periodic stiffness per contrast). Failures are reported to the waiting callers
+    /// and not kept, so a later request tries again.
+    fn memoized(
+        &self,
+        case: &Case,
+        compute: impl FnOnce(Bvp) -> Result<Answer>,
+    ) -> Result<Effective> {
+        case.validate()?;
+        let bvp = self.bvp(&case.problem)?;
+        let key = self.memo_key(case, bvp);
+        let slot = {
+            let mut memo = OUTCOMES
+                .get_or_init(Default::default)
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+            memo.entry(key.clone()).or_default().clone()
+        };
+        // Rayon work stealing can run another sweep of the harness inside a nested
+        // parallel loop of the computation of `key` on this very thread; waiting for
+        // our own slot there would never end, so such a re-entrant request computes
+        // directly (the same inputs give the same bits).
+        if COMPUTING.with(|c| c.borrow().contains(&key)) {
+            return compute(bvp).and_then(|answer| self.effective_of(case, &answer));
+        }
+        let outcome = slot.get_or_init(|| {
+            COMPUTING.with(|c| c.borrow_mut().push(key.clone()));
+            let answer = compute(bvp);
+            COMPUTING.with(|c| c.borrow_mut().retain(|k| *k != key));
+            answer
+        });
+        match outcome {
+            Ok(answer) => self.effective_of(case, answer),
+            Err(e) => {
+                let mut memo = OUTCOMES
+                    .get_or_init(Default::default)
+                    .lock()
+                    .unwrap_or_else(|poisoned| poisoned.into_inner());
+                if memo.get(&key).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
+                    memo.remove(&key);
+                }
+                Err(copy_error(e))
+            }
+        }
+    }
+}
+
+/// What a solve leaves for the answer (no fields: a few numbers per case).
+#[derive(Debug, Clone)]
+struct Answer {
+    outcome: Outcome,
+    dofs: usize,
+    triangles: usize,
+    snapped_nodes: usize,
+    min_area_ratio: f64,
+}
+
+impl Answer {
+    fn new(mesh: &Mesh, solution: &Solution) -> Answer {
+        Answer {
+            outcome: solution.outcome.clone(),
+            dofs: solution.dofs,
+            triangles: mesh.triangles.len(),
+            snapped_nodes: mesh.snapped_nodes,
+            min_area_ratio: mesh.min_area_ratio(),
+        }
+    }
+}
+
+/// One memo slot per key, filled once.
+type MemoSlot = Arc<OnceLock<Result<Answer>>>;
+
+thread_local! {
+    /// Memo keys whose computation runs on this thread.
+    static COMPUTING: std::cell::RefCell<Vec<String>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The process-wide memo of solve outcomes (a few hundred bytes per case).
+static OUTCOMES: OnceLock<Mutex<HashMap<String, MemoSlot>>> = OnceLock::new();
+
+/// A copy of an error (errors are not `Clone`), for reporting one failure to many cases.
+fn copy_error(e: &Error) -> Error {
+    match e {
+        Error::InvalidInput(s) => Error::InvalidInput(s.clone()),
+        Error::Numerical(s) => Error::Numerical(s.clone()),
+        other => Error::numerical(other.to_string()),
+    }
+}
+
+impl Method for FemMethod {
+    fn id(&self) -> &'static str {
+        if self.periodic {
+            "fem-periodic"
+        } else {
+            "fem"
+        }
+    }
+    fn row(&self) -> &'static str {
+        if self.periodic {
+            "2SFEM"
+        } else {
+            "FEM"
+        }
+    }
+    fn description(&self) -> &'static str {
+        if self.periodic {
+            "P1 finite elements, periodic homogenization (DOF identification), full tensors"
+        } else {
+            "P1 finite elements with the DEM tests' boundary conditions (paper Fig. 5)"
+        }
+    }
+    fn supports(&self, problem: &Problem) -> bool {
+        self.bvp(problem).is_ok()
+    }
+    fn settings(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(&self.config).unwrap_or(serde_json::Value::Null);
+        if let serde_json::Value::Object(map) = &mut v {
+            map.insert("periodic".into(), self.periodic.into());
+            map.insert("t_bottom".into(), self.temperatures.bottom.into());
+            map.insert("t_top".into(), self.temperatures.top.into());
+            map.insert("applied_strain".into(), problems::APPLIED_STRAIN.into());
+        }
+        v
+    }
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        self.memoized(case, |_| {
+            let (mesh, solution) = self.solve_fields(case)?;
+            Ok(Answer::new(&mesh, &solution))
+        })
+    }
+
+    /// Groups the cases by cell and problem; per group one mesh, one pattern and one
+    /// symbolic factorization (built only if some case of the group is not in the memo),
+    /// then a numeric factorization and solve per contrast (`concurrent_solves` at a
+    /// time), each through the process-wide memo.
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
+        for (k, case) in cases.iter().enumerate() {
+            match groups
+                .iter_mut()
+                .find(|(c, _)| c.cell == case.cell && c.problem == case.problem)
+            {
+                Some((_, ks)) => ks.push(k),
+                None => groups.push((*case, vec![k])),
+            }
+        }
+        let meshes: Mutex<Vec<(Cell, Arc<Mesh>)>> = Mutex::new(Vec::new());
+        for (first, members) in groups {
+            let prepared: OnceLock<Result<Prepared>> = OnceLock::new();
+            let prepare = || {
+                prepared.get_or_init(|| {
+                    first.cell.validate()?;
+                    let mut meshes = meshes
+                        .lock()
+                        .unwrap_or_else(|poisoned| poisoned.into_inner());
+                    let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
+                        Some((_, m)) => m.clone(),
+                        None => {
+                            let m = Arc::new(self.mesh(&first.cell)?);
+                            meshes.push((first.cell, m.clone()));
+                            m
+                        }
+                    };
+                    drop(meshes);
+                    self.prepare(mesh, &first)
+                })
+            };
+            let next = AtomicUsize::new(0);
+            let worker = || loop {
+                let m = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&k) = members.get(m) else { break };
+                let case = &cases[k];
+                let answer = self.memoized(case, |_| {
+                    let prepared = prepare().as_ref().map_err(copy_error)?;
+                    let solution = prepared.solve(&physics_of(case))?;
+                    Ok(Answer::new(&prepared.mesh, &solution))
+                });
+                done(k, answer);
+            };
+            let threads = self.config.concurrent_solves.min(members.len()).max(1);
+            if threads == 1 {
+                worker();
+            } else {
+                std::thread::scope(|s| {
+                    for _ in 0..threads {
+                        s.spawn(worker);
+                    }
+                });
+            }
+        }
+    }
+}
+
+/// The two FE methods, FEM then 2SFEM.
+pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
+    vec![
+        Box::new(FemMethod::new(config, false)),
+        Box::new(FemMethod::new(config, true)),
+    ]
+}

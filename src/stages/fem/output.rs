@@ -1,0 +1,247 @@
+//! FE field output (legacy VTK for ParaView) and the report artifacts: the fields of one
+//! case and the mesh-convergence table of the normalized values.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::problems::Solution;
+use super::{physics_of, Diagonal, FemMethod, Mesh, MeshKind};
+use crate::app::config::Config;
+use crate::core::case::{Problem, TopEdge};
+use crate::core::error::Result;
+use crate::core::io::{cell_type, Field, UnstructuredGrid};
+use crate::core::method::{Artifacts, Method};
+
+/// The VTK grid of one load case of `solution`: points, triangles, the phase, the nodal
+/// temperature (K) or displacement (m), and per triangle the heat flux (W/m^2) or the
+/// strain and stress (Pa) components.
+pub fn grid(mesh: &Mesh, solution: &Solution, load: usize) -> UnstructuredGrid {
+    let mut g = UnstructuredGrid {
+        points: mesh.nodes.iter().map(|p| [p[0], p[1], 0.0]).collect(),
+        ..Default::default()
+    };
+    for t in &mesh.triangles {
+        g.push_cell(cell_type::TRIANGLE, t.iter().map(|&k| k as usize).collect());
+    }
+    g.cell_data.push((
+        "phase".into(),
+        Field::Scalar(mesh.phase.iter().map(|&p| p as f64).collect()),
+    ));
+    let Some(f) = solution.fields.get(load) else {
+        return g;
+    };
+    match &f.cell_stress {
+        None => {
+            g.point_data
+                .push(("temperature".into(), Field::Scalar(f.nodal.clone())));
+            g.cell_data
+                .push(("heat_flux".into(), Field::Vector(f.cell.clone())));
+        }
+        Some(stress) => {
+            let u = f.nodal.chunks(2).map(|c| [c[0], c[1], 0.0]).collect();
+            g.point_data.push(("displacement".into(), Field::Vector(u)));
+            for (r, name) in ["strain_xx", "strain_yy", "shear_strain_xy"]
+                .iter()
+                .enumerate()
+            {
+                g.cell_data.push((
+                    name.to_string(),
+                    Field::Scalar(f.cell.iter().map(|s| s[r]).collect()),
+                ));
+            }
+            for (r, name) in ["stress_xx", "stress_yy", "stress_xy"].iter().enumerate() {
+                g.cell_data.push((
+                    name.to_string(),
+                    Field::Scalar(stress.iter().map(|s| s[r]).collect()),
+                ));
+            }
+        }
+    }
+    g
+}
+
+/// Writes every load case of `solution` as `<stem>_<label>.vtk` in `dir`.
+pub fn write_vtk(dir: &Path, stem: &str, mesh: &Mesh, solution: &Solution) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for (k, f) in solution.fields.iter().enumerate() {
+        let path = dir.join(format!("{stem}_{}.vtk", f.label));
+        grid(mesh, solution, k).write(&path, &format!("demhom fem {stem} {}", f.label))?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// One row of the mesh-convergence study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvergenceRow {
+    pub n: usize,
+    pub mesh: MeshKind,
+    pub method: &'static str,
+    pub problem: &'static str,
+    pub contrast: f64,
+    /// The normalized value (lambda*, E* or G*).
+    pub value: f64,
+    pub dofs: usize,
+}
+
+/// Normalized values of `problems` x `contrasts` for both FE methods on the meshes `ns`.
+pub fn convergence(
+    config: &Config,
+    ns: &[usize],
+    kind: MeshKind,
+    problems: &[Problem],
+    contrasts: &[f64],
+) -> Result<Vec<ConvergenceRow>> {
+    let mut rows = Vec::new();
+    for &n in ns {
+        for periodic in [false, true] {
+            let mut method = FemMethod::new(config, periodic);
+            method.config.mesh_n = n;
+            method.config.mesh = kind;
+            if method.config.diagonal == Diagonal::Mirrored && n % 2 == 1 {
+                continue;
+            }
+            let mesh = Arc::new(method.mesh(&config.cell())?);
+            for problem in problems {
+                if !method.supports(problem) {
+                    continue;
+                }
+                let first = config.case(*problem, contrasts[0])?;
+                let prepared = method.prepare(mesh.clone(), &first)?;
+                for &c in contrasts {
+                    let case = config.case(*problem, c)?;
+                    let sol = prepared.solve(&physics_of(&case))?;
+                    let eff = method.effective(&case, &mesh, &sol)?;
+                    let property = problem.properties()[0];
+                    rows.push(ConvergenceRow {
+                        n,
+                        mesh: kind,
+                        method: method.row(),
+                        problem: problem.name(),
+                        contrast: c,
+                        value: eff.get(property).unwrap_or(f64::NAN),
+                        dofs: sol.dofs,
+                    });
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The report artifacts: VTK fields of the thermal and tensile tests at c = 10 (FEM) and
+/// of the periodic thermal problem, and the mesh-convergence table (CSV + Markdown) of the
+/// normalized conductivity and Young modulus at c = 0.01 and 100, structured and fitted.
+pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+    let mut files = Vec::new();
+    let mut report = String::new();
+    let vtk_n = if quick {
+        config.fem.vtk_mesh_n.min(50)
+    } else {
+        config.fem.vtk_mesh_n
+    };
+    for (periodic, problem) in [
+        (false, Problem::Thermal),
+        (
+            false,
+            Problem::Tension {
+                top: TopEdge::Plane,
+            },
+        ),
+        (true, Problem::Thermal),
+    ] {
+        let mut method = FemMethod::new(config, periodic);
+        method.config.mesh_n = vtk_n - vtk_n % 2;
+        let case = config.case(problem, 10.0)?;
+        let (mesh, sol) = method.solve_fields(&case)?;
+        let stem = format!("fem_{}_{}_c10", method.id(), problem.name());
+        files.extend(write_vtk(out, &stem, &mesh, &sol)?);
+    }
+    let ns: Vec<usize> = if quick {
+        vec![20, 40, config.fem.mesh_n.min(100)]
+    } else {
+        vec![50, 100, 200, 400, config.fem.mesh_n]
+    };
+    let mut rows = Vec::new();
+    for kind in [MeshKind::Structured, MeshKind::Fitted] {
+        rows.extend(convergence(
+            config,
+            &ns,
+            kind,
+            &[
+                Problem::Thermal,
+                Problem::Tension {
+                    top: TopEdge::Plane,
+                },
+            ],
+            &[0.01, 100.0],
+        )?);
+    }
+    let mut csv = String::from("n,mesh,method,problem,contrast,value,dofs\n");
+    for r in &rows {
+        let _ = writeln!(
+            csv,
+            "{},{:?},{},{},{},{:.7},{}",
+            r.n, r.mesh, r.method, r.problem, r.contrast, r.value, r.dofs
+        );
+    }
+    let csv_path = out.join("fem_convergence.csv");
+    crate::core::io::write_atomic(&csv_path, csv.to_lowercase().as_bytes())?;
+    files.push(csv_path);
+    let _ = writeln!(report, "## Finite elements: mesh convergence\n");
+    let _ = writeln!(
+        report,
+        "Normalized values of the FEM (DEM-style boundary conditions) and 2SFEM (periodic) rows \
+         against the mesh size n (2 n^2 P1 triangles), structured mesh (phase by centroid) \
+         and fitted mesh (nodes moved onto the fibre boundary). `perrins` is the exact \
+         square-array conductivity. Full table: `fem_convergence.csv`; fields: `fem_*.vtk`.\n"
+    );
+    let _ = writeln!(
+        report,
+        "| mesh | method | problem | c | {} |",
+        ns.iter()
+            .map(|n| format!("n={n}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(report, "|---|---|---|---|{}", "---|".repeat(ns.len()));
+    let mut keys: Vec<(MeshKind, &str, &str, u64)> = Vec::new();
+    for r in &rows {
+        let key = (r.mesh, r.method, r.problem, r.contrast.to_bits());
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    for (kind, method, problem, c) in keys {
+        let c = f64::from_bits(c);
+        let cells: Vec<String> = ns
+            .iter()
+            .map(|&n| {
+                rows.iter()
+                    .find(|r| {
+                        r.n == n
+                            && r.mesh == kind
+                            && r.method == method
+                            && r.problem == problem
+                            && r.contrast == c
+                    })
+                    .map(|r| format!("{:.5}", r.value))
+                    .unwrap_or_else(|| "-".into())
+            })
+            .collect();
+        let _ = writeln!(
+            report,
+            "| {kind:?} | {method} | {problem} | {c} | {} |",
+            cells.join(" | ")
+        );
+    }
+    let f = config.cell().fraction();
+    let _ = writeln!(
+        report,
+        "\nPerrins (exact square array): c = 0.01: {:.5}, c = 100: {:.5}.\n",
+        crate::stages::analytic::perrins_conductivity(0.01, f),
+        crate::stages::analytic::perrins_conductivity(100.0, f)
+    );
+    Ok(Artifacts { files, report })
+}

@@ -1,0 +1,343 @@
+//! FFT-based homogenization of the periodic cell (issue 3, SPEC 2.5): Moulinec-Suquet,
+//! Eyre-Milton and conjugate-gradient solvers of the Lippmann-Schwinger equation for
+//! scalar conductivity and plane-stress elasticity on an N x N pixel grid.
+//!
+//! - [`pixels`]: pixel maps (centre-inside and composite laminate pixels);
+//! - [`transform`]: the r2c/c2r transform engine (plans and buffers made once, rayon);
+//! - [`solver`]: the three schemes, their reference media and stopping rules;
+//! - [`FftMethod`]: the `fft` method of the harness (row `FFT`).
+//!
+//! Measured (N = 1024, centre-inside pixels, Eyre-Milton): lambda*/lambda_m within
+//! 0.056 % of the exact square-array value (Perrins et al.) at every contrast of the
+//! sweep; composite pixels bring it to 0.009 %. The paper's FFT row agrees within 0.002
+//! except at c = 100, where the paper's 1.472 is 0.33 % below the exact 1.47692 and ours
+//! is 1.47774 (+0.056 %).
+//!
+//! The periodic cell answers the paper's tests exactly for this mirror-symmetric cell:
+//! the thermal value is lambda_yy, the tension test (top edge `plane`) is the uniaxial
+//! stress E = 1/S11, nu = -S12/S11, and the shear test is C66.
+
+pub mod pixels;
+pub mod solver;
+pub mod transform;
+
+use serde::{Deserialize, Serialize};
+
+use crate::app::config::Config;
+use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
+use crate::core::error::{Error, Result};
+use crate::core::method::Method;
+
+pub use pixels::{FibreGeometry, Iso, PixelMap};
+pub use solver::{mandel_to_voigt, LoadSolution, SolveOptions, Solver, TensorSolution};
+
+/// Pixel map of the cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PixelRule {
+    /// A pixel takes the phase of its centre (the paper's rule).
+    Centre,
+    /// Pixels cut by the fibre boundary mix both phases (laminate rule).
+    Composite,
+}
+
+/// Iterative scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Moulinec-Suquet basic fixed-point scheme.
+    Basic,
+    /// Eyre-Milton accelerated scheme.
+    EyreMilton,
+    /// Conjugate gradient on the Lippmann-Schwinger equation.
+    Cg,
+}
+
+/// Parameters of the FFT solver.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct FftConfig {
+    /// Grid N (N x N pixels, pixel side L / N), N >= 8; any N (not only powers of two).
+    /// Paper: 1024.
+    pub resolution: usize,
+    /// Pixel map: `centre` (the paper's) or `composite` (laminate boundary pixels).
+    pub pixels: PixelRule,
+    /// Iterative scheme: `eyre-milton` (default, the paper's), `basic` or `cg`.
+    pub scheme: Scheme,
+    /// Relative tolerance (dimensionless) on the equilibrium error (RMS divergence of the
+    /// flux or stress over its mean, cell side as length unit) and, for Eyre-Milton, on
+    /// the compatibility error. Default 1e-6.
+    pub tolerance: f64,
+    /// Iteration limit (Green-operator applications per load); reaching it is an error.
+    pub max_iterations: usize,
+    /// Solve every unit load and report the full tensor. When false (default) only the
+    /// loads the answer needs are solved, the rest following exactly from the square
+    /// symmetry of the centred-fibre pixel map (mirror: no normal-shear coupling and
+    /// lambda_xy = 0; 90-degree rotation: lambda_xx = lambda_yy, C11 = C22): thermal
+    /// solves the y gradient, tension the x strain, shear the shear strain.
+    pub full_tensor: bool,
+}
+
+impl Default for FftConfig {
+    fn default() -> Self {
+        FftConfig {
+            resolution: 1024,
+            pixels: PixelRule::Centre,
+            scheme: Scheme::EyreMilton,
+            tolerance: 1e-6,
+            max_iterations: 10_000,
+            full_tensor: false,
+        }
+    }
+}
+
+impl FftConfig {
+    /// The stopping rule of these settings.
+    pub fn options(&self) -> SolveOptions {
+        SolveOptions {
+            scheme: self.scheme,
+            tolerance: self.tolerance,
+            max_iterations: self.max_iterations,
+        }
+    }
+
+    /// Checks N >= 8, tolerance > 0, max_iterations > 0.
+    pub fn validate(&self) -> Result<()> {
+        if self.resolution < 8 {
+            return Err(Error::invalid(format!(
+                "fft resolution must be >= 8, got {}",
+                self.resolution
+            )));
+        }
+        crate::core::error::require_positive("fft tolerance", self.tolerance)?;
+        if self.max_iterations == 0 {
+            return Err(Error::invalid("fft max_iterations must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// Command-line overrides of [`FftConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct FftArgs {
+    /// FFT grid N (N x N pixels).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+    /// FFT pixel rule.
+    #[arg(long, value_enum)]
+    pub pixels: Option<PixelRule>,
+    /// FFT scheme.
+    #[arg(long, value_enum)]
+    pub scheme: Option<Scheme>,
+    /// FFT relative tolerance.
+    #[arg(long)]
+    pub tol: Option<f64>,
+}
+
+impl FftArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.fft;
+        if let Some(v) = self.resolution {
+            c.resolution = v;
+        }
+        if let Some(v) = self.pixels {
+            c.pixels = v;
+        }
+        if let Some(v) = self.scheme {
+            c.scheme = v;
+        }
+        if let Some(v) = self.tol {
+            c.tolerance = v;
+        }
+    }
+}
+
+/// The FFT method of the harness.
+pub struct FftMethod {
+    config: FftConfig,
+}
+
+impl FftMethod {
+    /// The method with the given settings.
+    pub fn new(config: FftConfig) -> FftMethod {
+        FftMethod { config }
+    }
+}
+
+/// The FFT methods of the registry.
+pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
+    vec![Box::new(FftMethod::new(config.fft.clone()))]
+}
+
+/// Plans, buffers and pixel geometry reused by the cases of a sweep.
+#[derive(Default)]
+struct Workspace {
+    geometry: Option<(Cell, FibreGeometry)>,
+    thermal: Option<Solver<2>>,
+    elastic: Option<Solver<3>>,
+}
+
+impl Workspace {
+    fn geometry(&mut self, cell: &Cell, n: usize) -> Result<&FibreGeometry> {
+        let stale = match &self.geometry {
+            Some((c, g)) => c != cell || g.n != n,
+            None => true,
+        };
+        if stale {
+            self.geometry = Some((*cell, FibreGeometry::new(cell, n)?));
+        }
+        Ok(&self.geometry.as_ref().expect("set above").1)
+    }
+}
+
+fn solver<'a, const D: usize>(
+    slot: &'a mut Option<Solver<D>>,
+    config: &FftConfig,
+) -> Result<&'a mut Solver<D>> {
+    let fresh = match slot {
+        Some(s) => s.resolution() != config.resolution || s.scheme() != config.scheme,
+        None => true,
+    };
+    if fresh {
+        *slot = Some(Solver::new(config.resolution, config.scheme)?);
+    }
+    Ok(slot.as_mut().expect("set above"))
+}
+
+impl FftMethod {
+    fn solve_in(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
+        case.validate()?;
+        self.config.validate()?;
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(format!(
+                "fft answers the periodic problems (thermal, tension with the plane top, \
+                 shear), not '{}'",
+                case.problem.name()
+            )));
+        }
+        let cfg = &self.config;
+        let options = cfg.options();
+        let n = cfg.resolution;
+        let started = std::time::Instant::now();
+        let geometry = ws.geometry(&case.cell, n)?.clone();
+        let (mut eff, iterations, residual, mixed) = match case.problem {
+            Problem::Thermal => {
+                let map = PixelMap::<2>::from_geometry(
+                    &geometry,
+                    Iso::conductor(case.matrix.conductivity),
+                    Iso::conductor(case.inclusion.conductivity),
+                    cfg.pixels,
+                )?;
+                let s = solver(&mut ws.thermal, cfg)?;
+                let (k, it, res) = if cfg.full_tensor {
+                    let t = s.effective_tensor(&map, &options)?;
+                    (t.tensor, t.iterations, t.residual)
+                } else {
+                    let sol = s.solve(&map, [0.0, 1.0], &options)?;
+                    let (kxy, kyy) = (sol.mean[0], sol.mean[1]);
+                    ([[kyy, kxy], [kxy, kyy]], sol.iterations, sol.residual())
+                };
+                (
+                    Effective::from_conductivity_tensor(case, k)?,
+                    it,
+                    res,
+                    map.mixed_pixels,
+                )
+            }
+            Problem::Tension { .. } | Problem::Shear => {
+                let map = PixelMap::<3>::from_geometry(
+                    &geometry,
+                    Iso::elastic(case.matrix.young, case.matrix.poisson),
+                    Iso::elastic(case.inclusion.young, case.inclusion.poisson),
+                    cfg.pixels,
+                )?;
+                let s = solver(&mut ws.elastic, cfg)?;
+                if cfg.full_tensor {
+                    let t = s.effective_tensor(&map, &options)?;
+                    let c = mandel_to_voigt(&t.tensor);
+                    (
+                        Effective::from_stiffness(case, c)?,
+                        t.iterations,
+                        t.residual,
+                        map.mixed_pixels,
+                    )
+                } else if matches!(case.problem, Problem::Shear) {
+                    // Mandel shear load 1: gamma_xy = sqrt 2; C66 (Voigt) = s_m / 2.
+                    let sol = s.solve(&map, [0.0, 0.0, 1.0], &options)?;
+                    let c66 = 0.5 * sol.mean[2];
+                    let mut eff = Effective::new(vec![(
+                        Property::Shear,
+                        case.normalize(Property::Shear, c66),
+                    )])?;
+                    eff.info.extra.insert("c66".into(), c66);
+                    eff.info
+                        .extra
+                        .insert("c16".into(), sol.mean[0] * std::f64::consts::FRAC_1_SQRT_2);
+                    (eff, sol.iterations, sol.residual(), map.mixed_pixels)
+                } else {
+                    // Unit e_xx: the first column (C11, C21, C31). With C22 = C11 and
+                    // C13 = C23 = 0 (square symmetry), S11 = C11 / (C11^2 - C12^2) and
+                    // -S12 / S11 = C12 / C11, whatever C66.
+                    let sol = s.solve(&map, [1.0, 0.0, 0.0], &options)?;
+                    let (c11, c12) = (sol.mean[0], sol.mean[1]);
+                    let young = (c11 * c11 - c12 * c12) / c11;
+                    let mut eff = Effective::new(vec![
+                        (Property::Young, case.normalize(Property::Young, young)),
+                        (Property::Poisson, c12 / c11),
+                    ])?;
+                    eff.info.extra.insert("c11".into(), c11);
+                    eff.info.extra.insert("c12".into(), c12);
+                    eff.info
+                        .extra
+                        .insert("c16".into(), sol.mean[2] * std::f64::consts::FRAC_1_SQRT_2);
+                    (eff, sol.iterations, sol.residual(), map.mixed_pixels)
+                }
+            }
+        };
+        eff.info.iterations = Some(iterations);
+        eff.info.residual = Some(residual);
+        eff.info.dofs = Some(n * n);
+        eff.info.solver = Some(format!(
+            "{} N={} pixels={}{}",
+            crate::app::config::value_name(&cfg.scheme),
+            n,
+            crate::app::config::value_name(&cfg.pixels),
+            if cfg.full_tensor { " full-tensor" } else { "" }
+        ));
+        eff.info.extra.insert("mixed_pixels".into(), mixed as f64);
+        eff.info
+            .extra
+            .insert("seconds".into(), started.elapsed().as_secs_f64());
+        Ok(eff)
+    }
+}
+
+impl Method for FftMethod {
+    fn id(&self) -> &'static str {
+        "fft"
+    }
+    fn row(&self) -> &'static str {
+        "FFT"
+    }
+    fn description(&self) -> &'static str {
+        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG) on an N x N pixel grid"
+    }
+    fn supports(&self, problem: &Problem) -> bool {
+        !matches!(problem, Problem::Tension { top: TopEdge::Free })
+    }
+    fn settings(&self) -> serde_json::Value {
+        serde_json::to_value(&self.config).unwrap_or(serde_json::Value::Null)
+    }
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        self.solve_in(case, &mut Workspace::default())
+    }
+    /// Solves the cases one after the other with one set of plans and buffers and one
+    /// pixel geometry (each solve already uses every core).
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        let mut ws = Workspace::default();
+        for (k, case) in cases.iter().enumerate() {
+            done(k, self.solve_in(case, &mut ws));
+        }
+    }
+}

@@ -1,0 +1,486 @@
+//! Pixel maps of the periodic cell: which local law each pixel of the N x N grid carries.
+//!
+//! Pixel (ix, iy) covers [ix h, (ix+1) h] x [iy h, (iy+1) h], h = L / N, with the cell
+//! [0, L]^2 and the fibre centred at (L/2, L/2) (`crate::core::case::Cell`). Two rules:
+//! - centre-inside (the paper's): a pixel takes the phase of its centre;
+//! - composite: a pixel cut by the fibre boundary gets the stiffness of a rank-one
+//!   laminate of the two phases, with the fibre's area fraction in the pixel computed
+//!   exactly (disk-rectangle intersection, [`disk_rectangle_area`]) and the lamination
+//!   normal along the local radial direction (fibre centre to pixel centre). Laminate
+//!   mixing: the flux (traction) components along the normal and the gradient (strain)
+//!   components tangent to the interface are continuous; for conductivity this is the
+//!   harmonic mean along the normal and the arithmetic mean along the tangent.
+//!
+//! Local laws are `D x D` symmetric matrices: for `D = 2` the conductivity tensor
+//! (W/(m K)), for `D = 3` the plane-stress stiffness (Pa) in Mandel form, acting on
+//! (e_xx, e_yy, sqrt(2) e_xy) and giving (s_xx, s_yy, sqrt(2) s_xy).
+
+use crate::core::case::Cell;
+use crate::core::error::{Error, Result};
+
+use super::PixelRule;
+
+/// An isotropic phase. For conductivity (`D = 2`) `k` is the conductivity (W/(m K)) and
+/// `mu` is unused; for plane-stress elasticity (`D = 3`) `k` is the 2D bulk modulus
+/// K = E / (2 (1 - nu)) and `mu` the shear modulus G = E / (2 (1 + nu)) (Pa).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iso {
+    pub k: f64,
+    pub mu: f64,
+}
+
+impl Iso {
+    /// A conductive phase of conductivity `k`.
+    pub fn conductor(k: f64) -> Iso {
+        Iso { k, mu: 0.0 }
+    }
+
+    /// A plane-stress elastic phase from its Young modulus and Poisson ratio.
+    pub fn elastic(young: f64, poisson: f64) -> Iso {
+        Iso {
+            k: young / (2.0 * (1.0 - poisson)),
+            mu: young / (2.0 * (1.0 + poisson)),
+        }
+    }
+
+    /// Checks the properties the `D`-component law uses are finite and > 0.
+    pub fn validate<const D: usize>(&self) -> Result<()> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if D == 2 && !ok(self.k) {
+            return Err(Error::invalid(format!(
+                "fft: phase conductivity must be finite and > 0, got {}",
+                self.k
+            )));
+        }
+        if D == 3 && !(ok(self.k) && ok(self.mu)) {
+            return Err(Error::invalid(format!(
+                "fft: phase bulk and shear moduli must be finite and > 0, got K = {}, G = {}",
+                self.k, self.mu
+            )));
+        }
+        Ok(())
+    }
+
+    /// The local law as a `D x D` matrix: k I (`D = 2`), or the Mandel plane-stress
+    /// stiffness [[K+G, K-G, 0], [K-G, K+G, 0], [0, 0, 2G]] (`D = 3`).
+    pub fn tensor<const D: usize>(&self) -> [[f64; D]; D] {
+        let mut t = [[0.0; D]; D];
+        if D == 2 {
+            t[0][0] = self.k;
+            t[1][1] = self.k;
+        } else {
+            let (k, g) = (self.k, self.mu);
+            t[0][0] = k + g;
+            t[1][1] = k + g;
+            t[0][1] = k - g;
+            t[1][0] = k - g;
+            t[2][2] = 2.0 * g;
+        }
+        t
+    }
+}
+
+/// The local laws of an N x N grid: `ids[iy * N + ix]` indexes `tensors`.
+#[derive(Debug, Clone)]
+pub struct PixelMap<const D: usize> {
+    /// Grid size N.
+    pub n: usize,
+    /// The isotropic phases the map is made of (the reference media derive from them).
+    pub phases: Vec<Iso>,
+    /// Law index of every pixel, row-major (y, then x).
+    pub ids: Vec<u32>,
+    /// Local laws; the first `phases.len()` are the pure phases, in order.
+    pub tensors: Vec<[[f64; D]; D]>,
+    /// Pixels with a mixed law (composite rule).
+    pub mixed_pixels: usize,
+}
+
+impl<const D: usize> PixelMap<D> {
+    /// A map of pure phases: pixel (ix, iy) takes phase `phase_of(ix, iy)`.
+    pub fn from_phases(
+        n: usize,
+        phases: Vec<Iso>,
+        phase_of: impl Fn(usize, usize) -> usize,
+    ) -> Result<PixelMap<D>> {
+        check_resolution(n)?;
+        if phases.is_empty() {
+            return Err(Error::invalid("fft: a pixel map needs at least one phase"));
+        }
+        for p in &phases {
+            p.validate::<D>()?;
+        }
+        let mut ids = Vec::with_capacity(n * n);
+        for iy in 0..n {
+            for ix in 0..n {
+                let p = phase_of(ix, iy);
+                if p >= phases.len() {
+                    return Err(Error::invalid(format!("fft: phase index {p} out of range")));
+                }
+                ids.push(p as u32);
+            }
+        }
+        let tensors = phases.iter().map(|p| p.tensor::<D>()).collect();
+        Ok(PixelMap {
+            n,
+            phases,
+            ids,
+            tensors,
+            mixed_pixels: 0,
+        })
+    }
+
+    /// The centred-fibre cell on an `n` x `n` grid (phase 0 matrix, phase 1 fibre).
+    pub fn fibre(
+        cell: &Cell,
+        n: usize,
+        matrix: Iso,
+        inclusion: Iso,
+        rule: PixelRule,
+    ) -> Result<PixelMap<D>> {
+        cell.validate()?;
+        let geometry = FibreGeometry::new(cell, n)?;
+        Self::from_geometry(&geometry, matrix, inclusion, rule)
+    }
+
+    /// The fibre map from a precomputed geometry (shared by the cases of a sweep).
+    pub fn from_geometry(
+        geometry: &FibreGeometry,
+        matrix: Iso,
+        inclusion: Iso,
+        rule: PixelRule,
+    ) -> Result<PixelMap<D>> {
+        matrix.validate::<D>()?;
+        inclusion.validate::<D>()?;
+        let n = geometry.n;
+        let mut tensors = vec![matrix.tensor::<D>(), inclusion.tensor::<D>()];
+        let mut ids = Vec::with_capacity(n * n);
+        let mut mixed = 0;
+        for (p, (&fraction, &normal)) in geometry.fraction.iter().zip(&geometry.normal).enumerate()
+        {
+            let id = match rule {
+                PixelRule::Centre => u32::from(geometry.centre_inside[p]),
+                PixelRule::Composite => {
+                    if fraction <= 0.0 {
+                        0
+                    } else if fraction >= 1.0 {
+                        1
+                    } else {
+                        tensors.push(laminate::<D>(&matrix, &inclusion, fraction, normal));
+                        mixed += 1;
+                        (tensors.len() - 1) as u32
+                    }
+                }
+            };
+            ids.push(id);
+        }
+        Ok(PixelMap {
+            n,
+            phases: vec![matrix, inclusion],
+            ids,
+            tensors,
+            mixed_pixels: mixed,
+        })
+    }
+
+    /// Area fraction of each phase (pure pixels count whole; mixed pixels are not split).
+    pub fn pure_fractions(&self) -> Vec<f64> {
+        let mut counts = vec![0usize; self.phases.len()];
+        for &id in &self.ids {
+            if (id as usize) < counts.len() {
+                counts[id as usize] += 1;
+            }
+        }
+        let total = (self.n * self.n) as f64;
+        counts.into_iter().map(|c| c as f64 / total).collect()
+    }
+}
+
+fn check_resolution(n: usize) -> Result<()> {
+    if n < 8 {
+        return Err(Error::invalid(format!(
+            "fft resolution must be >= 8, got {n}"
+        )));
+    }
+    Ok(())
+}
+
+/// Contrast-independent geometry of the centred-fibre pixel grid.
+#[derive(Debug, Clone)]
+pub struct FibreGeometry {
+    pub n: usize,
+    /// Whether each pixel's centre lies in the fibre (row-major).
+    pub centre_inside: Vec<bool>,
+    /// Fibre area fraction of each pixel (exact) and the unit radial normal at the pixel.
+    pub fraction: Vec<f64>,
+    pub normal: Vec<[f64; 2]>,
+}
+
+impl FibreGeometry {
+    /// Classifies the pixels of an `n` x `n` grid of the cell.
+    pub fn new(cell: &Cell, n: usize) -> Result<FibreGeometry> {
+        check_resolution(n)?;
+        cell.validate()?;
+        let h = cell.side / n as f64;
+        // Work in pixel units with the fibre centre at the origin.
+        let r = cell.fibre_radius / h;
+        let c = 0.5 * n as f64;
+        let mut centre_inside = Vec::with_capacity(n * n);
+        let mut fraction = Vec::with_capacity(n * n);
+        let mut normal = Vec::with_capacity(n * n);
+        for iy in 0..n {
+            for ix in 0..n {
+                let (x0, y0) = (ix as f64 - c, iy as f64 - c);
+                let (x1, y1) = (x0 + 1.0, y0 + 1.0);
+                let (xm, ym) = (x0 + 0.5, y0 + 0.5);
+                // The physical test of the case (distance of the centre < R_f).
+                let px = (ix as f64 + 0.5) * h;
+                let py = (iy as f64 + 0.5) * h;
+                centre_inside.push(cell.in_fibre(px, py));
+                let far = |a: f64, b: f64| if a.abs() > b.abs() { a } else { b };
+                let near = |a: f64, b: f64| {
+                    if a * b <= 0.0 {
+                        0.0
+                    } else {
+                        a.abs().min(b.abs())
+                    }
+                };
+                let (fx, fy) = (far(x0, x1), far(y0, y1));
+                let (nx, ny) = (near(x0, x1), near(y0, y1));
+                let f = if fx * fx + fy * fy <= r * r {
+                    1.0
+                } else if nx * nx + ny * ny >= r * r {
+                    0.0
+                } else {
+                    (disk_rectangle_area(r, x0, x1, y0, y1)).clamp(0.0, 1.0)
+                };
+                fraction.push(f);
+                let len = (xm * xm + ym * ym).sqrt();
+                normal.push(if len > 0.0 {
+                    [xm / len, ym / len]
+                } else {
+                    [1.0, 0.0]
+                });
+            }
+        }
+        Ok(FibreGeometry {
+            n,
+            centre_inside,
+            fraction,
+            normal,
+        })
+    }
+}
+
+/// Exact area of the intersection of the disk of radius `r` centred at the origin with
+/// the rectangle [x0, x1] x [y0, y1]: the integral over x of the clipped chord length,
+/// split where the chord ends cross y0 or y1, each piece in closed form with
+/// int sqrt(r^2 - t^2) dt = (t sqrt(r^2 - t^2) + r^2 asin(t / r)) / 2.
+pub fn disk_rectangle_area(r: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
+    let a = x0.max(-r);
+    let b = x1.min(r);
+    if a >= b || y0 >= y1 {
+        return 0.0;
+    }
+    let half_chord = |t: f64| (r * r - t * t).max(0.0).sqrt();
+    let primitive = |t: f64| {
+        let t = t.clamp(-r, r);
+        0.5 * (t * half_chord(t) + r * r * (t / r).clamp(-1.0, 1.0).asin())
+    };
+    let mut cuts = [a, b, a, a, a, a];
+    let mut count = 2;
+    for y in [y0, y1] {
+        if y.abs() < r {
+            let s = half_chord(y);
+            for p in [-s, s] {
+                if p > a && p < b {
+                    cuts[count] = p;
+                    count += 1;
+                }
+            }
+        }
+    }
+    let cuts = &mut cuts[..count];
+    cuts.sort_by(|p, q| p.total_cmp(q));
+    let mut area = 0.0;
+    for w in cuts.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        if q <= p {
+            continue;
+        }
+        let s_mid = half_chord(0.5 * (p + q));
+        let upper_is_chord = s_mid <= y1;
+        let lower_is_chord = -s_mid >= y0;
+        let upper_mid = if upper_is_chord { s_mid } else { y1 };
+        let lower_mid = if lower_is_chord { -s_mid } else { y0 };
+        if upper_mid <= lower_mid {
+            continue;
+        }
+        let chord = primitive(q) - primitive(p);
+        let upper = if upper_is_chord { chord } else { y1 * (q - p) };
+        let lower = if lower_is_chord { -chord } else { y0 * (q - p) };
+        area += upper - lower;
+    }
+    area
+}
+
+/// Rotation taking lab components to the frame (n, t) with n = (cos, sin): for `D = 2`
+/// the vector rotation, for `D = 3` its Mandel form (orthogonal).
+fn rotation<const D: usize>(normal: [f64; 2]) -> nalgebra::DMatrix<f64> {
+    let (c, s) = (normal[0], normal[1]);
+    if D == 2 {
+        nalgebra::DMatrix::from_row_slice(2, 2, &[c, s, -s, c])
+    } else {
+        let r2 = std::f64::consts::SQRT_2;
+        nalgebra::DMatrix::from_row_slice(
+            3,
+            3,
+            &[
+                c * c,
+                s * s,
+                r2 * c * s,
+                s * s,
+                c * c,
+                -r2 * c * s,
+                -r2 * c * s,
+                r2 * c * s,
+                c * c - s * s,
+            ],
+        )
+    }
+}
+
+/// Stiffness of the rank-one laminate of `matrix` (fraction 1 - `fraction`) and
+/// `inclusion` (fraction `fraction`) with unit normal `normal` (lab frame), in the lab
+/// frame. In the laminate frame the components split into N (flux along the normal, or
+/// the normal tractions s_nn, sqrt2 s_nt: continuous across the layers, their gradient
+/// or strain counterparts jump) and T (the tangential gradient or e_tt: continuous).
+/// With A = <C_NN^-1>, B = <C_NN^-1 C_NT>, the laminate is C*_NN = A^-1,
+/// C*_NT = A^-1 B, C*_TT = B^T A^-1 B + <C_TT - C_TN C_NN^-1 C_NT>.
+pub fn laminate<const D: usize>(
+    matrix: &Iso,
+    inclusion: &Iso,
+    fraction: f64,
+    normal: [f64; 2],
+) -> [[f64; D]; D] {
+    use nalgebra::DMatrix;
+    let n_idx: &[usize] = if D == 2 { &[0] } else { &[0, 2] };
+    let t_idx: &[usize] = &[1];
+    let sub = |m: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    };
+    let (nn, nt) = (n_idx.len(), t_idx.len());
+    let mut a = DMatrix::<f64>::zeros(nn, nn);
+    let mut b = DMatrix::<f64>::zeros(nn, nt);
+    let mut tt = DMatrix::<f64>::zeros(nt, nt);
+    for (phase, f) in [(matrix, 1.0 - fraction), (inclusion, fraction)] {
+        // Isotropic phases are unchanged by the rotation to the laminate frame.
+        let t = phase.tensor::<D>();
+        let c = DMatrix::from_fn(D, D, |i, j| t[i][j]);
+        let c_nn_inv = sub(&c, n_idx, n_idx)
+            .try_inverse()
+            .expect("an isotropic positive phase has an invertible normal block");
+        let c_nt = sub(&c, n_idx, t_idx);
+        let c_tn = sub(&c, t_idx, n_idx);
+        a += &c_nn_inv * f;
+        b += &c_nn_inv * &c_nt * f;
+        tt += (sub(&c, t_idx, t_idx) - &c_tn * &c_nn_inv * &c_nt) * f;
+    }
+    let a_inv = a
+        .try_inverse()
+        .expect("a mean of positive blocks is invertible");
+    let star_nt = &a_inv * &b;
+    let star_tt = b.transpose() * &a_inv * &b + tt;
+    let mut local = DMatrix::<f64>::zeros(D, D);
+    for (i, &ri) in n_idx.iter().enumerate() {
+        for (j, &cj) in n_idx.iter().enumerate() {
+            local[(ri, cj)] = a_inv[(i, j)];
+        }
+        for (j, &cj) in t_idx.iter().enumerate() {
+            local[(ri, cj)] = star_nt[(i, j)];
+            local[(cj, ri)] = star_nt[(i, j)];
+        }
+    }
+    for (i, &ri) in t_idx.iter().enumerate() {
+        for (j, &cj) in t_idx.iter().enumerate() {
+            local[(ri, cj)] = star_tt[(i, j)];
+        }
+    }
+    let q = rotation::<D>(normal);
+    let lab = q.transpose() * local * q;
+    let mut out = [[0.0; D]; D];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            // Symmetrize away the round-off of the rotation.
+            *v = 0.5 * (lab[(i, j)] + lab[(j, i)]);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pixel areas of the fibre add up to pi R^2 and match a fine quadrature.
+    #[test]
+    fn pixel_fractions_sum_to_the_fibre_area() {
+        let cell = Cell {
+            side: 1.0,
+            fibre_radius: 0.25,
+            thickness: 1.0,
+        };
+        for n in [8usize, 33, 64] {
+            let g = FibreGeometry::new(&cell, n).unwrap();
+            let total: f64 = g.fraction.iter().sum::<f64>() / (n * n) as f64;
+            assert!((total - cell.fraction()).abs() < 1e-13, "n={n}: {total}");
+        }
+        // One cut pixel against a midpoint rule with 2000^2 points.
+        let (r, x0, y0) = (3.3, 1.6, 2.4);
+        let exact = disk_rectangle_area(r, x0, x0 + 1.0, y0, y0 + 1.0);
+        let m = 2000;
+        let mut count = 0usize;
+        for i in 0..m {
+            for j in 0..m {
+                let x = x0 + (i as f64 + 0.5) / m as f64;
+                let y = y0 + (j as f64 + 0.5) / m as f64;
+                if x * x + y * y < r * r {
+                    count += 1;
+                }
+            }
+        }
+        let approx = count as f64 / (m * m) as f64;
+        assert!(exact > 0.0 && exact < 1.0);
+        assert!((exact - approx).abs() < 1e-5, "{exact} vs {approx}");
+    }
+
+    /// Conductivity laminate: harmonic mean along the normal, arithmetic along the tangent.
+    #[test]
+    fn conductive_laminate_is_harmonic_and_arithmetic() {
+        let (k1, k2, f) = (2.0, 50.0, 0.3);
+        let n = [0.6, 0.8];
+        let t = laminate::<2>(&Iso::conductor(k1), &Iso::conductor(k2), f, n);
+        let harmonic = 1.0 / ((1.0 - f) / k1 + f / k2);
+        let arithmetic = (1.0 - f) * k1 + f * k2;
+        let along_n = t[0][0] * n[0] * n[0] + 2.0 * t[0][1] * n[0] * n[1] + t[1][1] * n[1] * n[1];
+        let along_t = t[0][0] * n[1] * n[1] - 2.0 * t[0][1] * n[0] * n[1] + t[1][1] * n[0] * n[0];
+        assert!((along_n - harmonic).abs() < 1e-12 * harmonic);
+        assert!((along_t - arithmetic).abs() < 1e-12 * arithmetic);
+    }
+
+    /// An elastic laminate of identical phases is the phase; its normal shear is harmonic.
+    #[test]
+    fn elastic_laminate_limits() {
+        let p = Iso::elastic(65e9, 0.3);
+        let t = laminate::<3>(&p, &p, 0.4, [0.8, -0.6]);
+        let e = p.tensor::<3>();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((t[i][j] - e[i][j]).abs() < 1e-6 * e[0][0]);
+            }
+        }
+        let q = Iso::elastic(6.5e9, 0.2);
+        let t = laminate::<3>(&p, &q, 0.25, [1.0, 0.0]);
+        let harmonic = 1.0 / (0.75 / (2.0 * p.mu) + 0.25 / (2.0 * q.mu));
+        assert!((t[2][2] - harmonic).abs() < 1e-12 * harmonic);
+    }
+}

@@ -1,0 +1,760 @@
+//! Strain (gradient) based Lippmann-Schwinger solvers: Moulinec-Suquet basic scheme,
+//! Eyre-Milton accelerated scheme and conjugate gradient.
+//!
+//! Unknown: the compatible field e (temperature gradient, or strain in Mandel form) with
+//! prescribed mean E, such that the flux or stress s = C(x) e is divergence-free. With an
+//! isotropic reference C0 and its periodic Green operator Gamma0 (Moulinec and Suquet
+//! 1998), e = E - Gamma0 * ((C - C0) e). In Fourier space, with n = xi / |xi|:
+//! - conductivity: Gamma0(xi) tau = n (n . tau) / k0;
+//! - plane-stress elasticity (2D bulk K0, shear G0), with t = tau n and a = n . tau n:
+//!   Gamma0(xi) tau = (n (x) t + t (x) n) / (2 G0) - K0 / (G0 (K0 + G0)) a n (x) n.
+//!
+//! Convergence is measured on the equilibrium error
+//! sqrt(sum_xi |xi . s^(xi)|^2) / |s^(0)| (Moulinec-Suquet; with Parseval, the RMS of
+//! div s over the mean flux or stress, the cell side being the length unit), and for
+//! Eyre-Milton, whose iterates are neither compatible nor equilibrated, also on the
+//! compatibility error sqrt(sum_xi |curl e^(xi)|^2) / |e^(0)| (conductivity) or the
+//! incompatibility xi_y^2 e_xx + xi_x^2 e_yy - 2 xi_x xi_y e_xy divided by |xi|
+//! (elasticity), so that both errors carry one power of xi. With even N the Nyquist
+//! frequencies are treated as in [`super::transform`] (off-axis Nyquist components of xi
+//! zeroed), which keeps laminates exact and the equilibrium error from stalling.
+//!
+//! Reference media (chosen for the fastest convergence, from the phase extremes):
+//! - basic: k0 = (k_min + k_max) / 2 and likewise K0, G0 (Moulinec-Suquet);
+//! - Eyre-Milton: k0 = sqrt(k_min k_max), K0 = sqrt(K_min K_max), G0 = sqrt(G_min G_max),
+//!   for which the pointwise Cayley transform (C - C0)(C + C0)^-1 has the smallest norm,
+//!   (sqrt(c) - 1) / (sqrt(c) + 1) for contrast c;
+//! - CG: the same geometric means. CG minimizes in the C0 inner product on compatible
+//!   fields, where the operator Gamma0 C is self-adjoint; C0 only sets that metric, and a
+//!   C0 with the phases' K/G ratio makes the conditioning the contrast itself.
+
+use realfft::num_complex::Complex64;
+
+use crate::core::error::{Error, Result};
+
+use super::pixels::{Iso, PixelMap};
+use super::transform::{Freq, Grid, SUMS};
+use super::Scheme;
+
+/// Stopping rule of a solve.
+#[derive(Debug, Clone, Copy)]
+pub struct SolveOptions {
+    pub scheme: Scheme,
+    /// Relative equilibrium (and compatibility) tolerance, > 0.
+    pub tolerance: f64,
+    /// Green-operator applications allowed; reaching it without convergence is an error.
+    pub max_iterations: usize,
+}
+
+/// The answer to one macroscopic load.
+#[derive(Debug, Clone)]
+pub struct LoadSolution<const D: usize> {
+    /// Mean flux (W/m^2 per unit gradient) or Mandel stress (Pa) over the cell.
+    pub mean: [f64; D],
+    /// Green-operator applications (each one forward and one inverse transform of the
+    /// field, plus for CG the final true-residual check).
+    pub iterations: usize,
+    /// Equilibrium error of the returned iterate.
+    pub equilibrium: f64,
+    /// Compatibility error of the returned iterate (Eyre-Milton only).
+    pub compatibility: Option<f64>,
+    /// The stopping criterion after each iteration (max of the two errors for Eyre-Milton).
+    pub history: Vec<f64>,
+}
+
+impl<const D: usize> LoadSolution<D> {
+    /// The residual the stopping rule compares with the tolerance.
+    pub fn residual(&self) -> f64 {
+        self.equilibrium.max(self.compatibility.unwrap_or(0.0))
+    }
+}
+
+type Mat<const D: usize> = [[f64; D]; D];
+
+/// The reference medium a scheme uses for phases `phases` (see the module docs).
+pub fn reference_medium(scheme: Scheme, phases: &[Iso]) -> Iso {
+    let fold = |f: fn(&Iso) -> f64| {
+        phases
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (k_lo, k_hi) = fold(|p| p.k);
+    let (g_lo, g_hi) = fold(|p| p.mu);
+    match scheme {
+        Scheme::Basic => Iso {
+            k: 0.5 * (k_lo + k_hi),
+            mu: 0.5 * (g_lo + g_hi),
+        },
+        Scheme::EyreMilton | Scheme::Cg => Iso {
+            k: (k_lo * k_hi).sqrt(),
+            mu: (g_lo * g_hi).sqrt(),
+        },
+    }
+}
+
+/// The inverse law of an isotropic medium, as an isotropic medium: 1/k (conductivity),
+/// K' = 1/(4K), G' = 1/(4G) (Mandel elasticity).
+fn inverse_iso<const D: usize>(r: &Iso) -> Iso {
+    if D == 2 {
+        Iso::conductor(1.0 / r.k)
+    } else {
+        Iso {
+            k: 0.25 / r.k,
+            mu: 0.25 / r.mu,
+        }
+    }
+}
+
+fn to_dmatrix<const D: usize>(m: &Mat<D>) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_fn(D, D, |i, j| m[i][j])
+}
+
+fn from_dmatrix<const D: usize>(m: &nalgebra::DMatrix<f64>) -> Mat<D> {
+    let mut out = [[0.0; D]; D];
+    for (i, row) in out.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = m[(i, j)];
+        }
+    }
+    out
+}
+
+#[inline(always)]
+fn mat_vec<const D: usize>(m: &Mat<D>, v: &[f64; D]) -> [f64; D] {
+    let mut out = [0.0; D];
+    for i in 0..D {
+        let mut s = 0.0;
+        for j in 0..D {
+            s += m[i][j] * v[j];
+        }
+        out[i] = s;
+    }
+    out
+}
+
+#[inline(always)]
+fn cmat_vec<const D: usize>(m: &Mat<D>, v: &[Complex64; D]) -> [Complex64; D] {
+    let mut out = [Complex64::new(0.0, 0.0); D];
+    for i in 0..D {
+        let mut s = Complex64::new(0.0, 0.0);
+        for j in 0..D {
+            s += v[j] * m[i][j];
+        }
+        out[i] = s;
+    }
+    out
+}
+
+const INV_SQRT2: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Gamma0(xi) tau for the isotropic reference `r` (module docs); zero at xi = 0.
+#[inline(always)]
+fn green<const D: usize>(xi: [f64; 2], r: &Iso, tau: &[Complex64; D]) -> [Complex64; D] {
+    let mut out = [Complex64::new(0.0, 0.0); D];
+    let norm2 = xi[0] * xi[0] + xi[1] * xi[1];
+    if norm2 == 0.0 {
+        return out;
+    }
+    let inv = 1.0 / norm2.sqrt();
+    let (nx, ny) = (xi[0] * inv, xi[1] * inv);
+    if D == 2 {
+        let a = (tau[0] * nx + tau[1] * ny) / r.k;
+        out[0] = a * nx;
+        out[1] = a * ny;
+    } else {
+        let txy = tau[2] * INV_SQRT2;
+        let tx = tau[0] * nx + txy * ny;
+        let ty = txy * nx + tau[1] * ny;
+        let a = tx * nx + ty * ny;
+        let beta = r.k / (r.mu * (r.k + r.mu));
+        let inv_mu = 1.0 / r.mu;
+        out[0] = tx * (nx * inv_mu) - a * (beta * nx * nx);
+        out[1] = ty * (ny * inv_mu) - a * (beta * ny * ny);
+        let gxy = (tx * ny + ty * nx) * (0.5 * inv_mu) - a * (beta * nx * ny);
+        out[2] = gxy * std::f64::consts::SQRT_2;
+    }
+    out
+}
+
+/// Gamma0 tau at frequency `f` ([`green`] with the frequency of [`Freq`]).
+#[inline(always)]
+fn gamma<const D: usize>(f: &Freq, r: &Iso, tau: &[Complex64; D]) -> [Complex64; D] {
+    green(f.xi, r, tau)
+}
+
+/// Squared equilibrium defect at frequency `f`: |xi . s|^2 for a flux vector or a Mandel
+/// stress.
+#[inline(always)]
+fn divergence2<const D: usize>(f: &Freq, s: &[Complex64]) -> f64 {
+    let xi = f.xi;
+    if D == 2 {
+        (s[0] * xi[0] + s[1] * xi[1]).norm_sqr()
+    } else {
+        let sxy = s[2] * INV_SQRT2;
+        (s[0] * xi[0] + sxy * xi[1]).norm_sqr() + (sxy * xi[0] + s[1] * xi[1]).norm_sqr()
+    }
+}
+
+/// Squared incompatibility of a gradient or Mandel strain, with one power of xi.
+#[inline(always)]
+fn incompatibility2<const D: usize>(f: &Freq, e: &[Complex64]) -> f64 {
+    let xi = f.xi;
+    if D == 2 {
+        (e[1] * xi[0] - e[0] * xi[1]).norm_sqr()
+    } else {
+        let norm2 = xi[0] * xi[0] + xi[1] * xi[1];
+        if norm2 == 0.0 {
+            return 0.0;
+        }
+        let exy = e[2] * INV_SQRT2;
+        let inc = e[0] * (xi[1] * xi[1]) + e[1] * (xi[0] * xi[0]) - exy * (2.0 * xi[0] * xi[1]);
+        inc.norm_sqr() / norm2
+    }
+}
+
+fn norm<const D: usize>(v: &[f64; D]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// The pointwise pass over one block of grid rows `y0..y0 + rows`: for every pixel x,
+/// `out = laws[id] e` with `e = field(state, r, x)` (r the row within the block; `out` laid
+/// out `[row][component][x]`). Returns the sum of `e . laws[id] e` over the block (CG's
+/// <p, C p>; ignored by the other passes, at no measurable cost per iteration).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn apply_laws<const D: usize>(
+    ids: &[u32],
+    laws: &[Mat<D>],
+    n: usize,
+    y0: usize,
+    rows: usize,
+    state: &mut [f64],
+    out: &mut [f64],
+    field: impl Fn(&mut [f64], usize, usize) -> [f64; D],
+) -> f64 {
+    let mut energy = 0.0;
+    for r in 0..rows {
+        let row_ids = &ids[(y0 + r) * n..][..n];
+        for (x, &id) in row_ids.iter().enumerate() {
+            let e = field(state, r, x);
+            let s = mat_vec(&laws[id as usize], &e);
+            for c in 0..D {
+                out[(r * D + c) * n + x] = s[c];
+                energy += e[c] * s[c];
+            }
+        }
+    }
+    energy
+}
+
+/// The Green step of the basic scheme and of CG's restart on the stress spectrum `v`:
+/// adds |xi . s^|^2 to `sums[0]`, records the mean stress in `sums[1..1 + D]`, and
+/// replaces `v` by -Gamma0 v scaled for the inverse transform (zero at xi = 0).
+#[inline(always)]
+fn minus_gamma_step<const D: usize>(
+    f: &Freq,
+    reference: &Iso,
+    scale: f64,
+    v: &mut [Complex64; D],
+    sums: &mut [f64; SUMS],
+) {
+    sums[0] += f.weight * divergence2::<D>(f, v);
+    if f.mean {
+        for c in 0..D {
+            sums[1 + c] = v[c].re * scale;
+            v[c] = Complex64::new(0.0, 0.0);
+        }
+    } else {
+        let d = gamma(f, reference, v);
+        for c in 0..D {
+            v[c] = -d[c] * scale;
+        }
+    }
+}
+
+/// A load solution with the equilibrium error only (the basic scheme and CG).
+fn equilibrated<const D: usize>(
+    mean: [f64; D],
+    iterations: usize,
+    history: Vec<f64>,
+) -> LoadSolution<D> {
+    LoadSolution {
+        mean,
+        iterations,
+        equilibrium: *history.last().expect("one error per iteration"),
+        compatibility: None,
+        history,
+    }
+}
+
+/// A solver for one grid size and scheme: plans and buffers are made once and reused by
+/// every load and every map of that size.
+pub struct Solver<const D: usize> {
+    grid: Grid<D>,
+    scheme: Scheme,
+}
+
+impl<const D: usize> Solver<D> {
+    /// Plans the transforms and allocates the buffers of `scheme` on an `n` x `n` grid.
+    pub fn new(n: usize, scheme: Scheme) -> Result<Solver<D>> {
+        let (fields, store) = match scheme {
+            Scheme::Basic => (1, false),
+            Scheme::EyreMilton => (1, true),
+            Scheme::Cg => (3, true),
+        };
+        Ok(Solver {
+            grid: Grid::new(n, fields, store)?,
+            scheme,
+        })
+    }
+
+    /// Grid size N.
+    pub fn resolution(&self) -> usize {
+        self.grid.n
+    }
+
+    /// The scheme the buffers were made for.
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
+    }
+
+    /// Solves for the macroscopic gradient or Mandel strain `load` (not all zero).
+    pub fn solve(
+        &mut self,
+        map: &PixelMap<D>,
+        load: [f64; D],
+        options: &SolveOptions,
+    ) -> Result<LoadSolution<D>> {
+        if map.n != self.grid.n {
+            return Err(Error::invalid(format!(
+                "fft: pixel map of size {} given to a solver of size {}",
+                map.n, self.grid.n
+            )));
+        }
+        if options.scheme != self.scheme {
+            return Err(Error::invalid("fft: solver built for another scheme"));
+        }
+        if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
+            return Err(Error::invalid(format!(
+                "fft tolerance must be finite and > 0, got {}",
+                options.tolerance
+            )));
+        }
+        if options.max_iterations == 0 {
+            return Err(Error::invalid("fft max_iterations must be > 0"));
+        }
+        if !load.iter().all(|v| v.is_finite()) || norm(&load) == 0.0 {
+            return Err(Error::invalid(
+                "fft: the macroscopic load must be finite and non-zero",
+            ));
+        }
+        for p in &map.phases {
+            p.validate::<D>()?;
+        }
+        let reference = reference_medium(self.scheme, &map.phases);
+        let solution = match self.scheme {
+            Scheme::Basic => self.basic(map, load, &reference, options),
+            Scheme::EyreMilton => self.eyre_milton(map, load, &reference, options),
+            Scheme::Cg => self.conjugate_gradient(map, load, &reference, options),
+        }?;
+        if !solution.mean.iter().all(|v| v.is_finite()) {
+            return Err(Error::numerical("fft: non-finite mean flux or stress"));
+        }
+        Ok(solution)
+    }
+
+    fn scheme_name(&self) -> String {
+        match self.scheme {
+            Scheme::Basic => "fft basic scheme",
+            Scheme::EyreMilton => "fft eyre-milton scheme",
+            Scheme::Cg => "fft conjugate gradient",
+        }
+        .to_string()
+    }
+
+    fn not_converged(&self, iterations: usize, residual: f64, options: &SolveOptions) -> Error {
+        if !residual.is_finite() {
+            return Error::numerical(format!(
+                "{} diverged (non-finite residual after {iterations} iterations)",
+                self.scheme_name()
+            ));
+        }
+        Error::NotConverged {
+            solver: self.scheme_name(),
+            iterations,
+            residual,
+            tolerance: options.tolerance,
+        }
+    }
+
+    /// Moulinec-Suquet: e <- e - Gamma0 * (C e), mean kept at E.
+    fn basic(
+        &mut self,
+        map: &PixelMap<D>,
+        load: [f64; D],
+        reference: &Iso,
+        options: &SolveOptions,
+    ) -> Result<LoadSolution<D>> {
+        let g = &mut self.grid;
+        let n = g.n;
+        // e = E everywhere.
+        for chunk in g.state.chunks_exact_mut(n) {
+            chunk.fill(0.0);
+        }
+        for y in 0..n {
+            for (c, v) in load.iter().enumerate() {
+                g.state[(y * D + c) * n..][..n].fill(*v);
+            }
+        }
+        let scale = 1.0 / (n * n) as f64;
+        let ids = &map.ids;
+        let laws = &map.tensors;
+        let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
+        for iteration in 1..=options.max_iterations {
+            g.forward_rows(|y0, rows, state, out| {
+                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                });
+                [0.0; SUMS]
+            });
+            let sums = g.columns(true, |f, v, _store, sums| {
+                minus_gamma_step(&f, reference, scale, v, sums)
+            });
+            let mut mean = [0.0; D];
+            mean.copy_from_slice(&sums[1..1 + D]);
+            let error = sums[0].sqrt() / (norm(&mean) / scale);
+            history.push(error);
+            if error < options.tolerance {
+                return Ok(equilibrated(mean, iteration, history));
+            }
+            if !error.is_finite() || iteration == options.max_iterations {
+                return Err(self.not_converged(iteration, error, options));
+            }
+            g.inverse_rows(|_y0, _rows, state, delta| {
+                for (s, d) in state.iter_mut().zip(delta) {
+                    *s += d;
+                }
+                [0.0; SUMS]
+            });
+        }
+        unreachable!("the loop returns at max_iterations")
+    }
+
+    /// Eyre-Milton in the variable w = s + C0 e: v = Y w with
+    /// Y = (C - C0)(C + C0)^-1 pointwise, then w^(xi) = v^ - 2 C0 Gamma0 v^ (xi != 0) and
+    /// w^(0) = v^(0) + 2 C0 E. The store keeps w^ of the current iterate, so that
+    /// s^ = (w^ + v^) / 2 and C0 e^ = (w^ - v^) / 2 give both errors without extra
+    /// transforms.
+    fn eyre_milton(
+        &mut self,
+        map: &PixelMap<D>,
+        load: [f64; D],
+        reference: &Iso,
+        options: &SolveOptions,
+    ) -> Result<LoadSolution<D>> {
+        let c0 = reference.tensor::<D>();
+        let c0_inv = inverse_iso::<D>(reference).tensor::<D>();
+        let c0m = to_dmatrix(&c0);
+        let mut cayley: Vec<Mat<D>> = Vec::with_capacity(map.tensors.len());
+        let mut plus: Vec<Mat<D>> = Vec::with_capacity(map.tensors.len());
+        for t in &map.tensors {
+            let c = to_dmatrix(t);
+            let sum = &c + &c0m;
+            let inv = sum
+                .clone()
+                .try_inverse()
+                .ok_or_else(|| Error::numerical("fft: singular C + C0"))?;
+            cayley.push(from_dmatrix(&((&c - &c0m) * inv)));
+            plus.push(from_dmatrix(&sum));
+        }
+        let c0_load = mat_vec(&c0, &load);
+        let g = &mut self.grid;
+        let n = g.n;
+        let scale = 1.0 / (n * n) as f64;
+        let ids = &map.ids;
+        // w^0 = (C + C0) E, transformed once into the store.
+        g.forward_rows(|y0, rows, state, out| {
+            for r in 0..rows {
+                let row_ids = &ids[(y0 + r) * n..][..n];
+                for (x, &id) in row_ids.iter().enumerate() {
+                    let w = mat_vec(&plus[id as usize], &load);
+                    for (c, v) in w.iter().enumerate() {
+                        out[(r * D + c) * n + x] = *v;
+                        state[(r * D + c) * n + x] = *v;
+                    }
+                }
+            }
+            [0.0; SUMS]
+        });
+        g.columns(false, |_, v, store, _| store.copy_from_slice(&v[..]));
+        let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
+        let load_norm = norm(&load);
+        for iteration in 1..=options.max_iterations {
+            g.forward_rows(|y0, rows, state, out| {
+                apply_laws(ids, &cayley, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                });
+                [0.0; SUMS]
+            });
+            let sums = g.columns(true, |f, v, store, sums| {
+                let w = f.weight;
+                let mut stress = [Complex64::new(0.0, 0.0); D];
+                let mut c0e = [Complex64::new(0.0, 0.0); D];
+                for c in 0..D {
+                    stress[c] = (store[c] + v[c]) * 0.5;
+                    c0e[c] = (store[c] - v[c]) * 0.5;
+                }
+                let strain = cmat_vec(&c0_inv, &c0e);
+                sums[0] += w * divergence2::<D>(&f, &stress);
+                sums[1] += w * incompatibility2::<D>(&f, &strain);
+                if f.mean {
+                    for c in 0..D {
+                        sums[2 + c] = stress[c].re * scale;
+                        let next = v[c] + c0_load[c] * (2.0 / scale);
+                        store[c] = next;
+                        v[c] = next * scale;
+                    }
+                } else {
+                    let gv = gamma(&f, reference, v);
+                    let c0gv = cmat_vec(&c0, &gv);
+                    for c in 0..D {
+                        let next = v[c] - c0gv[c] * 2.0;
+                        store[c] = next;
+                        v[c] = next * scale;
+                    }
+                }
+            });
+            let mut mean = [0.0; D];
+            mean.copy_from_slice(&sums[2..2 + D]);
+            let equilibrium = sums[0].sqrt() / (norm(&mean) / scale);
+            let compatibility = sums[1].sqrt() / (load_norm / scale);
+            let error = equilibrium.max(compatibility);
+            history.push(error);
+            if error < options.tolerance {
+                return Ok(LoadSolution {
+                    mean,
+                    iterations: iteration,
+                    equilibrium,
+                    compatibility: Some(compatibility),
+                    history,
+                });
+            }
+            if !error.is_finite() || iteration == options.max_iterations {
+                return Err(self.not_converged(iteration, error, options));
+            }
+            g.inverse_rows(|_y0, _rows, state, w| {
+                state.copy_from_slice(w);
+                [0.0; SUMS]
+            });
+        }
+        unreachable!("the loop returns at max_iterations")
+    }
+
+    /// Conjugate gradient on Gamma0 * (C x) = -Gamma0 * (C E) over compatible zero-mean
+    /// x, in the inner product <a, b> = sum a . C0 b. The state holds x, r, p per pixel;
+    /// the store holds the stress spectrum s^ = (C (E + x))^, updated with each step, so
+    /// the equilibrium error is that of the current iterate. At convergence (and at
+    /// start) s is recomputed from x (a restart): the answer's residual is the true one.
+    fn conjugate_gradient(
+        &mut self,
+        map: &PixelMap<D>,
+        load: [f64; D],
+        reference: &Iso,
+        options: &SolveOptions,
+    ) -> Result<LoadSolution<D>> {
+        let c0 = reference.tensor::<D>();
+        let g = &mut self.grid;
+        let n = g.n;
+        let scale = 1.0 / (n * n) as f64;
+        let ids = &map.ids;
+        let laws = &map.tensors;
+        const F: usize = 3;
+        let at = move |r: usize, f: usize, c: usize, x: usize| ((r * F + f) * D + c) * n + x;
+        g.state.fill(0.0);
+        let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
+        let mut iteration = 0;
+        loop {
+            // Restart: s = C (E + x); r = -Gamma0 s; p = r.
+            iteration += 1;
+            g.forward_rows(|y0, rows, state, out| {
+                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| load[c] + state[at(r, 0, c, x)])
+                });
+                [0.0; SUMS]
+            });
+            let sums = g.columns(true, |f, v, store, sums| {
+                store.copy_from_slice(&v[..]);
+                minus_gamma_step(&f, reference, scale, v, sums)
+            });
+            let mut mean = [0.0; D];
+            mean.copy_from_slice(&sums[1..1 + D]);
+            let mut mean_norm = norm(&mean);
+            let error = sums[0].sqrt() / (mean_norm / scale);
+            history.push(error);
+            if error < options.tolerance {
+                return Ok(equilibrated(mean, iteration, history));
+            }
+            if !error.is_finite() || iteration >= options.max_iterations {
+                return Err(self.not_converged(iteration, error, options));
+            }
+            let sums = g.inverse_rows(|_y0, rows, state, field| {
+                let mut rr = 0.0;
+                for r in 0..rows {
+                    for x in 0..n {
+                        let mut res = [0.0; D];
+                        for (c, v) in res.iter_mut().enumerate() {
+                            *v = field[(r * D + c) * n + x];
+                            state[at(r, 1, c, x)] = *v;
+                            state[at(r, 2, c, x)] = *v;
+                        }
+                        let c0r = mat_vec(&c0, &res);
+                        for c in 0..D {
+                            rr += res[c] * c0r[c];
+                        }
+                    }
+                }
+                let mut s = [0.0; SUMS];
+                s[0] = rr;
+                s
+            });
+            let mut rr = sums[0];
+            let mut beta = 0.0;
+            loop {
+                iteration += 1;
+                // p = r + beta p; q-input = C p; <p, C p>.
+                let sums = g.forward_rows(|y0, rows, state, out| {
+                    let pcp = apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                        std::array::from_fn(|c| {
+                            let next = state[at(r, 1, c, x)] + beta * state[at(r, 2, c, x)];
+                            state[at(r, 2, c, x)] = next;
+                            next
+                        })
+                    });
+                    let mut s = [0.0; SUMS];
+                    s[0] = pcp;
+                    s
+                });
+                let pcp = sums[0];
+                if !(pcp.is_finite() && pcp > 0.0) {
+                    return Err(Error::numerical(format!(
+                        "{}: non-positive curvature <p, C p> = {pcp:e}",
+                        self.scheme_name()
+                    )));
+                }
+                let alpha = rr / pcp;
+                let sums = g.columns(true, |f, v, store, sums| {
+                    let w = f.weight;
+                    for c in 0..D {
+                        store[c] += v[c] * alpha;
+                    }
+                    sums[0] += w * divergence2::<D>(&f, store);
+                    if f.mean {
+                        for c in 0..D {
+                            sums[1 + c] = store[c].re * scale;
+                            v[c] = Complex64::new(0.0, 0.0);
+                        }
+                    } else {
+                        let q = gamma(&f, reference, v);
+                        for c in 0..D {
+                            v[c] = q[c] * scale;
+                        }
+                    }
+                });
+                mean.copy_from_slice(&sums[1..1 + D]);
+                mean_norm = norm(&mean);
+                let error = sums[0].sqrt() / (mean_norm / scale);
+                history.push(error);
+                // x += alpha p; r -= alpha q; <r, C0 r>.
+                let sums = g.inverse_rows(|_y0, rows, state, field| {
+                    let mut rr = 0.0;
+                    for r in 0..rows {
+                        for x in 0..n {
+                            let mut res = [0.0; D];
+                            for (c, v) in res.iter_mut().enumerate() {
+                                state[at(r, 0, c, x)] += alpha * state[at(r, 2, c, x)];
+                                let next =
+                                    state[at(r, 1, c, x)] - alpha * field[(r * D + c) * n + x];
+                                state[at(r, 1, c, x)] = next;
+                                *v = next;
+                            }
+                            let c0r = mat_vec(&c0, &res);
+                            for c in 0..D {
+                                rr += res[c] * c0r[c];
+                            }
+                        }
+                    }
+                    let mut s = [0.0; SUMS];
+                    s[0] = rr;
+                    s
+                });
+                let rr_next = sums[0];
+                if !error.is_finite() || !rr_next.is_finite() {
+                    return Err(self.not_converged(iteration, f64::NAN, options));
+                }
+                if error < options.tolerance {
+                    break;
+                }
+                if iteration >= options.max_iterations {
+                    return Err(self.not_converged(iteration, error, options));
+                }
+                beta = rr_next / rr;
+                rr = rr_next;
+            }
+        }
+    }
+}
+
+/// Effective tensor columns: `mean` of the solution of each unit load `loads[j]`
+/// (conductivity W/(m K); Mandel stiffness Pa), with the worst residual and the total
+/// iterations.
+#[derive(Debug, Clone)]
+pub struct TensorSolution<const D: usize> {
+    /// `tensor[i][j]`: component i of the mean flux or stress for unit load j.
+    pub tensor: [[f64; D]; D],
+    pub iterations: usize,
+    pub residual: f64,
+    pub solutions: Vec<LoadSolution<D>>,
+}
+
+impl<const D: usize> Solver<D> {
+    /// Solves the `D` unit loads and assembles the full effective tensor.
+    pub fn effective_tensor(
+        &mut self,
+        map: &PixelMap<D>,
+        options: &SolveOptions,
+    ) -> Result<TensorSolution<D>> {
+        let mut tensor = [[0.0; D]; D];
+        let mut solutions = Vec::with_capacity(D);
+        for j in 0..D {
+            let mut load = [0.0; D];
+            load[j] = 1.0;
+            let s = self.solve(map, load, options)?;
+            for (i, row) in tensor.iter_mut().enumerate() {
+                row[j] = s.mean[i];
+            }
+            solutions.push(s);
+        }
+        Ok(TensorSolution {
+            tensor,
+            iterations: solutions.iter().map(|s| s.iterations).sum(),
+            residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
+            solutions,
+        })
+    }
+}
+
+/// Mandel stiffness to Voigt with engineering shear strain: C_v = D C_m D,
+/// D = diag(1, 1, 1/sqrt 2).
+pub fn mandel_to_voigt(c: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let d = [1.0, 1.0, INV_SQRT2];
+    let mut out = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            out[i][j] = d[i] * c[i][j] * d[j];
+        }
+    }
+    out
+}

@@ -1,0 +1,233 @@
+//! Soft-contact DEM compaction (the "smooth" DEM stage of the paper's ECD generation).
+//!
+//! Internal units: box [0, B]^2, disk radii r_i = a_i s with relative radii a_i (mean 1)
+//! and a common scale s, masses m_i = a_i^2 (uniform density, unit thickness). Forces: a
+//! linear repulsive spring k m_red delta (k = 1, m_red = m_i m_j / (m_i + m_j), so that
+//! every contact oscillates at the same frequency sqrt(k) and the time step is not set by
+//! the smallest disk) plus a normal dashpot 2 zeta sqrt(k) m_red on the normal relative
+//! velocity (the total normal force is clipped at zero: contacts never pull), the same
+//! against the four walls (m_red = m_i), and a weak global drag -eta m_i v_i that drains the kinetic energy of
+//! rattlers. Integration: velocity Verlet (the dashpot uses the half-step velocity).
+//!
+//! Compaction is pressure-controlled growth of the radii: each step s grows by the factor
+//! 1 + g dt with g = g_max clamp(1 - P/P*, -1, 1) (g_max limited to 0.2 P*/dt so that the
+//! control cannot overshoot), where P is the summed relative
+//! overlap per particle, P = sum_contacts delta_ij / (r_i + r_j) / N (walls: delta / r_i),
+//! proportional to the pressure of the spring network. The packing is declared jammed
+//! when, checked every [`WINDOW_TIME`] time units, (a) the mean kinetic energy per particle is below
+//! `kinetic_tolerance` times the elastic energy scale k (P* r_mean)^2 / 2, (b)
+//! |P/P* - 1| < 5 %, (c) the overlapping contacts number at least N (a load-bearing
+//! network spans the box), and (d) the radius scale changed by less than
+//! [`SCALE_TOLERANCE`] (relative) since the previous check (no creep left).
+
+use super::grid::Grid;
+use crate::core::error::{Error, Result};
+
+/// Duration (internal time units) of the window over which the radius scale must settle.
+pub const WINDOW_TIME: f64 = 25.0;
+/// Largest relative change of the radius scale over a window for jamming (the
+/// compacity then changes by less than 2e-5 relative).
+pub const SCALE_TOLERANCE: f64 = 3e-6;
+
+/// Controls of the compaction (dimensionless; see the module doc).
+#[derive(Debug, Clone, Copy)]
+pub struct DemParams {
+    /// Target summed relative overlap per particle P*.
+    pub target_overlap: f64,
+    /// Kinetic-energy threshold relative to k (P* r_mean)^2 / 2.
+    pub kinetic_tolerance: f64,
+    /// Largest relative growth rate of the radii g_max (per internal time unit).
+    pub growth_rate: f64,
+    /// Step limit: reaching it without jamming is an error.
+    pub max_steps: u64,
+    /// Contact damping ratio zeta.
+    pub damping_ratio: f64,
+    /// Global drag rate eta (per internal time unit).
+    pub drag: f64,
+}
+
+/// What the compaction did.
+#[derive(Debug, Clone, Copy)]
+pub struct DemOutcome {
+    pub steps: u64,
+    /// Final summed relative overlap per particle P.
+    pub overlap_per_particle: f64,
+    /// Final mean kinetic energy per particle relative to the elastic scale.
+    pub kinetic: f64,
+}
+
+/// Compacts the disks (positions updated in place, radius scale `scale` grown) until
+/// jammed, from rest.
+pub fn compact(
+    box_side: f64,
+    positions: &mut [[f64; 2]],
+    relative_radii: &[f64],
+    scale: &mut f64,
+    params: &DemParams,
+) -> Result<DemOutcome> {
+    let n = positions.len();
+    let a = relative_radii;
+    let mass: Vec<f64> = a.iter().map(|&ai| ai * ai).collect();
+    let a_max = a.iter().cloned().fold(0.0, f64::max);
+    let a_mean = a.iter().sum::<f64>() / n as f64;
+    let area_relative: f64 = a.iter().map(|&ai| std::f64::consts::PI * ai * ai).sum();
+    // Largest possible scale: compacity of the hexagonal packing, 0.9069.
+    let scale_max = (0.9069 * box_side * box_side / area_relative).sqrt();
+    let mut grid = Grid::new(box_side, 2.0 * a_max * scale_max * 1.0001);
+    let k: f64 = 1.0;
+    // Each disk feels at most about 6 contacts of frequency sqrt(k) (stiffness k m_red):
+    // omega_max ~ sqrt(6 k), and dt = 0.25 / sqrt(k) keeps omega_max dt ~ 0.6 < 2.
+    let dt = 0.25 / k.sqrt();
+    let window = (WINDOW_TIME / dt).round().max(1.0) as u64;
+    // A step of growth may change the overlaps by at most 0.2 P*, or the pressure
+    // control overshoots and oscillates.
+    let growth_rate = params.growth_rate.min(0.2 * params.target_overlap / dt);
+    let zeta = params.damping_ratio;
+    let eta = params.drag;
+    let target = params.target_overlap;
+
+    let mut vel = vec![[0.0f64; 2]; n];
+    let mut force = vec![[0.0f64; 2]; n];
+    let mut overlap_sum;
+    let mut contacts;
+
+    // Forces at the current state; returns (summed relative overlap, overlapping contacts).
+    let compute = |pos: &[[f64; 2]],
+                   vel: &[[f64; 2]],
+                   force: &mut [[f64; 2]],
+                   grid: &mut Grid,
+                   s: f64|
+     -> (f64, usize) {
+        grid.rebuild(pos);
+        for (i, f) in force.iter_mut().enumerate() {
+            f[0] = -eta * mass[i] * vel[i][0];
+            f[1] = -eta * mass[i] * vel[i][1];
+        }
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        grid.for_each_pair(|i, j| {
+            let dx = pos[j][0] - pos[i][0];
+            let dy = pos[j][1] - pos[i][1];
+            let reach = (a[i] + a[j]) * s;
+            let d2 = dx * dx + dy * dy;
+            if d2 >= reach * reach {
+                return;
+            }
+            let d = d2.sqrt();
+            if d == 0.0 {
+                return;
+            }
+            let (nx, ny) = (dx / d, dy / d);
+            let delta = reach - d;
+            let vn = (vel[j][0] - vel[i][0]) * nx + (vel[j][1] - vel[i][1]) * ny;
+            let m_red = mass[i] * mass[j] / (mass[i] + mass[j]);
+            // Stiffness k m_red: every contact has the same natural frequency sqrt(k).
+            let fmag = (k * m_red * delta - 2.0 * zeta * k.sqrt() * m_red * vn).max(0.0);
+            force[i][0] -= fmag * nx;
+            force[i][1] -= fmag * ny;
+            force[j][0] += fmag * nx;
+            force[j][1] += fmag * ny;
+            sum += delta / reach;
+            count += 1;
+        });
+        for i in 0..pos.len() {
+            let r = a[i] * s;
+            let kw = k * mass[i];
+            let cw = 2.0 * zeta * k.sqrt() * mass[i];
+            for axis in 0..2 {
+                let low = r - pos[i][axis];
+                if low > 0.0 {
+                    force[i][axis] += (kw * low - cw * vel[i][axis]).max(0.0);
+                    sum += low / r;
+                    count += 1;
+                }
+                let high = pos[i][axis] + r - box_side;
+                if high > 0.0 {
+                    force[i][axis] -= (kw * high + cw * vel[i][axis]).max(0.0);
+                    sum += high / r;
+                    count += 1;
+                }
+            }
+        }
+        (sum / pos.len() as f64, count)
+    };
+
+    (overlap_sum, contacts) = compute(positions, &vel, &mut force, &mut grid, *scale);
+    let energy_scale = 0.5 * k * (target * a_mean * *scale).powi(2);
+    let mut steps = 0u64;
+    let mut window_scale = *scale;
+    loop {
+        let kinetic: f64 = (0..n)
+            .map(|i| 0.5 * mass[i] * (vel[i][0] * vel[i][0] + vel[i][1] * vel[i][1]))
+            .sum::<f64>()
+            / n as f64;
+        let kinetic_rel = kinetic / energy_scale;
+        if steps % window == 0 {
+            let settled = (*scale / window_scale - 1.0).abs() < SCALE_TOLERANCE;
+            window_scale = *scale;
+            if steps > 0
+                && settled
+                && kinetic_rel < params.kinetic_tolerance
+                && (overlap_sum / target - 1.0).abs() < 0.05
+                && contacts >= n
+            {
+                return Ok(DemOutcome {
+                    steps,
+                    overlap_per_particle: overlap_sum,
+                    kinetic: kinetic_rel,
+                });
+            }
+        }
+        if steps >= params.max_steps {
+            return Err(Error::NotConverged {
+                solver: "soft-contact DEM compaction".into(),
+                iterations: steps as usize,
+                residual: (overlap_sum / target - 1.0).abs().max(kinetic_rel),
+                tolerance: params.kinetic_tolerance,
+            });
+        }
+        for i in 0..n {
+            let inv = 0.5 * dt / mass[i];
+            vel[i][0] += inv * force[i][0];
+            vel[i][1] += inv * force[i][1];
+            positions[i][0] += dt * vel[i][0];
+            positions[i][1] += dt * vel[i][1];
+        }
+        let g = growth_rate * (1.0 - overlap_sum / target).clamp(-1.0, 1.0);
+        *scale = (*scale * (1.0 + g * dt)).min(scale_max);
+        (overlap_sum, contacts) = compute(positions, &vel, &mut force, &mut grid, *scale);
+        for i in 0..n {
+            let inv = 0.5 * dt / mass[i];
+            vel[i][0] += inv * force[i][0];
+            vel[i][1] += inv * force[i][1];
+        }
+        steps += 1;
+    }
+}
+
+/// The largest scale not above `scale` at which no two disks overlap and every disk lies
+/// inside the box: min(scale, min_ij d_ij / (a_i + a_j), min_i wall distance / a_i),
+/// reduced by a relative 1e-12 so that rounding cannot create an overlap.
+pub fn release_overlaps(
+    box_side: f64,
+    positions: &[[f64; 2]],
+    relative_radii: &[f64],
+    scale: f64,
+) -> f64 {
+    let a = relative_radii;
+    let a_max = a.iter().cloned().fold(0.0, f64::max);
+    let mut grid = Grid::new(box_side, 2.0 * a_max * scale * 1.0001);
+    grid.rebuild(positions);
+    let mut s = scale;
+    grid.for_each_pair(|i, j| {
+        let dx = positions[j][0] - positions[i][0];
+        let dy = positions[j][1] - positions[i][1];
+        let d = (dx * dx + dy * dy).sqrt();
+        s = s.min(d / (a[i] + a[j]));
+    });
+    for (p, &ai) in positions.iter().zip(a) {
+        let wall = p[0].min(p[1]).min(box_side - p[0]).min(box_side - p[1]);
+        s = s.min(wall / ai);
+    }
+    s * (1.0 - 1e-12)
+}

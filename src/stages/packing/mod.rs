@@ -1,0 +1,470 @@
+//! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
+//! event-driven growth, then soft-contact DEM compaction (the paper's "Equivalent
+//! Continuous Domain", section "Numerical model").
+//!
+//! Pipeline of [`pack`]: radii from a Gaussian truncated at +-2 parent sigmas, the parent
+//! sigma chosen so that the truncated law has mean 1 and the requested CV ([`radii`], portable seeded
+//! ChaCha20 generator); random sequential addition at compacity 0.4; event-driven hard-disk
+//! growth with hard walls, cell grid and lazy event heap, stopped when the reduced
+//! pressure Z = PA/(NkT) exceeds 1e5 ([`lsa`]); pressure-controlled soft-contact DEM
+//! (linear springs, dashpots, velocity Verlet, growing radii) until jammed ([`dem`]);
+//! overlap release by one uniform shrink of all radii (no overlap left, so
+//! `max_overlap` is 0 to rounding); statistics ([`stats`]).
+//!
+//! Measured (N = 5000, CV 0.3, seeds 1-4): compacity 0.842-0.844 (target 0.85 +- 0.01:
+//! inside), coordination 3.94-3.96 at the contact tolerance of 1 % of the mean radius,
+//! 12 % rattlers (target 4.5 +- 0.3: not reached). A frictionless jammed packing
+//! is isostatic: z = 2 d = 4 on its load-bearing network, slightly less here because
+//! wall disks lean on the walls (wall contacts are not counted in z). 4.5 needs friction,
+//! a compressed packing with finite overlaps, or a contact tolerance of about 5 % of the
+//! mean radius (z = 4.27 there; 4.50 at 10 %); the report tabulates z against the
+//! tolerance.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::app::config::Config;
+use crate::core::error::{Error, Result};
+
+pub mod dem;
+pub mod grid;
+pub mod lsa;
+pub mod radii;
+pub mod stats;
+
+pub use radii::{MAX_CV, TRUNCATION_SIGMAS};
+
+/// Parameters of the packing.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PackingConfig {
+    /// Number of disks. Paper: about 5000.
+    pub particles: usize,
+    /// Coefficient of variation of the radii. Paper: 0.3.
+    pub cv: f64,
+    /// Seed of the random generator.
+    pub seed: u64,
+    /// Target compacity (disk area / L^2) of the ECD criteria. Paper: 0.85. Not imposed:
+    /// the packing is grown to jamming and its compacity measured against this target.
+    pub target_compacity: f64,
+    /// Contact rule: two disks (or a disk and a wall) are in contact when their gap is
+    /// below this fraction of the mean radius.
+    pub contact_tolerance: f64,
+    /// Compacity of the random sequential addition that seeds the dynamics.
+    pub initial_compacity: f64,
+    /// Lubachevsky-Stillinger stage: growth rate of the radius scale in units of the
+    /// thermal speed (internal box of side sqrt(N), mean relative radius 1, T = 1).
+    pub lsa_growth_rate: f64,
+    /// Lubachevsky-Stillinger stage: reduced pressure Z = PA/(NkT) at which it stops.
+    pub lsa_stop_pressure: f64,
+    /// Lubachevsky-Stillinger stage: event budget per particle (it stops when spent).
+    pub lsa_max_events_per_particle: u64,
+    /// DEM stage: target summed relative overlap per particle P* (pressure control).
+    pub dem_target_overlap: f64,
+    /// DEM stage: jamming threshold on the mean kinetic energy per particle, relative to
+    /// the elastic energy scale k (P* r_mean)^2 / 2.
+    pub dem_kinetic_tolerance: f64,
+    /// DEM stage: largest relative growth rate of the radii per internal time unit.
+    pub dem_growth_rate: f64,
+    /// DEM stage: step limit per particle-independent run (an error when reached).
+    pub dem_max_steps: u64,
+}
+
+impl Default for PackingConfig {
+    fn default() -> Self {
+        PackingConfig {
+            particles: 5000,
+            cv: 0.3,
+            seed: 1,
+            target_compacity: 0.85,
+            contact_tolerance: 0.01,
+            initial_compacity: 0.4,
+            lsa_growth_rate: 0.01,
+            lsa_stop_pressure: 1e5,
+            lsa_max_events_per_particle: 5000,
+            dem_target_overlap: 1e-5,
+            dem_kinetic_tolerance: 1.0,
+            dem_growth_rate: 1e-3,
+            dem_max_steps: 2_000_000,
+        }
+    }
+}
+
+impl PackingConfig {
+    /// Checks N >= 2, 0 <= CV <= [`MAX_CV`] and the numerical controls.
+    pub fn validate(&self) -> Result<()> {
+        if self.particles < 2 {
+            return Err(Error::invalid(format!(
+                "a packing needs at least 2 particles, got {}",
+                self.particles
+            )));
+        }
+        if !(self.cv.is_finite() && (0.0..1.0).contains(&self.cv)) {
+            return Err(Error::invalid(format!(
+                "radius CV must lie in [0, 1), got {}",
+                self.cv
+            )));
+        }
+        if self.cv > MAX_CV {
+            return Err(Error::invalid(format!(
+                "radius CV {} too large: a Gaussian truncated at +-{TRUNCATION_SIGMAS} sigma \
+                 keeps radii above 9 % of the mean only for CV <= {MAX_CV}",
+                self.cv
+            )));
+        }
+        if !(self.target_compacity > 0.0 && self.target_compacity < 0.9069) {
+            return Err(Error::invalid(format!(
+                "target compacity must lie in (0, 0.9069), got {}",
+                self.target_compacity
+            )));
+        }
+        if !(self.initial_compacity > 0.0 && self.initial_compacity <= 0.5) {
+            return Err(Error::invalid(format!(
+                "packing.initial_compacity must lie in (0, 0.5], got {}",
+                self.initial_compacity
+            )));
+        }
+        for (name, v) in [
+            ("packing.lsa_growth_rate", self.lsa_growth_rate),
+            ("packing.lsa_stop_pressure", self.lsa_stop_pressure),
+            ("packing.contact_tolerance", self.contact_tolerance),
+            ("packing.dem_target_overlap", self.dem_target_overlap),
+            ("packing.dem_kinetic_tolerance", self.dem_kinetic_tolerance),
+            ("packing.dem_growth_rate", self.dem_growth_rate),
+        ] {
+            crate::core::error::require_positive(name, v)?;
+        }
+        if self.lsa_max_events_per_particle == 0 {
+            return Err(Error::invalid(
+                "packing.lsa_max_events_per_particle must be > 0",
+            ));
+        }
+        if self.dem_max_steps == 0 {
+            return Err(Error::invalid("packing.dem_max_steps must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// Command-line overrides of [`PackingConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PackingArgs {
+    /// Particles of the DEM packing.
+    #[arg(long)]
+    pub particles: Option<usize>,
+    /// Packing seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Radius coefficient of variation.
+    #[arg(long, allow_negative_numbers = true)]
+    pub cv: Option<f64>,
+}
+
+impl PackingArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(v) = self.particles {
+            config.packing.particles = v;
+        }
+        if let Some(v) = self.seed {
+            config.packing.seed = v;
+        }
+        if let Some(v) = self.cv {
+            config.packing.cv = v;
+        }
+    }
+}
+
+/// Measured statistics of a packing (the ECD criteria).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct PackingStats {
+    /// Number of disks.
+    pub particles: usize,
+    /// Disk area / L^2.
+    pub compacity: f64,
+    /// Mean coordination of the contact network (disk-disk contacts per disk), rattlers
+    /// excluded.
+    pub coordination_contacts: f64,
+    /// Rattlers: disks with fewer than 3 contacts (walls included), removed iteratively;
+    /// excluded from the mean coordination.
+    pub rattlers: usize,
+    /// Gap below which two disks (or a disk and a wall) count as in contact (m).
+    pub contact_tolerance: f64,
+    /// Measured radius coefficient of variation.
+    pub cv: f64,
+    /// Measured mean radius (m).
+    pub mean_radius: f64,
+    /// Fabric tensor of contact normals, sum n n^T / count (identity/2 when isotropic).
+    pub fabric: [[f64; 2]; 2],
+    /// Largest relative overlap left, max (r_i + r_j - d_ij) / min(r_i, r_j).
+    pub max_overlap: f64,
+    /// Events of the Lubachevsky-Stillinger stage (disk and wall collisions, cell
+    /// crossings, re-predictions after a stale event).
+    pub events: u64,
+    /// Steps of the soft-contact DEM stage.
+    pub dem_steps: u64,
+    /// Wall-clock time (s).
+    pub seconds: f64,
+}
+
+/// Polydisperse disks in the square [0, L]^2 with hard walls.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Packing {
+    /// Side L of the square (m).
+    pub side: f64,
+    /// Disk centres (m).
+    pub centres: Vec<[f64; 2]>,
+    /// Disk radii (m).
+    pub radii: Vec<f64>,
+    pub stats: PackingStats,
+}
+
+/// Packs `config.particles` polydisperse disks in the square [0, side]^2 with hard walls.
+///
+/// Stages: (1) relative radii a_i from the Gaussian truncated at +-2 parent sigmas
+/// ([`radii`]); (2) random sequential addition at compacity `initial_compacity`;
+/// (3) Lubachevsky-Stillinger event-driven growth until the reduced pressure reaches
+/// `lsa_stop_pressure` ([`lsa`]); (4) soft-contact DEM compaction to jamming ([`dem`]);
+/// (5) overlap release: all radii scaled by the common factor that leaves no overlap
+/// ([`dem::release_overlaps`]), so the final radii scale (hence the mean radius and the
+/// compacity) is the jamming point, measured, not imposed. Contacts: gap below
+/// `contact_tolerance` times the mean radius. Same seed, same packing, bit for bit.
+pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
+    config.validate()?;
+    crate::core::error::require_positive("side L of the packing", side)?;
+    let start = Instant::now();
+    let n = config.particles;
+    let mut rng = radii::Rng::new(config.seed);
+    let a = radii::truncated_gaussian_radii(n, config.cv, &mut rng);
+    // Internal box side sqrt(N): mean spacing of order 1.
+    let box_side = (n as f64).sqrt();
+    let area_relative: f64 = a.iter().map(|&ai| std::f64::consts::PI * ai * ai).sum();
+    let mut scale = (config.initial_compacity * box_side * box_side / area_relative).sqrt();
+    let mut positions = random_sequential_addition(box_side, &a, scale, &mut rng)?;
+    let lsa_params = lsa::LsaParams {
+        growth_rate: config.lsa_growth_rate,
+        stop_pressure: config.lsa_stop_pressure,
+        max_events_per_particle: config.lsa_max_events_per_particle,
+    };
+    let lsa_outcome = lsa::grow(
+        box_side,
+        &mut positions,
+        &a,
+        &mut scale,
+        &lsa_params,
+        &mut rng,
+    );
+    let params = dem::DemParams {
+        target_overlap: config.dem_target_overlap,
+        kinetic_tolerance: config.dem_kinetic_tolerance,
+        growth_rate: config.dem_growth_rate,
+        max_steps: config.dem_max_steps,
+        damping_ratio: 0.5,
+        drag: 0.03,
+    };
+    let outcome = dem::compact(box_side, &mut positions, &a, &mut scale, &params)?;
+    let scale = dem::release_overlaps(box_side, &positions, &a, scale);
+
+    let to_metres = side / box_side;
+    let centres: Vec<[f64; 2]> = positions
+        .iter()
+        .map(|p| [p[0] * to_metres, p[1] * to_metres])
+        .collect();
+    let radii: Vec<f64> = a.iter().map(|&ai| ai * scale * to_metres).collect();
+    let mean_radius = radii.iter().sum::<f64>() / n as f64;
+    let mut stats = stats::measure(
+        side,
+        &centres,
+        &radii,
+        config.contact_tolerance * mean_radius,
+    );
+    stats.events = lsa_outcome.events;
+    stats.dem_steps = outcome.steps;
+    stats.seconds = start.elapsed().as_secs_f64();
+    Ok(Packing {
+        side,
+        centres,
+        radii,
+        stats,
+    })
+}
+
+/// Random sequential addition: disks of radii a_i * scale placed, largest first, at
+/// uniform random positions inside the box, rejecting positions that overlap a placed
+/// disk (cell lists). An error if a disk finds no room in 100 000 attempts.
+fn random_sequential_addition(
+    box_side: f64,
+    a: &[f64],
+    scale: f64,
+    rng: &mut radii::Rng,
+) -> Result<Vec<[f64; 2]>> {
+    let n = a.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| a[j].total_cmp(&a[i]).then(i.cmp(&j)));
+    let a_max = a[order[0]];
+    let grid = grid::Grid::new(box_side, 2.0 * a_max * scale);
+    let mut cells: Vec<Vec<usize>> = vec![Vec::new(); grid.n * grid.n];
+    let mut positions = vec![[0.0; 2]; n];
+    for &i in &order {
+        let r = a[i] * scale;
+        let mut placed = false;
+        for _ in 0..100_000 {
+            let p = [
+                r + (box_side - 2.0 * r) * rng.uniform(),
+                r + (box_side - 2.0 * r) * rng.uniform(),
+            ];
+            let (cx, cy) = (grid.coord(p[0]), grid.coord(p[1]));
+            let mut free = true;
+            'search: for ny in cy.saturating_sub(1)..=(cy + 1).min(grid.n - 1) {
+                for nx in cx.saturating_sub(1)..=(cx + 1).min(grid.n - 1) {
+                    for &j in &cells[ny * grid.n + nx] {
+                        let dx = positions[j][0] - p[0];
+                        let dy = positions[j][1] - p[1];
+                        let reach = (a[i] + a[j]) * scale;
+                        if dx * dx + dy * dy < reach * reach {
+                            free = false;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+            if free {
+                positions[i] = p;
+                cells[cy * grid.n + cx].push(i);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(Error::numerical(
+                "random sequential addition found no room: lower packing.initial_compacity",
+            ));
+        }
+    }
+    Ok(positions)
+}
+
+/// The json line of `demhom pack` (the lead adds `coordination_delaunay`).
+pub fn json_line(packing: &Packing) -> serde_json::Value {
+    let s = &packing.stats;
+    serde_json::json!({
+        "particles": s.particles,
+        "compacity": s.compacity,
+        "coordination_contacts": s.coordination_contacts,
+        "rattlers": s.rattlers,
+        "cv": s.cv,
+        "seconds": s.seconds,
+    })
+}
+
+/// Contact tolerances (relative to the mean radius) of the report's coordination table.
+const TOLERANCE_SWEEP: [f64; 5] = [0.001, 0.003, 0.01, 0.02, 0.05];
+
+/// Columns of `packing.csv`, one row per packing.
+const CSV_HEADER: &str = "seed,particles,compacity,coordination_contacts,rattlers,\
+contact_tolerance_m,cv,mean_radius_m,fabric_xx,fabric_xy,fabric_yy,fabric_anisotropy,\
+max_overlap,events,dem_steps,seconds";
+
+/// One `packing.csv` row for a packing made with `seed`.
+fn csv_row(seed: u64, s: &PackingStats) -> String {
+    let [low, high] = stats::eigenvalues(&s.fabric);
+    format!(
+        "{seed},{},{:.6},{:.4},{},{:.6e},{:.5},{:.6e},{:.5},{:.5},{:.5},{:.4},{:.3e},{},{},{:.3}",
+        s.particles,
+        s.compacity,
+        s.coordination_contacts,
+        s.rattlers,
+        s.contact_tolerance,
+        s.cv,
+        s.mean_radius,
+        s.fabric[0][0],
+        s.fabric[0][1],
+        s.fabric[1][1],
+        (high - low) / high,
+        s.max_overlap,
+        s.events,
+        s.dem_steps,
+        s.seconds
+    )
+}
+
+/// Writes `packing.csv` (the ECD statistics of the packing of `config`, one row per
+/// seed: the configured seed, plus two more in the full profile) and a report section.
+pub fn artifacts(
+    config: &Config,
+    out: &Path,
+    quick: bool,
+) -> Result<crate::core::method::Artifacts> {
+    let seeds: Vec<u64> = if quick {
+        vec![config.packing.seed]
+    } else {
+        (0..3).map(|k| config.packing.seed + k).collect()
+    };
+    let mut first: Option<Packing> = None;
+    let mut csv = String::from(CSV_HEADER);
+    csv.push('\n');
+    let mut report = String::from(
+        "## Packing (Equivalent Continuous Domain)\n\n\
+         Lubachevsky-Stillinger growth then soft-contact DEM compaction to jamming, \
+         overlap released by a uniform shrink. Contact: gap below the stated tolerance; \
+         rattlers (fewer than 3 contacts, walls included) excluded from the coordination. \
+         Targets (paper): compacity 0.85, coordination 4.5, CV 0.3.\n\n\
+         | seed | N | compacity | coordination | rattlers | CV | fabric anisotropy | events | DEM steps | s |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for seed in seeds {
+        let packing_config = PackingConfig {
+            seed,
+            ..config.packing.clone()
+        };
+        let p = pack(&packing_config, config.cell.side)?;
+        let s = p.stats.clone();
+        let s = &s;
+        let [low, high] = stats::eigenvalues(&s.fabric);
+        csv.push_str(&csv_row(seed, s));
+        csv.push('\n');
+        report.push_str(&format!(
+            "| {seed} | {} | {:.4} | {:.3} | {} | {:.4} | {:.3} | {} | {} | {:.2} |\n",
+            s.particles,
+            s.compacity,
+            s.coordination_contacts,
+            s.rattlers,
+            s.cv,
+            (high - low) / high,
+            s.events,
+            s.dem_steps,
+            s.seconds
+        ));
+        if first.is_none() {
+            first = Some(p);
+        }
+    }
+    if let Some(p) = &first {
+        report.push_str(
+            "\nCoordination versus the contact tolerance (first packing; gap below the \
+             tolerance times the mean radius counts as a contact):\n\n\
+             | tolerance / mean radius | coordination | rattlers |\n|---|---|---|\n",
+        );
+        for tol in TOLERANCE_SWEEP {
+            let s = stats::measure(p.side, &p.centres, &p.radii, tol * p.stats.mean_radius);
+            report.push_str(&format!(
+                "| {tol} | {:.3} | {} |\n",
+                s.coordination_contacts, s.rattlers
+            ));
+        }
+        report.push_str(
+            "\nA frictionless jammed packing is isostatic (z = 4 on the load-bearing \
+             network, fewer next to the walls): the paper's 4.5 needs either friction, a \
+             compressed packing with overlaps, or a loose contact tolerance.\n",
+        );
+    }
+    report.push_str("\nStatistics: `packing.csv`. Timings on a shared machine.\n");
+    let path = out.join("packing.csv");
+    crate::core::io::write_atomic(&path, csv.as_bytes())?;
+    Ok(crate::core::method::Artifacts {
+        files: vec![path],
+        report,
+    })
+}
