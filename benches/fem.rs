@@ -139,8 +139,11 @@ fn main() {
                 let case = config.case(problem, c).expect("valid case");
                 match prepared.solve_timed(&physics_of(&case)) {
                     Ok((sol, t)) => {
-                        let method =
-                            demhom::stages::fem::FemMethod::new(&config, bvp.is_periodic());
+                        let method = demhom::stages::fem::FemMethod::new(
+                            config.fem.clone(),
+                            bvp.is_periodic(),
+                            &config.homogeneous_test,
+                        );
                         let eff = method
                             .effective(&case, &prepared.mesh, &sol)
                             .expect("effective");

@@ -1,8 +1,8 @@
 //! The elastic `dem` method through the `Method` interface, and its artifact writer.
 
 use demhom::app::config::Config;
+use demhom::app::registry::find;
 use demhom::core::case::{Problem, Property, TopEdge};
-use demhom::core::method::find;
 use demhom::stages::dem::elastic::artifacts_for_network;
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
 

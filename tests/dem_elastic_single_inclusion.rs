@@ -317,7 +317,7 @@ fn single_inclusion_within_five_percent_of_fe_n5000() {
         },
         Problem::Shear,
     ] {
-        let fem = demhom::core::method::find(&config, "fem", &problem).unwrap();
+        let fem = demhom::app::registry::find(&config, "fem", &problem).unwrap();
         for c in [0.01, 100.0] {
             let case = config.case(problem, c).unwrap();
             let crate_fe = fem.solve(&case).unwrap().values[0].1;

@@ -19,7 +19,11 @@ use demhom::stages::dem::thermal::{
 fn method_sweep_equals_single_solves_and_reports_info() {
     let mut config = Config::default();
     config.packing.particles = 300;
-    let method = DemThermal::new(&config);
+    let method = DemThermal::new(
+        config.dem_thermal.clone(),
+        config.packing.clone(),
+        &config.homogeneous_test,
+    );
     assert_eq!(method.id(), "dem");
     assert!(method.supports(&Problem::Thermal));
     assert!(!method.supports(&Problem::Shear));

@@ -145,7 +145,7 @@ fn homogeneous_cell_is_exact() {
     for kind in [MeshKind::Structured, MeshKind::Fitted] {
         let config = config_with(24, kind, Diagonal::Uniform);
         for periodic in [false, true] {
-            let method = FemMethod::new(&config, periodic);
+            let method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
             for problem in PROBLEMS {
                 if !method.supports(&problem) {
                     assert!(periodic && problem == Problem::Tension { top: TopEdge::Free });
@@ -275,8 +275,8 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn mirrored_mesh_dem_style_equals_periodic() {
     let config = config_with(40, MeshKind::Structured, Diagonal::Mirrored);
-    let fem = FemMethod::new(&config, false);
-    let sfem = FemMethod::new(&config, true);
+    let fem = FemMethod::new(config.fem.clone(), false, &config.homogeneous_test);
+    let sfem = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test);
     for c in [0.01, 10.0] {
         let case = config.case(Problem::Thermal, c).unwrap();
         let p = sfem.solve(&case).unwrap();
@@ -332,10 +332,14 @@ fn uniform_mesh_isotropy_and_dn_periodic_gap() {
     for n in [25, 50, 100] {
         let config = config_with(n, MeshKind::Structured, Diagonal::Uniform);
         let case = config.case(Problem::Thermal, 100.0).unwrap();
-        let p = FemMethod::new(&config, true).solve(&case).unwrap();
+        let p = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test)
+            .solve(&case)
+            .unwrap();
         let k = p.tensor.clone().unwrap();
         assert!(rel(k[0][0], k[1][1]) < 1e-12, "n={n}: {k:?}");
-        let d = FemMethod::new(&config, false).solve(&case).unwrap();
+        let d = FemMethod::new(config.fem.clone(), false, &config.homogeneous_test)
+            .solve(&case)
+            .unwrap();
         gaps.push((d.values[0].1 - p.values[0].1).abs());
     }
     assert!(gaps[2] < 1e-4, "gaps {gaps:?}");
@@ -351,7 +355,7 @@ fn bad_input_is_rejected() {
     assert!(Mesh::structured(1.0, 1, Diagonal::Uniform).is_err());
     assert!(Mesh::structured(1.0, 11, Diagonal::Mirrored).is_err());
     config.fem.mesh_n = 20;
-    let method = FemMethod::new(&config, false);
+    let method = FemMethod::new(config.fem.clone(), false, &config.homogeneous_test);
     let good = config.case(Problem::Shear, 2.0).unwrap();
     let mut bad: Case = good;
     bad.inclusion.young = -1.0;
@@ -368,7 +372,7 @@ fn bad_input_is_rejected() {
     bad.matrix.poisson = -1.0;
     assert!(method.solve(&bad).is_err());
     // The periodic method does not answer the free-top tension.
-    let periodic = FemMethod::new(&config, true);
+    let periodic = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test);
     let free = Problem::Tension { top: TopEdge::Free };
     assert!(!periodic.supports(&free));
     assert!(periodic.solve(&config.case(free, 2.0).unwrap()).is_err());
@@ -389,7 +393,7 @@ fn sweep_equals_single_solves() {
     let mut config = config_with(30, MeshKind::Structured, Diagonal::Uniform);
     config.fem.concurrent_solves = 2;
     for periodic in [false, true] {
-        let method = FemMethod::new(&config, periodic);
+        let method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
         let cases: Vec<Case> = [0.1, 1.0, 10.0]
             .iter()
             .map(|&c| config.case(Problem::Shear, c).unwrap())

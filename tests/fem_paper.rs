@@ -20,7 +20,7 @@ const PAPER_2SFEM: [f64; 13] = [
 ];
 
 fn sweep(config: &Config, periodic: bool) -> Vec<f64> {
-    let method = FemMethod::new(config, periodic);
+    let method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
     let cases: Vec<_> = PAPER_CONTRASTS
         .iter()
         .map(|&c| config.case(Problem::Thermal, c).unwrap())
@@ -67,7 +67,7 @@ fn fitted_gap(n: usize, contrasts: &[f64]) -> f64 {
     config.fem.mesh = MeshKind::Fitted;
     config.fem.diagonal = Diagonal::Uniform;
     let f = config.cell().fraction();
-    let method = FemMethod::new(&config, true);
+    let method = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test);
     contrasts
         .iter()
         .map(|&c| {

@@ -136,7 +136,7 @@ fn periodic_method(n: usize) -> FemMethod {
         },
         ..Config::default()
     };
-    FemMethod::new(&config, true)
+    FemMethod::new(config.fem.clone(), true, &config.homogeneous_test)
 }
 
 fn fresh(method: &FemMethod, case: &Case) -> Vec<f64> {

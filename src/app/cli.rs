@@ -4,7 +4,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::core::choice::Choice;
 
 use crate::app::config::Config;
 use crate::core::case::{Problem, TopEdge};
@@ -21,6 +24,16 @@ pub struct Cli {
     pub config: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// The argument parser of a [`Choice`] setting: its names are the possible values.
+pub fn choice<T: Choice + Clone>() -> impl clap::builder::TypedValueParser<Value = T> {
+    clap::builder::PossibleValuesParser::new(T::NAMES.iter().map(|(_, name)| *name)).map(
+        |name: String| {
+            // The parser above admits only the listed names.
+            T::from_choice_name(&name).unwrap_or(T::NAMES[0].0)
+        },
+    )
 }
 
 /// Output format of result lines.
@@ -61,11 +74,11 @@ pub struct CaseArgs {
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
     #[command(flatten)]
-    pub packing: crate::stages::packing::PackingArgs,
+    pub packing: crate::app::args::PackingArgs,
     #[command(flatten)]
-    pub fft: crate::stages::fft::FftArgs,
+    pub fft: crate::app::args::FftArgs,
     #[command(flatten)]
-    pub fem: crate::stages::fem::FemArgs,
+    pub fem: crate::app::args::FemArgs,
 }
 
 /// The subcommands.
@@ -76,7 +89,7 @@ pub enum Command {
         #[command(flatten)]
         case: CaseArgs,
         #[command(flatten)]
-        dem: crate::stages::dem::thermal::DemThermalArgs,
+        dem: crate::app::args::DemThermalArgs,
     },
     /// Effective Young modulus, Poisson ratio (tension) or shear modulus (shear).
     Elastic {
@@ -86,16 +99,16 @@ pub enum Command {
         #[arg(long, value_enum, default_value = "tension")]
         test: TestKind,
         /// Top edge of the tensile test.
-        #[arg(long, value_enum, default_value = "plane")]
+        #[arg(long, value_parser = choice::<TopEdge>(), default_value = "plane")]
         top: TopEdge,
         #[command(flatten)]
-        dem: crate::stages::dem::elastic::DemElasticArgs,
+        dem: crate::app::args::DemElasticArgs,
     },
     /// Packs disks in the plate (Lubachevsky-Stillinger + soft DEM), tessellates, and
     /// prints the packing statistics.
     Pack {
         #[command(flatten)]
-        packing: crate::stages::packing::PackingArgs,
+        packing: crate::app::args::PackingArgs,
         /// Write the packing to FILE (.json, .csv of x, y, r, or .vtk).
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
@@ -108,7 +121,7 @@ pub enum Command {
     /// Fig. 6 PNG into --out.
     Calibrate {
         #[command(flatten)]
-        packing: crate::stages::packing::PackingArgs,
+        packing: crate::app::args::PackingArgs,
         /// Output folder.
         #[arg(long, default_value = ".")]
         out: PathBuf,
@@ -199,7 +212,7 @@ impl CaseArgs {
 /// Solves the cases of one subcommand and prints one line per property.
 fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
     config.validate()?;
-    let method = crate::core::method::find(config, &args.method, &problem)?;
+    let method = crate::app::registry::find(config, &args.method, &problem)?;
     let contrasts = if args.contrast.is_empty() {
         config.sweep.contrasts.clone()
     } else {
@@ -388,7 +401,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             }
         }
         Command::Methods => {
-            for m in crate::core::method::registry(&config) {
+            for m in crate::app::registry::registry(&config) {
                 let problems: Vec<&str> = harness::PROBLEMS
                     .iter()
                     .filter(|p| m.supports(p))

@@ -5,17 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::{Case, Cell, Material, Problem};
+use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem};
 use crate::core::error::{Error, Result};
-
-/// The name of a setting's value as written on the command line and in the TOML file
-/// (kebab-case, e.g. `matrix-bound`), for reports and messages.
-pub fn value_name<T: clap::ValueEnum>(value: &T) -> String {
-    value
-        .to_possible_value()
-        .map(|v| v.get_name().to_string())
-        .unwrap_or_default()
-}
 
 /// The paper's 13 contrasts (Table 2 columns).
 pub const PAPER_CONTRASTS: [f64; 13] = [
@@ -70,31 +61,6 @@ impl Default for SweepConfig {
     fn default() -> Self {
         SweepConfig {
             contrasts: PAPER_CONTRASTS.to_vec(),
-        }
-    }
-}
-
-/// Case A: the homogeneous transient test (paper eq. 11).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct HomogeneousTestConfig {
-    /// Imposed temperature at y = 0 (deg C).
-    pub t_bottom: f64,
-    /// Imposed temperature at y = L (deg C).
-    pub t_top: f64,
-    /// Initial temperature inside the plate (deg C).
-    pub t_initial: f64,
-    /// Times at which profiles are recorded (s).
-    pub profile_times: Vec<f64>,
-}
-
-impl Default for HomogeneousTestConfig {
-    fn default() -> Self {
-        HomogeneousTestConfig {
-            t_bottom: 25.0,
-            t_top: 100.0,
-            t_initial: 25.0,
-            profile_times: vec![3.0, 30.0, 150.0],
         }
     }
 }

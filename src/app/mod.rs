@@ -1,4 +1,6 @@
 //! The application: the aggregate configuration, the method registry and the command line.
 
+pub mod args;
 pub mod cli;
 pub mod config;
+pub mod registry;

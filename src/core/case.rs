@@ -117,13 +117,18 @@ impl Material {
 }
 
 /// Top-edge condition of the tensile test (SPEC 2.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TopEdge {
     /// The top stays straight: one common u_y with zero resultant (periodic uniaxial stress).
     Plane,
     /// Traction-free top edge.
     Free,
+}
+
+impl crate::core::choice::Choice for TopEdge {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(TopEdge::Plane, "plane"), (TopEdge::Free, "free")];
 }
 
 /// The boundary value problem a method is asked to solve.
@@ -435,5 +440,31 @@ pub fn plane_stress_moduli(c: [[f64; 3]; 3]) -> Result<PlaneStressModuli> {
         Ok(out)
     } else {
         Err(Error::numerical("non-finite moduli from stiffness tensor"))
+    }
+}
+
+/// The imposed temperatures of the DEM-style thermal test and the profile times of case A,
+/// the homogeneous transient test (paper eq. 11).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct HomogeneousTestConfig {
+    /// Imposed temperature at y = 0 (deg C).
+    pub t_bottom: f64,
+    /// Imposed temperature at y = L (deg C).
+    pub t_top: f64,
+    /// Initial temperature inside the plate (deg C).
+    pub t_initial: f64,
+    /// Times at which profiles are recorded (s).
+    pub profile_times: Vec<f64>,
+}
+
+impl Default for HomogeneousTestConfig {
+    fn default() -> Self {
+        HomogeneousTestConfig {
+            t_bottom: 25.0,
+            t_top: 100.0,
+            t_initial: 25.0,
+            profile_times: vec![3.0, 30.0, 150.0],
+        }
     }
 }

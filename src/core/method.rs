@@ -1,11 +1,10 @@
 //! The one interface through which every method answers a case, and the registry.
 //!
-//! The harness loops over [`registry`] and never special-cases a method: a new method
-//! implements [`Method`] and adds one line to [`registry`].
+//! The harness loops over the application's registry of methods and never special-cases
+//! a method: a new method implements [`Method`] and is added to that registry.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Effective, Problem};
 use crate::core::error::Result;
 
@@ -41,65 +40,10 @@ pub trait Method: Send + Sync {
     }
 }
 
-/// Every method, in table row order (the paper's: DEM, FEM, 2SFEM, FFT, then the
-/// analytical rows), built from `config`.
-pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
-    let mut methods: Vec<Box<dyn Method>> = Vec::new();
-    methods.extend(crate::stages::dem::thermal::methods(config));
-    methods.extend(crate::stages::dem::elastic::methods(config));
-    methods.extend(crate::stages::fem::methods(config));
-    methods.extend(crate::stages::fft::methods(config));
-    methods.extend(crate::stages::analytic::methods(config));
-    methods
-}
-
-/// Finds the method with command-line name `id` that answers `problem` (two methods may
-/// share an id when they answer different problems, e.g. the thermal and elastic DEM).
-pub fn find(config: &Config, id: &str, problem: &Problem) -> Result<Box<dyn Method>> {
-    let all = registry(config);
-    let mut ids: Vec<&str> = all
-        .iter()
-        .filter(|m| m.supports(problem))
-        .map(|m| m.id())
-        .collect();
-    ids.dedup();
-    let joined = ids.join(", ");
-    let known_elsewhere = all.iter().any(|m| m.id() == id);
-    all.into_iter()
-        .find(|m| m.id() == id && m.supports(problem))
-        .ok_or_else(|| {
-            if known_elsewhere {
-                crate::core::error::Error::invalid(format!(
-                    "method '{id}' does not solve the {} problem (methods that do: {joined})",
-                    problem.name()
-                ))
-            } else {
-                crate::core::error::Error::invalid(format!(
-                    "unknown method '{id}' for the {} problem (known: {joined})",
-                    problem.name()
-                ))
-            }
-        })
-}
-
 /// What a stage writes beside the contrast tables: figures, CSV and VTK files, and a
 /// section of REPORT.md (Markdown, figures linked by file name relative to the folder).
 #[derive(Debug, Clone, Default)]
 pub struct Artifacts {
     pub files: Vec<PathBuf>,
     pub report: String,
-}
-
-/// A stage's writer of [`Artifacts`] into the output folder (`quick` is the CI profile).
-pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result<Artifacts>;
-
-/// Every stage's artifact writer, in report order: (name, writer).
-pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
-    let mut writers: Vec<(&'static str, ArtifactWriter)> =
-        vec![("packing", crate::stages::packing::artifacts)];
-    writers.push(("tessellation", crate::stages::tessellation::artifacts));
-    writers.push(("fem", crate::stages::fem::artifacts));
-    writers.push(("dem_thermal", crate::stages::dem::thermal::artifacts));
-    writers.push(("dem_elastic", crate::stages::dem::elastic::artifacts));
-    writers
 }

@@ -2,6 +2,7 @@
 //! the method interface and the memo of intermediate results.
 
 pub mod case;
+pub mod choice;
 pub mod error;
 pub mod io;
 pub mod memo;

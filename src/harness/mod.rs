@@ -16,9 +16,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::app::config::Config;
+use crate::app::registry::registry;
 use crate::core::case::{Problem, TopEdge};
 use crate::core::error::{Error, Result};
-use crate::core::method::{registry, Method};
+use crate::core::method::Method;
 use store::{CaseRecord, CaseSpec};
 
 /// The problems of the sweep, in order.
@@ -404,7 +405,7 @@ pub fn write_outputs(
     }
 
     let mut sections = Vec::new();
-    for (name, writer) in crate::core::method::artifact_writers() {
+    for (name, writer) in crate::app::registry::artifact_writers() {
         match writer(config, out, quick) {
             Ok(a) => sections.push((name.to_string(), Ok(a))),
             Err(e) => sections.push((name.to_string(), Err(e.to_string()))),

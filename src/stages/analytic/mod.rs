@@ -7,7 +7,6 @@
 
 pub mod transient;
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Effective, Material, Problem, Property};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -222,7 +221,7 @@ impl Method for Analytic {
 }
 
 /// The analytical methods, in table row order.
-pub fn methods(_config: &Config) -> Vec<Box<dyn Method>> {
+pub fn methods() -> Vec<Box<dyn Method>> {
     vec![
         Box::new(Analytic::Hashin),
         Box::new(Analytic::MoriTanaka),

@@ -10,7 +10,7 @@ use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 
 /// How each square of the structured mesh is split into two triangles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Diagonal {
     /// Every square split along the same diagonal, from (i, j) to (i + 1, j + 1): the
@@ -23,14 +23,28 @@ pub enum Diagonal {
     Mirrored,
 }
 
+impl crate::core::choice::Choice for Diagonal {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Diagonal::Uniform, "uniform"),
+        (Diagonal::Mirrored, "mirrored"),
+    ];
+}
+
 /// Mesh family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MeshKind {
     /// n x n squares split in two triangles; phase by triangle centroid (the paper's).
     Structured,
     /// Structured mesh with nodes near the fibre moved onto the circle (see [`Mesh::fitted`]).
     Fitted,
+}
+
+impl crate::core::choice::Choice for MeshKind {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (MeshKind::Structured, "structured"),
+        (MeshKind::Fitted, "fitted"),
+    ];
 }
 
 /// A P1 triangle mesh of the square with one phase label per triangle.

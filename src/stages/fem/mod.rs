@@ -29,7 +29,6 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -104,47 +103,6 @@ impl FemConfig {
     }
 }
 
-/// Command-line overrides of [`FemConfig`].
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct FemArgs {
-    /// FE mesh size n (2 n^2 triangles).
-    #[arg(long)]
-    pub mesh_n: Option<usize>,
-    /// FE mesh kind.
-    #[arg(long, value_enum)]
-    pub mesh: Option<MeshKind>,
-    /// FE mesh diagonal split.
-    #[arg(long, value_enum)]
-    pub mesh_diagonal: Option<Diagonal>,
-    /// FE contrasts factorized at the same time in a sweep.
-    #[arg(long)]
-    pub fem_concurrent: Option<usize>,
-    /// FE fill-reducing ordering of the Cholesky factorization.
-    #[arg(long, value_enum)]
-    pub fem_ordering: Option<FillOrdering>,
-}
-
-impl FemArgs {
-    /// Writes the given options into `config`.
-    pub fn apply(&self, config: &mut Config) {
-        if let Some(v) = self.mesh_n {
-            config.fem.mesh_n = v;
-        }
-        if let Some(v) = self.mesh {
-            config.fem.mesh = v;
-        }
-        if let Some(v) = self.mesh_diagonal {
-            config.fem.diagonal = v;
-        }
-        if let Some(v) = self.fem_concurrent {
-            config.fem.concurrent_solves = v;
-        }
-        if let Some(v) = self.fem_ordering {
-            config.fem.ordering = v;
-        }
-    }
-}
-
 /// The phase laws of a case: phase 0 the matrix, phase 1 the fibre.
 pub fn physics_of(case: &Case) -> Physics {
     if case.problem.is_elastic() {
@@ -168,14 +126,19 @@ pub struct FemMethod {
 }
 
 impl FemMethod {
-    /// The method from the configuration.
-    pub fn new(config: &Config, periodic: bool) -> FemMethod {
+    /// The method with its settings; the DEM-style thermal test imposes the temperatures
+    /// of `test`.
+    pub fn new(
+        config: FemConfig,
+        periodic: bool,
+        test: &crate::core::case::HomogeneousTestConfig,
+    ) -> FemMethod {
         FemMethod {
-            config: config.fem.clone(),
+            config,
             periodic,
             temperatures: Temperatures {
-                bottom: config.homogeneous_test.t_bottom,
-                top: config.homogeneous_test.t_top,
+                bottom: test.t_bottom,
+                top: test.t_top,
             },
         }
     }
@@ -530,12 +493,4 @@ impl Method for FemMethod {
             }
         }
     }
-}
-
-/// The two FE methods, FEM then 2SFEM.
-pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
-    vec![
-        Box::new(FemMethod::new(config, false)),
-        Box::new(FemMethod::new(config, true)),
-    ]
 }

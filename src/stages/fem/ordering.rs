@@ -23,17 +23,7 @@ use super::mesh::Mesh;
 use crate::core::error::{Error, Result};
 
 /// The fill-reducing ordering given to the symbolic Cholesky factorization.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FillOrdering {
     /// Geometric nested dissection of the node grid (the default, fastest here).
@@ -41,6 +31,13 @@ pub enum FillOrdering {
     NestedDissection,
     /// faer's approximate minimum degree.
     Amd,
+}
+
+impl crate::core::choice::Choice for FillOrdering {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (FillOrdering::NestedDissection, "nested-dissection"),
+        (FillOrdering::Amd, "amd"),
+    ];
 }
 
 /// Rectangles of nodes at most this large are not split further.

@@ -96,7 +96,7 @@ pub fn convergence(
     let mut rows = Vec::new();
     for &n in ns {
         for periodic in [false, true] {
-            let mut method = FemMethod::new(config, periodic);
+            let mut method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
             method.config.mesh_n = n;
             method.config.mesh = kind;
             if method.config.diagonal == Diagonal::Mirrored && n % 2 == 1 {
@@ -151,7 +151,7 @@ pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> 
         ),
         (true, Problem::Thermal),
     ] {
-        let mut method = FemMethod::new(config, periodic);
+        let mut method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
         method.config.mesh_n = vtk_n - vtk_n % 2;
         let case = config.case(problem, 10.0)?;
         let (mesh, sol) = method.solve_fields(&case)?;

@@ -21,9 +21,9 @@ pub mod pixels;
 pub mod solver;
 pub mod transform;
 
+use crate::core::choice::Choice;
 use serde::{Deserialize, Serialize};
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -32,7 +32,7 @@ pub use pixels::{FibreGeometry, Iso, PixelMap};
 pub use solver::{mandel_to_voigt, LoadSolution, SolveOptions, Solver, TensorSolution};
 
 /// Pixel map of the cell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PixelRule {
     /// A pixel takes the phase of its centre (the paper's rule).
@@ -41,8 +41,15 @@ pub enum PixelRule {
     Composite,
 }
 
+impl crate::core::choice::Choice for PixelRule {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (PixelRule::Centre, "centre"),
+        (PixelRule::Composite, "composite"),
+    ];
+}
+
 /// Iterative scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Scheme {
     /// Moulinec-Suquet basic fixed-point scheme.
@@ -51,6 +58,14 @@ pub enum Scheme {
     EyreMilton,
     /// Conjugate gradient on the Lippmann-Schwinger equation.
     Cg,
+}
+
+impl crate::core::choice::Choice for Scheme {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Scheme::Basic, "basic"),
+        (Scheme::EyreMilton, "eyre-milton"),
+        (Scheme::Cg, "cg"),
+    ];
 }
 
 /// Parameters of the FFT solver.
@@ -117,42 +132,6 @@ impl FftConfig {
     }
 }
 
-/// Command-line overrides of [`FftConfig`].
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct FftArgs {
-    /// FFT grid N (N x N pixels).
-    #[arg(long)]
-    pub resolution: Option<usize>,
-    /// FFT pixel rule.
-    #[arg(long, value_enum)]
-    pub pixels: Option<PixelRule>,
-    /// FFT scheme.
-    #[arg(long, value_enum)]
-    pub scheme: Option<Scheme>,
-    /// FFT relative tolerance.
-    #[arg(long)]
-    pub tol: Option<f64>,
-}
-
-impl FftArgs {
-    /// Writes the given options into `config`.
-    pub fn apply(&self, config: &mut Config) {
-        let c = &mut config.fft;
-        if let Some(v) = self.resolution {
-            c.resolution = v;
-        }
-        if let Some(v) = self.pixels {
-            c.pixels = v;
-        }
-        if let Some(v) = self.scheme {
-            c.scheme = v;
-        }
-        if let Some(v) = self.tol {
-            c.tolerance = v;
-        }
-    }
-}
-
 /// The FFT method of the harness.
 pub struct FftMethod {
     config: FftConfig,
@@ -163,11 +142,6 @@ impl FftMethod {
     pub fn new(config: FftConfig) -> FftMethod {
         FftMethod { config }
     }
-}
-
-/// The FFT methods of the registry.
-pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
-    vec![Box::new(FftMethod::new(config.fft.clone()))]
 }
 
 /// Plans, buffers and pixel geometry reused by the cases of a sweep.
@@ -300,9 +274,9 @@ impl FftMethod {
         eff.info.dofs = Some(n * n);
         eff.info.solver = Some(format!(
             "{} N={} pixels={}{}",
-            crate::app::config::value_name(&cfg.scheme),
+            cfg.scheme.choice_name(),
             n,
-            crate::app::config::value_name(&cfg.pixels),
+            cfg.pixels.choice_name(),
             if cfg.full_tensor { " full-tensor" } else { "" }
         ));
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);

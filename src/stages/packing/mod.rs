@@ -148,35 +148,6 @@ impl PackingConfig {
     }
 }
 
-/// Command-line overrides of [`PackingConfig`].
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct PackingArgs {
-    /// Particles of the DEM packing.
-    #[arg(long)]
-    pub particles: Option<usize>,
-    /// Packing seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Radius coefficient of variation.
-    #[arg(long, allow_negative_numbers = true)]
-    pub cv: Option<f64>,
-}
-
-impl PackingArgs {
-    /// Writes the given options into `config`.
-    pub fn apply(&self, config: &mut Config) {
-        if let Some(v) = self.particles {
-            config.packing.particles = v;
-        }
-        if let Some(v) = self.seed {
-            config.packing.seed = v;
-        }
-        if let Some(v) = self.cv {
-            config.packing.cv = v;
-        }
-    }
-}
-
 /// Measured statistics of a packing (the ECD criteria).
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct PackingStats {

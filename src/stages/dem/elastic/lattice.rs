@@ -12,9 +12,7 @@ use crate::core::error::{Error, Result};
 use crate::stages::tessellation::Network;
 
 /// How a bond whose end particles lie in different phases gets its stiffness.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum, Default,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum InterfaceRule {
     /// Two half-beams in series: the segment i-j is split where it crosses the fibre
@@ -31,6 +29,14 @@ pub enum InterfaceRule {
     /// which offsets the enlargement of a soft inclusion by the staircase of whole cells.
     #[default]
     MatrixBound,
+}
+
+impl crate::core::choice::Choice for InterfaceRule {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (InterfaceRule::Series, "series"),
+        (InterfaceRule::Harmonic, "harmonic"),
+        (InterfaceRule::MatrixBound, "matrix-bound"),
+    ];
 }
 
 /// Microscopic beam parameters of one lattice.

@@ -28,7 +28,6 @@ use std::sync::{Arc, Mutex, OnceLock};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Effective, Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -44,11 +43,18 @@ pub use output::{artifacts, artifacts_for_network, write_vtk};
 pub use static_solver::StaticSolver;
 
 /// Static (sparse direct) or explicit (damped velocity Verlet, eqs. 8-9) solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ElasticSolver {
     Static,
     Explicit,
+}
+
+impl crate::core::choice::Choice for ElasticSolver {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (ElasticSolver::Static, "static"),
+        (ElasticSolver::Explicit, "explicit"),
+    ];
 }
 
 impl ElasticSolver {
@@ -220,66 +226,6 @@ impl DemElasticConfig {
             ramp_periods: self.ramp_periods,
             tolerance: self.explicit_tolerance,
             max_steps: self.explicit_max_steps,
-        }
-    }
-}
-
-/// Command-line overrides of [`DemElasticConfig`].
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct DemElasticArgs {
-    /// DEM elastic solver.
-    #[arg(long, value_enum)]
-    pub solver: Option<ElasticSolver>,
-    /// Beam radius r_mu in (0, 1], or `calibrate`.
-    #[arg(long, value_parser = MicroParameter::parse)]
-    pub r_mu: Option<MicroParameter>,
-    /// Matrix beam modulus E_mu in Pa, or `calibrate`.
-    #[arg(long, value_parser = MicroParameter::parse)]
-    pub e_mu: Option<MicroParameter>,
-    /// Rule for bonds between phases.
-    #[arg(long, value_enum)]
-    pub interface: Option<InterfaceRule>,
-    /// Imposed strain delta / L.
-    #[arg(long)]
-    pub strain: Option<f64>,
-    /// Damping ratio of the explicit solver.
-    #[arg(long)]
-    pub damping: Option<f64>,
-    /// Equilibrium tolerance of the explicit solver (residual / reaction force).
-    #[arg(long)]
-    pub explicit_tolerance: Option<f64>,
-    /// Write a VTK file per solved case into this folder.
-    #[arg(long)]
-    pub vtk_dir: Option<String>,
-}
-
-impl DemElasticArgs {
-    /// Writes the given options into `config`.
-    pub fn apply(&self, config: &mut Config) {
-        let c = &mut config.dem_elastic;
-        if let Some(v) = self.solver {
-            c.solver = v;
-        }
-        if let Some(v) = self.r_mu {
-            c.r_mu = v;
-        }
-        if let Some(v) = self.e_mu {
-            c.e_mu = v;
-        }
-        if let Some(v) = self.interface {
-            c.interface = v;
-        }
-        if let Some(v) = self.strain {
-            c.strain = v;
-        }
-        if let Some(v) = self.damping {
-            c.damping_ratio = v;
-        }
-        if let Some(v) = self.explicit_tolerance {
-            c.explicit_tolerance = v;
-        }
-        if let Some(v) = &self.vtk_dir {
-            c.vtk_dir = Some(v.clone());
         }
     }
 }
@@ -490,15 +436,14 @@ pub fn solve_network(
 
 /// The DEM beam-lattice method.
 pub struct DemElastic {
-    config: Config,
+    packing: PackingConfig,
+    config: DemElasticConfig,
 }
 
 impl DemElastic {
-    /// The method with the given configuration.
-    pub fn new(config: &Config) -> DemElastic {
-        DemElastic {
-            config: config.clone(),
-        }
+    /// The method on the packing of `packing` with the lattice settings `config`.
+    pub fn new(packing: PackingConfig, config: DemElasticConfig) -> DemElastic {
+        DemElastic { packing, config }
     }
 
     /// Network and calibration for cases in `cell` with matrix `matrix`.
@@ -507,9 +452,9 @@ impl DemElastic {
         cell: crate::core::case::Cell,
         matrix: &crate::core::case::Material,
     ) -> Result<(PackedNetwork, Arc<Calibration>)> {
-        let network = cached_network(&self.config.packing, cell.side)?;
-        let target = calibration_target(&self.config.dem_elastic, matrix.young, matrix.poisson);
-        let key = serde_json::to_string(&self.config.packing).unwrap_or_default();
+        let network = cached_network(&self.packing, cell.side)?;
+        let target = calibration_target(&self.config, matrix.young, matrix.poisson);
+        let key = serde_json::to_string(&self.packing).unwrap_or_default();
         let cal = cached_calibration(&key, &network.1, cell, &target)?;
         Ok((network, cal))
     }
@@ -522,7 +467,7 @@ impl DemElastic {
         prepared: Option<&(Constraints, StaticSolver)>,
     ) -> Result<Effective> {
         case.validate()?;
-        let cfg = &self.config.dem_elastic;
+        let cfg = &self.config;
         let params = case_parameters(case, cal, cfg.interface)?;
         let sol = solve_network(network, case, &params, cfg, cfg.solver, prepared)?;
         if let Some(dir) = &cfg.vtk_dir {
@@ -559,8 +504,8 @@ impl Method for DemElastic {
 
     fn settings(&self) -> serde_json::Value {
         serde_json::json!({
-            "dem_elastic": self.config.dem_elastic,
-            "packing": self.config.packing,
+            "dem_elastic": self.config,
+            "packing": self.packing,
         })
     }
 
@@ -596,11 +541,11 @@ impl Method for DemElastic {
                 continue;
             }
             let setup = (|| {
-                let params = case_parameters(case, &cal, self.config.dem_elastic.interface)?;
+                let params = case_parameters(case, &cal, self.config.interface)?;
                 let lattice = Lattice::new(&network.1, &case.cell, &params)?;
                 let c = Constraints::new(
                     case.problem,
-                    self.config.dem_elastic.strain * case.cell.side,
+                    self.config.strain * case.cell.side,
                     lattice.len(),
                     Edges::new(&network.1)?,
                 )?;
@@ -627,9 +572,4 @@ impl Method for DemElastic {
             done(k, result);
         });
     }
-}
-
-/// The DEM elastic method of `config`.
-pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
-    vec![Box::new(DemElastic::new(config))]
 }

@@ -9,8 +9,9 @@ use super::{
     cached_network, calibrate, calibration_target, case_parameters, solve_network, Calibration,
     ElasticSolution, ElasticSolver, InterfaceRule, StaticSolver,
 };
-use crate::app::config::{value_name, Config};
+use crate::app::config::Config;
 use crate::core::case::{Case, Problem, TopEdge};
+use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::io::{cell_type, Field, UnstructuredGrid};
 use crate::core::method::Artifacts;
@@ -178,9 +179,9 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
                 .draw()
                 .map_err(&err)?;
             let lines: [(String, RGBColor); 4] = [
-                (format!("DEM ({})", value_name(&RULES[0])), RED),
-                (format!("DEM ({})", value_name(&RULES[1])), GREEN),
-                (format!("DEM ({})", value_name(&RULES[2])), MAGENTA),
+                (format!("DEM ({})", RULES[0].choice_name()), RED),
+                (format!("DEM ({})", RULES[1].choice_name()), GREEN),
+                (format!("DEM ({})", RULES[2].choice_name()), MAGENTA),
                 ("Mori-Tanaka".to_string(), BLUE),
             ];
             for (idx, (name, color)) in lines.into_iter().enumerate() {
@@ -309,7 +310,7 @@ pub fn artifacts_for_network(
             }
         })
         .collect();
-    let names = RULES.map(|r| value_name(&r).replace('-', "_"));
+    let names = RULES.map(|r| r.choice_name().replace('-', "_"));
     let mut table = String::from("contrast");
     for what in ["young", "shear"] {
         for n in &names {
@@ -320,7 +321,7 @@ pub fn artifacts_for_network(
     let _ = writeln!(
         table,
         ",poisson_{}",
-        value_name(&cfg.interface).replace('-', "_")
+        cfg.interface.choice_name().replace('-', "_")
     );
     for r in &rows {
         let _ = write!(table, "{}", r.contrast);
@@ -378,7 +379,7 @@ pub fn artifacts_for_network(
         "Packing: {} particles, {} bonds. Interface rule of the tables: `{}`; edges are the particles whose Voronoi cell has a face on the wall; gauge lengths between the edges' mean centre lines.\n",
         network.centres.len(),
         network.bonds.len(),
-        value_name(&cfg.interface)
+        cfg.interface.choice_name()
     );
     let _ = writeln!(md, "### Calibration (Fig. 6)\n");
     let _ = writeln!(
@@ -405,11 +406,11 @@ pub fn artifacts_for_network(
     let _ = write!(md, "| c |");
     for what in ["E*/E_m", "G*/G_m"] {
         for rule in RULES {
-            let _ = write!(md, " {what} {} |", value_name(&rule));
+            let _ = write!(md, " {what} {} |", rule.choice_name());
         }
         let _ = write!(md, " {what} MT |");
     }
-    let _ = writeln!(md, " nu* ({}) |", value_name(&cfg.interface));
+    let _ = writeln!(md, " nu* ({}) |", cfg.interface.choice_name());
     let _ = writeln!(md, "|---{}|", "|---".repeat(2 * (RULES.len() + 1) + 1));
     for r in &rows {
         let _ = write!(md, "| {} |", r.contrast);

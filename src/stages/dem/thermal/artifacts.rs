@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::app::config::{value_name, Config};
+use crate::app::config::Config;
 use crate::core::case::{Case, Problem};
+use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::io::{cell_type, write_atomic, Field, UnstructuredGrid};
 use crate::core::method::Artifacts;
@@ -409,8 +410,8 @@ pub fn artifacts_on(
         network.bonds.len(),
         config.packing.seed,
         if quick { ", quick profile" } else { "" },
-        value_name(&config.dem_thermal.interface),
-        value_name(&config.dem_thermal.boundary),
+        config.dem_thermal.interface.choice_name(),
+        config.dem_thermal.boundary.choice_name(),
         config.dem_thermal.solver.name()
     );
     let _ = writeln!(
@@ -457,7 +458,7 @@ pub fn artifacts_on(
         InterfaceRule::Harmonic,
         InterfaceRule::Centre,
     ] {
-        let mut row = format!("| {} |", value_name(&rule));
+        let mut row = format!("| {} |", rule.choice_name());
         let mut worst: f64 = 0.0;
         for &c in contrasts {
             let inc = config.case(Problem::Thermal, c)?;
@@ -488,7 +489,7 @@ pub fn artifacts_on(
         "Step {:.4e} s = {} x the {} limit {:.4e} s; {} steps to t = {:.1} s; stationary when max |dT/dt| L^2/(pi^2 alpha) <= {:.0e} |Delta T| ({}). Energy balance error {:.1e} (relative); end state vs steady solve: {:.1e} (max relative).\n",
         run.time_step,
         config.dem_thermal.safety_factor,
-        value_name(&config.dem_thermal.stability),
+        config.dem_thermal.stability.choice_name(),
         run.stability_limit,
         run.steps,
         run.time,

@@ -20,7 +20,6 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::app::config::Config;
 use crate::core::case::{Case, Effective, Problem, Property};
 use crate::core::error::{require_positive, Error, Result};
 use crate::core::method::Method;
@@ -34,11 +33,18 @@ pub use solve::{
 };
 
 /// Steady (direct sparse solve) or transient (explicit eq. 5) solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ThermalSolver {
     Steady,
     Transient,
+}
+
+impl crate::core::choice::Choice for ThermalSolver {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (ThermalSolver::Steady, "steady"),
+        (ThermalSolver::Transient, "transient"),
+    ];
 }
 
 impl ThermalSolver {
@@ -53,7 +59,7 @@ impl ThermalSolver {
 
 /// Conductance of a bond whose particles lie in different phases (see
 /// [`network::bond_conductivity`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum InterfaceRule {
     /// Two conductances in series, split where the segment crosses the fibre boundary.
@@ -68,8 +74,17 @@ pub enum InterfaceRule {
     MatrixBound,
 }
 
+impl crate::core::choice::Choice for InterfaceRule {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (InterfaceRule::Series, "series"),
+        (InterfaceRule::Harmonic, "harmonic"),
+        (InterfaceRule::Centre, "centre"),
+        (InterfaceRule::MatrixBound, "matrix-bound"),
+    ];
+}
+
 /// Where the imposed temperatures act.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BoundaryRule {
     /// Through the wall faces of the boundary cells, conductance s_wall e lambda / (centre
@@ -80,14 +95,28 @@ pub enum BoundaryRule {
     Particles,
 }
 
+impl crate::core::choice::Choice for BoundaryRule {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (BoundaryRule::WallFaces, "wall-faces"),
+        (BoundaryRule::Particles, "particles"),
+    ];
+}
+
 /// Estimate of the explicit scheme's stability limit dt < 2 / lambda_max(C^-1 K).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StabilityEstimate {
     /// Gershgorin bound on lambda_max: a guaranteed-stable step (up to 2x conservative).
     Gershgorin,
     /// Power iteration: a sharp estimate from below; keep the safety factor below 1.
     Power,
+}
+
+impl crate::core::choice::Choice for StabilityEstimate {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (StabilityEstimate::Gershgorin, "gershgorin"),
+        (StabilityEstimate::Power, "power"),
+    ];
 }
 
 /// Parameters of the DEM thermal model.
@@ -152,60 +181,6 @@ impl DemThermalConfig {
     }
 }
 
-/// Command-line overrides of [`DemThermalConfig`].
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct DemThermalArgs {
-    /// DEM thermal solver.
-    #[arg(long, value_enum)]
-    pub solver: Option<ThermalSolver>,
-    /// DEM rule for bonds across the fibre boundary.
-    #[arg(long, value_enum)]
-    pub interface: Option<InterfaceRule>,
-    /// DEM thermal boundary condition: through wall faces, or held boundary particles.
-    #[arg(long, value_enum)]
-    pub boundary: Option<BoundaryRule>,
-    /// DEM explicit scheme: stability estimate.
-    #[arg(long, value_enum)]
-    pub stability: Option<StabilityEstimate>,
-    /// DEM explicit scheme: dt = factor * 2 / lambda_max, factor in (0, 1].
-    #[arg(long)]
-    pub dt_safety: Option<f64>,
-    /// DEM explicit scheme: forced time step (s), rejected above the stability limit.
-    #[arg(long)]
-    pub time_step: Option<f64>,
-    /// DEM explicit scheme: stationary tolerance (relative to Delta T).
-    #[arg(long)]
-    pub stationary_tol: Option<f64>,
-}
-
-impl DemThermalArgs {
-    /// Writes the given options into `config`.
-    pub fn apply(&self, config: &mut Config) {
-        let c = &mut config.dem_thermal;
-        if let Some(v) = self.solver {
-            c.solver = v;
-        }
-        if let Some(v) = self.interface {
-            c.interface = v;
-        }
-        if let Some(v) = self.boundary {
-            c.boundary = v;
-        }
-        if let Some(v) = self.stability {
-            c.stability = v;
-        }
-        if let Some(v) = self.dt_safety {
-            c.safety_factor = v;
-        }
-        if let Some(v) = self.time_step {
-            c.time_step = Some(v);
-        }
-        if let Some(v) = self.stationary_tol {
-            c.stationary_tolerance = v;
-        }
-    }
-}
-
 /// The densified, tessellated packing of `config` in a square of side `side`, shared
 /// with the other stages through [`crate::stages::tessellation::packed_network`] (computed once
 /// per process).
@@ -243,14 +218,18 @@ pub struct DemThermal {
 }
 
 impl DemThermal {
-    /// The method with the settings of `config`.
-    pub fn new(config: &Config) -> DemThermal {
+    /// The method with its settings, the packing's and the imposed temperatures of `test`.
+    pub fn new(
+        config: DemThermalConfig,
+        packing: crate::stages::packing::PackingConfig,
+        test: &crate::core::case::HomogeneousTestConfig,
+    ) -> DemThermal {
         DemThermal {
-            config: config.dem_thermal.clone(),
-            packing: config.packing.clone(),
-            t_bottom: config.homogeneous_test.t_bottom,
-            t_top: config.homogeneous_test.t_top,
-            t_initial: config.homogeneous_test.t_initial,
+            config,
+            packing,
+            t_bottom: test.t_bottom,
+            t_top: test.t_top,
+            t_initial: test.t_initial,
         }
     }
 
@@ -433,9 +412,4 @@ impl Method for DemThermal {
             done(k, result);
         });
     }
-}
-
-/// The DEM thermal method of `config`.
-pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {
-    vec![Box::new(DemThermal::new(config))]
 }

@@ -1,0 +1,231 @@
+//! Command-line overrides of each stage's config section (the `--resolution`,
+//! `--particles`, `--interface` ... options), written into the aggregate [`Config`].
+
+use crate::app::cli::choice;
+use crate::app::config::Config;
+use crate::stages::dem::elastic::lattice::InterfaceRule as BeamInterfaceRule;
+use crate::stages::dem::elastic::{ElasticSolver, MicroParameter};
+use crate::stages::dem::thermal::{BoundaryRule, InterfaceRule, StabilityEstimate, ThermalSolver};
+use crate::stages::fem::mesh::{Diagonal, MeshKind};
+use crate::stages::fem::ordering::FillOrdering;
+use crate::stages::fft::{PixelRule, Scheme};
+
+/// Command-line overrides of [`crate::stages::packing::PackingConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PackingArgs {
+    /// Particles of the DEM packing.
+    #[arg(long)]
+    pub particles: Option<usize>,
+    /// Packing seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Radius coefficient of variation.
+    #[arg(long, allow_negative_numbers = true)]
+    pub cv: Option<f64>,
+}
+
+impl PackingArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(v) = self.particles {
+            config.packing.particles = v;
+        }
+        if let Some(v) = self.seed {
+            config.packing.seed = v;
+        }
+        if let Some(v) = self.cv {
+            config.packing.cv = v;
+        }
+    }
+}
+
+/// Command-line overrides of [`crate::stages::fft::FftConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct FftArgs {
+    /// FFT grid N (N x N pixels).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+    /// FFT pixel rule.
+    #[arg(long, value_parser = choice::<PixelRule>())]
+    pub pixels: Option<PixelRule>,
+    /// FFT scheme.
+    #[arg(long, value_parser = choice::<Scheme>())]
+    pub scheme: Option<Scheme>,
+    /// FFT relative tolerance.
+    #[arg(long)]
+    pub tol: Option<f64>,
+}
+
+impl FftArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.fft;
+        if let Some(v) = self.resolution {
+            c.resolution = v;
+        }
+        if let Some(v) = self.pixels {
+            c.pixels = v;
+        }
+        if let Some(v) = self.scheme {
+            c.scheme = v;
+        }
+        if let Some(v) = self.tol {
+            c.tolerance = v;
+        }
+    }
+}
+
+/// Command-line overrides of [`crate::stages::fem::FemConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct FemArgs {
+    /// FE mesh size n (2 n^2 triangles).
+    #[arg(long)]
+    pub mesh_n: Option<usize>,
+    /// FE mesh kind.
+    #[arg(long, value_parser = choice::<MeshKind>())]
+    pub mesh: Option<MeshKind>,
+    /// FE mesh diagonal split.
+    #[arg(long, value_parser = choice::<Diagonal>())]
+    pub mesh_diagonal: Option<Diagonal>,
+    /// FE contrasts factorized at the same time in a sweep.
+    #[arg(long)]
+    pub fem_concurrent: Option<usize>,
+    /// FE fill-reducing ordering of the Cholesky factorization.
+    #[arg(long, value_parser = choice::<FillOrdering>())]
+    pub fem_ordering: Option<FillOrdering>,
+}
+
+impl FemArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(v) = self.mesh_n {
+            config.fem.mesh_n = v;
+        }
+        if let Some(v) = self.mesh {
+            config.fem.mesh = v;
+        }
+        if let Some(v) = self.mesh_diagonal {
+            config.fem.diagonal = v;
+        }
+        if let Some(v) = self.fem_concurrent {
+            config.fem.concurrent_solves = v;
+        }
+        if let Some(v) = self.fem_ordering {
+            config.fem.ordering = v;
+        }
+    }
+}
+
+/// Command-line overrides of [`crate::stages::dem::thermal::DemThermalConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DemThermalArgs {
+    /// DEM thermal solver.
+    #[arg(long, value_parser = choice::<ThermalSolver>())]
+    pub solver: Option<ThermalSolver>,
+    /// DEM rule for bonds across the fibre boundary.
+    #[arg(long, value_parser = choice::<InterfaceRule>())]
+    pub interface: Option<InterfaceRule>,
+    /// DEM thermal boundary condition: through wall faces, or held boundary particles.
+    #[arg(long, value_parser = choice::<BoundaryRule>())]
+    pub boundary: Option<BoundaryRule>,
+    /// DEM explicit scheme: stability estimate.
+    #[arg(long, value_parser = choice::<StabilityEstimate>())]
+    pub stability: Option<StabilityEstimate>,
+    /// DEM explicit scheme: dt = factor * 2 / lambda_max, factor in (0, 1].
+    #[arg(long)]
+    pub dt_safety: Option<f64>,
+    /// DEM explicit scheme: forced time step (s), rejected above the stability limit.
+    #[arg(long)]
+    pub time_step: Option<f64>,
+    /// DEM explicit scheme: stationary tolerance (relative to Delta T).
+    #[arg(long)]
+    pub stationary_tol: Option<f64>,
+}
+
+impl DemThermalArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.dem_thermal;
+        if let Some(v) = self.solver {
+            c.solver = v;
+        }
+        if let Some(v) = self.interface {
+            c.interface = v;
+        }
+        if let Some(v) = self.boundary {
+            c.boundary = v;
+        }
+        if let Some(v) = self.stability {
+            c.stability = v;
+        }
+        if let Some(v) = self.dt_safety {
+            c.safety_factor = v;
+        }
+        if let Some(v) = self.time_step {
+            c.time_step = Some(v);
+        }
+        if let Some(v) = self.stationary_tol {
+            c.stationary_tolerance = v;
+        }
+    }
+}
+
+/// Command-line overrides of [`crate::stages::dem::elastic::DemElasticConfig`].
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DemElasticArgs {
+    /// DEM elastic solver.
+    #[arg(long, value_parser = choice::<ElasticSolver>())]
+    pub solver: Option<ElasticSolver>,
+    /// Beam radius r_mu in (0, 1], or `calibrate`.
+    #[arg(long, value_parser = MicroParameter::parse)]
+    pub r_mu: Option<MicroParameter>,
+    /// Matrix beam modulus E_mu in Pa, or `calibrate`.
+    #[arg(long, value_parser = MicroParameter::parse)]
+    pub e_mu: Option<MicroParameter>,
+    /// Rule for bonds between phases.
+    #[arg(long, value_parser = choice::<BeamInterfaceRule>())]
+    pub interface: Option<BeamInterfaceRule>,
+    /// Imposed strain delta / L.
+    #[arg(long)]
+    pub strain: Option<f64>,
+    /// Damping ratio of the explicit solver.
+    #[arg(long)]
+    pub damping: Option<f64>,
+    /// Equilibrium tolerance of the explicit solver (residual / reaction force).
+    #[arg(long)]
+    pub explicit_tolerance: Option<f64>,
+    /// Write a VTK file per solved case into this folder.
+    #[arg(long)]
+    pub vtk_dir: Option<String>,
+}
+
+impl DemElasticArgs {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
+        let c = &mut config.dem_elastic;
+        if let Some(v) = self.solver {
+            c.solver = v;
+        }
+        if let Some(v) = self.r_mu {
+            c.r_mu = v;
+        }
+        if let Some(v) = self.e_mu {
+            c.e_mu = v;
+        }
+        if let Some(v) = self.interface {
+            c.interface = v;
+        }
+        if let Some(v) = self.strain {
+            c.strain = v;
+        }
+        if let Some(v) = self.damping {
+            c.damping_ratio = v;
+        }
+        if let Some(v) = self.explicit_tolerance {
+            c.explicit_tolerance = v;
+        }
+        if let Some(v) = &self.vtk_dir {
+            c.vtk_dir = Some(v.clone());
+        }
+    }
+}

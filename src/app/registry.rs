@@ -1,0 +1,81 @@
+//! The method registry: every method built from the aggregate configuration, and the
+//! writers of what each stage shows beside the contrast tables.
+
+use std::path::Path;
+
+use crate::app::config::Config;
+use crate::core::case::Problem;
+use crate::core::error::Result;
+use crate::core::method::{Artifacts, Method};
+use crate::stages::dem::elastic::DemElastic;
+use crate::stages::dem::thermal::DemThermal;
+use crate::stages::fem::FemMethod;
+use crate::stages::fft::FftMethod;
+
+/// Every method, in table row order (the paper's: DEM, FEM, 2SFEM, FFT, then the
+/// analytical rows), built from `config`.
+pub fn registry(config: &Config) -> Vec<Box<dyn Method>> {
+    let mut methods: Vec<Box<dyn Method>> = Vec::new();
+    methods.push(Box::new(DemThermal::new(
+        config.dem_thermal.clone(),
+        config.packing.clone(),
+        &config.homogeneous_test,
+    )));
+    methods.push(Box::new(DemElastic::new(
+        config.packing.clone(),
+        config.dem_elastic.clone(),
+    )));
+    for periodic in [false, true] {
+        methods.push(Box::new(FemMethod::new(
+            config.fem.clone(),
+            periodic,
+            &config.homogeneous_test,
+        )));
+    }
+    methods.push(Box::new(FftMethod::new(config.fft.clone())));
+    methods.extend(crate::stages::analytic::methods());
+    methods
+}
+
+/// Finds the method with command-line name `id` that answers `problem` (two methods may
+/// share an id when they answer different problems, e.g. the thermal and elastic DEM).
+pub fn find(config: &Config, id: &str, problem: &Problem) -> Result<Box<dyn Method>> {
+    let all = registry(config);
+    let mut ids: Vec<&str> = all
+        .iter()
+        .filter(|m| m.supports(problem))
+        .map(|m| m.id())
+        .collect();
+    ids.dedup();
+    let joined = ids.join(", ");
+    let known_elsewhere = all.iter().any(|m| m.id() == id);
+    all.into_iter()
+        .find(|m| m.id() == id && m.supports(problem))
+        .ok_or_else(|| {
+            if known_elsewhere {
+                crate::core::error::Error::invalid(format!(
+                    "method '{id}' does not solve the {} problem (methods that do: {joined})",
+                    problem.name()
+                ))
+            } else {
+                crate::core::error::Error::invalid(format!(
+                    "unknown method '{id}' for the {} problem (known: {joined})",
+                    problem.name()
+                ))
+            }
+        })
+}
+
+/// A stage's writer of [`Artifacts`] into the output folder (`quick` is the CI profile).
+pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result<Artifacts>;
+
+/// Every stage's artifact writer, in report order: (name, writer).
+pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
+    let mut writers: Vec<(&'static str, ArtifactWriter)> =
+        vec![("packing", crate::stages::packing::artifacts)];
+    writers.push(("tessellation", crate::stages::tessellation::artifacts));
+    writers.push(("fem", crate::stages::fem::artifacts));
+    writers.push(("dem_thermal", crate::stages::dem::thermal::artifacts));
+    writers.push(("dem_elastic", crate::stages::dem::elastic::artifacts));
+    writers
+}
