@@ -3,8 +3,8 @@
 use demhom::app::config::Config;
 use demhom::app::registry::find;
 use demhom::core::case::{Problem, Property, TopEdge};
-use demhom::stages::dem::elastic::artifacts_for_network;
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
+use demhom::studies::dem_elastic::artifacts_for_network;
 
 /// Lubachevsky-Stillinger packing of 300 particles (a few seconds): sweep through the
 /// registry, answers complete, deterministic, and consistent with the calibration.
@@ -70,7 +70,7 @@ fn artifacts_are_written() {
     config.dem_elastic.calibration_e_mu = vec![2e9, 100e9, 1000e9];
     let net = tessellate(&synthetic_packing(14, config.cell.side, 0.45, 3).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let art = artifacts_for_network(&config, &net, dir.path(), true).unwrap();
+    let art = artifacts_for_network(&config.setup(), &net, dir.path(), true).unwrap();
     for name in [
         "calibration.csv",
         "fig6_calibration.png",

@@ -3,15 +3,15 @@
 //! errors. Run: `cargo test --release --test dem_thermal_artifacts`.
 
 use demhom::app::config::Config;
-use demhom::stages::dem::thermal::artifacts::artifacts_on;
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
+use demhom::studies::dem_thermal::artifacts_on;
 
 #[test]
 fn artifacts_are_written_and_report_both_etcs() {
     let config = Config::default();
     let network = tessellate(&synthetic_packing(16, config.cell.side, 0.3, 5).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let art = artifacts_on(&config, &network, dir.path(), true).unwrap();
+    let art = artifacts_on(&config.setup(), &network, dir.path(), true).unwrap();
     for name in [
         "transient_profiles.csv",
         "dem_transient_profiles.png",

@@ -10,12 +10,12 @@ use demhom::app::config::{Config, PAPER_CONTRASTS};
 use demhom::core::case::{Case, Problem};
 use demhom::stages::analytic::perrins_conductivity;
 use demhom::stages::analytic::transient::SlabProblem;
-use demhom::stages::dem::thermal::artifacts::profile_errors;
 use demhom::stages::dem::thermal::{
     bond_phases, flux_summary, solve_steady, solve_transient, BoundaryRule, InterfaceRule,
     StabilityEstimate, ThermalNetwork, TransientSettings,
 };
 use demhom::stages::tessellation::{synthetic_packing, tessellate, Network};
+use demhom::studies::dem_thermal::profile_errors;
 
 fn network(per_side: usize, seed: u64) -> Network {
     tessellate(&synthetic_packing(per_side, 0.035, 0.3, seed).unwrap()).unwrap()

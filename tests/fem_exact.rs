@@ -421,7 +421,7 @@ fn prepared_rejects_wrong_physics() {
 fn artifacts_quick_profile() {
     let dir = tempfile::tempdir().unwrap();
     let config = Config::default().quick();
-    let art = demhom::stages::fem::artifacts(&config, dir.path(), true).unwrap();
+    let art = demhom::studies::fem::artifacts(&config.setup(), dir.path(), true).unwrap();
     assert!(art.files.iter().all(|f| f.exists()));
     let vtk: Vec<_> = art
         .files

@@ -4,10 +4,11 @@
 
 use demhom::core::case::Cell;
 use demhom::stages::tessellation::output::{
-    bonds_csv, packing_csv, read_network_json, read_packing_json, save_figure1, write_network_json,
+    bonds_csv, packing_csv, read_network_json, read_packing_json, write_network_json,
     write_network_vtk, write_packing_csv, write_packing_json,
 };
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
+use demhom::studies::tessellation::save_figure1;
 
 const L: f64 = 0.035;
 

@@ -75,7 +75,7 @@ fn artifacts_write_the_figures_and_files() {
     let dir = tempfile::tempdir().unwrap();
     let mut config = demhom::app::config::Config::default();
     config.packing.particles = 300;
-    let a = demhom::stages::tessellation::artifacts(&config, dir.path(), true).unwrap();
+    let a = demhom::studies::tessellation::artifacts(&config.setup(), dir.path(), true).unwrap();
     for f in &a.files {
         assert!(f.exists(), "{} missing", f.display());
     }

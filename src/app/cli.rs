@@ -382,7 +382,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             let csv = out.join("calibration.csv");
             crate::core::io::write_atomic(&csv, cal.csv().as_bytes())?;
             let png = out.join("fig6_calibration.png");
-            cal.plot(&png)?;
+            crate::studies::dem_elastic::plot_calibration(&cal, &png)?;
             let (slope_error, nu_spread) = cal.linearity();
             let line = serde_json::json!({
                 "particles": network.0.centres.len(),
@@ -435,7 +435,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             methods,
             references,
         } => {
-            let options = harness::Options {
+            let options = crate::app::run::Options {
                 out: out.clone(),
                 quick,
                 force,
@@ -443,7 +443,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 methods,
                 references,
             };
-            let log = harness::reproduce(&config, &options)?;
+            let log = crate::app::run::reproduce(&config, &options)?;
             println!(
                 "{} cases computed, {} reused, {} failed; results in {}",
                 log.computed.len(),
@@ -463,7 +463,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             references,
             dirs,
         } => {
-            harness::merge(&config, &out, &dirs, &references)?;
+            crate::app::run::merge(&config, &out, &dirs, &references)?;
             println!("merged {} folders into {}", dirs.len(), out.display());
         }
         Command::Check { against, dir } => {

@@ -194,6 +194,22 @@ impl Config {
         self.case(problem, 1.0)
     }
 
+    /// The settings of the studies.
+    pub fn setup(&self) -> crate::studies::Setup {
+        crate::studies::Setup {
+            cell: self.cell(),
+            matrix: self.matrix(),
+            inclusion_poisson: self.inclusion.poisson,
+            contrasts: self.sweep.contrasts.clone(),
+            homogeneous_test: self.homogeneous_test.clone(),
+            packing: self.packing.clone(),
+            dem_thermal: self.dem_thermal.clone(),
+            dem_elastic: self.dem_elastic.clone(),
+            fem: self.fem.clone(),
+            fft: self.fft.clone(),
+        }
+    }
+
     /// Applies the `--quick` profile's overrides.
     pub fn quick(mut self) -> Config {
         self.packing.particles = self.quick.particles;

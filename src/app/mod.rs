@@ -4,3 +4,4 @@ pub mod args;
 pub mod cli;
 pub mod config;
 pub mod registry;
+pub mod run;

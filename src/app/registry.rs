@@ -1,12 +1,9 @@
-//! The method registry: every method built from the aggregate configuration, and the
-//! writers of what each stage shows beside the contrast tables.
-
-use std::path::Path;
+//! The method registry: every method built from the aggregate configuration.
 
 use crate::app::config::Config;
 use crate::core::case::Problem;
 use crate::core::error::Result;
-use crate::core::method::{Artifacts, Method};
+use crate::core::method::Method;
 use crate::stages::dem::elastic::DemElastic;
 use crate::stages::dem::thermal::DemThermal;
 use crate::stages::fem::FemMethod;
@@ -64,18 +61,4 @@ pub fn find(config: &Config, id: &str, problem: &Problem) -> Result<Box<dyn Meth
                 ))
             }
         })
-}
-
-/// A stage's writer of [`Artifacts`] into the output folder (`quick` is the CI profile).
-pub type ArtifactWriter = fn(config: &Config, out: &Path, quick: bool) -> Result<Artifacts>;
-
-/// Every stage's artifact writer, in report order: (name, writer).
-pub fn artifact_writers() -> Vec<(&'static str, ArtifactWriter)> {
-    let mut writers: Vec<(&'static str, ArtifactWriter)> =
-        vec![("packing", crate::stages::packing::artifacts)];
-    writers.push(("tessellation", crate::stages::tessellation::artifacts));
-    writers.push(("fem", crate::stages::fem::artifacts));
-    writers.push(("dem_thermal", crate::stages::dem::thermal::artifacts));
-    writers.push(("dem_elastic", crate::stages::dem::elastic::artifacts));
-    writers
 }

@@ -7,7 +7,7 @@ pub mod store;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -15,9 +15,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::app::config::Config;
-use crate::app::registry::registry;
-use crate::core::case::{Problem, TopEdge};
+use crate::core::case::{Case, Problem, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 use store::{CaseRecord, CaseSpec};
@@ -60,21 +58,6 @@ impl std::str::FromStr for Shard {
     }
 }
 
-/// Options of `demhom reproduce`.
-#[derive(Debug, Clone)]
-pub struct Options {
-    pub out: PathBuf,
-    /// The CI profile: the config's quick overrides and the quick bands.
-    pub quick: bool,
-    /// Recompute every case even when its record exists.
-    pub force: bool,
-    pub shard: Option<Shard>,
-    /// Only these method ids (all when empty).
-    pub methods: Vec<String>,
-    /// The references folder (bands, paper values), checked after the run if present.
-    pub references: PathBuf,
-}
-
 /// What a run did.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct RunLog {
@@ -87,10 +70,12 @@ pub struct RunLog {
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).
+/// `case(problem, contrast)` builds each case; `contrasts` is the sweep.
 pub fn plan(
-    config: &Config,
     methods: &[Box<dyn Method>],
     only: &[String],
+    contrasts: &[f64],
+    case: impl Fn(Problem, f64) -> Result<Case>,
 ) -> Result<Vec<CaseSpec>> {
     for id in only {
         if !methods.iter().any(|m| m.id() == id) {
@@ -110,25 +95,16 @@ pub fn plan(
             if !method.supports(&problem) {
                 continue;
             }
-            for &contrast in &config.sweep.contrasts {
+            for &contrast in contrasts {
                 specs.push(CaseSpec::new(
                     index,
                     method.as_ref(),
-                    config.case(problem, contrast)?,
+                    case(problem, contrast)?,
                 )?);
             }
         }
     }
     Ok(specs)
-}
-
-/// The effective configuration of a run (quick overrides applied for the CI profile).
-pub fn effective_config(config: &Config, quick: bool) -> Config {
-    if quick {
-        config.clone().quick()
-    } else {
-        config.clone()
-    }
 }
 
 fn progress_bars(groups: &[(String, usize)]) -> (MultiProgress, Vec<ProgressBar>, bool) {
@@ -153,30 +129,21 @@ fn progress_bars(groups: &[(String, usize)]) -> (MultiProgress, Vec<ProgressBar>
     (multi, bars, terminal)
 }
 
-/// Runs the cases of the sweep (this shard's part), writing each record as it finishes;
-/// then, when not sharded, writes every output. Returns what was computed and reused.
-pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
-    let config = effective_config(config, options.quick);
-    config.validate()?;
-    let methods = registry(&config);
-    let mut specs = plan(&config, &methods, &options.methods)?;
-    if let Some(shard) = options.shard {
-        specs = specs
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % shard.count == shard.index - 1)
-            .map(|(_, s)| s)
-            .collect();
-    }
-    std::fs::create_dir_all(store::cases_dir(&options.out))
-        .map_err(|e| Error::io(&options.out, e))?;
-    store::remove_stale_temporaries(&options.out);
-    write_run_info(&config, options.quick, &options.out)?;
-
+/// Runs the cases of `specs` (in parallel, one sweep per method and problem), writing
+/// each record into `out` as soon as it is known. A case whose record exists with the same
+/// key is reused unless `force`. Returns what was computed, reused and failed.
+pub fn run_cases(
+    methods: &[Box<dyn Method>],
+    specs: Vec<CaseSpec>,
+    out: &Path,
+    force: bool,
+) -> Result<RunLog> {
+    std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
+    store::remove_stale_temporaries(out);
     let mut log = RunLog::default();
     let mut groups: BTreeMap<(usize, &'static str), Vec<CaseSpec>> = BTreeMap::new();
     for spec in specs {
-        if !options.force && store::load_matching(&options.out, &spec).is_some() {
+        if !force && store::load_matching(out, &spec).is_some() {
             log.reused.push(spec.file_name());
         } else {
             groups
@@ -212,7 +179,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
                 match answer {
                     Ok(effective) => {
                         let record = CaseRecord::new(spec, effective, seconds);
-                        match store::save(&options.out, spec, &record) {
+                        match store::save(out, spec, &record) {
                             Ok(()) => computed
                                 .lock()
                                 .unwrap_or_else(|p| p.into_inner())
@@ -273,167 +240,22 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     log.computed.sort();
     log.failed.sort();
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;
-    crate::core::io::write_atomic(&options.out.join("run_log.json"), text.as_bytes())?;
-    if options.shard.is_none() {
-        let records = store::load_all(&options.out)?;
-        write_outputs(
-            &config,
-            options.quick,
-            &options.out,
-            &options.references,
-            &records,
-            &log,
-        )?;
-    }
+    crate::core::io::write_atomic(&out.join("run_log.json"), text.as_bytes())?;
     Ok(log)
 }
 
-fn write_run_info(config: &Config, quick: bool, out: &Path) -> Result<()> {
-    let info = check::RunInfo {
-        profile: if quick { "quick" } else { "full" }.to_string(),
-        fraction: config.cell().fraction(),
-        contrasts: config.sweep.contrasts.clone(),
-    };
-    let text = serde_json::to_string_pretty(&info).map_err(|e| Error::numerical(e.to_string()))?;
+/// The part `shard` of `specs` (every `count`-th case from `index - 1`).
+pub fn shard_of(specs: Vec<CaseSpec>, shard: Shard) -> Vec<CaseSpec> {
+    specs
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| k % shard.count == shard.index - 1)
+        .map(|(_, s)| s)
+        .collect()
+}
+
+/// Writes `run.json`: the profile, the fibre fraction and the contrasts of the sweep.
+pub fn write_run_info(info: &check::RunInfo, out: &Path) -> Result<()> {
+    let text = serde_json::to_string_pretty(info).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run.json"), text.as_bytes())
-}
-
-/// Builds the outputs of `out` from the case records of the shard folders `dirs`.
-pub fn merge(config: &Config, out: &Path, dirs: &[PathBuf], references: &Path) -> Result<()> {
-    if dirs.is_empty() {
-        return Err(Error::invalid("merge needs at least one shard folder"));
-    }
-    let mut profile = None;
-    let mut records = Vec::new();
-    for dir in dirs {
-        let path = dir.join("run.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let info: check::RunInfo = serde_json::from_str(&text)
-            .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))?;
-        if profile.as_ref().is_some_and(|p| p != &info.profile) {
-            return Err(Error::invalid("merge: the shards ran different profiles"));
-        }
-        profile = Some(info.profile);
-        records.extend(store::load_all(dir)?);
-    }
-    let quick = profile.as_deref() == Some("quick");
-    let config = effective_config(config, quick);
-    std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
-    write_run_info(&config, quick, out)?;
-    let methods = registry(&config);
-    let specs = plan(&config, &methods, &[])?;
-    let mut kept = Vec::new();
-    for record in records {
-        if kept.iter().any(|r: &CaseRecord| r.key == record.key) {
-            continue;
-        }
-        if let Some(spec) = specs.iter().find(|s| s.key == record.key) {
-            store::save(out, spec, &record)?;
-        }
-        kept.push(record);
-    }
-    write_outputs(&config, quick, out, references, &kept, &RunLog::default())
-}
-
-/// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), their
-/// figures, the stages' artifacts and `REPORT.md`.
-pub fn write_outputs(
-    config: &Config,
-    quick: bool,
-    out: &Path,
-    references: &Path,
-    records: &[CaseRecord],
-    log: &RunLog,
-) -> Result<()> {
-    let methods = registry(config);
-    let order: Vec<&str> = methods.iter().map(|m| m.id()).collect();
-    crate::core::io::write_atomic(
-        &out.join("results.csv"),
-        crate::report::tables::results_csv(records).as_bytes(),
-    )?;
-    let mut timings: Vec<String> = records
-        .iter()
-        .map(|r| {
-            format!(
-                "{},{},{},{:.4}",
-                r.method,
-                r.problem.name(),
-                r.contrast,
-                r.seconds
-            )
-        })
-        .collect();
-    timings.sort();
-    let timings = format!("method,problem,contrast,seconds\n{}\n", timings.join("\n"));
-    crate::core::io::write_atomic(&out.join("timings.csv"), timings.as_bytes())?;
-
-    let bounds: Vec<&str> = methods
-        .iter()
-        .filter(|m| m.is_bound())
-        .map(|m| m.row())
-        .collect();
-    let mut built = Vec::new();
-    for spec in crate::report::tables::TABLES {
-        let table =
-            crate::report::tables::Table::build(spec, &config.sweep.contrasts, &order, records);
-        if table.rows.is_empty() {
-            continue;
-        }
-        crate::core::io::write_atomic(
-            &out.join(format!("{}.csv", spec.stem)),
-            table.to_csv().as_bytes(),
-        )?;
-        if let Some(rel) = table.reldiff_csv() {
-            crate::core::io::write_atomic(
-                &out.join(format!("{}_reldiff.csv", spec.stem)),
-                rel.as_bytes(),
-            )?;
-        }
-        let reference = [crate::report::tables::REFERENCE_ROW, "PMM", "MT"]
-            .into_iter()
-            .find(|r| table.row(r).is_some());
-        crate::report::figures::plot_table(
-            &table,
-            reference,
-            &bounds,
-            &out.join(format!("{}.png", spec.stem)),
-        )?;
-        if spec.stem == "table_young" {
-            crate::report::figures::plot_two_panels(&table, &bounds, &out.join("fig8_young.png"))?;
-        }
-        built.push(table);
-    }
-
-    let mut sections = Vec::new();
-    for (name, writer) in crate::app::registry::artifact_writers() {
-        match writer(config, out, quick) {
-            Ok(a) => sections.push((name.to_string(), Ok(a))),
-            Err(e) => sections.push((name.to_string(), Err(e.to_string()))),
-        }
-    }
-    let paper = check::PaperTable::load(references).ok();
-    let checked = if references.join("bands").is_dir() {
-        // results.csv and run.json were written above.
-        Some(check::check(references, out))
-    } else {
-        None
-    };
-    let text = crate::report::render(&crate::report::ReportInput {
-        config,
-        quick,
-        methods: &methods,
-        tables: &built,
-        paper: paper.as_ref(),
-        records,
-        sections: &sections,
-        check: checked.as_ref(),
-        log,
-    });
-    crate::core::io::write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
-    if let Some((name, Err(e))) = sections.iter().find(|(_, a)| a.is_err()) {
-        return Err(Error::numerical(format!(
-            "stage {name} could not write its artifacts: {e}"
-        )));
-    }
-    Ok(())
 }

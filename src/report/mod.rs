@@ -9,17 +9,17 @@ pub mod tables;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use crate::app::config::Config;
 use crate::core::case::Property;
 use crate::core::method::{Artifacts, Method};
 use crate::harness::check::{CheckReport, PaperTable};
 use crate::harness::store::CaseRecord;
 use crate::harness::RunLog;
 use crate::report::tables::{markdown_header, Table};
+use crate::studies::Setup;
 
 /// Everything the report shows.
 pub struct ReportInput<'a> {
-    pub config: &'a Config,
+    pub setup: &'a Setup,
     pub quick: bool,
     pub methods: &'a [Box<dyn Method>],
     pub tables: &'a [Table],
@@ -97,14 +97,14 @@ pub fn render(input: &ReportInput<'_>) -> String {
     let _ = writeln!(
         s,
         "Profile: **{profile}**. Cell: L = {} m, fibre radius {} m (fraction f = {:.6}), matrix lambda = {} W/(m K), E = {} GPa, nu = {}; inclusion nu = {}. Contrasts: {:?}.\n",
-        input.config.cell.side,
-        input.config.cell.fibre_radius,
-        input.config.cell().fraction(),
-        input.config.matrix.conductivity,
-        input.config.matrix.young / 1e9,
-        input.config.matrix.poisson,
-        input.config.inclusion.poisson,
-        input.config.sweep.contrasts
+        input.setup.cell.side,
+        input.setup.cell.fibre_radius,
+        input.setup.cell().fraction(),
+        input.setup.matrix.conductivity,
+        input.setup.matrix.young / 1e9,
+        input.setup.matrix.poisson,
+        input.setup.inclusion_poisson,
+        input.setup.contrasts
     );
     let _ = writeln!(s, "Produced by `demhom reproduce`; regenerate with `make reproduce-tables` (full) or `demhom reproduce --quick`.\n");
 

@@ -38,8 +38,6 @@ pub use mesh::{Diagonal, Mesh, MeshKind};
 pub use ordering::FillOrdering;
 use problems::{Bvp, Outcome, Prepared, Solution, Temperatures};
 
-pub use output::artifacts;
-
 /// Parameters of the FE solver.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]

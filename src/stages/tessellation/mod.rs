@@ -39,7 +39,6 @@ mod clip;
 pub mod output;
 mod synthetic;
 
-pub use output::artifacts;
 pub use synthetic::synthetic_packing;
 
 use serde::{Deserialize, Serialize};

@@ -7,9 +7,6 @@
 //! nu_M depends on r_mu only. The inversion therefore solves nu_M(r_mu) = nu by bracketed
 //! false position (Illinois) on r_mu, then scales E_mu to hit E_M = E exactly.
 
-use std::path::Path;
-
-use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::lattice::{BeamParameters, InterfaceRule, Lattice};
@@ -271,119 +268,5 @@ impl Calibration {
             }
             None => [f64::NAN; 3],
         }
-    }
-
-    /// The two panels of the paper's Fig. 6: (a) E_M versus E_mu for each r_mu (log-log),
-    /// (b) nu_M versus r_mu, with the calibrated point marked.
-    pub fn plot(&self, path: &Path) -> Result<()> {
-        let err = crate::report::plot::plot_err("calibration figure");
-        let mut rs: Vec<f64> = self.grid.iter().map(|p| p.r_mu).collect();
-        rs.sort_by(f64::total_cmp);
-        rs.dedup();
-        let e0 = self.grid.first().map(|p| p.e_mu).unwrap_or(1.0);
-        crate::report::plot::save_png(path, 1400, 600, |root| {
-            let (left, right) = root.split_horizontally(700);
-            let emin = self
-                .grid
-                .iter()
-                .map(|p| p.e_mu)
-                .fold(f64::INFINITY, f64::min)
-                * 1e-9;
-            let emax = self.grid.iter().map(|p| p.e_mu).fold(0.0, f64::max) * 1e-9;
-            let ymin = self
-                .grid
-                .iter()
-                .map(|p| p.young)
-                .fold(f64::INFINITY, f64::min)
-                * 1e-9;
-            let ymax = self.grid.iter().map(|p| p.young).fold(0.0, f64::max) * 1e-9;
-            let mut chart = ChartBuilder::on(&left)
-                .caption("(a) E_M versus E_mu", ("sans-serif", 24))
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(65)
-                .build_cartesian_2d(
-                    (emin * 0.8..emax * 1.25).log_scale(),
-                    (ymin * 0.8..ymax * 1.25).log_scale(),
-                )
-                .map_err(&err)?;
-            chart
-                .configure_mesh()
-                .x_desc("E_mu (GPa)")
-                .y_desc("E_M (GPa)")
-                .draw()
-                .map_err(&err)?;
-            for (k, &r) in rs.iter().enumerate() {
-                let color = Palette99::pick(k).to_rgba();
-                let mut pts: Vec<(f64, f64)> = self
-                    .grid
-                    .iter()
-                    .filter(|p| p.r_mu == r)
-                    .map(|p| (p.e_mu * 1e-9, p.young * 1e-9))
-                    .collect();
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                    .map_err(&err)?
-                    .label(format!("r_mu = {r}"))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-                chart
-                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                    .map_err(&err)?;
-            }
-            chart
-                .draw_series(std::iter::once(Cross::new(
-                    (self.e_mu * 1e-9, self.young * 1e-9),
-                    8,
-                    BLACK.stroke_width(2),
-                )))
-                .map_err(&err)?;
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(&err)?;
-            let mut nus: Vec<(f64, f64)> = self
-                .grid
-                .iter()
-                .filter(|p| p.e_mu == e0)
-                .map(|p| (p.r_mu, p.poisson))
-                .collect();
-            nus.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let nmin = nus.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-            let nmax = nus.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-            let pad = 0.05 * (nmax - nmin).max(1e-3);
-            let mut chart = ChartBuilder::on(&right)
-                .caption("(b) nu_M versus r_mu", ("sans-serif", 24))
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(65)
-                .build_cartesian_2d(0.0..1.0, (nmin - pad)..(nmax + pad))
-                .map_err(&err)?;
-            chart
-                .configure_mesh()
-                .x_desc("r_mu")
-                .y_desc("nu_M")
-                .draw()
-                .map_err(&err)?;
-            chart
-                .draw_series(LineSeries::new(nus.clone(), BLUE.stroke_width(2)))
-                .map_err(&err)?;
-            chart
-                .draw_series(nus.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
-                .map_err(&err)?;
-            chart
-                .draw_series(std::iter::once(Cross::new(
-                    (self.r_mu, self.poisson),
-                    8,
-                    RED.stroke_width(2),
-                )))
-                .map_err(&err)?;
-            Ok(())
-        })
     }
 }

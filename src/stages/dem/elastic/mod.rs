@@ -17,10 +17,10 @@ pub mod explicit;
 pub mod fixtures;
 pub mod lattice;
 pub mod loading;
-mod output;
 pub mod static_solver;
 #[cfg(test)]
 mod tests;
+pub mod vtk;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -39,8 +39,8 @@ pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarge
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
 pub use lattice::{BeamParameters, InterfaceRule, Lattice};
 pub use loading::{measure, Constraints, Edges, Measured};
-pub use output::{artifacts, artifacts_for_network, write_vtk};
 pub use static_solver::StaticSolver;
+pub use vtk::write_vtk;
 
 /// Static (sparse direct) or explicit (damped velocity Verlet, eqs. 8-9) solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

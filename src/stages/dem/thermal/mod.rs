@@ -12,7 +12,6 @@
 //! phi_y < 0 and the ETC -phi_y L / Delta T is positive. Heat flows are per the thickness e
 //! given in the cell (results per unit thickness when e = 1 m).
 
-pub mod artifacts;
 pub mod network;
 pub mod solve;
 
@@ -25,7 +24,6 @@ use crate::core::error::{require_positive, Error, Result};
 use crate::core::method::Method;
 use crate::stages::tessellation::Network;
 
-pub use artifacts::artifacts;
 pub use network::{bond_phases, square_lattice_network, BondPhases, ThermalNetwork};
 pub use solve::{
     flux_summary, solve_steady, solve_transient, FluxSummary, SteadySolver, TransientRun,

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::app::config::Config;
+use super::Setup;
 use crate::core::case::{Case, Problem};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
@@ -64,7 +64,7 @@ pub fn profile_errors(
 fn network_of(
     net: &Network,
     case: &Case,
-    config: &Config,
+    config: &Setup,
     boundary: BoundaryRule,
 ) -> Result<ThermalNetwork> {
     let h = &config.homogeneous_test;
@@ -292,14 +292,14 @@ pub fn plot_profiles(
 
 /// Writes the DEM thermal artifacts into `out` (see the module doc) on the packing of
 /// `config.packing`.
-pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
     let shared = build_network(&config.packing, config.cell.side)?;
     artifacts_on(config, &shared.1, out, quick)
 }
 
 /// [`artifacts`] on a given network.
 pub fn artifacts_on(
-    config: &Config,
+    config: &Setup,
     network: &Network,
     out: &Path,
     quick: bool,
@@ -444,7 +444,7 @@ pub fn artifacts_on(
         md,
         "### Interface rules across the sweep (wall faces, relative difference to Perrins, %)\n"
     );
-    let contrasts = &config.sweep.contrasts;
+    let contrasts = &config.contrasts;
     let mut head = String::from("| rule |");
     let mut rule_line = String::from("|---|");
     for c in contrasts {

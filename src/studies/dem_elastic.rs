@@ -1,80 +1,22 @@
-//! VTK fields, the figures of the paper's Figs. 6-8 and the report section.
+//! The DEM elastic study: VTK fields, the figures of the paper's Figs. 6-8, the
+//! interface-rule sweeps, static against explicit, and the report section.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::{
-    cached_network, calibrate, calibration_target, case_parameters, solve_network, Calibration,
-    ElasticSolution, ElasticSolver, InterfaceRule, StaticSolver,
-};
-use crate::app::config::Config;
+use super::Setup;
 use crate::core::case::{Case, Problem, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
-use crate::core::io::{cell_type, Field, UnstructuredGrid};
 use crate::core::method::Artifacts;
+use crate::stages::dem::elastic::vtk::write_vtk_cells;
+use crate::stages::dem::elastic::{
+    cached_network, calibrate, calibration_target, case_parameters, solve_network, Calibration,
+    ElasticSolver, InterfaceRule, StaticSolver,
+};
 use crate::stages::tessellation::Network;
-
-/// Writes the Voronoi cells of a solved lattice with cell data: displacement (m),
-/// rotation (rad), Love-Weber stress s_xx, s_yy, s_xy and von Mises (Pa), phase (1 fibre).
-pub fn write_vtk(sol: &ElasticSolution, path: &Path) -> Result<()> {
-    write_vtk_cells(sol, None, path)
-}
-
-fn write_vtk_cells(sol: &ElasticSolution, network: Option<&Network>, path: &Path) -> Result<()> {
-    let l = &sol.lattice;
-    let stress = sol.stress();
-    let mut grid = UnstructuredGrid::default();
-    for k in 0..l.len() {
-        // Cells as polygons when the network is known, else the particle centres.
-        match network.map(|n| &n.cells[k].polygon) {
-            Some(poly) if poly.len() >= 3 => {
-                let start = grid.points.len();
-                grid.points.extend(poly.iter().map(|p| [p[0], p[1], 0.0]));
-                grid.push_cell(cell_type::POLYGON, (start..start + poly.len()).collect());
-            }
-            _ => {
-                grid.points.push([l.centres[k][0], l.centres[k][1], 0.0]);
-                grid.push_cell(cell_type::VERTEX, vec![grid.points.len() - 1]);
-            }
-        }
-    }
-    let u = &sol.u;
-    grid.cell_data.push((
-        "displacement".into(),
-        Field::Vector(
-            (0..l.len())
-                .map(|k| [u[3 * k], u[3 * k + 1], 0.0])
-                .collect(),
-        ),
-    ));
-    grid.cell_data.push((
-        "rotation".into(),
-        Field::Scalar((0..l.len()).map(|k| u[3 * k + 2]).collect()),
-    ));
-    for (c, name) in ["stress_xx", "stress_yy", "stress_xy"].iter().enumerate() {
-        grid.cell_data.push((
-            name.to_string(),
-            Field::Scalar(stress.iter().map(|s| s[c]).collect()),
-        ));
-    }
-    grid.cell_data.push((
-        "von_mises".into(),
-        Field::Scalar(
-            stress
-                .iter()
-                .map(|s| (s[0] * s[0] - s[0] * s[1] + s[1] * s[1] + 3.0 * s[2] * s[2]).sqrt())
-                .collect(),
-        ),
-    ));
-    grid.cell_data.push((
-        "phase".into(),
-        Field::Scalar(l.in_fibre.iter().map(|&f| f as u8 as f64).collect()),
-    ));
-    grid.write(path, "demhom DEM beam lattice")
-}
 
 /// Fig. 7: the discrete single-inclusion model, particles coloured by phase.
 fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
@@ -218,14 +160,14 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
 /// The stage's files for the report: `calibration.csv`, `fig6_calibration.png`,
 /// `fig7_single_inclusion.png`, `dem_elastic_rules_young.png`, `dem_elastic_rules_shear.png`,
 /// `dem_elastic_moduli.csv`, `dem_elastic_tension_c10.vtk` and a Markdown section.
-pub fn artifacts(config: &Config, out: &Path, quick: bool) -> Result<Artifacts> {
+pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
     let network = cached_network(&config.packing, config.cell.side)?;
     artifacts_for_network(config, &network.1, out, quick)
 }
 
 /// [`artifacts`] on a given network (the packing stage skipped).
 pub fn artifacts_for_network(
-    config: &Config,
+    config: &Setup,
     network: &Network,
     out: &Path,
     quick: bool,
@@ -241,7 +183,7 @@ pub fn artifacts_for_network(
     crate::core::io::write_atomic(&csv_path, cal.csv().as_bytes())?;
     files.push(csv_path);
     let fig6 = out.join("fig6_calibration.png");
-    cal.plot(&fig6)?;
+    plot_calibration(&cal, &fig6)?;
     files.push(fig6);
     let case10 = config.case(
         Problem::Tension {
@@ -255,8 +197,8 @@ pub fn artifacts_for_network(
 
     // Sweeps: tension (plane) and shear, every interface rule, static solver.
     let problems = [Problem::Tension { top: cfg.top }, Problem::Shear];
-    let mut values = vec![[[0.0f64; 3]; 2]; config.sweep.contrasts.len()];
-    let mut poisson = vec![0.0; config.sweep.contrasts.len()];
+    let mut values = vec![[[0.0f64; 3]; 2]; config.contrasts.len()];
+    let mut poisson = vec![0.0; config.contrasts.len()];
     for (pi, &problem) in problems.iter().enumerate() {
         let base = config.case(problem, 1.0)?;
         let params = case_parameters(&base, &cal, InterfaceRule::Series)?;
@@ -266,7 +208,7 @@ pub fn artifacts_for_network(
             StaticSolver::new(&first.lattice, &first.constraints)?,
         );
         for (ri, rule) in RULES.into_iter().enumerate() {
-            for (k, &c) in config.sweep.contrasts.iter().enumerate() {
+            for (k, &c) in config.contrasts.iter().enumerate() {
                 let case = config.case(problem, c)?;
                 let params = case_parameters(&case, &cal, rule)?;
                 let sol = solve_network(
@@ -293,7 +235,6 @@ pub fn artifacts_for_network(
     }
     let f = cell.fraction();
     let rows: Vec<Row> = config
-        .sweep
         .contrasts
         .iter()
         .enumerate()
@@ -438,4 +379,118 @@ pub fn artifacts_for_network(
         cfg.damping_ratio, cfg.ramp_periods, cfg.explicit_tolerance
     );
     Ok(Artifacts { files, report: md })
+}
+
+/// The two panels of the paper's Fig. 6: (a) E_M versus E_mu for each r_mu (log-log),
+/// (b) nu_M versus r_mu, with the calibrated point marked.
+pub fn plot_calibration(cal: &Calibration, path: &Path) -> Result<()> {
+    let err = crate::report::plot::plot_err("calibration figure");
+    let mut rs: Vec<f64> = cal.grid.iter().map(|p| p.r_mu).collect();
+    rs.sort_by(f64::total_cmp);
+    rs.dedup();
+    let e0 = cal.grid.first().map(|p| p.e_mu).unwrap_or(1.0);
+    crate::report::plot::save_png(path, 1400, 600, |root| {
+        let (left, right) = root.split_horizontally(700);
+        let emin = cal
+            .grid
+            .iter()
+            .map(|p| p.e_mu)
+            .fold(f64::INFINITY, f64::min)
+            * 1e-9;
+        let emax = cal.grid.iter().map(|p| p.e_mu).fold(0.0, f64::max) * 1e-9;
+        let ymin = cal
+            .grid
+            .iter()
+            .map(|p| p.young)
+            .fold(f64::INFINITY, f64::min)
+            * 1e-9;
+        let ymax = cal.grid.iter().map(|p| p.young).fold(0.0, f64::max) * 1e-9;
+        let mut chart = ChartBuilder::on(&left)
+            .caption("(a) E_M versus E_mu", ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(
+                (emin * 0.8..emax * 1.25).log_scale(),
+                (ymin * 0.8..ymax * 1.25).log_scale(),
+            )
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("E_mu (GPa)")
+            .y_desc("E_M (GPa)")
+            .draw()
+            .map_err(&err)?;
+        for (k, &r) in rs.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            let mut pts: Vec<(f64, f64)> = cal
+                .grid
+                .iter()
+                .filter(|p| p.r_mu == r)
+                .map(|p| (p.e_mu * 1e-9, p.young * 1e-9))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(&err)?
+                .label(format!("r_mu = {r}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(&err)?;
+        }
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (cal.e_mu * 1e-9, cal.young * 1e-9),
+                8,
+                BLACK.stroke_width(2),
+            )))
+            .map_err(&err)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(&err)?;
+        let mut nus: Vec<(f64, f64)> = cal
+            .grid
+            .iter()
+            .filter(|p| p.e_mu == e0)
+            .map(|p| (p.r_mu, p.poisson))
+            .collect();
+        nus.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let nmin = nus.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let nmax = nus.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+        let pad = 0.05 * (nmax - nmin).max(1e-3);
+        let mut chart = ChartBuilder::on(&right)
+            .caption("(b) nu_M versus r_mu", ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(0.0..1.0, (nmin - pad)..(nmax + pad))
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("r_mu")
+            .y_desc("nu_M")
+            .draw()
+            .map_err(&err)?;
+        chart
+            .draw_series(LineSeries::new(nus.clone(), BLUE.stroke_width(2)))
+            .map_err(&err)?;
+        chart
+            .draw_series(nus.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
+            .map_err(&err)?;
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (cal.r_mu, cal.poisson),
+                8,
+                RED.stroke_width(2),
+            )))
+            .map_err(&err)?;
+        Ok(())
+    })
 }
