@@ -7,3 +7,4 @@ pub mod error;
 pub mod io;
 pub mod memo;
 pub mod method;
+pub mod plot;

@@ -9,7 +9,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::case::Property;
 use crate::core::error::{Error, Result};
-use crate::report::tables::TABLES;
 
 /// Reads a CSV file whose lines starting with `#` are comments.
 fn read_commented_csv(path: &Path) -> Result<Vec<csv::StringRecord>> {
@@ -243,13 +242,14 @@ pub struct CheckReport {
     pub violations: Vec<Violation>,
 }
 
-/// The problem a band on `property` refers to (the table that shows the property).
+/// The problem a band on `property` refers to: the thermal test for the conductivity,
+/// the tension test with a plane top for E and nu, the shear test for G.
 fn table_problem(property: Property) -> &'static str {
-    TABLES
-        .iter()
-        .find(|t| t.property == property)
-        .map(|t| t.problem.name())
-        .unwrap_or("thermal")
+    match property {
+        Property::Conductivity => "thermal",
+        Property::Young | Property::Poisson => "tension-plane",
+        Property::Shear => "shear",
+    }
 }
 
 /// Checks the results in `dir` against the bands in `references` for the run's profile.

@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::core::error::Result;
-use crate::report::plot::{plot_err, save_png};
+use crate::core::plot::{plot_err, save_png};
 use crate::report::tables::Table;
 
 /// A distinct colour per row index.

@@ -3,7 +3,6 @@
 //! timings, the band check and the failed cases.
 
 pub mod figures;
-pub mod plot;
 pub mod tables;
 
 use std::collections::BTreeMap;

@@ -20,9 +20,9 @@ use crate::stages::tessellation::Network;
 
 /// Fig. 7: the discrete single-inclusion model, particles coloured by phase.
 fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
-    let err = crate::report::plot::plot_err("single-inclusion model");
+    let err = crate::core::plot::plot_err("single-inclusion model");
     let px = 800u32;
-    crate::report::plot::save_png(path, px, px + 40, |root| {
+    crate::core::plot::save_png(path, px, px + 40, |root| {
         let root = root
             .titled("Discrete single-inclusion model", ("sans-serif", 22))
             .map_err(&err)?;
@@ -71,7 +71,7 @@ struct Row {
 }
 
 fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
-    let err = crate::report::plot::plot_err("modulus versus contrast");
+    let err = crate::core::plot::plot_err("modulus versus contrast");
     // The three rules, then Mori-Tanaka.
     let pick = |r: &Row| {
         let (dem, mt) = if shear {
@@ -82,7 +82,7 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
         [dem[0], dem[1], dem[2], mt]
     };
     let what = if shear { "G*/G_m" } else { "E*/E_m" };
-    crate::report::plot::save_png(path, 1400, 600, |root| {
+    crate::core::plot::save_png(path, 1400, 600, |root| {
         let panels = root.split_horizontally(700);
         for (panel, low) in [(&panels.0, true), (&panels.1, false)] {
             let sel: Vec<&Row> = rows
@@ -384,12 +384,12 @@ pub fn artifacts_for_network(
 /// The two panels of the paper's Fig. 6: (a) E_M versus E_mu for each r_mu (log-log),
 /// (b) nu_M versus r_mu, with the calibrated point marked.
 pub fn plot_calibration(cal: &Calibration, path: &Path) -> Result<()> {
-    let err = crate::report::plot::plot_err("calibration figure");
+    let err = crate::core::plot::plot_err("calibration figure");
     let mut rs: Vec<f64> = cal.grid.iter().map(|p| p.r_mu).collect();
     rs.sort_by(f64::total_cmp);
     rs.dedup();
     let e0 = cal.grid.first().map(|p| p.e_mu).unwrap_or(1.0);
-    crate::report::plot::save_png(path, 1400, 600, |root| {
+    crate::core::plot::save_png(path, 1400, 600, |root| {
         let (left, right) = root.split_horizontally(700);
         let emin = cal
             .grid

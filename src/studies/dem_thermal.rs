@@ -14,7 +14,7 @@ use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::io::{cell_type, write_atomic, Field, UnstructuredGrid};
 use crate::core::method::Artifacts;
-use crate::report::plot::{plot_err, save_png};
+use crate::core::plot::{plot_err, save_png};
 use crate::stages::analytic::perrins_conductivity;
 use crate::stages::analytic::transient::SlabProblem;
 use crate::stages::dem::thermal::{

@@ -11,7 +11,7 @@ use super::Setup;
 use crate::core::case::Cell;
 use crate::core::error::Result;
 use crate::core::io::write_atomic;
-use crate::report::plot::{plot_err, save_png};
+use crate::core::plot::{plot_err, save_png};
 use crate::stages::packing::Packing;
 use crate::stages::tessellation::output::*;
 use crate::stages::tessellation::Network;
