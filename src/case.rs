@@ -9,6 +9,47 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{require_positive, Error, Result};
 
+/// The fibre arrangement a [`Cell`] stands for.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Microstructure {
+    /// The paper's cell: one centred fibre in a square of side L; periodically repeated
+    /// it is the square array of period L.
+    #[default]
+    Single,
+    /// The square array of period L (the same periodic problem as `single`).
+    SquareArray,
+    /// The hexagonal array of fibres of radius R_f whose primitive cell has the area L^2
+    /// of the square cell (so f = pi R_f^2 / L^2 still); only `rayleigh` solves it.
+    Hexagonal,
+}
+
+impl Microstructure {
+    /// True for the default (`single`), which is left out of the case JSON.
+    pub fn is_default(&self) -> bool {
+        *self == Microstructure::Single
+    }
+
+    /// Name in the JSON and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Microstructure::Single => "single",
+            Microstructure::SquareArray => "square-array",
+            Microstructure::Hexagonal => "hexagonal",
+        }
+    }
+
+    /// Fraction at which neighbouring fibres touch: pi/4 (square), pi/(2 sqrt 3) (hexagonal).
+    pub fn touching_fraction(&self) -> f64 {
+        match self {
+            Microstructure::Hexagonal => std::f64::consts::PI / (2.0 * 3f64.sqrt()),
+            _ => std::f64::consts::PI / 4.0,
+        }
+    }
+}
+
 /// The square unit cell of side `side` with a centred circular fibre of radius `fibre_radius`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
@@ -18,6 +59,9 @@ pub struct Cell {
     pub fibre_radius: f64,
     /// Out-of-plane thickness e (m); results are per this thickness.
     pub thickness: f64,
+    /// The fibre arrangement (default `single`, omitted from the JSON when default).
+    #[serde(default, skip_serializing_if = "Microstructure::is_default")]
+    pub microstructure: Microstructure,
 }
 
 impl Cell {
@@ -26,7 +70,15 @@ impl Cell {
         require_positive("cell side L", self.side)?;
         require_positive("thickness e", self.thickness)?;
         require_positive("fibre radius", self.fibre_radius)?;
-        if self.fibre_radius >= 0.5 * self.side {
+        if self.microstructure == Microstructure::Hexagonal {
+            let max = self.side * (self.microstructure.touching_fraction() / std::f64::consts::PI).sqrt();
+            if self.fibre_radius >= max {
+                return Err(Error::invalid(format!(
+                    "fibre radius {} must be < {max} (touching fibres of the hexagonal array)",
+                    self.fibre_radius
+                )));
+            }
+        } else if self.fibre_radius >= 0.5 * self.side {
             return Err(Error::invalid(format!(
                 "fibre radius {} must be < L/2 = {}",
                 self.fibre_radius,
@@ -254,7 +306,6 @@ impl Case {
         contrast: f64,
         problem: Problem,
     ) -> Result<Case> {
-        require_positive("contrast", contrast)?;
         let mut inclusion = matrix;
         inclusion.poisson = inclusion_poisson;
         match problem {
@@ -268,16 +319,58 @@ impl Case {
             contrast,
             problem,
         };
-        case.validate()?;
+        case.validate_general()?;
         Ok(case)
     }
 
-    /// Validates the cell and both phases.
+    /// Validates the case for the methods of the square cell: [`Case::validate_general`],
+    /// and a finite positive contrast on a square microstructure.
     pub fn validate(&self) -> Result<()> {
+        self.validate_general()?;
+        if self.cell.microstructure == Microstructure::Hexagonal {
+            return Err(Error::invalid(
+                "the hexagonal array is solved only by method `rayleigh` (the other methods model the square cell)",
+            ));
+        }
+        if self.contrast == 0.0 || self.contrast == f64::INFINITY {
+            return Err(Error::invalid(format!(
+                "contrast {} (insulating fibre or perfect conductor): only method `rayleigh` accepts contrast 0 and inf for now",
+                self.contrast
+            )));
+        }
+        require_positive("contrast", self.contrast)
+    }
+
+    /// Validates the cell (any microstructure), both phases and a contrast in [0, inf]:
+    /// what the `rayleigh` method accepts (NaN and negative contrasts are refused).
+    pub fn validate_general(&self) -> Result<()> {
         self.cell.validate()?;
         self.matrix.validate("matrix")?;
-        self.inclusion.validate("inclusion")?;
-        require_positive("contrast", self.contrast)
+        if self.contrast.is_nan() || self.contrast < 0.0 {
+            return Err(Error::invalid(format!(
+                "contrast must be >= 0 (0 and inf only with method `rayleigh`), got {}",
+                self.contrast
+            )));
+        }
+        let mut inclusion = self.inclusion;
+        if self.contrast == 0.0 || self.contrast == f64::INFINITY {
+            // The contrasted property is 0 or inf by construction; check the others.
+            match self.problem {
+                Problem::Thermal => inclusion.conductivity = self.matrix.conductivity,
+                _ => inclusion.young = self.matrix.young,
+            }
+        }
+        inclusion.validate("inclusion")
+    }
+
+    /// Validates the case for the method `method_id`: [`Case::validate_general`] for
+    /// `rayleigh`, [`Case::validate`] for every other method.
+    pub fn validate_for(&self, method_id: &str) -> Result<()> {
+        if method_id == "rayleigh" {
+            self.validate_general()
+        } else {
+            self.validate()
+        }
     }
 
     /// The material at point (x, y): inclusion inside the fibre, matrix elsewhere.

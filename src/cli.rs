@@ -57,6 +57,10 @@ pub struct CaseArgs {
     /// Fibre radius (m).
     #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
+    /// Fibre arrangement: the paper's cell (`single`, the square array), `square-array`,
+    /// or `hexagonal` (method `rayleigh` only).
+    #[arg(long, value_enum)]
+    pub microstructure: Option<crate::case::Microstructure>,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
@@ -177,11 +181,20 @@ fn load_config(path: &Option<PathBuf>) -> Result<Config> {
 
 impl CaseArgs {
     fn apply(&self, config: &mut Config) -> Result<()> {
+        if let Some(m) = self.microstructure {
+            config.cell.microstructure = m;
+        }
         if let Some(f) = self.fraction {
-            if !(f.is_finite() && f > 0.0 && f < std::f64::consts::PI / 4.0) {
-                return Err(Error::invalid(format!(
-                    "fibre fraction must lie in (0, pi/4) for a fibre inside the cell, got {f}"
-                )));
+            let hexagonal = config.cell.microstructure == crate::case::Microstructure::Hexagonal;
+            let fc = config.cell.microstructure.touching_fraction();
+            if !(f.is_finite() && f > 0.0 && f < fc) {
+                return Err(Error::invalid(if hexagonal {
+                    format!("fibre fraction of the hexagonal array must lie in (0, pi/(2 sqrt 3) = {fc:.6}) for fibres that do not touch, got {f}")
+                } else {
+                    format!(
+                        "fibre fraction must lie in (0, pi/4) for a fibre inside the cell, got {f}"
+                    )
+                }));
             }
             config.cell.fibre_radius = crate::case::Cell::radius_for_fraction(config.cell.side, f);
         }
@@ -208,6 +221,9 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
         .iter()
         .map(|&c| config.case(problem, c))
         .collect::<Result<Vec<_>>>()?;
+    for case in &cases {
+        case.validate_for(method.id())?;
+    }
     let answers = std::sync::Mutex::new(Vec::new());
     let start = Instant::now();
     let last = std::sync::Mutex::new(start);
@@ -258,7 +274,12 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
                         "row": method.row(),
                         "problem": problem.name(),
                         "property": property.name(),
-                        "contrast": cases[k].contrast,
+                        // JSON has no inf: a perfect conductor's contrast is the string "inf".
+                        "contrast": if cases[k].contrast.is_finite() {
+                            serde_json::json!(cases[k].contrast)
+                        } else {
+                            serde_json::json!("inf")
+                        },
                         "value": value,
                         "seconds": seconds,
                     });

@@ -32,6 +32,10 @@ pub struct CellConfig {
     pub fibre_radius: f64,
     /// Thickness e (m).
     pub thickness: f64,
+    /// Fibre arrangement: `single` (the paper's cell, default), `square-array` or
+    /// `hexagonal` (only the `rayleigh` method solves the hexagonal array).
+    #[serde(skip_serializing_if = "crate::case::Microstructure::is_default")]
+    pub microstructure: crate::case::Microstructure,
 }
 
 impl Default for CellConfig {
@@ -40,6 +44,7 @@ impl Default for CellConfig {
             side: 0.035,
             fibre_radius: 0.25 * 0.035,
             thickness: 1.0,
+            microstructure: Default::default(),
         }
     }
 }
@@ -197,6 +202,7 @@ impl Config {
             side: self.cell.side,
             fibre_radius: self.cell.fibre_radius,
             thickness: self.cell.thickness,
+            microstructure: self.cell.microstructure,
         }
     }
 

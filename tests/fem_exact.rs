@@ -20,6 +20,7 @@ fn unit_cell() -> Cell {
         side: 1.0,
         fibre_radius: 0.25,
         thickness: 1.0,
+        microstructure: Default::default(),
     }
 }
 

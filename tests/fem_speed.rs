@@ -23,6 +23,7 @@ fn cell() -> Cell {
         side: 1.0,
         fibre_radius: 0.3,
         thickness: 1.0,
+        microstructure: Default::default(),
     }
 }
 

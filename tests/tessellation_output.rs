@@ -16,6 +16,7 @@ fn fibre() -> Cell {
         side: L,
         fibre_radius: 0.25 * L,
         thickness: 1.0,
+        microstructure: Default::default(),
     }
 }
 

@@ -1,10 +1,12 @@
 //! Analytical models (SPEC 2.7): Hashin (2D Maxwell-Garnett) conductivity, Mori-Tanaka
 //! plane-stress moduli, Hashin-Shtrikman bounds, the Perrins-McKenzie-McPhedran exact
-//! conductivity of the square array, and the 1D transient series of case A.
+//! conductivity of the square array, the Rayleigh multipole solution of the square and
+//! hexagonal arrays ([`rayleigh`]), and the 1D transient series of case A.
 //!
 //! All moduli here are 2D: bulk K = E / (2 (1 - nu)) and shear G = E / (2 (1 + nu)) of
 //! plane stress; E = 4 K G / (K + G) and nu = (K - G) / (K + G).
 
+pub mod rayleigh;
 pub mod transient;
 
 use crate::case::{Case, Effective, Material, Problem, Property};
@@ -135,6 +137,8 @@ pub enum Analytic {
     Hashin,
     /// Perrins-McKenzie-McPhedran exact square-array conductivity.
     Perrins,
+    /// Rayleigh multipole solution of the square or hexagonal array, converged to 1e-12.
+    Rayleigh,
     /// Mori-Tanaka moduli (paper's MT row).
     MoriTanaka,
     /// Hashin-Shtrikman bound (conductivity and moduli).
@@ -146,6 +150,7 @@ impl Method for Analytic {
         match self {
             Analytic::Hashin => "hashin",
             Analytic::Perrins => "perrins",
+            Analytic::Rayleigh => "rayleigh",
             Analytic::MoriTanaka => "mori-tanaka",
             Analytic::HashinShtrikman(Bound::Lower) => "hs-lower",
             Analytic::HashinShtrikman(Bound::Upper) => "hs-upper",
@@ -155,6 +160,7 @@ impl Method for Analytic {
         match self {
             Analytic::Hashin => "HM",
             Analytic::Perrins => "PMM",
+            Analytic::Rayleigh => "RAY",
             Analytic::MoriTanaka => "MT",
             Analytic::HashinShtrikman(Bound::Lower) => "HS-",
             Analytic::HashinShtrikman(Bound::Upper) => "HS+",
@@ -166,6 +172,9 @@ impl Method for Analytic {
             Analytic::Perrins => {
                 "exact conductivity of the square array (Perrins, McKenzie, McPhedran 1979)"
             }
+            Analytic::Rayleigh => {
+                "Rayleigh multipole conductivity of the square or hexagonal array, to 1e-12"
+            }
             Analytic::MoriTanaka => "Mori-Tanaka 2D plane-stress moduli",
             Analytic::HashinShtrikman(Bound::Lower) => "Hashin-Shtrikman lower bound",
             Analytic::HashinShtrikman(Bound::Upper) => "Hashin-Shtrikman upper bound",
@@ -176,13 +185,13 @@ impl Method for Analytic {
     }
     fn supports(&self, problem: &Problem) -> bool {
         match self {
-            Analytic::Hashin | Analytic::Perrins => !problem.is_elastic(),
+            Analytic::Hashin | Analytic::Perrins | Analytic::Rayleigh => !problem.is_elastic(),
             Analytic::MoriTanaka => problem.is_elastic(),
             Analytic::HashinShtrikman(_) => true,
         }
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
-        case.validate()?;
+        case.validate_for(self.id())?;
         if !self.supports(&case.problem) {
             return Err(Error::invalid(format!(
                 "method {} does not solve the {} problem",
@@ -196,6 +205,7 @@ impl Method for Analytic {
         match self {
             Analytic::Hashin => conductivity(hashin_conductivity(c_thermal, f)),
             Analytic::Perrins => conductivity(perrins_conductivity(c_thermal, f)),
+            Analytic::Rayleigh => rayleigh_effective(case),
             Analytic::MoriTanaka => {
                 elastic_values(case, mori_tanaka(&case.matrix, &case.inclusion, f))
             }
@@ -221,12 +231,38 @@ impl Method for Analytic {
     }
 }
 
+/// The `rayleigh` answer: the case's cell is the square array (`single`, `square-array`)
+/// or the hexagonal array; the contrast may be 0 or inf. The tensor is in W/(m K); the
+/// diagnostics carry the multipole order reached and the last relative change.
+fn rayleigh_effective(case: &Case) -> Result<Effective> {
+    let lattice = match case.cell.microstructure {
+        crate::case::Microstructure::Hexagonal => rayleigh::Lattice::Hexagonal,
+        _ => rayleigh::Lattice::Square,
+    };
+    let solution = rayleigh::rayleigh_conductivity(lattice, case.cell.fraction(), case.contrast)?;
+    let mut effective = Effective::new(vec![(Property::Conductivity, solution.conductivity())])?;
+    let lm = case.matrix.conductivity;
+    effective.tensor = Some(
+        solution
+            .tensor
+            .iter()
+            .map(|row| row.iter().map(|v| v * lm).collect())
+            .collect(),
+    );
+    effective.info.solver = Some("rayleigh-multipole-lu".into());
+    let extra = &mut effective.info.extra;
+    extra.insert("multipole_order".into(), solution.order as f64);
+    extra.insert("last_change".into(), solution.last_change);
+    Ok(effective)
+}
+
 /// The analytical methods, in table row order.
 pub fn methods(_config: &Config) -> Vec<Box<dyn Method>> {
     vec![
         Box::new(Analytic::Hashin),
         Box::new(Analytic::MoriTanaka),
         Box::new(Analytic::Perrins),
+        Box::new(Analytic::Rayleigh),
         Box::new(Analytic::HashinShtrikman(Bound::Lower)),
         Box::new(Analytic::HashinShtrikman(Bound::Upper)),
     ]

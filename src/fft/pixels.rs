@@ -428,6 +428,7 @@ mod tests {
             side: 1.0,
             fibre_radius: 0.25,
             thickness: 1.0,
+            microstructure: Default::default(),
         };
         for n in [8usize, 33, 64] {
             let g = FibreGeometry::new(&cell, n).unwrap();

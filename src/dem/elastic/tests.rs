@@ -20,6 +20,7 @@ fn cell(side: f64) -> Cell {
         side,
         fibre_radius: 0.25 * side,
         thickness: 1.0,
+        microstructure: Default::default(),
     }
 }
 
