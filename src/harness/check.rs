@@ -76,6 +76,8 @@ pub enum Center {
     Value(f64),
     /// Perrins-McKenzie-McPhedran square-array conductivity.
     Perrins,
+    /// Rayleigh multipole solution of the square array (converged to 1e-12).
+    Rayleigh,
     /// Hashin conductivity.
     Hashin,
     /// The paper's Table 2 value of the method's row.
@@ -121,6 +123,7 @@ pub fn load_bands(references: &Path) -> Result<Vec<Band>> {
             }
             let center = match r[4].trim() {
                 "perrins" => Center::Perrins,
+                "rayleigh" => Center::Rayleigh,
                 "hashin" => Center::Hashin,
                 "paper" => Center::Paper,
                 s if s.starts_with("row:") => Center::Row(s[4..].to_string()),
@@ -296,6 +299,13 @@ pub fn check(references: &Path, dir: &Path) -> Result<CheckReport> {
                     line.contrast,
                     run.fraction,
                 )),
+                Center::Rayleigh => crate::analytic::rayleigh::rayleigh_conductivity(
+                    crate::analytic::rayleigh::Lattice::Square,
+                    run.fraction,
+                    line.contrast,
+                )
+                .ok()
+                .map(|s| s.conductivity()),
                 Center::Hashin => Some(crate::analytic::hashin_conductivity(
                     line.contrast,
                     run.fraction,

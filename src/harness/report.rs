@@ -183,6 +183,8 @@ pub fn render(input: &ReportInput<'_>) -> String {
         }
     }
 
+    s.push_str(&perrins_against_rayleigh());
+
     let _ = writeln!(s, "## Solver settings\n");
     for m in input.methods {
         let settings = m.settings();
@@ -232,6 +234,51 @@ pub fn render(input: &ReportInput<'_>) -> String {
         s.push('\n');
     }
     s.push_str(DIFFERENCES);
+    s
+}
+
+/// The section "Perrins formula against the Rayleigh solution": perrins / rayleigh - 1
+/// on the square array over fractions and contrasts, computed at render time.
+fn perrins_against_rayleigh() -> String {
+    use crate::analytic::rayleigh::{rayleigh_conductivity, Lattice};
+    let fractions = [
+        0.1,
+        0.2,
+        std::f64::consts::PI / 16.0,
+        0.3,
+        0.4,
+        0.5,
+        0.6,
+        0.636,
+        0.7,
+        0.75,
+    ];
+    let contrasts = [0.01, 0.1, 10.0, 100.0];
+    let mut s = String::from(
+        "## Perrins formula against the Rayleigh solution\n\nRelative difference perrins / rayleigh - 1 on the square array (touching at f = pi/4 = 0.7854); the Rayleigh multipole solution is converged to 1e-12.\n\n| f |",
+    );
+    for c in contrasts {
+        let _ = write!(s, " c = {c} |");
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---|".repeat(contrasts.len()));
+    s.push('\n');
+    for f in fractions {
+        let _ = write!(s, "| {f:.4} |");
+        for c in contrasts {
+            match rayleigh_conductivity(Lattice::Square, f, c) {
+                Ok(r) => {
+                    let d = crate::analytic::perrins_conductivity(c, f) / r.conductivity() - 1.0;
+                    let _ = write!(s, " {d:+.2e} |");
+                }
+                Err(e) => {
+                    let _ = write!(s, " {e} |");
+                }
+            }
+        }
+        s.push('\n');
+    }
+    s.push('\n');
     s
 }
 
