@@ -71,7 +71,8 @@ impl Cell {
         require_positive("thickness e", self.thickness)?;
         require_positive("fibre radius", self.fibre_radius)?;
         if self.microstructure == Microstructure::Hexagonal {
-            let max = self.side * (self.microstructure.touching_fraction() / std::f64::consts::PI).sqrt();
+            let max =
+                self.side * (self.microstructure.touching_fraction() / std::f64::consts::PI).sqrt();
             if self.fibre_radius >= max {
                 return Err(Error::invalid(format!(
                     "fibre radius {} must be < {max} (touching fibres of the hexagonal array)",

@@ -17,7 +17,7 @@ use demhom::Error;
 const LATTICES: [Lattice; 2] = [Lattice::Square, Lattice::Hexagonal];
 
 /// Gamma(1/4) and Gamma(1/3) to double precision.
-const GAMMA_QUARTER: f64 = 3.625_609_908_221_908_3;
+const GAMMA_QUARTER: f64 = 3.625_609_908_221_908;
 const GAMMA_THIRD: f64 = 2.678_938_534_707_747_6;
 
 fn sigma(lattice: Lattice, f: f64, c: f64) -> f64 {
@@ -54,9 +54,7 @@ fn hexagonal_s6() -> f64 {
 fn kappa(lattice: Lattice) -> f64 {
     match lattice {
         Lattice::Square => 3.0 * square_s4().powi(2) / PI.powi(4),
-        Lattice::Hexagonal => {
-            5.0 * hexagonal_s6().powi(2) * (0.5 * 3f64.sqrt() / PI).powi(6)
-        }
+        Lattice::Hexagonal => 5.0 * hexagonal_s6().powi(2) * (0.5 * 3f64.sqrt() / PI).powi(6),
     }
 }
 
@@ -105,16 +103,22 @@ fn truncated_systems_are_maxwell_garnett_and_rayleigh() {
             for c in [0.0, 0.05, 20.0, f64::INFINITY] {
                 let mg = maxwell_garnett(f, c);
                 let order1 = conductivity_at_order(lattice, f, c, 1).unwrap();
-                assert!((order1 / mg - 1.0).abs() < 1e-14, "{lattice:?} {order1} {mg}");
+                assert!(
+                    (order1 / mg - 1.0).abs() < 1e-14,
+                    "{lattice:?} {order1} {mg}"
+                );
                 let (order, power) = match lattice {
                     Lattice::Square => (3, 4),
                     Lattice::Hexagonal => (5, 6),
                 };
                 let b = beta(c);
-                let rayleigh = 1.0
-                    + 2.0 * f * b / (1.0 - f * b - kappa(lattice) * b * b * f.powi(power));
+                let rayleigh =
+                    1.0 + 2.0 * f * b / (1.0 - f * b - kappa(lattice) * b * b * f.powi(power));
                 let v = conductivity_at_order(lattice, f, c, order).unwrap();
-                assert!((v / rayleigh - 1.0).abs() < 1e-14, "{lattice:?} {v} {rayleigh}");
+                assert!(
+                    (v / rayleigh - 1.0).abs() < 1e-14,
+                    "{lattice:?} {v} {rayleigh}"
+                );
             }
         }
     }
@@ -249,7 +253,10 @@ fn perrins_formula_at_the_paper_fraction() {
     for c in contrasts {
         let r = sigma(Lattice::Square, f, c);
         let p = perrins_conductivity(c, f);
-        assert!((p / r - 1.0).abs() < 1e-6, "c = {c}: perrins {p}, rayleigh {r}");
+        assert!(
+            (p / r - 1.0).abs() < 1e-6,
+            "c = {c}: perrins {p}, rayleigh {r}"
+        );
         // Hashin is within 0.03 % at this fraction.
         assert!((hashin_conductivity(c, f) / r - 1.0).abs() < 3e-4);
     }
@@ -310,11 +317,18 @@ fn bad_input_is_refused() {
     for lattice in LATTICES {
         let fc = lattice.touching_fraction();
         for f in [fc, 1.01 * fc, 0.0, -0.1, f64::NAN, f64::INFINITY] {
-            let e = rayleigh_conductivity(lattice, f, 2.0).unwrap_err().to_string();
-            assert!(e.contains("fibre fraction") && e.contains(lattice.name()), "{e}");
+            let e = rayleigh_conductivity(lattice, f, 2.0)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("fibre fraction") && e.contains(lattice.name()),
+                "{e}"
+            );
         }
         for c in [f64::NAN, -1.0, -f64::INFINITY] {
-            let e = rayleigh_conductivity(lattice, 0.3, c).unwrap_err().to_string();
+            let e = rayleigh_conductivity(lattice, 0.3, c)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("contrast must be >= 0"), "{e}");
         }
     }
@@ -337,7 +351,10 @@ fn bad_input_is_refused() {
 fn other_methods_refuse_what_only_rayleigh_answers() {
     let mut config = Config::default();
     let json = serde_json::to_string(&config.cell()).unwrap();
-    assert_eq!(json, r#"{"side":0.035,"fibre_radius":0.00875,"thickness":1.0}"#);
+    assert_eq!(
+        json,
+        r#"{"side":0.035,"fibre_radius":0.00875,"thickness":1.0}"#
+    );
     let rayleigh = demhom::method::find(&config, "rayleigh", &Problem::Thermal).unwrap();
     let perrins = demhom::method::find(&config, "perrins", &Problem::Thermal).unwrap();
     for c in [0.0, f64::INFINITY] {
@@ -379,7 +396,11 @@ fn command_line_json() {
         ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let line: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
     let value = line["value"].as_f64().unwrap();
@@ -389,4 +410,28 @@ fn command_line_json() {
     assert!(order >= 7.0 && order.fract() == 0.0, "{order}");
     assert_eq!(line["row"], "RAY");
     assert_eq!(line["contrast"], "inf");
+}
+
+/// The adaptive stop is honest near touching: doubling the order reached changes the
+/// value by less than 1e-12 relative (square and hexagonal, c = inf and 0, up to 99.9 %
+/// of touching), and sigma(0) sigma(inf) = 1 still holds to 1e-11 there.
+#[test]
+fn adaptive_order_is_converged_near_touching() {
+    for lattice in LATTICES {
+        for frac in [0.9, 0.99, 0.999] {
+            let f = frac * lattice.touching_fraction();
+            let mut product = 1.0;
+            for c in [f64::INFINITY, 0.0] {
+                let r = rayleigh_conductivity(lattice, f, c).unwrap();
+                let finer = conductivity_at_order(lattice, f, c, 2 * r.order + 1).unwrap();
+                let d = (finer / r.conductivity() - 1.0).abs();
+                assert!(d < 1e-12, "{lattice:?} f/fc = {frac} c = {c}: {d:e}");
+                product *= r.conductivity();
+            }
+            assert!(
+                (product - 1.0).abs() < 1e-11,
+                "{lattice:?} f/fc = {frac}: {product}"
+            );
+        }
+    }
 }
