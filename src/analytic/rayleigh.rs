@@ -40,7 +40,7 @@
 //!
 //! u_n - beta sum_m binom(m + n - 1, n) a^{m+n} S_{m+n} u_m = -beta delta_{n1},
 //!
-//! whose entries stay O(1) up to touching (a^k S_k <= 6 (2a)^k 2^-k and the binomial
+//! whose entries stay O(1) up to touching (a^k S_k = O((2a)^k 2^-k) and the binomial
 //! grows like 2^{m+n}). The mean flux over a cell, <J> = E + (c - 1) f C_1 with
 //! C_1 = A_1 (1 - beta), gives
 //!
@@ -55,8 +55,10 @@
 //!
 //! The system is truncated at a multipole order N (the largest n kept) that grows by
 //! about 30 % per step until the effective value changes by less than
-//! [`TOLERANCE`] relative; beyond [`MAX_ORDER`] (only within a few 1e-4 of touching at
-//! extreme contrast) the solver returns [`Error::NotConverged`]. The dense system is
+//! [`TOLERANCE`] relative; beyond [`MAX_ORDER`] the solver returns
+//! [`Error::NotConverged`]. The order needed grows like (1 - f/f_c)^{-1/2} near touching
+//! (at c = 0 or inf, 99.9 % of the touching fraction needs order 733), so the maximum is
+//! reached only within about 6e-5 (relative) of touching. The dense system is
 //! solved by LU with partial pivoting (nalgebra).
 //!
 //! # Lattice sums
