@@ -186,6 +186,8 @@ pub fn render(input: &ReportInput<'_>) -> String {
         }
     }
 
+    s.push_str(&perrins_against_rayleigh());
+
     let _ = writeln!(s, "## Solver settings\n");
     for m in input.methods {
         let settings = m.settings();
@@ -238,10 +240,56 @@ pub fn render(input: &ReportInput<'_>) -> String {
     s
 }
 
+/// The section "Perrins formula against the Rayleigh solution": perrins / rayleigh - 1
+/// on the square array over fractions and contrasts, computed at render time.
+fn perrins_against_rayleigh() -> String {
+    use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
+    let fractions = [
+        0.1,
+        0.2,
+        std::f64::consts::PI / 16.0,
+        0.3,
+        0.4,
+        0.5,
+        0.6,
+        0.636,
+        0.7,
+        0.75,
+    ];
+    let contrasts = [0.01, 0.1, 10.0, 100.0];
+    let mut s = String::from(
+        "## Perrins formula against the Rayleigh solution\n\nRelative difference perrins / rayleigh - 1 on the square array (touching at f = pi/4 = 0.7854); the Rayleigh multipole solution is converged to 1e-12.\n\n| f |",
+    );
+    for c in contrasts {
+        let _ = write!(s, " c = {c} |");
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---|".repeat(contrasts.len()));
+    s.push('\n');
+    for f in fractions {
+        let _ = write!(s, "| {f:.4} |");
+        for c in contrasts {
+            match rayleigh_conductivity(Lattice::Square, f, c) {
+                Ok(r) => {
+                    let d = crate::stages::analytic::perrins_conductivity(c, f) / r.conductivity()
+                        - 1.0;
+                    let _ = write!(s, " {d:+.2e} |");
+                }
+                Err(e) => {
+                    let _ = write!(s, " {e} |");
+                }
+            }
+        }
+        s.push('\n');
+    }
+    s.push('\n');
+    s
+}
+
 /// Where and why we differ from the paper (facts measured on this code; the numbers of
 /// a given run are in the tables above).
 const DIFFERENCES: &str = "## Where we differ from the paper\n\n\
-- **The yardstick.** For this mirror-symmetric cell the DEM-style boundary conditions give exactly the periodic problem (FEM and 2SFEM agree to about 1e-8 here), so the exact square-array conductivity (Perrins, McKenzie and McPhedran, row PMM) is the reference of every conductivity row. Hashin (HM) is within 0.02 % of it and reproduces the paper's HM row to its printed 3 decimals.\n\
+- **The yardstick.** For this mirror-symmetric cell the DEM-style boundary conditions give exactly the periodic problem (FEM and 2SFEM agree to about 1e-8 here), so the exact square-array conductivity (the Rayleigh multipole solution, row RAY; the formula of Perrins, McKenzie and McPhedran, row PMM, agrees with it to 2.4e-8 at this fraction) is the reference of every conductivity row. Hashin (HM) is within 0.02 % of it and reproduces the paper's HM row to its printed 3 decimals.\n\
 - **FE on the paper's structured mesh** converges to PMM only like h (staircase interface): 1.4881, 1.4825, 1.4800, 1.4786, 1.4781 at c = 100 for n = 100, 200, 400, 700, 1000 against the exact 1.47692; the fitted mesh (`--mesh fitted`) is within 1e-5 of PMM at n = 700. Our FEM and 2SFEM rows match the paper's to within 0.002.\n\
 - **The paper's FFT value 1.472 at c = 100** is 0.33 % below the exact 1.47692; our Eyre-Milton FFT with the same centre-inside pixels at 1024^2 gives 1.4777 (+0.056 %), and composite pixels bring the worst error over the sweep to 0.009 %. The paper's value looks under-converged.\n\
 - **DEM conductivity.** The interface rule of the spec (two conductances in series, split at the fibre circle) reads 1.1-1.4 % low at c <= 0.05 on 5000 particles: the bonds cut by an insulating fibre make it act larger. The default rule `matrix-bound` mixes each cut bond on the matrix side of the bounds (series when the fibre conducts better, parallel when it conducts worse) and lands within 0.4 % of PMM at every contrast on every packing seed we measured (the remaining error is mostly packing-to-packing scatter, largest at c = 0.01). `--interface series|harmonic|centre` give the others; the DEM thermal section above compares all four.\n\
