@@ -153,12 +153,16 @@ pub enum Command {
         /// References folder.
         #[arg(long, default_value = "references")]
         references: PathBuf,
+        /// Build the outputs even when the shard folders miss planned cases (the report
+        /// then says the run is partial).
+        #[arg(long)]
+        allow_partial: bool,
         /// Shard output folders.
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
     },
     /// Compares the results of a run with the tolerance bands; non-zero exit if any
-    /// value lies outside its band.
+    /// planned value is missing, not finite, checked by no band or outside a band.
     Check {
         /// References folder.
         #[arg(long, default_value = "references")]
@@ -448,9 +452,10 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Merge {
             out,
             references,
+            allow_partial,
             dirs,
         } => {
-            harness::merge(&config, &out, &dirs, &references)?;
+            harness::merge(&config, &out, &dirs, &references, allow_partial)?;
             println!("merged {} folders into {}", dirs.len(), out.display());
         }
         Command::Check { against, dir } => {
@@ -459,7 +464,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 println!("{v}");
             }
             println!(
-                "{} values checked against the {} bands, {} outside or missing",
+                "{} values checked against the {} bands, {} failing (outside, missing, not finite or unreferenced)",
                 report.checked,
                 report.profile,
                 report.violations.len()

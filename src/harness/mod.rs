@@ -83,6 +83,9 @@ pub struct RunLog {
     pub reused: Vec<String>,
     /// Cases that failed, with the error.
     pub failed: Vec<(String, String)>,
+    /// Planned cases that `merge --allow-partial` found in no shard folder.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing: Vec<String>,
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).
@@ -159,6 +162,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     config.validate()?;
     let methods = registry(&config);
     let mut specs = plan(&config, &methods, &options.methods)?;
+    let planned = planned_cases(&specs);
     if let Some(shard) = options.shard {
         specs = specs
             .into_iter()
@@ -170,7 +174,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     std::fs::create_dir_all(store::cases_dir(&options.out))
         .map_err(|e| Error::io(&options.out, e))?;
     store::remove_stale_temporaries(&options.out);
-    write_run_info(&config, options.quick, &options.out)?;
+    write_run_info(&config, options.quick, &options.out, planned, false)?;
 
     let mut log = RunLog::default();
     let mut groups: BTreeMap<(usize, &'static str), Vec<CaseSpec>> = BTreeMap::new();
@@ -287,38 +291,117 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     Ok(log)
 }
 
-fn write_run_info(config: &Config, quick: bool, out: &Path) -> Result<()> {
+/// The plan of `specs` grouped by method and problem, in plan order.
+pub fn planned_cases(specs: &[CaseSpec]) -> Vec<check::PlannedCases> {
+    let mut planned: Vec<check::PlannedCases> = Vec::new();
+    for spec in specs {
+        let problem = spec.case.problem.name();
+        match planned
+            .iter_mut()
+            .find(|p| p.method == spec.method && p.problem == problem)
+        {
+            Some(p) => p.contrasts.push(spec.case.contrast),
+            None => planned.push(check::PlannedCases {
+                method: spec.method.to_string(),
+                problem: problem.to_string(),
+                contrasts: vec![spec.case.contrast],
+            }),
+        }
+    }
+    planned
+}
+
+fn write_run_info(
+    config: &Config,
+    quick: bool,
+    out: &Path,
+    plan: Vec<check::PlannedCases>,
+    partial: bool,
+) -> Result<()> {
     let info = check::RunInfo {
         profile: if quick { "quick" } else { "full" }.to_string(),
         fraction: config.cell().fraction(),
         contrasts: config.sweep.contrasts.clone(),
+        poisson: Some((config.matrix.poisson, config.inclusion.poisson)),
+        plan: Some(plan),
+        partial,
     };
     let text = serde_json::to_string_pretty(&info).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run.json"), text.as_bytes())
 }
 
-/// Builds the outputs of `out` from the case records of the shard folders `dirs`.
-pub fn merge(config: &Config, out: &Path, dirs: &[PathBuf], references: &Path) -> Result<()> {
+/// Builds the outputs of `out` from the case records of the shard folders `dirs`. The
+/// plan is the union of the shards' plans; shard folders that together miss a planned
+/// case are refused (naming the cases) unless `allow_partial`, and then `run.json` and
+/// `REPORT.md` say the run is partial.
+pub fn merge(
+    config: &Config,
+    out: &Path,
+    dirs: &[PathBuf],
+    references: &Path,
+    allow_partial: bool,
+) -> Result<()> {
     if dirs.is_empty() {
         return Err(Error::invalid("merge needs at least one shard folder"));
     }
     let mut profile = None;
     let mut records = Vec::new();
+    let mut planned: Vec<check::PlannedCases> = Vec::new();
     for dir in dirs {
         let path = dir.join("run.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let info: check::RunInfo = serde_json::from_str(&text)
-            .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))?;
+        let info = check::RunInfo::load(dir)?;
         if profile.as_ref().is_some_and(|p| p != &info.profile) {
             return Err(Error::invalid("merge: the shards ran different profiles"));
+        }
+        let plan = info.plan.ok_or_else(|| {
+            Error::invalid(format!(
+                "{}: no plan recorded (written by an older demhom); rerun the shard",
+                path.display()
+            ))
+        })?;
+        for cases in plan {
+            match planned
+                .iter_mut()
+                .find(|p| p.method == cases.method && p.problem == cases.problem)
+            {
+                Some(p) => {
+                    for c in cases.contrasts {
+                        if !p.contrasts.contains(&c) {
+                            p.contrasts.push(c);
+                        }
+                    }
+                }
+                None => planned.push(cases),
+            }
         }
         profile = Some(info.profile);
         records.extend(store::load_all(dir)?);
     }
+    let missing: Vec<String> = planned
+        .iter()
+        .flat_map(|p| {
+            p.contrasts
+                .iter()
+                .map(move |&c| (p.method.as_str(), p.problem.as_str(), c))
+        })
+        .filter(|&(m, p, c)| {
+            !records
+                .iter()
+                .any(|r| r.method == m && r.problem.name() == p && r.contrast == c)
+        })
+        .map(|(m, p, c)| format!("{m}__{p}__c{c}"))
+        .collect();
+    if !missing.is_empty() && !allow_partial {
+        return Err(Error::invalid(format!(
+            "merge: the shard folders miss {} planned case(s): {} (are all shards there? --allow-partial builds a partial report)",
+            missing.len(),
+            missing.join(", ")
+        )));
+    }
     let quick = profile.as_deref() == Some("quick");
     let config = effective_config(config, quick);
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
-    write_run_info(&config, quick, out)?;
+    write_run_info(&config, quick, out, planned, !missing.is_empty())?;
     let methods = registry(&config);
     let specs = plan(&config, &methods, &[])?;
     let mut kept = Vec::new();
@@ -331,7 +414,11 @@ pub fn merge(config: &Config, out: &Path, dirs: &[PathBuf], references: &Path) -
         }
         kept.push(record);
     }
-    write_outputs(&config, quick, out, references, &kept, &RunLog::default())
+    let log = RunLog {
+        missing,
+        ..RunLog::default()
+    };
+    write_outputs(&config, quick, out, references, &kept, &log)
 }
 
 /// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), their

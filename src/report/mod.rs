@@ -106,6 +106,14 @@ pub fn render(input: &ReportInput<'_>) -> String {
         input.config.inclusion.poisson,
         input.config.sweep.contrasts
     );
+    if !input.log.missing.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Partial run**: merged with `--allow-partial`; {} planned case(s) are in no shard folder: {}.\n",
+            input.log.missing.len(),
+            input.log.missing.join(", ")
+        );
+    }
     let _ = writeln!(s, "Produced by `demhom reproduce`; regenerate with `make reproduce-tables` (full) or `demhom reproduce --quick`.\n");
 
     let _ = writeln!(s, "## Band check\n");
@@ -120,7 +128,7 @@ pub fn render(input: &ReportInput<'_>) -> String {
         Some(Ok(r)) => {
             let _ = writeln!(
                 s,
-                "{} checked values, {} outside their `{}` bands or missing:\n",
+                "{} checked values; {} failing their `{}` bands (outside, missing, not finite or checked by no band):\n",
                 r.checked,
                 r.violations.len(),
                 r.profile
