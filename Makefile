@@ -5,7 +5,7 @@
 CARGO ?= cargo
 OUT ?= reports
 
-.PHONY: reproduce-tables reproduce-quick test bench lint clean-reports
+.PHONY: reproduce-tables reproduce-quick test test-full snapshot bench lint clean-reports
 
 ## The full reproduction (the paper's resolutions) into reports/, then the band check.
 reproduce-tables:
@@ -20,6 +20,16 @@ reproduce-quick:
 ## The test suite (the README's test command; CI runs it).
 test:
 	$(CARGO) test --release
+
+## The ignored tests: the paper's resolutions and seed studies (many minutes; not part of
+## reproduce-tables or test).
+test-full:
+	$(CARGO) test --release -- --ignored
+
+## Rewrite tests/snapshots/quick/ from a fresh quick run (after a deliberate change of the
+## numbers; commit the diff with the reason).
+snapshot:
+	DEMHOM_UPDATE_SNAPSHOT=1 $(CARGO) test --release --test harness quick_profile
 
 ## Benchmarks: cost versus problem size of every stage (plain tables on stdout).
 bench:

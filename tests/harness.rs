@@ -52,17 +52,102 @@ fn quick_profile_writes_tables_figures_report_and_passes_its_bands() {
         assert!(img.width() > 100 && img.height() > 100);
     }
     image::open(dir.path().join("fig8_young.png")).expect("Fig. 8 decodes");
+    // A table cell shows the record of results.csv (printed to 6 decimals).
+    let results = read(&dir.path().join("results.csv"));
+    let record: f64 = results
+        .lines()
+        .find(|l| l.starts_with("fem,FEM,thermal,conductivity,10,"))
+        .and_then(|l| l.rsplit(',').next()?.parse().ok())
+        .expect("the FEM conductivity at c = 10");
+    let table = read(&dir.path().join("table_conductivity.csv"));
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "10").unwrap();
+    let cell = table
+        .lines()
+        .find(|l| l.starts_with("FEM,"))
+        .map(|l| l.split(',').nth(column).unwrap().to_string())
+        .unwrap();
+    assert_eq!(cell, format!("{record:.6}"));
     let report = read(&dir.path().join("REPORT.md"));
     assert!(report.contains("table_conductivity.png") && report.contains("HM"));
     // Every value in its quick band.
     ok(&["check", "--against", "references", out]);
+    compare_with_snapshot(dir.path());
+}
+
+/// The committed quick-profile snapshot: `results.csv` and every `table_*.csv`.
+const SNAPSHOT: &str = "tests/snapshots/quick";
+
+/// The snapshot's files (results.csv and table_*.csv) of `dir`, sorted by name.
+fn snapshot_files(dir: &Path) -> Vec<(String, String)> {
+    let mut files: Vec<(String, String)> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter_map(|p| {
+            let n = p.file_name()?.to_string_lossy().to_string();
+            (n == "results.csv" || n.starts_with("table_") && n.ends_with(".csv"))
+                .then(|| (n, read(&p)))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// A fresh quick run must reproduce the committed snapshot byte for byte. To accept a
+/// deliberate change of the numbers, run `make snapshot` (this test with
+/// DEMHOM_UPDATE_SNAPSHOT=1, which rewrites tests/snapshots/quick/) and commit the diff.
+fn compare_with_snapshot(run: &Path) {
+    let snapshot = Path::new(env!("CARGO_MANIFEST_DIR")).join(SNAPSHOT);
+    let fresh = snapshot_files(run);
+    if std::env::var_os("DEMHOM_UPDATE_SNAPSHOT").is_some() {
+        let _ = std::fs::remove_dir_all(&snapshot);
+        std::fs::create_dir_all(&snapshot).unwrap();
+        for (name, text) in &fresh {
+            std::fs::write(snapshot.join(name), text).unwrap();
+        }
+        return;
+    }
+    let committed = snapshot_files(&snapshot);
+    let names = |v: &[(String, String)]| v.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+    assert_eq!(
+        names(&fresh),
+        names(&committed),
+        "the quick run writes other files than {SNAPSHOT}; if on purpose, run `make snapshot`"
+    );
+    for ((name, a), (_, b)) in fresh.iter().zip(&committed) {
+        if a != b {
+            let diff: Vec<String> = a
+                .lines()
+                .zip(b.lines())
+                .filter(|(x, y)| x != y)
+                .take(5)
+                .map(|(x, y)| format!("  now:      {x}\n  snapshot: {y}"))
+                .collect();
+            panic!(
+                "{name} differs from {SNAPSHOT}/{name}:\n{}\nIf the change is on purpose, run `make snapshot` (DEMHOM_UPDATE_SNAPSHOT=1 cargo test --release --test harness quick_profile) and commit tests/snapshots/quick/.",
+                diff.join("\n")
+            );
+        }
+    }
+}
+
+/// The verdict lines of a `demhom check` output (every line but the summary).
+fn verdicts(stdout: &str) -> Vec<String> {
+    stdout
+        .lines()
+        .filter(|l| !l.contains(" values checked against the "))
+        .map(str::to_string)
+        .collect()
 }
 
 #[test]
 fn a_value_outside_its_band_fails_the_check_and_is_named() {
+    // With `--methods` the plan holds only these methods: bands of the others are not
+    // required, so the untouched run passes and the pushed value is the only verdict.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     ok(&["reproduce", "--quick", "--methods", FAST, "--out", out]);
+    ok(&["check", "--against", "references", out]);
     let results = dir.path().join("results.csv");
     let text = read(&results);
     let pushed: String = text
@@ -79,11 +164,91 @@ fn a_value_outside_its_band_fails_the_check_and_is_named() {
     assert_ne!(pushed, text);
     std::fs::write(&results, pushed + "\n").unwrap();
     let outcome = demhom(&["check", "--against", "references", out]);
-    assert!(!outcome.status.success());
+    assert_eq!(outcome.status.code(), Some(1));
     let stdout = String::from_utf8_lossy(&outcome.stdout);
-    assert!(
-        stdout.contains("OUT  hashin conductivity c=10: 1.500000"),
+    // The HM band: the paper's printed value +- 0.0005 (references/bands/analytic.csv).
+    let paper = demhom::harness::check::PaperTable::load(Path::new("references"))
+        .unwrap()
+        .value("HM", 10.0)
+        .expect("the paper prints HM at c = 10");
+    assert_eq!(
+        verdicts(&stdout),
+        [format!(
+            "OUT  hashin conductivity c=10: 1.500000 not in [{:.6}, {:.6}] (references/bands/analytic.csv: paper Table 2 HM row, printed to 3 decimals)",
+            paper - 0.0005,
+            paper + 0.0005
+        )],
         "check output: {stdout}"
+    );
+}
+
+#[test]
+fn a_failing_case_is_logged_the_run_goes_on_and_check_names_the_missing_values() {
+    // One FFT iteration cannot meet the tolerance at c = 10 (the homogeneous c = 1 cell
+    // is solved by the first iterate); the solver returns NotConverged, never a value.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(
+        &cfg,
+        "[fft]\nmax_iterations = 1\n[sweep]\ncontrasts = [1.0, 10.0]\n",
+    )
+    .unwrap();
+    let run = demhom(&[
+        "reproduce",
+        "--quick",
+        "--methods",
+        "fft,hashin",
+        "--out",
+        out,
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let log = log(dir.path());
+    let failed: Vec<String> = log["failed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f[0].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        failed,
+        [
+            "fft__shear__c10.json",
+            "fft__tension-plane__c10.json",
+            "fft__thermal__c10.json"
+        ]
+    );
+    for f in log["failed"].as_array().unwrap() {
+        assert!(f[1].as_str().unwrap().contains("did not converge"), "{f}");
+    }
+    // The other cases finished.
+    let computed = log["computed"].as_array().unwrap();
+    assert_eq!(
+        computed.len(),
+        2 + 3,
+        "hashin at 2 contrasts, fft at c = 1 for 3 problems"
+    );
+    let check = demhom(&["check", "--against", "references", out]);
+    assert_eq!(check.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&check.stdout);
+    let v = verdicts(&stdout);
+    for property in ["conductivity", "young", "poisson", "shear"] {
+        let line = format!("MISSING  fft {property} c=10: planned, no value in results.csv");
+        assert!(v.contains(&line), "{line} not in {stdout}");
+    }
+    assert!(
+        v.iter()
+            .all(|l| l.starts_with("MISSING  fft ") || l.starts_with("NOREF  fft ")),
+        "only the failed values (and FFT bands whose FE centre was not planned): {stdout}"
+    );
+    let report = read(&dir.path().join("REPORT.md"));
+    assert!(
+        report.contains("fft__thermal__c10.json"),
+        "REPORT lists the failed case"
     );
 }
 
@@ -170,6 +335,45 @@ fn shards_merge_to_the_unsharded_tables() {
     let (a, b) = (tables(&whole), tables(&merged));
     assert!(!a.is_empty());
     assert_eq!(a, b);
+    ok(&["check", "--against", "references", merged.to_str().unwrap()]);
+
+    // Two of the three shards are not the whole plan: refused, naming what is missing.
+    let partial = root.path().join("partial");
+    let args = [
+        "merge",
+        "--out",
+        partial.to_str().unwrap(),
+        parts[0].as_str(),
+        parts[1].as_str(),
+    ];
+    let refused = demhom(&args);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // Shard 3 holds the plan's cases 3, 6, 9, ...: the third is hashin at the third contrast.
+    assert!(
+        stderr.contains("planned case(s)") && stderr.contains("hashin__thermal__c0.05"),
+        "{stderr}"
+    );
+    let mut allowed = args.to_vec();
+    allowed.insert(1, "--allow-partial");
+    ok(&allowed);
+    let report = read(&partial.join("REPORT.md"));
+    let top: Vec<&str> = report.lines().take(8).collect();
+    assert!(
+        top.iter()
+            .any(|l| l.starts_with("**Partial run**") && l.contains("hashin__thermal__c0.05")),
+        "{top:?}"
+    );
+    let check = demhom(&[
+        "check",
+        "--against",
+        "references",
+        partial.to_str().unwrap(),
+    ]);
+    assert_eq!(check.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&check.stdout)
+        .contains("MISSING  hashin conductivity c=0.05: planned, no value in results.csv"));
 }
 
 #[test]
