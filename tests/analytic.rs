@@ -1,4 +1,4 @@
-//! Analytical models (issue 2): published values, limits, bounds, and the transient
+//! Analytical models: published values, limits, bounds, and the transient
 //! series against an independent finite-difference solution.
 
 use demhom::app::config::{Config, PAPER_CONTRASTS};
@@ -41,8 +41,22 @@ fn perrins_limits_and_published_value() {
         let (p, h) = (perrins_conductivity(c, F), hashin_conductivity(c, F));
         assert!(((p - h) / h).abs() < 3e-4, "c = {c}: {p} vs {h}");
     }
-    // 1.47692 at c = 100 (5 digits).
-    assert!((perrins_conductivity(100.0, F) - 1.47692).abs() < 5e-6);
+    // Perrins, McKenzie and McPhedran (1979), square array of cylinders, written here in
+    // its published form with T = (1 + c) / (1 - c):
+    // lambda*/lambda_m = 1 - 2 f / (T + f - 0.305827 f^4 T / (T^2 - 1.402958 f^8) - 0.013362 f^8).
+    for c in [0.01, 0.5, 2.0, 100.0] {
+        let t: f64 = (1.0 + c) / (1.0 - c);
+        let published = 1.0
+            - 2.0 * F
+                / (t + F
+                    - 0.305827 * F.powi(4) * t / (t * t - 1.402958 * F.powi(8))
+                    - 0.013362 * F.powi(8));
+        let ours = perrins_conductivity(c, F);
+        assert!(
+            (ours - published).abs() < 1e-12,
+            "c = {c}: {ours} vs {published}"
+        );
+    }
     // Tends to Hashin as f -> 0: the difference is O(f^4), far below f.
     for f in [1e-1, 1e-2, 1e-3] {
         let d = (perrins_conductivity(100.0, f) - hashin_conductivity(100.0, f)).abs();

@@ -262,3 +262,33 @@ fn segment_circle_fractions_and_interface_rules() {
     assert!((harmonic - 2.0 * lm * lf / (lm + lf)).abs() < 1e-12);
     assert_eq!(bond_conductivity(InterfaceRule::Centre, &ph, lm, lf), lm);
 }
+
+#[test]
+fn transient_that_cannot_reach_the_stationary_state_in_its_step_limit_is_not_converged() {
+    // From 25 C everywhere to the linear profile takes about L^2 / (pi^2 alpha) per e-fold,
+    // thousands of stable steps on this lattice: 10 steps cannot get within 1e-9 |Delta T|.
+    let case = Config::default().case(Problem::Thermal, 5.0).unwrap();
+    let lattice = square_lattice_network(case.cell.side, 16).unwrap();
+    let net = build(&lattice, &case, BoundaryRule::WallFaces);
+    let mut s = settings(vec![], Some(1e-9));
+    s.max_steps = 10;
+    match solve_transient(&net, &s) {
+        Err(demhom::Error::NotConverged {
+            iterations,
+            residual,
+            tolerance,
+            ..
+        }) => {
+            assert_eq!(iterations, 10);
+            assert_eq!(tolerance, 1e-9);
+            assert!(residual.is_finite() && residual > tolerance, "{residual}");
+        }
+        other => panic!("expected NotConverged, got {other:?}"),
+    }
+    // The same run with its default limit reaches the stationary state.
+    assert!(
+        solve_transient(&net, &settings(vec![], Some(1e-9)))
+            .unwrap()
+            .stationary
+    );
+}

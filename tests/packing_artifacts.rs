@@ -21,5 +21,18 @@ fn artifacts_write_packing_csv() {
     };
     assert_eq!(col("particles"), 300.0);
     assert!(col("compacity") > 0.75 && col("compacity") < 0.9);
+    // The row shows the packing the pipeline builds (same seed, same packing): its
+    // compacity sum pi r^2 / L^2 and mean radius, to the printed digits.
+    let packing = demhom::stages::packing::pack(&config.packing, config.cell.side).unwrap();
+    assert_eq!(packing.centres.len(), 300);
+    let area: f64 = packing
+        .radii
+        .iter()
+        .map(|r| std::f64::consts::PI * r * r)
+        .sum();
+    let compacity = area / (config.cell.side * config.cell.side);
+    assert!((col("compacity") - compacity).abs() < 1e-6, "{compacity}");
+    let mean = packing.radii.iter().sum::<f64>() / 300.0;
+    assert!((col("mean_radius_m") / mean - 1.0).abs() < 1e-6, "{mean}");
     assert!(art.report.contains("| tolerance / mean radius |"));
 }

@@ -1,4 +1,4 @@
-//! Packing (issue 4): geometry, radii statistics, determinism, isotropy, bad input.
+//! Packing: geometry, radii statistics, determinism, isotropy, bad input.
 //!
 //! Fast tests use N = 400..1000. The N = 5000 isotropy test is ignored (about 10-30 s):
 //! `cargo test --release --test packing_basic -- --ignored`.
@@ -173,4 +173,25 @@ fn contact_fabric_is_isotropic_at_5000() {
     let p = packing(5000, 1);
     let [low, high] = eigenvalues(&p.stats.fabric);
     assert!((high - low) / high < 0.10, "fabric {:?}", p.stats.fabric);
+}
+
+#[test]
+fn compaction_that_cannot_jam_in_its_step_limit_is_not_converged() {
+    // Growing the disks from the LS state to the target overlap takes many steps; 10 is
+    // far too few, and the packing must say so instead of returning an unjammed packing.
+    let config = PackingConfig {
+        particles: 200,
+        dem_max_steps: 10,
+        ..PackingConfig::default()
+    };
+    match pack(&config, SIDE) {
+        Err(Error::NotConverged {
+            solver, iterations, ..
+        }) => {
+            assert_eq!(iterations, 10);
+            assert!(solver.contains("compaction"), "{solver}");
+        }
+        Err(e) => panic!("expected NotConverged, got {e}"),
+        Ok(_) => panic!("10 steps jammed a packing"),
+    }
 }
