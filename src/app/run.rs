@@ -7,7 +7,9 @@ use crate::app::config::Config;
 use crate::app::registry::registry;
 use crate::core::error::{Error, Result};
 use crate::harness::store::{self, CaseRecord};
-use crate::harness::{check, plan, run_cases, shard_of, write_run_info, RunLog, Shard};
+use crate::harness::{
+    check, plan, planned_cases, run_cases, shard_of, write_run_info, RunLog, Shard,
+};
 
 /// Options of `demhom reproduce`.
 #[derive(Debug, Clone)]
@@ -33,11 +35,21 @@ pub fn effective_config(config: &Config, quick: bool) -> Config {
     }
 }
 
-fn run_info(config: &Config, quick: bool) -> check::RunInfo {
+/// What `run.json` records: the profile, the cell's fraction, the sweep, the Poisson
+/// ratios and the planned cases (`partial` when a merge misses some of them).
+fn run_info(
+    config: &Config,
+    quick: bool,
+    plan: Vec<check::PlannedCases>,
+    partial: bool,
+) -> check::RunInfo {
     check::RunInfo {
         profile: if quick { "quick" } else { "full" }.to_string(),
         fraction: config.cell().fraction(),
         contrasts: config.sweep.contrasts.clone(),
+        poisson: Some((config.matrix.poisson, config.inclusion.poisson)),
+        plan: Some(plan),
+        partial,
     }
 }
 
@@ -53,11 +65,15 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
         &config.sweep.contrasts,
         |p, c| config.case(p, c),
     )?;
+    let planned = planned_cases(&specs);
     if let Some(shard) = options.shard {
         specs = shard_of(specs, shard);
     }
     std::fs::create_dir_all(&options.out).map_err(|e| Error::io(&options.out, e))?;
-    write_run_info(&run_info(&config, options.quick), &options.out)?;
+    write_run_info(
+        &run_info(&config, options.quick, planned, false),
+        &options.out,
+    )?;
     let log = run_cases(&methods, specs, &options.out, options.force)?;
     if options.shard.is_none() {
         let records = store::load_all(&options.out)?;
@@ -73,28 +89,78 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     Ok(log)
 }
 
-/// Builds the outputs of `out` from the case records of the shard folders `dirs`.
-pub fn merge(config: &Config, out: &Path, dirs: &[PathBuf], references: &Path) -> Result<()> {
+/// Builds the outputs of `out` from the case records of the shard folders `dirs`. The
+/// plan is the union of the shards' plans; shard folders that together miss a planned
+/// case are refused (naming the cases) unless `allow_partial`, and then `run.json` and
+/// `REPORT.md` say the run is partial.
+pub fn merge(
+    config: &Config,
+    out: &Path,
+    dirs: &[PathBuf],
+    references: &Path,
+    allow_partial: bool,
+) -> Result<()> {
     if dirs.is_empty() {
         return Err(Error::invalid("merge needs at least one shard folder"));
     }
     let mut profile = None;
     let mut records = Vec::new();
+    let mut planned: Vec<check::PlannedCases> = Vec::new();
     for dir in dirs {
         let path = dir.join("run.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let info: check::RunInfo = serde_json::from_str(&text)
-            .map_err(|e| Error::invalid(format!("{}: {e}", path.display())))?;
+        let info = check::RunInfo::load(dir)?;
         if profile.as_ref().is_some_and(|p| p != &info.profile) {
             return Err(Error::invalid("merge: the shards ran different profiles"));
+        }
+        let plan = info.plan.ok_or_else(|| {
+            Error::invalid(format!(
+                "{}: no plan recorded (written by an older demhom); rerun the shard",
+                path.display()
+            ))
+        })?;
+        for cases in plan {
+            match planned
+                .iter_mut()
+                .find(|p| p.method == cases.method && p.problem == cases.problem)
+            {
+                Some(p) => {
+                    for c in cases.contrasts {
+                        if !p.contrasts.contains(&c) {
+                            p.contrasts.push(c);
+                        }
+                    }
+                }
+                None => planned.push(cases),
+            }
         }
         profile = Some(info.profile);
         records.extend(store::load_all(dir)?);
     }
+    let missing: Vec<String> = planned
+        .iter()
+        .flat_map(|p| {
+            p.contrasts
+                .iter()
+                .map(move |&c| (p.method.as_str(), p.problem.as_str(), c))
+        })
+        .filter(|&(m, p, c)| {
+            !records
+                .iter()
+                .any(|r| r.method == m && r.problem.name() == p && r.contrast == c)
+        })
+        .map(|(m, p, c)| format!("{m}__{p}__c{c}"))
+        .collect();
+    if !missing.is_empty() && !allow_partial {
+        return Err(Error::invalid(format!(
+            "merge: the shard folders miss {} planned case(s): {} (are all shards there? --allow-partial builds a partial report)",
+            missing.len(),
+            missing.join(", ")
+        )));
+    }
     let quick = profile.as_deref() == Some("quick");
     let config = effective_config(config, quick);
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
-    write_run_info(&run_info(&config, quick), out)?;
+    write_run_info(&run_info(&config, quick, planned, !missing.is_empty()), out)?;
     let methods = registry(&config);
     let specs = plan(&methods, &[], &config.sweep.contrasts, |p, c| {
         config.case(p, c)
@@ -109,7 +175,11 @@ pub fn merge(config: &Config, out: &Path, dirs: &[PathBuf], references: &Path) -
         }
         kept.push(record);
     }
-    write_outputs(&config, quick, out, references, &kept, &RunLog::default())
+    let log = RunLog {
+        missing,
+        ..RunLog::default()
+    };
+    write_outputs(&config, quick, out, references, &kept, &log)
 }
 
 /// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), their

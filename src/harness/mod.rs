@@ -67,6 +67,9 @@ pub struct RunLog {
     pub reused: Vec<String>,
     /// Cases that failed, with the error.
     pub failed: Vec<(String, String)>,
+    /// Planned cases that `merge --allow-partial` found in no shard folder.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing: Vec<String>,
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).
@@ -258,4 +261,24 @@ pub fn shard_of(specs: Vec<CaseSpec>, shard: Shard) -> Vec<CaseSpec> {
 pub fn write_run_info(info: &check::RunInfo, out: &Path) -> Result<()> {
     let text = serde_json::to_string_pretty(info).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run.json"), text.as_bytes())
+}
+
+/// The plan of `specs` grouped by method and problem, in plan order.
+pub fn planned_cases(specs: &[CaseSpec]) -> Vec<check::PlannedCases> {
+    let mut planned: Vec<check::PlannedCases> = Vec::new();
+    for spec in specs {
+        let problem = spec.case.problem.name();
+        match planned
+            .iter_mut()
+            .find(|p| p.method == spec.method && p.problem == problem)
+        {
+            Some(p) => p.contrasts.push(spec.case.contrast),
+            None => planned.push(check::PlannedCases {
+                method: spec.method.to_string(),
+                problem: problem.to_string(),
+                contrasts: vec![spec.case.contrast],
+            }),
+        }
+    }
+    planned
 }
