@@ -223,9 +223,34 @@ impl FemMethod {
     /// Solves `case` and returns the full solution (fields included).
     pub fn solve_fields(&self, case: &Case) -> Result<(Arc<Mesh>, Solution)> {
         case.validate()?;
+        self.require_memory(&case.problem, 1)?;
         let mesh = Arc::new(self.mesh(&case.cell)?);
         let prepared = self.prepare(mesh.clone(), case)?;
         Ok((mesh, prepared.solve(&physics_of(case))?))
+    }
+
+    /// Refuses a mesh whose solve of `problem`, `solves` numeric factorizations at a
+    /// time, would not fit in the available memory ([`memory_estimate`]).
+    fn require_memory(&self, problem: &Problem, solves: usize) -> Result<()> {
+        self.config.validate()?;
+        let components = match self.bvp(problem)? {
+            Bvp::Thermal | Bvp::PeriodicThermal => 1,
+            _ => 2,
+        };
+        let n = self.config.mesh_n;
+        crate::core::memory::require_memory(
+            &format!(
+                "FE at mesh n = {n} ({} DOFs{})",
+                (n + 1) * (n + 1) * components,
+                if solves > 1 {
+                    format!(", {solves} concurrent solves")
+                } else {
+                    String::new()
+                }
+            ),
+            memory_estimate(n, components, solves),
+            "lower --mesh-n",
+        )
     }
 
     fn solver_label(&self) -> String {
@@ -491,6 +516,8 @@ impl Method for FemMethod {
             let prepare = || {
                 prepared.get_or_init(|| {
                     first.cell.validate()?;
+                    let solves = self.config.concurrent_solves.min(members.len()).max(1);
+                    self.require_memory(&first.problem, solves)?;
                     let mut meshes = meshes
                         .lock()
                         .unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -531,6 +558,29 @@ impl Method for FemMethod {
         }
     }
 }
+
+/// Bytes an FE solve on an n x n mesh holds with `components` unknowns per node (1
+/// thermal, 2 elastic) and `solves` numeric factorizations at a time, slightly generous:
+/// the mesh, DOF map, pattern and system take a fixed amount per DOF, and the Cholesky
+/// factor of a nested-dissection ordering has O(d log2 d) entries for d DOFs; both
+/// constants are calibrated on the peak resident size of thermal and elastic solves at
+/// n = 100 to 600, rounded up; plus 64 MiB.
+pub fn memory_estimate(n: usize, components: usize, solves: usize) -> u64 {
+    let dofs = ((n as f64) + 1.0).powi(2) * components as f64;
+    let per_dof = PER_DOF_BYTES * dofs;
+    let factor = FACTOR_BYTES * dofs * dofs.max(2.0).log2();
+    let bytes = per_dof + factor * solves.max(1) as f64 + (64u64 << 20) as f64;
+    if bytes.is_finite() && bytes < u64::MAX as f64 {
+        bytes as u64
+    } else {
+        u64::MAX
+    }
+}
+
+/// Bytes per DOF outside the Cholesky factor (see [`memory_estimate`]).
+const PER_DOF_BYTES: f64 = 1200.0;
+/// Bytes per d log2 d of the Cholesky factor and its workspace (see [`memory_estimate`]).
+const FACTOR_BYTES: f64 = 60.0;
 
 /// The two FE methods, FEM then 2SFEM.
 pub fn methods(config: &Config) -> Vec<Box<dyn Method>> {

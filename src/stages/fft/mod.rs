@@ -191,6 +191,27 @@ impl Workspace {
     }
 }
 
+/// Bytes a solve on an `n` x `n` grid holds with `components` components per field
+/// (2 thermal, 3 elastic), slightly generous. Per pixel: the fibre geometry (flag, area
+/// fraction, normal: 25 bytes, twice as the workspace keeps a copy), the law ids
+/// (4 bytes), and per component the grid's f64 row buffers, its complex half-spectrum
+/// rows, spectrum columns and the spectral store of Eyre-Milton and CG (8 bytes each per
+/// pixel), and the state fields (8 bytes each: 1 basic and Eyre-Milton, 3 CG); plus 10 %
+/// and 64 MiB for everything of size N or smaller.
+pub fn memory_estimate(n: usize, scheme: Scheme, components: usize) -> u64 {
+    let (fields, store) = match scheme {
+        Scheme::Basic => (1, 0),
+        Scheme::EyreMilton => (1, 1),
+        Scheme::Cg => (3, 1),
+    };
+    let per_pixel = 2 * 25 + 4 + 8 * components as u64 * (4 + store + fields);
+    let pixels = (n as u64).saturating_mul(n as u64);
+    pixels
+        .saturating_mul(per_pixel)
+        .saturating_add(pixels.saturating_mul(per_pixel) / 10)
+        .saturating_add(64 << 20)
+}
+
 fn solver<'a, const D: usize>(
     slot: &'a mut Option<Solver<D>>,
     config: &FftConfig,
@@ -219,6 +240,15 @@ impl FftMethod {
         let cfg = &self.config;
         let options = cfg.options();
         let n = cfg.resolution;
+        let components = match case.problem {
+            Problem::Thermal => 2,
+            _ => 3,
+        };
+        crate::core::memory::require_memory(
+            &format!("FFT at {n}^2 pixels"),
+            memory_estimate(n, cfg.scheme, components),
+            "lower --resolution",
+        )?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
         let (mut eff, iterations, residual, mixed) = match case.problem {

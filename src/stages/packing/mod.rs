@@ -234,8 +234,13 @@ pub struct Packing {
 pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
     config.validate()?;
     crate::core::error::require_positive("side L of the packing", side)?;
-    let start = Instant::now();
     let n = config.particles;
+    crate::core::memory::require_memory(
+        &format!("a packing of {n} particles"),
+        memory_estimate(n),
+        "lower --particles",
+    )?;
+    let start = Instant::now();
     let mut rng = radii::Rng::new(config.seed);
     let a = radii::truncated_gaussian_radii(n, config.cv, &mut rng);
     // Internal box side sqrt(N): mean spacing of order 1.
@@ -290,6 +295,19 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
         stats,
     })
 }
+
+/// Bytes a packing of `n` particles and its tessellation hold, slightly generous: a fixed
+/// amount per particle for the radii, positions, velocities and forces, the cell lists,
+/// the event queue of the growth and the Voronoi cells with their contact network,
+/// calibrated on the peak resident size of a packing; plus 64 MiB.
+pub fn memory_estimate(n: usize) -> u64 {
+    (n as u64)
+        .saturating_mul(PER_PARTICLE_BYTES)
+        .saturating_add(64 << 20)
+}
+
+/// Bytes per particle of a packing and its tessellation (see [`memory_estimate`]).
+const PER_PARTICLE_BYTES: u64 = 4096;
 
 /// Random sequential addition: disks of radii a_i * scale placed, largest first, at
 /// uniform random positions inside the box, rejecting positions that overlap a placed
