@@ -149,7 +149,8 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
     let span = if hi > lo { hi - lo } else { 1.0 };
     let l = net.side * 100.0;
     let name = path.display().to_string();
-    save_png(path, 900, 780, |root| {
+    // The bar panel holds the label area and a bar of at least 50 pixels.
+    save_png(path, 940, 780, |root| {
         let (left, right) = root.split_horizontally(760);
         let mut chart = ChartBuilder::on(&left)
             .caption(title, ("sans-serif", 20))
@@ -181,7 +182,7 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
         let mut bar = ChartBuilder::on(&right)
             .margin_top(40)
             .margin_bottom(45)
-            .margin_right(40)
+            .margin_right(20)
             .y_label_area_size(100)
             .build_cartesian_2d(0.0..1.0, lo..(lo + span))
             .map_err(plot_err(&name))?;
