@@ -55,7 +55,7 @@ fn y_range(series: &[Series]) -> (f64, f64) {
 
 /// One log-x panel with a line and markers per series and a legend.
 fn panel(
-    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    area: &DrawingArea<crate::report::plot::Canvas<'_>, Shift>,
     title: &str,
     y_label: &str,
     (c_lo, c_hi): (f64, f64),
