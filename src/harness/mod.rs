@@ -199,7 +199,8 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
         .for_each(|(((m, _), specs), bar)| {
             let method = &methods[*m];
             let cases: Vec<_> = specs.iter().map(|s| s.case).collect();
-            let last = Mutex::new(Instant::now());
+            let started = Instant::now();
+            let last = Mutex::new(started);
             method.solve_sweep(&cases, &|k, answer| {
                 let seconds = {
                     let mut t = last.lock().unwrap_or_else(|p| p.into_inner());
@@ -238,14 +239,18 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
                 bar.inc(1);
                 if !terminal && seconds >= 1.0 {
                     // Plain progress lines with the sweep's position and ETA.
+                    let finished = bar.position() as usize;
+                    let eta =
+                        match eta_seconds(started.elapsed().as_secs_f64(), finished, specs.len()) {
+                            Some(s) => format!("{s:.0} s"),
+                            None => "unknown".to_string(),
+                        };
                     eprintln!(
-                        "done {} {} c={} in {seconds:.2} s ({}/{}, eta {} s)",
+                        "done {} {} c={} in {seconds:.2} s ({finished}/{}, eta {eta})",
                         spec.method,
                         spec.case.problem.name(),
                         spec.case.contrast,
-                        bar.position(),
                         specs.len(),
-                        bar.eta().as_secs()
                     );
                 }
             });
@@ -285,6 +290,17 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
         )?;
     }
     Ok(log)
+}
+
+/// Remaining time of a group of `total` cases of which `finished` are done after
+/// `elapsed` seconds: the remaining cases times the mean time per finished case. `None`
+/// (unknown) before the first case has finished.
+fn eta_seconds(elapsed: f64, finished: usize, total: usize) -> Option<f64> {
+    if finished == 0 || !elapsed.is_finite() {
+        return None;
+    }
+    let remaining = total.saturating_sub(finished);
+    Some(remaining as f64 * elapsed / finished as f64)
 }
 
 fn write_run_info(config: &Config, quick: bool, out: &Path) -> Result<()> {
@@ -435,4 +451,27 @@ pub fn write_outputs(
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod eta_tests {
+    use super::eta_seconds;
+
+    #[test]
+    fn eta_is_remaining_cases_times_mean_time() {
+        // 3 of 10 cases in 6 s: 2 s per case, 7 left.
+        let eta = eta_seconds(6.0, 3, 10).expect("known after a finished case");
+        assert!((eta - 14.0).abs() < 1e-12, "eta {eta}");
+        // The first case alone: its time times the remaining count.
+        let eta = eta_seconds(2.5, 1, 5).expect("known");
+        assert!((eta - 10.0).abs() < 1e-12, "eta {eta}");
+        // The last case: nothing left.
+        assert_eq!(eta_seconds(40.0, 8, 8), Some(0.0));
+    }
+
+    #[test]
+    fn eta_is_unknown_before_the_first_case() {
+        assert_eq!(eta_seconds(0.0, 0, 10), None);
+        assert_eq!(eta_seconds(123.0, 0, 10), None);
+    }
 }
