@@ -299,7 +299,8 @@ pub fn pack(config: &PackingConfig, side: f64) -> Result<Packing> {
 /// Bytes a packing of `n` particles and its tessellation hold, slightly generous: a fixed
 /// amount per particle for the radii, positions, velocities and forces, the cell lists,
 /// the event queue of the growth and the Voronoi cells with their contact network,
-/// calibrated on the peak resident size of a packing; plus 64 MiB.
+/// calibrated on the peak resident size of packings of 2 000 and 20 000 particles and
+/// doubled; plus 64 MiB.
 pub fn memory_estimate(n: usize) -> u64 {
     (n as u64)
         .saturating_mul(PER_PARTICLE_BYTES)
@@ -307,7 +308,7 @@ pub fn memory_estimate(n: usize) -> u64 {
 }
 
 /// Bytes per particle of a packing and its tessellation (see [`memory_estimate`]).
-const PER_PARTICLE_BYTES: u64 = 4096;
+const PER_PARTICLE_BYTES: u64 = 2048;
 
 /// Random sequential addition: disks of radii a_i * scale placed, largest first, at
 /// uniform random positions inside the box, rejecting positions that overlap a placed
