@@ -1,4 +1,4 @@
-//! Finite element reference (issue 7): P1 triangles, the DEM-style tests (FEM row) and
+//! Finite element reference: P1 triangles, the DEM-style tests (FEM row) and
 //! periodic homogenization (2SFEM row), thermal and plane-stress elastic.
 //!
 //! - [`mesh`]: the paper's structured mesh (n x n squares, 2 n^2 triangles, phase by
@@ -380,7 +380,7 @@ impl FemMethod {
                 if memo.get(&key).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
                     memo.remove(&key);
                 }
-                Err(copy_error(e))
+                Err(e.duplicate())
             }
         }
     }
@@ -418,15 +418,6 @@ thread_local! {
 
 /// The process-wide memo of solve outcomes (a few hundred bytes per case).
 static OUTCOMES: OnceLock<Mutex<HashMap<String, MemoSlot>>> = OnceLock::new();
-
-/// A copy of an error (errors are not `Clone`), for reporting one failure to many cases.
-fn copy_error(e: &Error) -> Error {
-    match e {
-        Error::InvalidInput(s) => Error::InvalidInput(s.clone()),
-        Error::Numerical(s) => Error::Numerical(s.clone()),
-        other => Error::numerical(other.to_string()),
-    }
-}
 
 impl Method for FemMethod {
     fn id(&self) -> &'static str {
@@ -512,7 +503,7 @@ impl Method for FemMethod {
                 let Some(&k) = members.get(m) else { break };
                 let case = &cases[k];
                 let answer = self.memoized(case, |_| {
-                    let prepared = prepare().as_ref().map_err(copy_error)?;
+                    let prepared = prepare().as_ref().map_err(Error::duplicate)?;
                     let solution = prepared.solve(&physics_of(case))?;
                     Ok(Answer::new(&prepared.mesh, &solution))
                 });

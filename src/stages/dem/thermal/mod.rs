@@ -1,4 +1,4 @@
-//! DEM heat conduction on Voronoi cells (paper eqs. 1-5, 10-12), issue 5.
+//! DEM heat conduction on Voronoi cells (paper eqs. 1-5, 10-12).
 //!
 //! Each particle of the densified packing owns its clipped Voronoi cell (area V_poly); bond
 //! i-j conducts H_ij = s_ij e lambda / d_ij (eq. 1) through the shared face of length s_ij.
@@ -341,26 +341,6 @@ impl DemThermal {
     }
 }
 
-/// A copy of an error for the other cases of a sweep that share its cause.
-fn replicate(e: &Error) -> Error {
-    match e {
-        Error::InvalidInput(m) => Error::InvalidInput(m.clone()),
-        Error::NotConverged {
-            solver,
-            iterations,
-            residual,
-            tolerance,
-        } => Error::NotConverged {
-            solver: solver.clone(),
-            iterations: *iterations,
-            residual: *residual,
-            tolerance: *tolerance,
-        },
-        Error::Numerical(m) => Error::Numerical(m.clone()),
-        other => Error::numerical(other.to_string()),
-    }
-}
-
 impl Method for DemThermal {
     fn id(&self) -> &'static str {
         "dem"
@@ -413,7 +393,7 @@ impl Method for DemThermal {
             Ok(n) => n,
             Err(e) => {
                 for k in 0..cases.len() {
-                    done(k, Err(replicate(&e)));
+                    done(k, Err(e.duplicate()));
                 }
                 return;
             }
