@@ -1,8 +1,10 @@
 //! The shared vocabulary of every layer: the case and result types, errors, file I/O,
-//! the method interface and the memo of intermediate results.
+//! the method interface, the memo of intermediate results, and the numerical kernels
+//! shared by the stages (plane geometry).
 
 pub mod case;
 pub mod error;
+pub mod geometry;
 pub mod io;
 pub mod memo;
 pub mod method;

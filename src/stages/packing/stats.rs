@@ -133,12 +133,7 @@ pub fn max_overlap(side: f64, centres: &[[f64; 2]], radii: &[f64]) -> f64 {
 }
 
 /// Eigenvalues (ascending) of a symmetric 2x2 tensor.
-pub fn eigenvalues(t: &[[f64; 2]; 2]) -> [f64; 2] {
-    let mean = 0.5 * (t[0][0] + t[1][1]);
-    let half = 0.5 * (t[0][0] - t[1][1]);
-    let radius = (half * half + t[0][1] * t[0][1]).sqrt();
-    [mean - radius, mean + radius]
-}
+pub use crate::core::geometry::symmetric_eigenvalues as eigenvalues;
 
 /// Fills the geometric fields of [`PackingStats`] (compacity, coordination, rattlers,
 /// CV, mean radius, fabric, max overlap) for contact tolerance `tolerance` (m).

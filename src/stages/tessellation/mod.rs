@@ -1,4 +1,4 @@
-//! Delaunay densification of the contact network and clipped Voronoi cells (issue 4).
+//! Delaunay densification of the contact network and clipped Voronoi cells.
 //!
 //! The square is [0, L]^2. Cell polygons are counter-clockwise. A bond's normal points
 //! from particle i to particle j; its face is the Voronoi edge shared by the two cells.
@@ -493,12 +493,9 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     })
 }
 
-/// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only (`f64::hypot` calls
-/// the platform's libm, which may round differently between machines), so that networks
+/// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only, so that networks
 /// are bit-identical on every machine.
-pub(crate) fn length(x: f64, y: f64) -> f64 {
-    (x * x + y * y).sqrt()
-}
+pub(crate) use crate::core::geometry::length;
 
 /// Total length of the sides labelled `label` of a closed polygon.
 fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {

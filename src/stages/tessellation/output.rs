@@ -3,7 +3,7 @@
 //!
 //! Lengths are written in metres. The phase of a particle is 1 when its centre lies in
 //! the fibre of the given cell, 0 otherwise (0 everywhere when no fibre is given), the
-//! rule of the DEM models (SPEC 2.3).
+//! rule of the DEM models.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,6 +13,7 @@ use plotters::prelude::*;
 use super::Network;
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
+use crate::core::geometry::symmetric_eigenvalues;
 use crate::core::io::{cell_type, write_atomic, Field, UnstructuredGrid};
 use crate::report::plot::{plot_err, save_png};
 use crate::stages::packing::Packing;
@@ -396,14 +397,6 @@ pub fn save_figure1(
         }
         Ok(())
     })
-}
-
-/// Eigenvalues (ascending) of a symmetric 2 x 2 tensor.
-fn symmetric_eigenvalues(t: &[[f64; 2]; 2]) -> [f64; 2] {
-    let mean = 0.5 * (t[0][0] + t[1][1]);
-    let half_diff = 0.5 * (t[0][0] - t[1][1]);
-    let radius = half_diff.hypot(0.5 * (t[0][1] + t[1][0]));
-    [mean - radius, mean + radius]
 }
 
 /// One packing with its network and timings, for the report.

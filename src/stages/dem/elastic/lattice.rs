@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection, Mat6};
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
+use crate::core::geometry::{self, segment_circle_roots};
 use crate::stages::tessellation::Network;
 
 /// How a bond whose end particles lie in different phases gets its stiffness.
@@ -97,17 +98,29 @@ pub struct Lattice {
 }
 
 /// Parameter t in (0, 1) where the segment a + t (b - a) crosses the circle of radius
-/// `radius` about `centre`, for `a` and `b` on opposite sides of it.
+/// `radius` about `centre`, for `a` and `b` on opposite sides of it: the exit root when `a`
+/// is inside, the entry root otherwise ([`segment_circle_roots`]), kept 1e-9 away from
+/// the ends. A segment that only touches the circle (no root) gives the tangent point's
+/// parameter, the projection of the centre on the segment.
 pub fn circle_crossing(a: [f64; 2], b: [f64; 2], centre: [f64; 2], radius: f64) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let f = [a[0] - centre[0], a[1] - centre[1]];
-    let qa = d[0] * d[0] + d[1] * d[1];
-    let qb = 2.0 * (f[0] * d[0] + f[1] * d[1]);
-    let qc = f[0] * f[0] + f[1] * f[1] - radius * radius;
-    let disc = (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
-    let roots = [(-qb - disc) / (2.0 * qa), (-qb + disc) / (2.0 * qa)];
-    // One end inside (qc < 0 means a inside: the crossing is the larger root).
-    let t = if qc < 0.0 { roots[1] } else { roots[0] };
+    let t = match segment_circle_roots(a, b, centre, radius) {
+        Some([enter, exit]) => {
+            if enter < 0.0 {
+                exit
+            } else {
+                enter
+            }
+        }
+        None => {
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let dd = d[0] * d[0] + d[1] * d[1];
+            if dd > 0.0 {
+                ((centre[0] - a[0]) * d[0] + (centre[1] - a[1]) * d[1]) / dd
+            } else {
+                0.5
+            }
+        }
+    };
     t.clamp(1e-9, 1.0 - 1e-9)
 }
 
@@ -150,7 +163,7 @@ impl Lattice {
             }
             let (xi, xj) = (network.centres[b.i], network.centres[b.j]);
             let branch = [xj[0] - xi[0], xj[1] - xi[1]];
-            let length = (branch[0] * branch[0] + branch[1] * branch[1]).sqrt();
+            let length = geometry::length(branch[0], branch[1]);
             if !(length.is_finite() && length > 0.0) {
                 return Err(Error::invalid(format!(
                     "bond ({}, {}) has zero length",

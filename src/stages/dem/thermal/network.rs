@@ -28,34 +28,8 @@ pub struct BondPhases {
     pub mid_in_fibre: bool,
 }
 
-/// Fraction of the segment a-b lying inside the circle of centre `c` and radius `r`.
-pub fn segment_fraction_in_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], r: f64) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let f = [a[0] - c[0], a[1] - c[1]];
-    let qa = d[0] * d[0] + d[1] * d[1];
-    if qa == 0.0 {
-        return 0.0;
-    }
-    let qb = 2.0 * (f[0] * d[0] + f[1] * d[1]);
-    let qc = f[0] * f[0] + f[1] * f[1] - r * r;
-    let disc = qb * qb - 4.0 * qa * qc;
-    if disc <= 0.0 {
-        return 0.0;
-    }
-    let sq = disc.sqrt();
-    // Numerically stable roots of qa t^2 + qb t + qc = 0.
-    let q = -0.5 * (qb + qb.signum() * sq);
-    let (mut t1, mut t2) = if q == 0.0 {
-        let t = (sq / (2.0 * qa)).abs();
-        (-t, t)
-    } else {
-        (q / qa, qc / q)
-    };
-    if t1 > t2 {
-        std::mem::swap(&mut t1, &mut t2);
-    }
-    (t2.min(1.0) - t1.max(0.0)).max(0.0)
-}
+/// Fraction of a segment inside a circle (the stable-root crossing of the core geometry).
+pub use crate::core::geometry::segment_fraction_in_circle;
 
 /// The phase geometry of every bond of `network` for the fibre of `case`.
 pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
