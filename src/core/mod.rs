@@ -1,10 +1,11 @@
 //! The shared vocabulary of every layer: the case and result types, errors, file I/O,
 //! the method interface, the memo of intermediate results, and the numerical kernels
-//! shared by the stages (plane geometry).
+//! shared by the stages (plane geometry, the sparse SPD solve).
 
 pub mod case;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod linalg;
 pub mod memo;
 pub mod method;

@@ -1,24 +1,30 @@
-//! Direct static solve: the reduced stiffness K_r x = f_r with faer's sparse Cholesky.
+//! Direct static solve: the reduced stiffness K_r x = f_r with the core sparse Cholesky
+//! ([`crate::core::linalg`]).
 //!
 //! The reduced system sums the rows and columns of global DOFs sharing one unknown (the
 //! `plane` top edge) and moves the prescribed DOFs to the right-hand side. Its sparsity
 //! pattern depends only on the network and the boundary conditions, so one symbolic
 //! factorization serves every contrast of a sweep.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::Mat;
 
 use super::lattice::Lattice;
 use super::loading::{Constraints, Dof};
 use crate::core::error::{Error, Result};
+use crate::core::linalg::{lower_from_triplets, Par, SpdSymbolic, SupernodalThreshold};
+
+/// Parallelism of the factorization and the solve: faer's rayon default (all threads of
+/// the current rayon pool), which this solver has always used; another choice may move
+/// the last bits of the displacements.
+fn par() -> Par {
+    Par::rayon(0)
+}
 
 /// A reusable symbolic Cholesky factorization of the reduced stiffness pattern.
 #[derive(Debug, Clone)]
 pub struct StaticSolver {
-    symbolic: SymbolicLlt<usize>,
-    free: usize,
+    symbolic: SpdSymbolic,
 }
 
 /// Lower-triangle triplets of K_r and the right-hand side f_r = -K_fp u_p.
@@ -43,8 +49,7 @@ fn assemble(lattice: &Lattice, c: &Constraints) -> (Vec<Triplet<usize, usize, f6
 }
 
 fn matrix(free: usize, t: &[Triplet<usize, usize, f64>]) -> Result<SparseColMat<usize, f64>> {
-    SparseColMat::<usize, f64>::try_new_from_triplets(free, free, t)
-        .map_err(|e| Error::numerical(format!("assembling the lattice stiffness: {e:?}")))
+    lower_from_triplets(free, t)
 }
 
 impl StaticSolver {
@@ -55,37 +60,33 @@ impl StaticSolver {
         }
         let (t, _) = assemble(lattice, c);
         let a = matrix(c.free, &t)?;
-        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-            .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
-        Ok(StaticSolver {
-            symbolic,
-            free: c.free,
-        })
+        let symbolic = SpdSymbolic::analyse(a.symbolic(), None, SupernodalThreshold::AUTO)?;
+        Ok(StaticSolver { symbolic })
     }
 
     /// Solves for the global displacement (3 N, m and rad) of `lattice` under `c`; the
     /// lattice must have the pattern this solver was built for (same network and
     /// boundary conditions; the moduli may differ).
     pub fn solve(&self, lattice: &Lattice, c: &Constraints) -> Result<Vec<f64>> {
-        if c.free != self.free {
+        if c.free != self.symbolic.dim() {
             return Err(Error::invalid(
                 "static solver reused on a system of another size",
             ));
         }
         let (t, rhs) = assemble(lattice, c);
         let a = matrix(c.free, &t)?;
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), a.as_ref(), Side::Lower)
-            .map_err(|e| {
-                Error::numerical(format!(
-                    "Cholesky of the lattice stiffness failed ({e:?}): singular or not positive definite"
-                ))
-            })?;
+        let factor = self.symbolic.factorize(a.as_ref(), par()).map_err(|e| match e {
+            Error::Numerical(m) => Error::numerical(format!(
+                "lattice stiffness: {m}: singular (a floating part) or not positive definite"
+            )),
+            other => other,
+        })?;
         let mut x = Mat::<f64>::from_fn(c.free, 1, |r, _| rhs[r]);
-        llt.solve_in_place(x.as_mut());
+        factor.solve_in_place(x.as_mut(), par()).map_err(|e| match e {
+            Error::Numerical(_) => Error::numerical("non-finite lattice displacement"),
+            other => other,
+        })?;
         let xs: Vec<f64> = (0..c.free).map(|r| x[(r, 0)]).collect();
-        if xs.iter().any(|v| !v.is_finite()) {
-            return Err(Error::numerical("non-finite lattice displacement"));
-        }
         let mut u = vec![0.0; lattice.dofs()];
         c.expand(&xs, 1.0, &mut u);
         Ok(u)

@@ -1,11 +1,10 @@
 //! Steady (sparse Cholesky) and transient (explicit eq. 5) solvers of the conductance
 //! network, and the heat-flux density of eq. 12 with the ETC of eq. 10.
 
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMat, Triplet};
-use faer::Side;
+use faer::sparse::Triplet;
 
 use crate::core::error::{Error, Result};
+use crate::core::linalg::{lower_from_triplets, Par, SpdSymbolic, SupernodalThreshold};
 use crate::stages::dem::thermal::network::ThermalNetwork;
 use crate::stages::dem::thermal::{BoundaryRule, StabilityEstimate};
 use crate::stages::tessellation::Wall;
@@ -73,12 +72,19 @@ fn assemble(
     (triplets, rhs)
 }
 
+/// Parallelism of the steady factorization and solve: faer's rayon default (all threads
+/// of the current rayon pool), which this solver has always used; another choice may move
+/// the last bits of the temperatures.
+fn par() -> Par {
+    Par::rayon(0)
+}
+
 /// A reusable symbolic Cholesky factorization for networks sharing one bond pattern and
 /// boundary rule (all contrasts of a sweep on one packing).
 #[derive(Debug, Clone)]
 pub struct SteadySolver {
     unknowns: Unknowns,
-    symbolic: SymbolicLlt<usize>,
+    symbolic: SpdSymbolic,
     bonds: Vec<(usize, usize)>,
 }
 
@@ -102,10 +108,8 @@ impl SteadySolver {
             return Err(Error::invalid("every particle is fixed: nothing to solve"));
         }
         let (triplets, _) = assemble(net, &unknowns);
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &triplets)
-            .map_err(|e| Error::numerical(format!("assembling the conductance matrix: {e:?}")))?;
-        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-            .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
+        let a = lower_from_triplets(m, &triplets)?;
+        let symbolic = SpdSymbolic::analyse(a.symbolic(), None, SupernodalThreshold::AUTO)?;
         Ok(SteadySolver {
             unknowns,
             symbolic,
@@ -115,7 +119,6 @@ impl SteadySolver {
 
     /// Solves the steady state of `net`, which must have the pattern this solver analysed.
     pub fn solve(&self, net: &ThermalNetwork) -> Result<SteadySolution> {
-        use faer::linalg::solvers::Solve;
         if net.bonds != self.bonds || Unknowns::of(net) != self.unknowns {
             return Err(Error::invalid(
                 "network pattern differs from the analysed one (other packing or boundary rule)",
@@ -123,20 +126,22 @@ impl SteadySolver {
         }
         let m = self.unknowns.particle.len();
         let (triplets, rhs) = assemble(net, &self.unknowns);
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &triplets)
-            .map_err(|e| Error::numerical(format!("assembling the conductance matrix: {e:?}")))?;
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), a.as_ref(), Side::Lower)
-            .map_err(|e| {
-                Error::numerical(format!(
-                    "Cholesky of the conductance matrix failed ({e:?}): a part of the network \
-                     is not connected to an imposed temperature"
-                ))
-            })?;
+        let a = lower_from_triplets(m, &triplets)?;
+        let factor = self.symbolic.factorize(a.as_ref(), par()).map_err(|e| match e {
+            Error::Numerical(msg) => Error::numerical(format!(
+                "conductance matrix: {msg}: a part of the network is not connected to an \
+                 imposed temperature"
+            )),
+            other => other,
+        })?;
         let mut x = faer::Mat::<f64>::zeros(m, 1);
         for (k, v) in rhs.iter().enumerate() {
             x[(k, 0)] = *v;
         }
-        llt.solve_in_place(x.as_mut());
+        factor.solve_in_place(x.as_mut(), par()).map_err(|e| match e {
+            Error::Numerical(_) => Error::numerical("non-finite temperature in the steady solve"),
+            other => other,
+        })?;
         let mut temperatures: Vec<f64> = net.fixed.iter().map(|f| f.unwrap_or(0.0)).collect();
         for (k, &p) in self.unknowns.particle.iter().enumerate() {
             temperatures[p] = x[(k, 0)];
