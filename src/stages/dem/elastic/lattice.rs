@@ -4,35 +4,13 @@
 //! The phase of a particle is where its centre lies (`Cell::in_fibre`). A bond between
 //! phases follows [`InterfaceRule`].
 
-use serde::{Deserialize, Serialize};
-
 use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection, Mat6};
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 use crate::core::geometry::{self, segment_circle_roots};
 use crate::stages::tessellation::Network;
 
-/// How a bond whose end particles lie in different phases gets its stiffness.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum, Default,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum InterfaceRule {
-    /// Two half-beams in series: the segment i-j is split where it crosses the fibre
-    /// circle; the part on i's side has i's modulus, the rest j's; the inner node is
-    /// condensed out exactly.
-    Series,
-    /// One uniform beam with the harmonic mean 2 E_i E_j / (E_i + E_j) of the two moduli
-    /// (independent of where the boundary crosses the bond).
-    Harmonic,
-    /// The segment's fibre fraction f (as for `Series`) mixed on the matrix side of the
-    /// Wiener bounds: two half-beams in series when the fibre is stiffer, one uniform beam
-    /// with the Voigt modulus f E_f + (1 - f) E_m when it is softer (the thermal
-    /// `matrix-bound` rule). The cut bonds then lean to the matrix on both sides of c = 1,
-    /// which offsets the enlargement of a soft inclusion by the staircase of whole cells.
-    #[default]
-    MatrixBound,
-}
+pub use crate::stages::dem::InterfaceRule;
 
 /// Microscopic beam parameters of one lattice.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -193,6 +171,10 @@ impl Lattice {
                 match p.interface {
                     InterfaceRule::Harmonic => {
                         local_stiffness(2.0 * ei * ej / (ei + ej), section, length)
+                    }
+                    InterfaceRule::Centre => {
+                        let mid = [0.5 * (xi[0] + xj[0]), 0.5 * (xi[1] + xj[1])];
+                        local_stiffness(e_of(cell.in_fibre(mid[0], mid[1])), section, length)
                     }
                     InterfaceRule::MatrixBound if softer_fibre => {
                         // t is the fraction of the segment on i's side.

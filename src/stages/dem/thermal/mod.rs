@@ -51,22 +51,7 @@ impl ThermalSolver {
     }
 }
 
-/// Conductance of a bond whose particles lie in different phases (see
-/// [`network::bond_conductivity`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum InterfaceRule {
-    /// Two conductances in series, split where the segment crosses the fibre boundary.
-    Series,
-    /// Harmonic mean of the two particles' conductivities (series split at mid-bond, on
-    /// the shared Voronoi face): each cell conducts with the phase of its centre.
-    Harmonic,
-    /// The bond conducts with the phase at its mid-point (one phase per bond).
-    Centre,
-    /// The segment's phase fractions mixed by the Wiener bound nearer the matrix (series
-    /// for a better-conducting fibre, parallel for a worse-conducting one).
-    MatrixBound,
-}
+pub use crate::stages::dem::InterfaceRule;
 
 /// Where the imposed temperatures act.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
