@@ -28,7 +28,10 @@ pub enum Constraint {
     Shared(u64),
 }
 
-/// Value of a nodal component in the reduced system.
+/// Value of a nodal component in the reduced system. Not the lattice's
+/// [`crate::stages::dem::elastic::loading::Dof`]: `Fixed` holds the prescribed value
+/// itself (K or m), the lattice's `Prescribed` a factor of the test's imposed displacement,
+/// and the index is a `u32` (half the memory on large meshes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Dof {
     /// Index of the unknown.

@@ -98,7 +98,10 @@ impl Edges {
     }
 }
 
-/// What becomes of one global degree of freedom.
+/// What becomes of one global degree of freedom (u_x, u_y or the rotation theta of a
+/// particle). Not the FE [`crate::stages::fem::assembly::Dof`]: `Prescribed` is a factor
+/// of the test's imposed displacement delta (the same map serves every delta), where the
+/// FE's `Fixed` holds the value itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Dof {
     /// An unknown, by index in the reduced system (several DOFs may share one: the
