@@ -104,7 +104,10 @@ mod tests {
     fn segment_through_the_centre() {
         // From x = -2 to x = 2 through the unit circle: enters at t = 1/4, leaves at 3/4.
         let [t1, t2] = segment_circle_roots([-2.0, 0.0], [2.0, 0.0], C, 1.0).unwrap();
-        assert!((t1 - 0.25).abs() < 1e-15 && (t2 - 0.75).abs() < 1e-15, "{t1} {t2}");
+        assert!(
+            (t1 - 0.25).abs() < 1e-15 && (t2 - 0.75).abs() < 1e-15,
+            "{t1} {t2}"
+        );
         let f = segment_fraction_in_circle([-2.0, 0.0], [2.0, 0.0], C, 1.0);
         assert!((f - 0.5).abs() < 1e-15, "{f}");
         // Reversed direction: the same fraction, roots mirrored t -> 1 - t.
@@ -116,12 +119,18 @@ mod tests {
     fn tangent_and_missing_segments_have_no_crossing() {
         // The line y = 1 touches the unit circle at (0, 1).
         assert_eq!(segment_circle_roots([-1.0, 1.0], [1.0, 1.0], C, 1.0), None);
-        assert_eq!(segment_fraction_in_circle([-1.0, 1.0], [1.0, 1.0], C, 1.0), 0.0);
+        assert_eq!(
+            segment_fraction_in_circle([-1.0, 1.0], [1.0, 1.0], C, 1.0),
+            0.0
+        );
         // The line y = 2 misses it.
         assert_eq!(segment_circle_roots([-1.0, 2.0], [1.0, 2.0], C, 1.0), None);
         // A segment whose line crosses the circle but which stops before it.
         assert!(segment_circle_roots([2.0, 0.0], [3.0, 0.0], C, 1.0).is_some());
-        assert_eq!(segment_fraction_in_circle([2.0, 0.0], [3.0, 0.0], C, 1.0), 0.0);
+        assert_eq!(
+            segment_fraction_in_circle([2.0, 0.0], [3.0, 0.0], C, 1.0),
+            0.0
+        );
         // A point segment.
         assert_eq!(segment_circle_roots([0.5, 0.0], [0.5, 0.0], C, 1.0), None);
     }
@@ -131,8 +140,14 @@ mod tests {
         // Both ends inside: the whole segment, roots outside [0, 1] on both sides.
         let [t1, t2] = segment_circle_roots([-0.5, 0.0], [0.5, 0.0], C, 1.0).unwrap();
         assert!(t1 < 0.0 && t2 > 1.0);
-        assert!((t1 + 0.5).abs() < 1e-15 && (t2 - 1.5).abs() < 1e-15, "{t1} {t2}");
-        assert_eq!(segment_fraction_in_circle([-0.5, 0.0], [0.5, 0.0], C, 1.0), 1.0);
+        assert!(
+            (t1 + 0.5).abs() < 1e-15 && (t2 - 1.5).abs() < 1e-15,
+            "{t1} {t2}"
+        );
+        assert_eq!(
+            segment_fraction_in_circle([-0.5, 0.0], [0.5, 0.0], C, 1.0),
+            1.0
+        );
         // p at the centre, q at x = 3: leaves at t = 1/3.
         let [t1, t2] = segment_circle_roots([0.0, 0.0], [3.0, 0.0], C, 1.0).unwrap();
         assert!((t1 + 1.0 / 3.0).abs() < 1e-15 && (t2 - 1.0 / 3.0).abs() < 1e-15);
@@ -181,7 +196,10 @@ mod tests {
     #[test]
     fn eigenvalues_of_diagonal_and_rotated_tensors() {
         // Diagonal: the entries, ascending, exactly.
-        assert_eq!(symmetric_eigenvalues(&[[3.0, 0.0], [0.0, -1.0]]), [-1.0, 3.0]);
+        assert_eq!(
+            symmetric_eigenvalues(&[[3.0, 0.0], [0.0, -1.0]]),
+            [-1.0, 3.0]
+        );
         assert_eq!(symmetric_eigenvalues(&[[2.0, 0.0], [0.0, 2.0]]), [2.0, 2.0]);
         // R diag(l1, l2) R^T for several angles: eigenvalues recovered to 1e-14 relative to
         // the largest magnitude (a few roundings of the entries).
@@ -198,7 +216,10 @@ mod tests {
             assert!((high - l2).abs() < 1e-14 * l2, "angle {a}: {high}");
         }
         // A non-symmetric array is symmetrised: [[0, 1], [3, 0]] -> off-diagonal 2.
-        assert_eq!(symmetric_eigenvalues(&[[0.0, 1.0], [3.0, 0.0]]), [-2.0, 2.0]);
+        assert_eq!(
+            symmetric_eigenvalues(&[[0.0, 1.0], [3.0, 0.0]]),
+            [-2.0, 2.0]
+        );
     }
 
     #[test]

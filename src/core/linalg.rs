@@ -27,8 +27,8 @@ use faer::sparse::linalg::cholesky::{
 };
 pub use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMatRef, Triplet};
-use faer::{Conj, Mat, MatMut, Side};
 pub use faer::Par;
+use faer::{Conj, Mat, MatMut, Side};
 
 use crate::core::error::{Error, Result};
 
@@ -384,7 +384,10 @@ mod tests {
         let sym = SpdSymbolic::analyse(a.symbolic(), None, SupernodalThreshold::AUTO).unwrap();
         let e = sym.factorize(a.as_ref(), Par::Seq).err().expect("not SPD");
         assert!(matches!(e, Error::Numerical(_)), "{e}");
-        assert!(e.to_string().contains("not symmetric positive definite"), "{e}");
+        assert!(
+            e.to_string().contains("not symmetric positive definite"),
+            "{e}"
+        );
     }
 
     #[test]

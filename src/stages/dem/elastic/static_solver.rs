@@ -75,17 +75,22 @@ impl StaticSolver {
         }
         let (t, rhs) = assemble(lattice, c);
         let a = matrix(c.free, &t)?;
-        let factor = self.symbolic.factorize(a.as_ref(), par()).map_err(|e| match e {
-            Error::Numerical(m) => Error::numerical(format!(
-                "lattice stiffness: {m}: singular (a floating part) or not positive definite"
-            )),
-            other => other,
-        })?;
+        let factor = self
+            .symbolic
+            .factorize(a.as_ref(), par())
+            .map_err(|e| match e {
+                Error::Numerical(m) => Error::numerical(format!(
+                    "lattice stiffness: {m}: singular (a floating part) or not positive definite"
+                )),
+                other => other,
+            })?;
         let mut x = Mat::<f64>::from_fn(c.free, 1, |r, _| rhs[r]);
-        factor.solve_in_place(x.as_mut(), par()).map_err(|e| match e {
-            Error::Numerical(_) => Error::numerical("non-finite lattice displacement"),
-            other => other,
-        })?;
+        factor
+            .solve_in_place(x.as_mut(), par())
+            .map_err(|e| match e {
+                Error::Numerical(_) => Error::numerical("non-finite lattice displacement"),
+                other => other,
+            })?;
         let xs: Vec<f64> = (0..c.free).map(|r| x[(r, 0)]).collect();
         let mut u = vec![0.0; lattice.dofs()];
         c.expand(&xs, 1.0, &mut u);

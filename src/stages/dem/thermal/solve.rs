@@ -127,21 +127,28 @@ impl SteadySolver {
         let m = self.unknowns.particle.len();
         let (triplets, rhs) = assemble(net, &self.unknowns);
         let a = lower_from_triplets(m, &triplets)?;
-        let factor = self.symbolic.factorize(a.as_ref(), par()).map_err(|e| match e {
-            Error::Numerical(msg) => Error::numerical(format!(
-                "conductance matrix: {msg}: a part of the network is not connected to an \
+        let factor = self
+            .symbolic
+            .factorize(a.as_ref(), par())
+            .map_err(|e| match e {
+                Error::Numerical(msg) => Error::numerical(format!(
+                    "conductance matrix: {msg}: a part of the network is not connected to an \
                  imposed temperature"
-            )),
-            other => other,
-        })?;
+                )),
+                other => other,
+            })?;
         let mut x = faer::Mat::<f64>::zeros(m, 1);
         for (k, v) in rhs.iter().enumerate() {
             x[(k, 0)] = *v;
         }
-        factor.solve_in_place(x.as_mut(), par()).map_err(|e| match e {
-            Error::Numerical(_) => Error::numerical("non-finite temperature in the steady solve"),
-            other => other,
-        })?;
+        factor
+            .solve_in_place(x.as_mut(), par())
+            .map_err(|e| match e {
+                Error::Numerical(_) => {
+                    Error::numerical("non-finite temperature in the steady solve")
+                }
+                other => other,
+            })?;
         let mut temperatures: Vec<f64> = net.fixed.iter().map(|f| f.unwrap_or(0.0)).collect();
         for (k, &p) in self.unknowns.particle.iter().enumerate() {
             temperatures[p] = x[(k, 0)];
