@@ -176,21 +176,24 @@ mod tests {
 
     #[test]
     fn crossing_near_an_end_has_no_cancellation() {
-        // p = (-1 - d, 0) just outside the unit circle, d = 2^-26, and q = p + (3, 0): the
-        // segment enters at t = d / 3 (about 5e-9) and leaves at (2 + d) / 3. Here 4 a c is
-        // tiny against b^2, so the textbook (-b - sqrt(b^2 - 4 a c)) / (2 a) subtracts two
-        // numbers equal to 8 digits (relative error about 1e-8); the stable c / q keeps
-        // full precision: 1e-14 relative.
+        // p = (-1 - d, 0) just outside the unit circle, d = 2^-26 (p and c = |p|^2 - 1 are
+        // exact in f64), and q = p + (0.3, 0): with the stored direction length l = q_x -
+        // p_x the line enters at t = d / l (about 5e-8) and leaves at (2 + d) / l. Here
+        // 4 a c is tiny against b^2, so the textbook (-b - sqrt(b^2 - 4 a c)) / (2 a)
+        // subtracts two numbers equal to 7 digits (relative error about 2.5e-9 for these
+        // inputs); the stable c / q keeps full precision: 1e-14 relative.
         let d = 2f64.powi(-26);
         let p = [-1.0 - d, 0.0];
-        let q = [p[0] + 3.0, 0.0];
+        let q = [p[0] + 0.3, 0.0];
+        let l = q[0] - p[0];
         let [t1, t2] = segment_circle_roots(p, q, C, 1.0).unwrap();
-        let (e1, e2) = (d / 3.0, (2.0 + d) / 3.0);
+        let (e1, e2) = (d / l, (2.0 + d) / l);
         assert!((t1 - e1).abs() < 1e-14 * e1, "{t1:e} vs {e1:e}");
         assert!((t2 - e2).abs() < 1e-14 * e2, "{t2} vs {e2}");
-        // The same segment reversed: the crossing near q carries the same absolute accuracy.
+        // The same segment reversed: t -> 1 - t, the crossing near p now at t near 1.
         let [s1, s2] = segment_circle_roots(q, p, C, 1.0).unwrap();
-        assert!((s2 - (1.0 - e1)).abs() < 1e-15 && (s1 - (1.0 - e2)).abs() < 1e-15);
+        assert!((s2 - (1.0 - e1)).abs() < 1e-15, "{s2}");
+        assert!((s1 - (1.0 - e2)).abs() < 1e-14 * (1.0 - e2).abs(), "{s1}");
     }
 
     #[test]

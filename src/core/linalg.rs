@@ -402,8 +402,7 @@ mod tests {
             Some((&fwd, &bad_inv)),
             SupernodalThreshold::AUTO,
         )
-        .err()
-        .expect("inconsistent permutation");
+        .expect_err("inconsistent permutation");
         assert!(matches!(e, Error::InvalidInput(_)), "{e}");
         let sym = SpdSymbolic::analyse(a.symbolic(), None, SupernodalThreshold::AUTO).unwrap();
         let f = sym.factorize(a.as_ref(), Par::Seq).unwrap();
