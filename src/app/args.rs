@@ -3,7 +3,6 @@
 
 use crate::app::cli::choice;
 use crate::app::config::Config;
-use crate::stages::dem::elastic::lattice::InterfaceRule as BeamInterfaceRule;
 use crate::stages::dem::elastic::{ElasticSolver, MicroParameter};
 use crate::stages::dem::thermal::{BoundaryRule, InterfaceRule, StabilityEstimate, ThermalSolver};
 use crate::stages::fem::mesh::{Diagonal, MeshKind};
@@ -183,8 +182,8 @@ pub struct DemElasticArgs {
     #[arg(long, value_parser = MicroParameter::parse)]
     pub e_mu: Option<MicroParameter>,
     /// Rule for bonds between phases.
-    #[arg(long, value_parser = choice::<BeamInterfaceRule>())]
-    pub interface: Option<BeamInterfaceRule>,
+    #[arg(long, value_parser = choice::<InterfaceRule>())]
+    pub interface: Option<InterfaceRule>,
     /// Imposed strain delta / L.
     #[arg(long)]
     pub strain: Option<f64>,

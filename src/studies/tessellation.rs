@@ -10,6 +10,7 @@ use plotters::prelude::*;
 use super::Setup;
 use crate::core::case::Cell;
 use crate::core::error::Result;
+use crate::core::geometry::symmetric_eigenvalues;
 use crate::core::io::write_atomic;
 use crate::core::plot::{plot_err, save_png};
 use crate::stages::packing::Packing;
@@ -142,14 +143,6 @@ pub fn save_figure1(
         }
         Ok(())
     })
-}
-
-/// Eigenvalues (ascending) of a symmetric 2 x 2 tensor.
-fn symmetric_eigenvalues(t: &[[f64; 2]; 2]) -> [f64; 2] {
-    let mean = 0.5 * (t[0][0] + t[1][1]);
-    let half_diff = 0.5 * (t[0][0] - t[1][1]);
-    let radius = half_diff.hypot(0.5 * (t[0][1] + t[1][0]));
-    [mean - radius, mean + radius]
 }
 
 /// One packing with its network and timings, for the report.

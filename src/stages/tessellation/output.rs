@@ -3,7 +3,7 @@
 //!
 //! Lengths are written in metres. The phase of a particle is 1 when its centre lies in
 //! the fibre of the given cell, 0 otherwise (0 everywhere when no fibre is given), the
-//! rule of the DEM models (SPEC 2.3).
+//! rule of the DEM models.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use super::Network;
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
+
 use crate::core::io::{cell_type, write_atomic, Field, UnstructuredGrid};
 use crate::stages::packing::Packing;
 

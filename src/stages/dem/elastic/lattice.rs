@@ -4,40 +4,13 @@
 //! The phase of a particle is where its centre lies (`Cell::in_fibre`). A bond between
 //! phases follows [`InterfaceRule`].
 
-use serde::{Deserialize, Serialize};
-
 use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection, Mat6};
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
+use crate::core::geometry::{self, segment_circle_roots};
 use crate::stages::tessellation::Network;
 
-/// How a bond whose end particles lie in different phases gets its stiffness.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum InterfaceRule {
-    /// Two half-beams in series: the segment i-j is split where it crosses the fibre
-    /// circle; the part on i's side has i's modulus, the rest j's; the inner node is
-    /// condensed out exactly.
-    Series,
-    /// One uniform beam with the harmonic mean 2 E_i E_j / (E_i + E_j) of the two moduli
-    /// (independent of where the boundary crosses the bond).
-    Harmonic,
-    /// The segment's fibre fraction f (as for `Series`) mixed on the matrix side of the
-    /// Wiener bounds: two half-beams in series when the fibre is stiffer, one uniform beam
-    /// with the Voigt modulus f E_f + (1 - f) E_m when it is softer (the thermal
-    /// `matrix-bound` rule). The cut bonds then lean to the matrix on both sides of c = 1,
-    /// which offsets the enlargement of a soft inclusion by the staircase of whole cells.
-    #[default]
-    MatrixBound,
-}
-
-impl crate::core::choice::Choice for InterfaceRule {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (InterfaceRule::Series, "series"),
-        (InterfaceRule::Harmonic, "harmonic"),
-        (InterfaceRule::MatrixBound, "matrix-bound"),
-    ];
-}
+pub use crate::stages::dem::InterfaceRule;
 
 /// Microscopic beam parameters of one lattice.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,17 +76,29 @@ pub struct Lattice {
 }
 
 /// Parameter t in (0, 1) where the segment a + t (b - a) crosses the circle of radius
-/// `radius` about `centre`, for `a` and `b` on opposite sides of it.
+/// `radius` about `centre`, for `a` and `b` on opposite sides of it: the exit root when `a`
+/// is inside, the entry root otherwise ([`segment_circle_roots`]), kept 1e-9 away from
+/// the ends. A segment that only touches the circle (no root) gives the tangent point's
+/// parameter, the projection of the centre on the segment.
 pub fn circle_crossing(a: [f64; 2], b: [f64; 2], centre: [f64; 2], radius: f64) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let f = [a[0] - centre[0], a[1] - centre[1]];
-    let qa = d[0] * d[0] + d[1] * d[1];
-    let qb = 2.0 * (f[0] * d[0] + f[1] * d[1]);
-    let qc = f[0] * f[0] + f[1] * f[1] - radius * radius;
-    let disc = (qb * qb - 4.0 * qa * qc).max(0.0).sqrt();
-    let roots = [(-qb - disc) / (2.0 * qa), (-qb + disc) / (2.0 * qa)];
-    // One end inside (qc < 0 means a inside: the crossing is the larger root).
-    let t = if qc < 0.0 { roots[1] } else { roots[0] };
+    let t = match segment_circle_roots(a, b, centre, radius) {
+        Some([enter, exit]) => {
+            if enter < 0.0 {
+                exit
+            } else {
+                enter
+            }
+        }
+        None => {
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let dd = d[0] * d[0] + d[1] * d[1];
+            if dd > 0.0 {
+                ((centre[0] - a[0]) * d[0] + (centre[1] - a[1]) * d[1]) / dd
+            } else {
+                0.5
+            }
+        }
+    };
     t.clamp(1e-9, 1.0 - 1e-9)
 }
 
@@ -156,7 +141,7 @@ impl Lattice {
             }
             let (xi, xj) = (network.centres[b.i], network.centres[b.j]);
             let branch = [xj[0] - xi[0], xj[1] - xi[1]];
-            let length = (branch[0] * branch[0] + branch[1] * branch[1]).sqrt();
+            let length = geometry::length(branch[0], branch[1]);
             if !(length.is_finite() && length > 0.0) {
                 return Err(Error::invalid(format!(
                     "bond ({}, {}) has zero length",
@@ -186,6 +171,10 @@ impl Lattice {
                 match p.interface {
                     InterfaceRule::Harmonic => {
                         local_stiffness(2.0 * ei * ej / (ei + ej), section, length)
+                    }
+                    InterfaceRule::Centre => {
+                        let mid = [0.5 * (xi[0] + xj[0]), 0.5 * (xi[1] + xj[1])];
+                        local_stiffness(e_of(cell.in_fibre(mid[0], mid[1])), section, length)
                     }
                     InterfaceRule::MatrixBound if softer_fibre => {
                         // t is the fraction of the segment on i's side.

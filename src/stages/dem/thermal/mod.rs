@@ -1,4 +1,4 @@
-//! DEM heat conduction on Voronoi cells (paper eqs. 1-5, 10-12), issue 5.
+//! DEM heat conduction on Voronoi cells (paper eqs. 1-5, 10-12).
 //!
 //! Each particle of the densified packing owns its clipped Voronoi cell (area V_poly); bond
 //! i-j conducts H_ij = s_ij e lambda / d_ij (eq. 1) through the shared face of length s_ij.
@@ -55,31 +55,7 @@ impl ThermalSolver {
     }
 }
 
-/// Conductance of a bond whose particles lie in different phases (see
-/// [`network::bond_conductivity`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum InterfaceRule {
-    /// Two conductances in series, split where the segment crosses the fibre boundary.
-    Series,
-    /// Harmonic mean of the two particles' conductivities (series split at mid-bond, on
-    /// the shared Voronoi face): each cell conducts with the phase of its centre.
-    Harmonic,
-    /// The bond conducts with the phase at its mid-point (one phase per bond).
-    Centre,
-    /// The segment's phase fractions mixed by the Wiener bound nearer the matrix (series
-    /// for a better-conducting fibre, parallel for a worse-conducting one).
-    MatrixBound,
-}
-
-impl crate::core::choice::Choice for InterfaceRule {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (InterfaceRule::Series, "series"),
-        (InterfaceRule::Harmonic, "harmonic"),
-        (InterfaceRule::Centre, "centre"),
-        (InterfaceRule::MatrixBound, "matrix-bound"),
-    ];
-}
+pub use crate::stages::dem::InterfaceRule;
 
 /// Where the imposed temperatures act.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -318,26 +294,6 @@ impl DemThermal {
     }
 }
 
-/// A copy of an error for the other cases of a sweep that share its cause.
-fn replicate(e: &Error) -> Error {
-    match e {
-        Error::InvalidInput(m) => Error::InvalidInput(m.clone()),
-        Error::NotConverged {
-            solver,
-            iterations,
-            residual,
-            tolerance,
-        } => Error::NotConverged {
-            solver: solver.clone(),
-            iterations: *iterations,
-            residual: *residual,
-            tolerance: *tolerance,
-        },
-        Error::Numerical(m) => Error::Numerical(m.clone()),
-        other => Error::numerical(other.to_string()),
-    }
-}
-
 impl Method for DemThermal {
     fn id(&self) -> &'static str {
         "dem"
@@ -390,7 +346,7 @@ impl Method for DemThermal {
             Ok(n) => n,
             Err(e) => {
                 for k in 0..cases.len() {
-                    done(k, Err(replicate(&e)));
+                    done(k, Err(e.duplicate()));
                 }
                 return;
             }
