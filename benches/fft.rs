@@ -1,4 +1,4 @@
-//! FFT solver benchmark (issue 3): prints plain tables.
+//! FFT solver benchmark: prints plain tables.
 //!
 //! `cargo bench --bench fft -- [MAX_N] [perf] [accuracy] [sweep] [elastic] [no-basic]`
 //! - MAX_N (default 2048) limits the grid sizes 128, 256, ..., 2048;

@@ -1,5 +1,5 @@
 //! Accuracy of the FFT conductivity against the exact square-array value (Perrins,
-//! McKenzie and McPhedran 1979) and the paper's FFT row (issue 3).
+//! McKenzie and McPhedran 1979) and the paper's FFT row.
 //!
 //! CI runs the small grids (first-order convergence of the centre-inside rule, the gain of
 //! composite pixels). The paper's resolution N = 1024 is checked by the ignored tests:

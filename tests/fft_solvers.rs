@@ -1,4 +1,4 @@
-//! FFT solvers (issue 3): exact cases, symmetry, agreement between schemes, bad input.
+//! FFT solvers: exact cases, symmetry, agreement between schemes, bad input.
 //! CI sizes only; the N = 1024 accuracy checks are in `fft_accuracy.rs` behind `#[ignore]`.
 
 use demhom::app::config::Config;

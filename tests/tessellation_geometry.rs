@@ -1,4 +1,4 @@
-//! Geometry of the clipped Voronoi tessellation and the densified network (issue 4).
+//! Geometry of the clipped Voronoi tessellation and the densified network.
 //!
 //! Run: `cargo test --release --test tessellation_geometry`.
 

@@ -1,4 +1,4 @@
-//! Determinism and bad input of the tessellation (issue 4).
+//! Determinism and bad input of the tessellation.
 //!
 //! Run: `cargo test --release --test tessellation_input`.
 

@@ -1,4 +1,4 @@
-//! Output files of packings and networks: JSON, CSV, VTK, the Fig. 1 PNG (issue 4).
+//! Output files of packings and networks: JSON, CSV, VTK, the Fig. 1 PNG.
 //!
 //! Run: `cargo test --release --test tessellation_output`.
 

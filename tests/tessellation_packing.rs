@@ -1,5 +1,5 @@
 //! The tessellation on real packings of [`demhom::stages::packing::pack`] and the artifacts
-//! writer (issue 4).
+//! writer.
 //!
 //! Run: `cargo test --release --test tessellation_packing` (the N = 5000 table:
 //! `-- --ignored --nocapture`).

@@ -169,7 +169,7 @@ impl Material {
     }
 }
 
-/// Top-edge condition of the tensile test (SPEC 2.3).
+/// Top-edge condition of the tensile test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TopEdge {

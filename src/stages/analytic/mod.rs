@@ -1,4 +1,4 @@
-//! Analytical models (SPEC 2.7): Hashin (2D Maxwell-Garnett) conductivity, Mori-Tanaka
+//! Analytical models: Hashin (2D Maxwell-Garnett) conductivity, Mori-Tanaka
 //! plane-stress moduli, Hashin-Shtrikman bounds, the Perrins-McKenzie-McPhedran exact
 //! conductivity of the square array, the Rayleigh multipole solution of the square and
 //! hexagonal arrays ([`rayleigh`]), and the 1D transient series of case A.
@@ -95,7 +95,7 @@ pub fn hs_moduli(phases: &[Moduli2d], f: &[f64], reference: Moduli2d) -> Moduli2
     }
 }
 
-/// Mori-Tanaka estimate (SPEC 2.7) for a fibre fraction f in a matrix; it equals the HS
+/// Mori-Tanaka estimate for a fibre fraction f in a matrix; it equals the HS
 /// bound with the matrix as reference:
 /// K* = K_m + f (K_i - K_m)(K_m + G_m) / (K_m + G_m + (1 - f)(K_i - K_m)),
 /// G* = G_m + f (G_i - G_m)(G_m + H_m) / (G_m + H_m + (1 - f)(G_i - G_m)).

@@ -1,6 +1,6 @@
 //! The boundary value problems on the cell [0, L]^2.
 //!
-//! DEM-style (the paper's FEM row, SPEC 2.3 and paper eqs. 10-11, Fig. 5):
+//! DEM-style (the paper's FEM row and paper eqs. 10-11, Fig. 5):
 //! - thermal: T = T_bottom on y = 0, T = T_top on y = L, lateral edges adiabatic;
 //!   ETC = Q / (e Delta T), Q the heat flow through the top edge (the sum of the nodal
 //!   reactions there, equal and opposite to the bottom one to round-off; eq. 10 with

@@ -1,4 +1,4 @@
-//! FFT-based homogenization of the periodic cell (issue 3, SPEC 2.5): Moulinec-Suquet,
+//! FFT-based homogenization of the periodic cell: Moulinec-Suquet,
 //! Eyre-Milton and conjugate-gradient solvers of the Lippmann-Schwinger equation for
 //! scalar conductivity and plane-stress elasticity on an N x N pixel grid.
 //!

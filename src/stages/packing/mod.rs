@@ -1,4 +1,4 @@
-//! Granular packing of polydisperse disks in the square (issue 4): Lubachevsky-Stillinger
+//! Granular packing of polydisperse disks in the square: Lubachevsky-Stillinger
 //! event-driven growth, then soft-contact DEM compaction (the paper's "Equivalent
 //! Continuous Domain", section "Numerical model").
 //!

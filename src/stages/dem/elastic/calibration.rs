@@ -1,4 +1,4 @@
-//! Calibration of the microscopic beam parameters (paper Fig. 6, SPEC 2.4).
+//! Calibration of the microscopic beam parameters (paper Fig. 6).
 //!
 //! On the homogeneous packing, the tension test (`plane` top edge, see [`super::loading`])
 //! gives the macroscopic E_M and nu_M of a lattice with parameters (r_mu, E_mu). The

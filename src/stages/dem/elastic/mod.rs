@@ -1,4 +1,4 @@
-//! DEM elasticity: the cohesive Euler-Bernoulli beam lattice (paper eqs. 6-9), issue 6.
+//! DEM elasticity: the cohesive Euler-Bernoulli beam lattice (paper eqs. 6-9).
 //!
 //! Pipeline: packing -> Delaunay/Voronoi network -> one beam per bond ([`beam`], eqs. 6-7,
 //! assembled by [`lattice`]) -> the tests of the paper's Fig. 5 ([`loading`]) solved
