@@ -14,6 +14,16 @@ fn demhom(args: &[&str], limit: Option<&str>) -> std::process::Output {
     command.output().expect("run demhom")
 }
 
+/// Runs `args` with the machine's own memory limit and checks that it succeeds.
+fn assert_runs(args: &[&str]) {
+    let out = demhom(args, None);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Runs `args` and checks the refusal: exit code 2, no panic or abort, and `error:`
 /// lines only (the per-case line of a one-contrast command, then the final one), the last
 /// containing every needle.
@@ -88,23 +98,15 @@ fn a_modest_fft_grid_is_refused_under_a_small_limit() {
         &["256^2 pixels", "needs about", "MiB", "available"],
     );
     // The same request under the machine's memory runs.
-    let out = demhom(
-        &[
-            "thermal",
-            "--method",
-            "fft",
-            "--resolution",
-            "64",
-            "--contrast",
-            "10",
-        ],
-        None,
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_runs(&[
+        "thermal",
+        "--method",
+        "fft",
+        "--resolution",
+        "64",
+        "--contrast",
+        "10",
+    ]);
 }
 
 #[test]
@@ -153,23 +155,15 @@ fn a_modest_fe_mesh_is_refused_under_a_small_limit() {
         Some("1000000"),
         &["mesh n = 100", "needs about", "--mesh-n"],
     );
-    let out = demhom(
-        &[
-            "thermal",
-            "--method",
-            "fem",
-            "--mesh-n",
-            "40",
-            "--contrast",
-            "10",
-        ],
-        None,
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_runs(&[
+        "thermal",
+        "--method",
+        "fem",
+        "--mesh-n",
+        "40",
+        "--contrast",
+        "10",
+    ]);
 }
 
 #[test]

@@ -8,7 +8,7 @@ use crate::app::registry::registry;
 use crate::core::error::{Error, Result};
 use crate::harness::store::{self, CaseRecord};
 use crate::harness::{
-    check, plan, planned_cases, run_cases, shard_of, write_run_info, RunLog, Shard,
+    add_to_plan, check, plan, planned_cases, run_cases, shard_of, write_run_info, RunLog, Shard,
 };
 
 /// Options of `demhom reproduce`.
@@ -119,18 +119,8 @@ pub fn merge(
             ))
         })?;
         for cases in plan {
-            match planned
-                .iter_mut()
-                .find(|p| p.method == cases.method && p.problem == cases.problem)
-            {
-                Some(p) => {
-                    for c in cases.contrasts {
-                        if !p.contrasts.contains(&c) {
-                            p.contrasts.push(c);
-                        }
-                    }
-                }
-                None => planned.push(cases),
+            for c in cases.contrasts {
+                add_to_plan(&mut planned, &cases.method, &cases.problem, c);
             }
         }
         profile = Some(info.profile);

@@ -279,22 +279,38 @@ pub fn write_run_info(info: &check::RunInfo, out: &Path) -> Result<()> {
     crate::core::io::write_atomic(&out.join("run.json"), text.as_bytes())
 }
 
+/// Adds the case (`method`, `problem`, `contrast`) to `plan`, grouped by method and
+/// problem in the order first seen; a contrast already planned is not repeated.
+pub fn add_to_plan(
+    plan: &mut Vec<check::PlannedCases>,
+    method: &str,
+    problem: &str,
+    contrast: f64,
+) {
+    match plan
+        .iter_mut()
+        .find(|p| p.method == method && p.problem == problem)
+    {
+        Some(p) if p.contrasts.contains(&contrast) => {}
+        Some(p) => p.contrasts.push(contrast),
+        None => plan.push(check::PlannedCases {
+            method: method.to_string(),
+            problem: problem.to_string(),
+            contrasts: vec![contrast],
+        }),
+    }
+}
+
 /// The plan of `specs` grouped by method and problem, in plan order.
 pub fn planned_cases(specs: &[CaseSpec]) -> Vec<check::PlannedCases> {
-    let mut planned: Vec<check::PlannedCases> = Vec::new();
+    let mut planned = Vec::new();
     for spec in specs {
-        let problem = spec.case.problem.name();
-        match planned
-            .iter_mut()
-            .find(|p| p.method == spec.method && p.problem == problem)
-        {
-            Some(p) => p.contrasts.push(spec.case.contrast),
-            None => planned.push(check::PlannedCases {
-                method: spec.method.to_string(),
-                problem: problem.to_string(),
-                contrasts: vec![spec.case.contrast],
-            }),
-        }
+        add_to_plan(
+            &mut planned,
+            spec.method,
+            spec.case.problem.name(),
+            spec.case.contrast,
+        );
     }
     planned
 }
