@@ -3,8 +3,11 @@
 use demhom::app::config::Config;
 use demhom::app::registry::find;
 use demhom::core::case::{Problem, Property, TopEdge};
+use demhom::core::context::RunContext;
+use demhom::stages::dem::elastic::{calibrate, calibration_target};
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
-use demhom::studies::dem_elastic::artifacts_for_network;
+use demhom::studies::dem_elastic::study_on;
+use demhom::studies::StudyInput;
 
 /// Lubachevsky-Stillinger packing of 300 particles (a few seconds): sweep through the
 /// registry, answers complete, deterministic, and consistent with the calibration.
@@ -70,7 +73,22 @@ fn artifacts_are_written() {
     config.dem_elastic.calibration_e_mu = vec![2e9, 100e9, 1000e9];
     let net = tessellate(&synthetic_packing(14, config.cell.side, 0.45, 3).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let art = artifacts_for_network(&config.setup(), &net, dir.path(), true).unwrap();
+    let setup = config.setup();
+    let input = StudyInput {
+        setup: &setup,
+        context: &RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    };
+    let target = calibration_target(
+        &config.dem_elastic,
+        config.matrix.young,
+        config.matrix.poisson,
+    );
+    let cal = calibrate(&net, config.cell(), &target).unwrap();
+    let art = study_on(&input, &net, &cal).unwrap();
+    demhom::report::render::render_all(&art.figures, dir.path()).unwrap();
     for name in [
         "calibration.csv",
         "fig6_calibration.png",
@@ -81,7 +99,10 @@ fn artifacts_are_written() {
         "dem_elastic_tension_c10.vtk",
     ] {
         let p = dir.path().join(name);
-        assert!(art.files.contains(&p), "{name} not listed");
+        assert!(
+            art.files.iter().any(|f| f == name) || art.figures.iter().any(|f| f.file == name),
+            "{name} not listed"
+        );
         assert!(std::fs::metadata(&p).unwrap().len() > 100, "{name} empty");
         if name.ends_with(".png") {
             image::open(&p).unwrap();

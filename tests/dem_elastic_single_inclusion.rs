@@ -296,10 +296,14 @@ fn paper_network() -> Network {
     }
     let mut config = Config::default();
     config.packing.particles = 5000;
-    demhom::stages::dem::elastic::cached_network(&config.packing, config.cell.side)
-        .unwrap()
-        .1
-        .clone()
+    demhom::stages::tessellation::packed_network(
+        &demhom::core::context::RunContext::default(),
+        &config.packing,
+        config.cell.side,
+    )
+    .unwrap()
+    .1
+    .clone()
 }
 
 #[test]

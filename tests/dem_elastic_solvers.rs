@@ -61,7 +61,15 @@ fn calibration_hits_the_paper_targets() {
 fn calibration_hits_the_paper_targets_on_the_packing() {
     let mut config = Config::default();
     config.packing.particles = 1000;
-    check_calibration(&cached_network(&config.packing, config.cell.side).unwrap().1);
+    check_calibration(
+        &demhom::stages::tessellation::packed_network(
+            &demhom::core::context::RunContext::default(),
+            &config.packing,
+            config.cell.side,
+        )
+        .unwrap()
+        .1,
+    );
 }
 
 fn static_explicit(net: &Network) {

@@ -5,8 +5,10 @@
 use std::collections::BTreeSet;
 
 use demhom::app::config::Config;
+use demhom::core::context::RunContext;
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
-use demhom::studies::dem_thermal::artifacts_on;
+use demhom::studies::dem_thermal::study_on;
+use demhom::studies::StudyInput;
 
 /// Width of the map panel of the figure; the colour bar panel lies right of it.
 const MAP_PANEL: u32 = 760;
@@ -26,7 +28,16 @@ fn the_heat_flux_colour_bars_show_the_scale() {
     let config = Config::default();
     let network = tessellate(&synthetic_packing(16, config.cell.side, 0.3, 5).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    artifacts_on(&config.setup(), &network, dir.path(), true).unwrap();
+    let setup = config.setup();
+    let input = StudyInput {
+        setup: &setup,
+        context: &RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    };
+    let output = study_on(&input, &network).unwrap();
+    demhom::report::render::render_all(&output.figures, dir.path()).unwrap();
     for name in ["dem_heat_flux.png", "dem_heat_flux_inclusion.png"] {
         let img = image::open(dir.path().join(name)).unwrap().to_rgb8();
         assert!(img.width() > MAP_PANEL + 50, "{name}: no bar panel");

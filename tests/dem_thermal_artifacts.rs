@@ -3,15 +3,29 @@
 //! errors. Run: `cargo test --release --test dem_thermal_artifacts`.
 
 use demhom::app::config::Config;
+use demhom::core::context::RunContext;
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
-use demhom::studies::dem_thermal::artifacts_on;
+use demhom::studies::dem_thermal::study_on;
+use demhom::studies::StudyInput;
 
 #[test]
 fn artifacts_are_written_and_report_both_etcs() {
     let config = Config::default();
     let network = tessellate(&synthetic_packing(16, config.cell.side, 0.3, 5).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let art = artifacts_on(&config.setup(), &network, dir.path(), true).unwrap();
+    let setup = config.setup();
+    let input = StudyInput {
+        setup: &setup,
+        context: &RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    };
+    let art = study_on(&input, &network).unwrap();
+    demhom::report::render::render_all(&art.figures, dir.path()).unwrap();
+    let listed = |name: &str| {
+        art.files.iter().any(|f| f == name) || art.figures.iter().any(|f| f.file == name)
+    };
     for name in [
         "transient_profiles.csv",
         "dem_transient_profiles.png",
@@ -21,7 +35,7 @@ fn artifacts_are_written_and_report_both_etcs() {
         "dem_thermal_inclusion.vtk",
     ] {
         let path = dir.path().join(name);
-        assert!(art.files.contains(&path), "{name} not listed");
+        assert!(listed(name), "{name} not listed");
         assert!(
             std::fs::metadata(&path).unwrap().len() > 100,
             "{name} empty"

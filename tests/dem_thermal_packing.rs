@@ -11,8 +11,8 @@ use demhom::core::case::{Problem, Property};
 use demhom::core::method::Method;
 use demhom::stages::analytic::perrins_conductivity;
 use demhom::stages::dem::thermal::{
-    bond_phases, build_network, flux_summary, solve_steady, BoundaryRule, DemThermal,
-    InterfaceRule, ThermalNetwork,
+    bond_phases, flux_summary, solve_steady, BoundaryRule, DemThermal, InterfaceRule,
+    ThermalNetwork,
 };
 
 #[test]
@@ -65,7 +65,12 @@ fn table(n: usize, seed: u64, rule: InterfaceRule) -> Vec<f64> {
     let mut config = Config::default();
     config.packing.particles = n;
     config.packing.seed = seed;
-    let shared = build_network(&config.packing, config.cell.side).unwrap();
+    let shared = demhom::stages::tessellation::packed_network(
+        &demhom::core::context::RunContext::default(),
+        &config.packing,
+        config.cell.side,
+    )
+    .unwrap();
     let network = &shared.1;
     PAPER_CONTRASTS
         .iter()

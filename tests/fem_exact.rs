@@ -422,15 +422,19 @@ fn prepared_rejects_wrong_physics() {
 fn artifacts_quick_profile() {
     let dir = tempfile::tempdir().unwrap();
     let config = Config::default().quick();
-    let art = demhom::studies::fem::artifacts(&config.setup(), dir.path(), true).unwrap();
-    assert!(art.files.iter().all(|f| f.exists()));
-    let vtk: Vec<_> = art
-        .files
-        .iter()
-        .filter(|f| f.extension().is_some_and(|e| e == "vtk"))
-        .collect();
+    let setup = config.setup();
+    let art = demhom::studies::fem::run(&demhom::studies::StudyInput {
+        setup: &setup,
+        context: &demhom::core::context::RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    })
+    .unwrap();
+    assert!(art.files.iter().all(|f| dir.path().join(f).exists()));
+    let vtk: Vec<_> = art.files.iter().filter(|f| f.ends_with(".vtk")).collect();
     assert_eq!(vtk.len(), 4, "{vtk:?}");
-    let text = std::fs::read_to_string(vtk[0]).unwrap();
+    let text = std::fs::read_to_string(dir.path().join(vtk[0])).unwrap();
     assert!(text.starts_with("# vtk DataFile Version 3.0"));
     assert!(text.contains("heat_flux") || text.contains("stress_xx"));
     assert!(art.report.contains("mesh convergence"));

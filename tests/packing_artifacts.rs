@@ -7,7 +7,15 @@ fn artifacts_write_packing_csv() {
     let mut config = Config::default().quick();
     config.packing.particles = 300;
     let dir = tempfile::tempdir().unwrap();
-    let art = demhom::studies::packing::artifacts(&config.setup(), dir.path(), true).unwrap();
+    let setup = config.setup();
+    let art = demhom::studies::packing::run(&demhom::studies::StudyInput {
+        setup: &setup,
+        context: &demhom::core::context::RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    })
+    .unwrap();
     assert_eq!(art.files.len(), 1);
     let text = std::fs::read_to_string(dir.path().join("packing.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -3,12 +3,13 @@
 //! Run: `cargo test --release --test tessellation_output`.
 
 use demhom::core::case::Cell;
+use demhom::report::render::render;
 use demhom::stages::tessellation::output::{
     bonds_csv, packing_csv, read_network_json, read_packing_json, write_network_json,
     write_network_vtk, write_packing_csv, write_packing_json,
 };
 use demhom::stages::tessellation::{synthetic_packing, tessellate};
-use demhom::studies::tessellation::save_figure1;
+use demhom::studies::tessellation::figure1;
 
 const L: f64 = 0.035;
 
@@ -140,8 +141,11 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
     let packing = synthetic_packing(14, L, 0.25, 5).unwrap();
     let network = tessellate(&packing).unwrap();
     let cell = fibre();
-    let path = dir.path().join("fig1.png");
-    save_figure1(&network, Some(&cell), &path, "test packing").unwrap();
+    let path = render(
+        &figure1(&network, Some(&cell), "fig1.png", "test packing"),
+        dir.path(),
+    )
+    .unwrap();
     let img = image::open(&path).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (1800, 960));
     // Map a point of the square to pixels of each panel. Plot area: 830 x 830 pixels,
@@ -185,7 +189,7 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
     assert!(fibre_disks > 5, "fibre disks seen: {fibre_disks}");
     assert!(matrix_disks > 20, "matrix disks seen: {matrix_disks}");
     // Without a fibre the figure still renders.
-    save_figure1(&network, None, &dir.path().join("plain.png"), "plain").unwrap();
+    render(&figure1(&network, None, "plain.png", "plain"), dir.path()).unwrap();
 }
 
 #[test]

@@ -75,9 +75,18 @@ fn artifacts_write_the_figures_and_files() {
     let dir = tempfile::tempdir().unwrap();
     let mut config = demhom::app::config::Config::default();
     config.packing.particles = 300;
-    let a = demhom::studies::tessellation::artifacts(&config.setup(), dir.path(), true).unwrap();
+    let setup = config.setup();
+    let a = demhom::studies::tessellation::run(&demhom::studies::StudyInput {
+        setup: &setup,
+        context: &demhom::core::context::RunContext::default(),
+        results: &[],
+        quick: true,
+        out: dir.path(),
+    })
+    .unwrap();
+    demhom::report::render::render_all(&a.figures, dir.path()).unwrap();
     for f in &a.files {
-        assert!(f.exists(), "{} missing", f.display());
+        assert!(dir.path().join(f).exists(), "{f} missing");
     }
     for name in [
         "fig1_packing_200.png",
@@ -86,7 +95,7 @@ fn artifacts_write_the_figures_and_files() {
         "case_cells.vtk",
     ] {
         assert!(
-            a.files.iter().any(|f| f.ends_with(name)),
+            a.files.iter().any(|f| f == name) || a.figures.iter().any(|f| f.file == name),
             "{name} not listed"
         );
         assert!(a.report.contains(name) || !name.ends_with(".png"));

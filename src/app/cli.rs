@@ -372,8 +372,11 @@ pub fn run(cli: Cli) -> Result<i32> {
             packing.apply(&mut config);
             config.validate()?;
             let start = Instant::now();
-            let shared =
-                crate::stages::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let shared = crate::stages::tessellation::packed_network(
+                &crate::core::context::RunContext::default(),
+                &config.packing,
+                config.cell.side,
+            )?;
             let (packed, network) = (&shared.0, &shared.1);
             if let Some(path) = &out {
                 let cell = config.cell();
@@ -393,8 +396,11 @@ pub fn run(cli: Cli) -> Result<i32> {
             packing.apply(&mut config);
             config.validate()?;
             let start = Instant::now();
-            let network =
-                crate::stages::tessellation::packed_network(&config.packing, config.cell.side)?;
+            let network = crate::stages::tessellation::packed_network(
+                &crate::core::context::RunContext::default(),
+                &config.packing,
+                config.cell.side,
+            )?;
             let target = crate::stages::dem::elastic::calibration_target(
                 &config.dem_elastic,
                 config.matrix.young,
@@ -407,8 +413,10 @@ pub fn run(cli: Cli) -> Result<i32> {
             )?;
             let csv = out.join("calibration.csv");
             crate::core::io::write_atomic(&csv, cal.csv().as_bytes())?;
-            let png = out.join("fig6_calibration.png");
-            crate::studies::dem_elastic::plot_calibration(&cal, &png)?;
+            let png = crate::report::render::render(
+                &crate::studies::dem_elastic::calibration_figure(&cal, "fig6_calibration.png"),
+                &out,
+            )?;
             let (slope_error, nu_spread) = cal.linearity();
             let line = serde_json::json!({
                 "particles": network.0.centres.len(),
@@ -427,7 +435,9 @@ pub fn run(cli: Cli) -> Result<i32> {
             }
         }
         Command::Methods => {
-            for m in crate::app::registry::registry(&config) {
+            for m in
+                crate::app::registry::registry(&config, &crate::core::context::RunContext::shared())
+            {
                 let problems: Vec<&str> = harness::PROBLEMS
                     .iter()
                     .filter(|p| m.supports(p))

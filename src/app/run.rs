@@ -5,11 +5,15 @@ use std::path::{Path, PathBuf};
 
 use crate::app::config::Config;
 use crate::app::registry::registry;
+use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
+use crate::core::io::write_atomic;
 use crate::harness::store::{self, CaseRecord};
+use crate::harness::studies::run_studies;
 use crate::harness::{
     add_to_plan, check, plan, planned_cases, run_cases, shard_of, write_run_info, RunLog, Shard,
 };
+use crate::studies::StudyInput;
 
 /// Options of `demhom reproduce`.
 #[derive(Debug, Clone)]
@@ -58,7 +62,8 @@ fn run_info(
 pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     let config = effective_config(config, options.quick);
     config.validate()?;
-    let methods = registry(&config);
+    let context = RunContext::shared();
+    let methods = registry(&config, &context);
     let mut specs = plan(
         &methods,
         &options.methods,
@@ -74,16 +79,20 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
         &run_info(&config, options.quick, planned, false),
         &options.out,
     )?;
-    let log = run_cases(&methods, specs, &options.out, options.force)?;
+    let mut log = run_cases(&methods, specs, &options.out, options.force)?;
     if options.shard.is_none() {
         let records = store::load_all(&options.out)?;
         write_outputs(
-            &config,
-            options.quick,
-            &options.out,
-            &options.references,
+            &Outputs {
+                config: &config,
+                quick: options.quick,
+                out: &options.out,
+                references: &options.references,
+                context: &context,
+                force: options.force,
+            },
             &records,
-            &log,
+            &mut log,
         )?;
     }
     Ok(log)
@@ -151,7 +160,8 @@ pub fn merge(
     let config = effective_config(config, quick);
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
     write_run_info(&run_info(&config, quick, planned, !missing.is_empty()), out)?;
-    let methods = registry(&config);
+    let context = RunContext::shared();
+    let methods = registry(&config, &context);
     let specs = plan(&methods, &[], &config.sweep.contrasts, |p, c| {
         config.case(p, c)
     })?;
@@ -165,26 +175,56 @@ pub fn merge(
         }
         kept.push(record);
     }
-    let log = RunLog {
+    let mut log = RunLog {
         missing,
         ..RunLog::default()
     };
-    write_outputs(&config, quick, out, references, &kept, &log)
+    write_outputs(
+        &Outputs {
+            config: &config,
+            quick,
+            out,
+            references,
+            context: &context,
+            force: false,
+        },
+        &kept,
+        &mut log,
+    )
 }
 
-/// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), their
-/// figures, the stages' artifacts and `REPORT.md`.
+/// Where and how [`write_outputs`] writes.
+pub struct Outputs<'a> {
+    pub config: &'a Config,
+    pub quick: bool,
+    pub out: &'a Path,
+    /// The references folder (bands, paper values).
+    pub references: &'a Path,
+    /// The run's shared intermediate results (the studies reuse the methods' packing,
+    /// calibration and solves).
+    pub context: &'a RunContext,
+    /// Run every study even when its stored output is still valid.
+    pub force: bool,
+}
+
+/// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), runs (or
+/// reuses) the studies, renders every figure and writes `REPORT.md` and `run_log.json`
+/// (with the studies computed and reused added to `log`).
 pub fn write_outputs(
-    config: &Config,
-    quick: bool,
-    out: &Path,
-    references: &Path,
+    outputs: &Outputs<'_>,
     records: &[CaseRecord],
-    log: &RunLog,
+    log: &mut RunLog,
 ) -> Result<()> {
-    let methods = registry(config);
+    let Outputs {
+        config,
+        quick,
+        out,
+        references,
+        ..
+    } = *outputs;
+    let methods = registry(config, &RunContext::shared());
     let order: Vec<&str> = methods.iter().map(|m| m.id()).collect();
-    crate::core::io::write_atomic(
+    write_atomic(
         &out.join("results.csv"),
         crate::report::tables::results_csv(records).as_bytes(),
     )?;
@@ -202,7 +242,7 @@ pub fn write_outputs(
         .collect();
     timings.sort();
     let timings = format!("method,problem,contrast,seconds\n{}\n", timings.join("\n"));
-    crate::core::io::write_atomic(&out.join("timings.csv"), timings.as_bytes())?;
+    write_atomic(&out.join("timings.csv"), timings.as_bytes())?;
 
     let bounds: Vec<&str> = methods
         .iter()
@@ -210,18 +250,19 @@ pub fn write_outputs(
         .map(|m| m.row())
         .collect();
     let mut built = Vec::new();
+    let mut figures = Vec::new();
     for spec in crate::report::tables::TABLES {
         let table =
             crate::report::tables::Table::build(spec, &config.sweep.contrasts, &order, records);
         if table.rows.is_empty() {
             continue;
         }
-        crate::core::io::write_atomic(
+        write_atomic(
             &out.join(format!("{}.csv", spec.stem)),
             table.to_csv().as_bytes(),
         )?;
         if let Some(rel) = table.reldiff_csv() {
-            crate::core::io::write_atomic(
+            write_atomic(
                 &out.join(format!("{}_reldiff.csv", spec.stem)),
                 rel.as_bytes(),
             )?;
@@ -229,26 +270,48 @@ pub fn write_outputs(
         let reference = [crate::report::tables::REFERENCE_ROW, "PMM", "MT"]
             .into_iter()
             .find(|r| table.row(r).is_some());
-        crate::report::figures::plot_table(
+        figures.push(crate::report::figures::table_figure(
             &table,
             reference,
             &bounds,
-            &out.join(format!("{}.png", spec.stem)),
-        )?;
+            &format!("{}.png", spec.stem),
+        ));
         if spec.stem == "table_young" {
-            crate::report::figures::plot_two_panels(&table, &bounds, &out.join("fig8_young.png"))?;
+            figures.push(crate::report::figures::two_panel_figure(
+                &table,
+                &bounds,
+                "fig8_young.png",
+            ));
         }
         built.push(table);
     }
 
-    let mut sections = Vec::new();
     let setup = config.setup();
-    for (name, study) in crate::studies::STUDIES {
-        match study(&setup, out, quick) {
-            Ok(a) => sections.push((name.to_string(), Ok(a))),
-            Err(e) => sections.push((name.to_string(), Err(e.to_string()))),
+    let studies = run_studies(
+        &crate::studies::STUDIES,
+        &StudyInput {
+            setup: &setup,
+            context: outputs.context,
+            results: records,
+            quick,
+            out,
+        },
+        outputs.force,
+    );
+    for study in &studies {
+        if let Ok(record) = &study.outcome {
+            figures.extend(record.output.figures.iter().cloned());
+        }
+        if study.computed {
+            log.studies_computed.push(study.name.clone());
+        } else if study.outcome.is_ok() {
+            log.studies_reused.push(study.name.clone());
         }
     }
+    crate::report::render::render_all(&figures, out)?;
+    let text = serde_json::to_string_pretty(&*log).map_err(|e| Error::numerical(e.to_string()))?;
+    write_atomic(&out.join("run_log.json"), text.as_bytes())?;
+
     let paper = check::PaperTable::load(references).ok();
     let checked = if references.join("bands").is_dir() {
         // results.csv and run.json were written above.
@@ -263,14 +326,21 @@ pub fn write_outputs(
         tables: &built,
         paper: paper.as_ref(),
         records,
-        sections: &sections,
+        studies: &studies,
         check: checked.as_ref(),
         log,
     });
-    crate::core::io::write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
-    if let Some((name, Err(e))) = sections.iter().find(|(_, a)| a.is_err()) {
+    write_atomic(&out.join("REPORT.md"), text.as_bytes())?;
+    if let Some(study) = studies.iter().find(|s| s.outcome.is_err()) {
         return Err(Error::numerical(format!(
-            "stage {name} could not write its artifacts: {e}"
+            "study {} failed: {}",
+            study.name,
+            study
+                .outcome
+                .as_ref()
+                .err()
+                .map(String::as_str)
+                .unwrap_or("")
         )));
     }
     Ok(())

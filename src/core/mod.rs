@@ -1,14 +1,15 @@
 //! The shared vocabulary of every layer: the case and result types, errors, file I/O,
-//! the method interface, the memo of intermediate results, the memory guard, and the
+//! the method interface, the run context of shared intermediate results, the memory guard, and the
 //! numerical kernels shared by the stages (plane geometry, the sparse SPD solve).
 
 pub mod case;
 pub mod choice;
+pub mod context;
 pub mod error;
+pub mod figure;
 pub mod geometry;
 pub mod io;
 pub mod linalg;
-pub mod memo;
 pub mod memory;
 pub mod method;
-pub mod plot;
+pub mod results;

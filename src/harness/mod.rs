@@ -4,6 +4,7 @@
 
 pub mod check;
 pub mod store;
+pub mod studies;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -70,6 +71,12 @@ pub struct RunLog {
     /// Planned cases that `merge --allow-partial` found in no shard folder.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing: Vec<String>,
+    /// Studies computed by this run.
+    #[serde(default)]
+    pub studies_computed: Vec<String>,
+    /// Studies whose stored output was reused.
+    #[serde(default)]
+    pub studies_reused: Vec<String>,
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).

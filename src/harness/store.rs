@@ -3,10 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::core::case::{Case, Effective, Problem, Property, SolveInfo};
+use crate::core::case::{Case, Effective};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 
@@ -54,23 +53,7 @@ impl CaseSpec {
     }
 }
 
-/// A finished case as stored on disk.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CaseRecord {
-    pub method: String,
-    pub row: String,
-    pub problem: Problem,
-    pub contrast: f64,
-    pub key: String,
-    pub values: Vec<(Property, f64)>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tensor: Option<Vec<Vec<f64>>>,
-    #[serde(default)]
-    pub info: SolveInfo,
-    /// Wall-clock time of the case (s); for cases solved together in a sweep, the time
-    /// since the previous case of the same sweep finished.
-    pub seconds: f64,
-}
+pub use crate::core::results::CaseRecord;
 
 impl CaseRecord {
     /// The record of `spec` answered by `effective` in `seconds`.

@@ -3,15 +3,18 @@
 //! timings, the band check and the failed cases.
 
 pub mod figures;
+pub mod plot;
+pub mod render;
 pub mod tables;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::core::case::Property;
-use crate::core::method::{Artifacts, Method};
+use crate::core::method::Method;
 use crate::harness::check::{CheckReport, PaperTable};
 use crate::harness::store::CaseRecord;
+use crate::harness::studies::StudyRun;
 use crate::harness::RunLog;
 use crate::report::tables::{markdown_header, Table};
 use crate::studies::Setup;
@@ -24,7 +27,7 @@ pub struct ReportInput<'a> {
     pub tables: &'a [Table],
     pub paper: Option<&'a PaperTable>,
     pub records: &'a [CaseRecord],
-    pub sections: &'a [(String, std::result::Result<Artifacts, String>)],
+    pub studies: &'a [StudyRun],
     pub check: Option<&'a crate::Result<CheckReport>>,
     pub log: &'a RunLog,
 }
@@ -176,20 +179,18 @@ pub fn render(input: &ReportInput<'_>) -> String {
         }
     }
 
-    for (name, section) in input.sections {
-        match section {
-            Ok(a) => {
-                s.push_str(&a.report);
-                if !a.report.ends_with('\n') {
+    for study in input.studies {
+        match &study.outcome {
+            Ok(record) => {
+                let report = &record.output.report;
+                s.push_str(report);
+                if !report.ends_with('\n') {
                     s.push('\n');
                 }
                 s.push('\n');
             }
             Err(e) => {
-                let _ = writeln!(
-                    s,
-                    "## {name}\n\nThis stage could not write its artifacts: {e}\n"
-                );
+                let _ = writeln!(s, "## {}\n\nThis study failed: {e}\n", study.name);
             }
         }
     }
@@ -235,6 +236,21 @@ pub fn render(input: &ReportInput<'_>) -> String {
     );
     for ((m, p), (n, t)) in &totals {
         let _ = writeln!(s, "| {m} | {p} | {n} | {t:.2} |");
+    }
+    let _ = writeln!(
+        s,
+        "\nStudies (run in parallel after the cases; a study whose settings did not change since its stored output is reused):\n\n| study | seconds | this run |\n|---|---|---|"
+    );
+    for study in input.studies {
+        if let Ok(record) = &study.outcome {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {} |",
+                study.name,
+                record.seconds,
+                if study.computed { "computed" } else { "reused" }
+            );
+        }
     }
     s.push('\n');
     if !input.log.failed.is_empty() {

@@ -2,54 +2,63 @@
 //! interface-rule sweeps, static against explicit, and the report section.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
-
-use super::Setup;
-use crate::core::case::{Case, Problem, TopEdge};
+use super::{Setup, StudyInput, StudyOutput};
+use crate::core::case::{Case, Problem, Property, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
-use crate::core::method::Artifacts;
+use crate::core::figure::{
+    circle, series_colour, Axis, Corner, Figure, Layer, Marker, Panel, BLACK,
+};
 use crate::stages::dem::elastic::vtk::write_vtk_cells;
 use crate::stages::dem::elastic::{
-    cached_network, calibrate, calibration_target, case_parameters, solve_network, Calibration,
+    cached_calibration, calibration_target, case_parameters, solve_network, Calibration,
     ElasticSolver, InterfaceRule, StaticSolver,
 };
-use crate::stages::tessellation::Network;
+use crate::stages::tessellation::{packed_network, Network};
 
-/// Fig. 7: the discrete single-inclusion model, particles coloured by phase.
-fn plot_model(network: &Network, case: &Case, path: &Path) -> Result<()> {
-    let err = crate::core::plot::plot_err("single-inclusion model");
-    let px = 800u32;
-    crate::core::plot::save_png(path, px, px + 40, |root| {
-        let root = root
-            .titled("Discrete single-inclusion model", ("sans-serif", 22))
-            .map_err(&err)?;
-        let scale = px as f64 / network.side;
-        for (k, c) in network.centres.iter().enumerate() {
-            let color = if case.cell.in_fibre(c[0], c[1]) {
-                RGBColor(200, 60, 40)
+/// Contrast of the tension field written as VTK.
+const FIELD_CONTRAST: f64 = 10.0;
+
+/// Fig. 7 as `file`: the discrete single-inclusion model, particles coloured by phase,
+/// the fibre boundary in black.
+fn model_figure(network: &Network, case: &Case, file: &str) -> Figure {
+    let fills = network
+        .centres
+        .iter()
+        .map(|c| {
+            if case.cell.in_fibre(c[0], c[1]) {
+                [200, 60, 40]
             } else {
-                RGBColor(70, 110, 190)
-            };
-            let centre = (
-                (c[0] * scale) as i32,
-                ((network.side - c[1]) * scale) as i32,
-            );
-            let r = (network.radii[k] * scale).max(1.0) as i32;
-            root.draw(&Circle::new(centre, r, color.filled()))
-                .map_err(&err)?;
-        }
-        let [cx, cy] = case.cell.centre();
-        root.draw(&Circle::new(
-            ((cx * scale) as i32, ((network.side - cy) * scale) as i32),
-            (case.cell.fibre_radius * scale) as i32,
-            BLACK.stroke_width(2),
-        ))
-        .map_err(&err)?;
-        Ok(())
-    })
+                [70, 110, 190]
+            }
+        })
+        .collect();
+    let side = network.side;
+    let layers = vec![
+        Layer::Disks {
+            centres: network.centres.clone(),
+            radii: network.radii.clone(),
+            fills,
+            outline: None,
+        },
+        Layer::line(
+            circle(case.cell.centre(), case.cell.fibre_radius, 360),
+            BLACK,
+            2,
+        ),
+    ];
+    Figure::new(
+        file,
+        800,
+        840,
+        vec![Panel::map(
+            "Discrete single-inclusion model",
+            [0.0, side],
+            [0.0, side],
+            layers,
+        )],
+    )
 }
 
 /// The interface rules compared in the sweep, in column order.
@@ -70,8 +79,9 @@ struct Row {
     shear_mt: f64,
 }
 
-fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
-    let err = crate::core::plot::plot_err("modulus versus contrast");
+/// The rule sweeps as `file`: E*/E_m (or G*/G_m when `shear`) against the contrast for
+/// each rule and Mori-Tanaka, c <= 1 (left) and c >= 1 (right).
+fn sweep_figure(rows: &[Row], shear: bool, file: &str) -> Figure {
     // The three rules, then Mori-Tanaka.
     let pick = |r: &Row| {
         let (dem, mt) = if shear {
@@ -82,118 +92,110 @@ fn plot_sweep(rows: &[Row], shear: bool, path: &Path) -> Result<()> {
         [dem[0], dem[1], dem[2], mt]
     };
     let what = if shear { "G*/G_m" } else { "E*/E_m" };
-    crate::core::plot::save_png(path, 1400, 600, |root| {
-        let panels = root.split_horizontally(700);
-        for (panel, low) in [(&panels.0, true), (&panels.1, false)] {
-            let sel: Vec<&Row> = rows
-                .iter()
-                .filter(|r| {
-                    if low {
-                        r.contrast <= 1.0
-                    } else {
-                        r.contrast >= 1.0
-                    }
-                })
-                .collect();
-            if sel.len() < 2 {
-                continue;
-            }
-            let cmin = sel.iter().map(|r| r.contrast).fold(f64::INFINITY, f64::min);
-            let cmax = sel.iter().map(|r| r.contrast).fold(0.0, f64::max);
-            let vals: Vec<f64> = sel.iter().flat_map(|r| pick(r)).collect();
-            let vmin = vals.iter().cloned().fold(f64::INFINITY, f64::min);
-            let vmax = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let pad = 0.05 * (vmax - vmin).max(1e-3);
-            let mut chart = ChartBuilder::on(panel)
-                .caption(
-                    format!("{what}, {}", if low { "c <= 1" } else { "c >= 1" }),
-                    ("sans-serif", 24),
-                )
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(60)
-                .build_cartesian_2d((cmin..cmax).log_scale(), (vmin - pad)..(vmax + pad))
-                .map_err(&err)?;
-            chart
-                .configure_mesh()
-                .x_desc("contrast c = E_i / E_m")
-                .y_desc(what)
-                .draw()
-                .map_err(&err)?;
-            let lines: [(String, RGBColor); 4] = [
-                (format!("DEM ({})", RULES[0].choice_name()), RED),
-                (format!("DEM ({})", RULES[1].choice_name()), GREEN),
-                (format!("DEM ({})", RULES[2].choice_name()), MAGENTA),
-                ("Mori-Tanaka".to_string(), BLUE),
-            ];
-            for (idx, (name, color)) in lines.into_iter().enumerate() {
-                let pts: Vec<(f64, f64)> = sel.iter().map(|r| (r.contrast, pick(r)[idx])).collect();
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                    .map_err(&err)?
-                    .label(name)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-                if idx < RULES.len() {
-                    chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
-                        .map_err(&err)?;
-                }
-            }
-            chart
-                .configure_series_labels()
-                .position(if low {
-                    SeriesLabelPosition::UpperLeft
+    let mut panels = Vec::new();
+    for low in [true, false] {
+        let sel: Vec<&Row> = rows
+            .iter()
+            .filter(|r| {
+                if low {
+                    r.contrast <= 1.0
                 } else {
-                    SeriesLabelPosition::LowerRight
-                })
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(&err)?;
+                    r.contrast >= 1.0
+                }
+            })
+            .collect();
+        if sel.len() < 2 {
+            continue;
         }
-        Ok(())
+        let cmin = sel.iter().map(|r| r.contrast).fold(f64::INFINITY, f64::min);
+        let cmax = sel.iter().map(|r| r.contrast).fold(0.0, f64::max);
+        let names = [
+            format!("DEM ({})", RULES[0].choice_name()),
+            format!("DEM ({})", RULES[1].choice_name()),
+            format!("DEM ({})", RULES[2].choice_name()),
+            "Mori-Tanaka".to_string(),
+        ];
+        let mut layers = Vec::new();
+        for (idx, name) in names.iter().enumerate() {
+            let colour = series_colour(idx);
+            let pts: Vec<[f64; 2]> = sel.iter().map(|r| [r.contrast, pick(r)[idx]]).collect();
+            layers.push(Layer::labelled_line(name, pts.clone(), colour, 2));
+            if idx < RULES.len() {
+                layers.push(Layer::markers(pts, colour, 4, Marker::Dot));
+            }
+        }
+        panels.push(Panel::chart(
+            &format!("{what}, {}", if low { "c <= 1" } else { "c >= 1" }),
+            Axis::log("contrast c = E_i / E_m", cmin, cmax),
+            Axis::fit(what, sel.iter().flat_map(|r| pick(r)), 0.05),
+            layers,
+            if low {
+                Corner::UpperLeft
+            } else {
+                Corner::LowerRight
+            },
+        ));
+    }
+    Figure::new(file, 1400, 600, panels)
+}
+
+/// What the study depends on: the cell, the phases, the sweep, the packing, the DEM
+/// elastic settings and the profile.
+pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
+    serde_json::json!({
+        "cell": setup.cell,
+        "matrix": setup.matrix,
+        "inclusion_poisson": setup.inclusion_poisson,
+        "contrasts": setup.contrasts,
+        "packing": setup.packing,
+        "dem_elastic": setup.dem_elastic,
+        "quick": quick,
     })
 }
 
-/// The stage's files for the report: `calibration.csv`, `fig6_calibration.png`,
-/// `fig7_single_inclusion.png`, `dem_elastic_rules_young.png`, `dem_elastic_rules_shear.png`,
-/// `dem_elastic_moduli.csv`, `dem_elastic_tension_c10.vtk` and a Markdown section.
-pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
-    let network = cached_network(&config.packing, config.cell.side)?;
-    artifacts_for_network(config, &network.1, out, quick)
+/// `calibration.csv`, Figs. 6-7, the interface-rule sweeps of tension and shear (the
+/// table's rule taken from the case records when they hold it) with
+/// `dem_elastic_moduli.csv` and their figures, `dem_elastic_tension_c10.vtk`, static
+/// against explicit, and the report section.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let setup = input.setup;
+    let shared = packed_network(input.context, &setup.packing, setup.cell.side)?;
+    let target = calibration_target(&setup.dem_elastic, setup.matrix.young, setup.matrix.poisson);
+    let cal = cached_calibration(
+        input.context,
+        &crate::core::context::key_of(&setup.packing),
+        &shared.1,
+        setup.cell(),
+        &target,
+    )?;
+    study_on(input, &shared.1, &cal)
 }
 
-/// [`artifacts`] on a given network (the packing stage skipped).
-pub fn artifacts_for_network(
-    config: &Setup,
+/// [`run`] on a given network and its calibration `cal`.
+pub fn study_on(
+    input: &StudyInput<'_>,
     network: &Network,
-    out: &Path,
-    quick: bool,
-) -> Result<Artifacts> {
+    cal: &Calibration,
+) -> Result<StudyOutput> {
+    let config = input.setup;
     let cfg = &config.dem_elastic;
     let cell = config.cell();
     let matrix = config.matrix();
-    std::fs::create_dir_all(out).map_err(|e| crate::core::error::Error::io(out, e))?;
-    let target = calibration_target(cfg, matrix.young, matrix.poisson);
-    let cal: Calibration = calibrate(network, cell, &target)?;
-    let mut files: Vec<PathBuf> = Vec::new();
-    let csv_path = out.join("calibration.csv");
-    crate::core::io::write_atomic(&csv_path, cal.csv().as_bytes())?;
-    files.push(csv_path);
-    let fig6 = out.join("fig6_calibration.png");
-    plot_calibration(&cal, &fig6)?;
-    files.push(fig6);
+    let quick = input.quick;
+    let mut output = StudyOutput::default();
+    output.write(input, "calibration.csv", cal.csv().as_bytes())?;
+    output
+        .figures
+        .push(calibration_figure(cal, "fig6_calibration.png"));
     let case10 = config.case(
         Problem::Tension {
             top: TopEdge::Plane,
         },
         10.0,
     )?;
-    let fig7 = out.join("fig7_single_inclusion.png");
-    plot_model(network, &case10, &fig7)?;
-    files.push(fig7);
+    output
+        .figures
+        .push(model_figure(network, &case10, "fig7_single_inclusion.png"));
 
     // Sweeps: tension (plane) and shear, every interface rule, static solver.
     let problems = [Problem::Tension { top: cfg.top }, Problem::Shear];
@@ -201,7 +203,7 @@ pub fn artifacts_for_network(
     let mut poisson = vec![0.0; config.contrasts.len()];
     for (pi, &problem) in problems.iter().enumerate() {
         let base = config.case(problem, 1.0)?;
-        let params = case_parameters(&base, &cal, InterfaceRule::Series)?;
+        let params = case_parameters(&base, cal, InterfaceRule::Series)?;
         let first = solve_network(network, &base, &params, cfg, ElasticSolver::Static, None)?;
         let prep = (
             first.constraints.clone(),
@@ -209,8 +211,22 @@ pub fn artifacts_for_network(
         );
         for (ri, rule) in RULES.into_iter().enumerate() {
             for (k, &c) in config.contrasts.iter().enumerate() {
+                let configured = rule == cfg.interface;
+                // The table's own sweep, from the case records.
+                let stored = crate::core::results::find(input.results, "dem", problem, c)
+                    .filter(|_| configured && cfg.solver == ElasticSolver::Static)
+                    .and_then(|r| Some((r.value(problem.properties()[0])?, r)));
+                if let Some((value, record)) = stored {
+                    values[k][pi][ri] = value;
+                    if pi == 0 {
+                        poisson[k] = record.value(Property::Poisson).unwrap_or(f64::NAN);
+                    }
+                    if !(pi == 0 && c == FIELD_CONTRAST) {
+                        continue;
+                    }
+                }
                 let case = config.case(problem, c)?;
-                let params = case_parameters(&case, &cal, rule)?;
+                let params = case_parameters(&case, cal, rule)?;
                 let sol = solve_network(
                     network,
                     &case,
@@ -221,14 +237,13 @@ pub fn artifacts_for_network(
                 )?;
                 let eff = sol.effective(&case)?;
                 values[k][pi][ri] = eff.values[0].1;
-                let configured = rule == cfg.interface;
                 if pi == 0 && configured {
                     poisson[k] = sol.measured.poisson;
                 }
-                if pi == 0 && configured && c == 10.0 {
-                    let vtk = out.join("dem_elastic_tension_c10.vtk");
+                if pi == 0 && configured && c == FIELD_CONTRAST {
+                    let vtk = input.out.join("dem_elastic_tension_c10.vtk");
                     write_vtk_cells(&sol, Some(network), &vtk)?;
-                    files.push(vtk);
+                    output.add_paths([vtk]);
                 }
             }
         }
@@ -273,21 +288,19 @@ pub fn artifacts_for_network(
         }
         let _ = writeln!(table, ",{:.6}", r.poisson);
     }
-    let tpath = out.join("dem_elastic_moduli.csv");
-    crate::core::io::write_atomic(&tpath, table.as_bytes())?;
-    files.push(tpath);
-    let fig8 = out.join("dem_elastic_rules_young.png");
-    plot_sweep(&rows, false, &fig8)?;
-    files.push(fig8);
-    let fig8s = out.join("dem_elastic_rules_shear.png");
-    plot_sweep(&rows, true, &fig8s)?;
-    files.push(fig8s);
+    output.write(input, "dem_elastic_moduli.csv", table.as_bytes())?;
+    output
+        .figures
+        .push(sweep_figure(&rows, false, "dem_elastic_rules_young.png"));
+    output
+        .figures
+        .push(sweep_figure(&rows, true, "dem_elastic_rules_shear.png"));
 
     // Static against explicit on the homogeneous tests.
     let mut agreement = String::new();
     for problem in [Problem::Tension { top: cfg.top }, Problem::Shear] {
         let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
-        let params = case_parameters(&case, &cal, cfg.interface)?;
+        let params = case_parameters(&case, cal, cfg.interface)?;
         let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
         let x = solve_network(network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
         let xr = x
@@ -378,119 +391,86 @@ pub fn artifacts_for_network(
         "\nExplicit: damping ratio {}, ramp {} periods, tolerance {:.0e} on residual / reaction.",
         cfg.damping_ratio, cfg.ramp_periods, cfg.explicit_tolerance
     );
-    Ok(Artifacts { files, report: md })
+    output.report = md;
+    Ok(output)
 }
 
-/// The two panels of the paper's Fig. 6: (a) E_M versus E_mu for each r_mu (log-log),
-/// (b) nu_M versus r_mu, with the calibrated point marked.
-pub fn plot_calibration(cal: &Calibration, path: &Path) -> Result<()> {
-    let err = crate::core::plot::plot_err("calibration figure");
+/// The two panels of the paper's Fig. 6 as `file`: (a) E_M versus E_mu for each r_mu
+/// (log-log, GPa), (b) nu_M versus r_mu, with the calibrated point marked.
+pub fn calibration_figure(cal: &Calibration, file: &str) -> Figure {
     let mut rs: Vec<f64> = cal.grid.iter().map(|p| p.r_mu).collect();
     rs.sort_by(f64::total_cmp);
     rs.dedup();
     let e0 = cal.grid.first().map(|p| p.e_mu).unwrap_or(1.0);
-    crate::core::plot::save_png(path, 1400, 600, |root| {
-        let (left, right) = root.split_horizontally(700);
-        let emin = cal
+    let fold = |f: fn(&crate::stages::dem::elastic::calibration::CalibrationPoint) -> f64| {
+        cal.grid
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)))
+    };
+    let (emin, emax) = fold(|p| p.e_mu * 1e-9);
+    let (ymin, ymax) = fold(|p| p.young * 1e-9);
+    let mut moduli = Vec::new();
+    for (k, &r) in rs.iter().enumerate() {
+        let mut pts: Vec<[f64; 2]> = cal
             .grid
             .iter()
-            .map(|p| p.e_mu)
-            .fold(f64::INFINITY, f64::min)
-            * 1e-9;
-        let emax = cal.grid.iter().map(|p| p.e_mu).fold(0.0, f64::max) * 1e-9;
-        let ymin = cal
-            .grid
-            .iter()
-            .map(|p| p.young)
-            .fold(f64::INFINITY, f64::min)
-            * 1e-9;
-        let ymax = cal.grid.iter().map(|p| p.young).fold(0.0, f64::max) * 1e-9;
-        let mut chart = ChartBuilder::on(&left)
-            .caption("(a) E_M versus E_mu", ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .build_cartesian_2d(
-                (emin * 0.8..emax * 1.25).log_scale(),
-                (ymin * 0.8..ymax * 1.25).log_scale(),
-            )
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("E_mu (GPa)")
-            .y_desc("E_M (GPa)")
-            .draw()
-            .map_err(&err)?;
-        for (k, &r) in rs.iter().enumerate() {
-            let color = Palette99::pick(k).to_rgba();
-            let mut pts: Vec<(f64, f64)> = cal
-                .grid
-                .iter()
-                .filter(|p| p.r_mu == r)
-                .map(|p| (p.e_mu * 1e-9, p.young * 1e-9))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(&err)?
-                .label(format!("r_mu = {r}"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                .map_err(&err)?;
-        }
-        chart
-            .draw_series(std::iter::once(Cross::new(
-                (cal.e_mu * 1e-9, cal.young * 1e-9),
-                8,
-                BLACK.stroke_width(2),
-            )))
-            .map_err(&err)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(&err)?;
-        let mut nus: Vec<(f64, f64)> = cal
-            .grid
-            .iter()
-            .filter(|p| p.e_mu == e0)
-            .map(|p| (p.r_mu, p.poisson))
+            .filter(|p| p.r_mu == r)
+            .map(|p| [p.e_mu * 1e-9, p.young * 1e-9])
             .collect();
-        nus.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let nmin = nus.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-        let nmax = nus.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-        let pad = 0.05 * (nmax - nmin).max(1e-3);
-        let mut chart = ChartBuilder::on(&right)
-            .caption("(b) nu_M versus r_mu", ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .build_cartesian_2d(0.0..1.0, (nmin - pad)..(nmax + pad))
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("r_mu")
-            .y_desc("nu_M")
-            .draw()
-            .map_err(&err)?;
-        chart
-            .draw_series(LineSeries::new(nus.clone(), BLUE.stroke_width(2)))
-            .map_err(&err)?;
-        chart
-            .draw_series(nus.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
-            .map_err(&err)?;
-        chart
-            .draw_series(std::iter::once(Cross::new(
-                (cal.r_mu, cal.poisson),
-                8,
-                RED.stroke_width(2),
-            )))
-            .map_err(&err)?;
-        Ok(())
-    })
+        pts.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let colour = series_colour(k);
+        moduli.push(Layer::labelled_line(
+            &format!("r_mu = {r}"),
+            pts.clone(),
+            colour,
+            2,
+        ));
+        moduli.push(Layer::markers(pts, colour, 3, Marker::Dot));
+    }
+    moduli.push(Layer::markers(
+        vec![[cal.e_mu * 1e-9, cal.young * 1e-9]],
+        BLACK,
+        8,
+        Marker::Cross,
+    ));
+    let mut nus: Vec<[f64; 2]> = cal
+        .grid
+        .iter()
+        .filter(|p| p.e_mu == e0)
+        .map(|p| [p.r_mu, p.poisson])
+        .collect();
+    nus.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let blue = series_colour(0);
+    let ratio = vec![
+        Layer::line(nus.clone(), blue, 2),
+        Layer::markers(nus.clone(), blue, 4, Marker::Dot),
+        Layer::markers(
+            vec![[cal.r_mu, cal.poisson]],
+            series_colour(1),
+            8,
+            Marker::Cross,
+        ),
+    ];
+    Figure::new(
+        file,
+        1400,
+        600,
+        vec![
+            Panel::chart(
+                "(a) E_M versus E_mu",
+                Axis::log("E_mu (GPa)", emin * 0.8, emax * 1.25),
+                Axis::log("E_M (GPa)", ymin * 0.8, ymax * 1.25),
+                moduli,
+                Corner::UpperLeft,
+            ),
+            Panel::chart(
+                "(b) nu_M versus r_mu",
+                Axis::linear("r_mu", 0.0, 1.0),
+                Axis::fit("nu_M", nus.iter().map(|p| p[1]), 0.05),
+                ratio,
+                Corner::UpperLeft,
+            ),
+        ],
+    )
 }

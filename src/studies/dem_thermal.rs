@@ -4,24 +4,23 @@
 //! and Fig. 4b (heat-flux density over the Voronoi cells), and one inclusion field.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use plotters::prelude::*;
-
-use super::Setup;
+use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Case, Problem};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
-use crate::core::io::{cell_type, write_atomic, Field, UnstructuredGrid};
-use crate::core::method::Artifacts;
-use crate::core::plot::{plot_err, save_png};
+use crate::core::figure::{
+    series_colour, Axis, ColourBar, ColourScale, Corner, Figure, Layer, Marker, Panel, BLACK,
+};
+use crate::core::io::{cell_type, Field, UnstructuredGrid};
 use crate::stages::analytic::perrins_conductivity;
 use crate::stages::analytic::transient::SlabProblem;
 use crate::stages::dem::thermal::{
-    bond_phases, build_network, flux_summary, solve_steady, solve_transient, transient_settings,
-    BoundaryRule, FluxSummary, InterfaceRule, ThermalNetwork, TransientRun,
+    bond_phases, flux_summary, solve_steady, solve_transient, transient_settings, BoundaryRule,
+    FluxSummary, InterfaceRule, ThermalNetwork, TransientRun,
 };
-use crate::stages::tessellation::Network;
+use crate::stages::tessellation::{packed_network, Network};
 
 /// Contrast of the inclusion field written beside the homogeneous one.
 pub const FIELD_CONTRAST: f64 = 10.0;
@@ -117,29 +116,9 @@ pub fn write_vtk(
     grid.write(path, title)
 }
 
-/// A blue-white-red colour for s in [0, 1].
-fn colour(s: f64) -> RGBColor {
-    let s = s.clamp(0.0, 1.0);
-    let lerp = |a: f64, b: f64, t: f64| (a + (b - a) * t).round() as u8;
-    if s < 0.5 {
-        let t = s / 0.5;
-        RGBColor(
-            lerp(40.0, 245.0, t),
-            lerp(70.0, 245.0, t),
-            lerp(190.0, 245.0, t),
-        )
-    } else {
-        let t = (s - 0.5) / 0.5;
-        RGBColor(
-            lerp(245.0, 200.0, t),
-            lerp(245.0, 40.0, t),
-            lerp(245.0, 40.0, t),
-        )
-    }
-}
-
-/// Fig. 4b: |phi_i| over the Voronoi cells, with a colour bar.
-pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &str) -> Result<()> {
+/// Fig. 4b as `file`: |phi_i| over the Voronoi cells (coordinates in cm), with a colour
+/// bar.
+pub fn flux_figure(file: &str, net: &Network, flux: &FluxSummary, title: &str) -> Figure {
     let mags: Vec<f64> = flux
         .particle_flux
         .iter()
@@ -148,167 +127,126 @@ pub fn plot_flux_field(path: &Path, net: &Network, flux: &FluxSummary, title: &s
     let lo = mags.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = mags.iter().cloned().fold(0.0, f64::max);
     let span = if hi > lo { hi - lo } else { 1.0 };
+    let scale = ColourScale::BlueWhiteRed;
     let l = net.side * 100.0;
-    let name = path.display().to_string();
-    // The bar panel holds the label area and a bar of at least 50 pixels.
-    save_png(path, 940, 780, |root| {
-        let (left, right) = root.split_horizontally(760);
-        let mut chart = ChartBuilder::on(&left)
-            .caption(title, ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(45)
-            .build_cartesian_2d(0.0..l, 0.0..l)
-            .map_err(plot_err(&name))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x (cm)")
-            .y_desc("y (cm)")
-            .draw()
-            .map_err(plot_err(&name))?;
-        for (cell, m) in net.cells.iter().zip(&mags) {
-            let pts: Vec<(f64, f64)> = cell
-                .polygon
-                .iter()
-                .map(|p| (p[0] * 100.0, p[1] * 100.0))
-                .collect();
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    pts,
-                    colour((m - lo) / span).filled(),
-                )))
-                .map_err(plot_err(&name))?;
-        }
-        let mut bar = ChartBuilder::on(&right)
-            .margin_top(40)
-            .margin_bottom(45)
-            .margin_right(20)
-            .y_label_area_size(100)
-            .build_cartesian_2d(0.0..1.0, lo..(lo + span))
-            .map_err(plot_err(&name))?;
-        bar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc("|phi| (W/m^2)")
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 14))
-            .y_label_formatter(&|v| format!("{v:.2e}"))
-            .draw()
-            .map_err(plot_err(&name))?;
-        let steps = 100;
-        bar.draw_series((0..steps).map(|k| {
-            let a = lo + span * k as f64 / steps as f64;
-            let b = lo + span * (k + 1) as f64 / steps as f64;
-            Rectangle::new(
-                [(0.0, a), (1.0, b)],
-                colour((k as f64 + 0.5) / steps as f64).filled(),
-            )
-        }))
-        .map_err(plot_err(&name))?;
-        Ok(())
-    })
+    let cells = Layer::Polygons {
+        rings: net
+            .cells
+            .iter()
+            .map(|c| {
+                c.polygon
+                    .iter()
+                    .map(|p| [p[0] * 100.0, p[1] * 100.0])
+                    .collect()
+            })
+            .collect(),
+        fills: mags.iter().map(|m| scale.colour((m - lo) / span)).collect(),
+        outline: None,
+    };
+    let panel = Panel {
+        colour_bar: Some(ColourBar {
+            label: "|phi| (W/m^2)".into(),
+            lo,
+            hi: lo + span,
+            scale,
+        }),
+        legend: None,
+        ..Panel::chart(
+            title,
+            Axis::linear("x (cm)", 0.0, l),
+            Axis::linear("y (cm)", 0.0, l),
+            vec![cells],
+            Corner::UpperLeft,
+        )
+    };
+    Figure::new(file, 940, 780, vec![panel])
 }
 
-/// Fig. 4a: particle temperatures against height at each profile time, with the analytic
-/// series as lines.
-pub fn plot_profiles(
-    path: &Path,
+/// Fig. 4a as `file`: particle temperatures against height (cm) at each profile time,
+/// with the analytic series as lines.
+pub fn profiles_figure(
+    file: &str,
     net: &ThermalNetwork,
     run: &TransientRun,
     slab: &SlabProblem,
-) -> Result<()> {
-    let name = path.display().to_string();
+) -> Figure {
     let l = net.side;
     let (tmin, tmax) = (
         slab.t_bottom.min(slab.t_top).min(slab.t_initial),
         slab.t_bottom.max(slab.t_top).max(slab.t_initial),
     );
     let pad = 0.05 * (tmax - tmin);
-    let palette = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-    ];
-    save_png(path, 900, 650, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                "DEM transient profiles vs analytic series (paper Fig. 4a)",
-                ("sans-serif", 20),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..l * 100.0, (tmin - pad)..(tmax + pad))
-            .map_err(plot_err(&name))?;
-        chart
-            .configure_mesh()
-            .x_desc("y (cm)")
-            .y_desc("temperature (C)")
-            .draw()
-            .map_err(plot_err(&name))?;
-        for (k, (time, field)) in run.profiles.iter().enumerate() {
-            let col = palette[k % palette.len()];
-            chart
-                .draw_series(
-                    net.centres
-                        .iter()
-                        .zip(field)
-                        .map(|(c, t)| Circle::new((c[1] * 100.0, *t), 1, col.mix(0.5).filled())),
-                )
-                .map_err(plot_err(&name))?
-                .label(format!("DEM t = {time} s"))
-                .legend(move |(x, y)| Circle::new((x + 10, y), 3, col.filled()));
-            let line: Vec<(f64, f64)> = (0..=400)
-                .map(|s| {
-                    let y = l * s as f64 / 400.0;
-                    (y * 100.0, slab.temperature(y, *time))
-                })
-                .collect();
-            chart
-                .draw_series(LineSeries::new(line, BLACK.stroke_width(1)))
-                .map_err(plot_err(&name))?;
-        }
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(0.0, tmin - 2.0 * pad)],
-                BLACK,
-            )))
-            .map_err(plot_err(&name))?
-            .label("analytic series")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(plot_err(&name))?;
-        Ok(())
+    let mut layers = Vec::new();
+    for (k, (time, field)) in run.profiles.iter().enumerate() {
+        layers.push(Layer::Markers {
+            label: Some(format!("DEM t = {time} s")),
+            points: net
+                .centres
+                .iter()
+                .zip(field)
+                .map(|(c, t)| [c[1] * 100.0, *t])
+                .collect(),
+            colour: series_colour(k),
+            size: 1,
+            shape: Marker::Dot,
+        });
+        let line: Vec<[f64; 2]> = (0..=400)
+            .map(|s| {
+                let y = l * s as f64 / 400.0;
+                [y * 100.0, slab.temperature(y, *time)]
+            })
+            .collect();
+        let label = (k + 1 == run.profiles.len()).then(|| "analytic series".to_string());
+        layers.push(Layer::Line {
+            label,
+            points: line,
+            colour: BLACK,
+            width: 1,
+        });
+    }
+    Figure::new(
+        file,
+        900,
+        650,
+        vec![Panel::chart(
+            "DEM transient profiles vs analytic series (paper Fig. 4a)",
+            Axis::linear("y (cm)", 0.0, l * 100.0),
+            Axis::linear("temperature (C)", tmin - pad, tmax + pad),
+            layers,
+            Corner::UpperLeft,
+        )],
+    )
+}
+
+/// What the study depends on: the cell, the phases, the sweep, the packing, the DEM
+/// thermal settings and the imposed temperatures.
+pub fn settings(setup: &Setup, _quick: bool) -> serde_json::Value {
+    serde_json::json!({
+        "cell": setup.cell,
+        "matrix": setup.matrix,
+        "contrasts": setup.contrasts,
+        "homogeneous_test": setup.homogeneous_test,
+        "packing": setup.packing,
+        "dem_thermal": setup.dem_thermal,
     })
 }
 
-/// Writes the DEM thermal artifacts into `out` (see the module doc) on the packing of
-/// `config.packing`.
-pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
-    let shared = build_network(&config.packing, config.cell.side)?;
-    artifacts_on(config, &shared.1, out, quick)
+/// The homogeneous plate in transient and steady state with both boundary rules, Figs.
+/// 4a and 4b, one inclusion field, the interface rules across the sweep (the table's
+/// rule taken from the case records when they hold it), CSV, VTK and the report section.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let shared = packed_network(input.context, &input.setup.packing, input.setup.cell.side)?;
+    study_on(input, &shared.1)
 }
 
-/// [`artifacts`] on a given network.
-pub fn artifacts_on(
-    config: &Setup,
-    network: &Network,
-    out: &Path,
-    quick: bool,
-) -> Result<Artifacts> {
+/// [`run`] on a given network.
+pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput> {
     let started = std::time::Instant::now();
+    let config = input.setup;
+    let quick = input.quick;
+    let mut output = StudyOutput::default();
     let h = &config.homogeneous_test;
     let case = config.homogeneous_case(Problem::Thermal)?;
-    let mut files: Vec<PathBuf> = Vec::new();
 
     // Transient, wall faces, to the stationary state.
     let net = network_of(network, &case, config, BoundaryRule::WallFaces)?;
@@ -353,21 +291,20 @@ pub fn artifacts_on(
             );
         }
     }
-    let p = out.join("transient_profiles.csv");
-    write_atomic(&p, csv.as_bytes())?;
-    files.push(p);
-    let p = out.join("dem_transient_profiles.png");
-    plot_profiles(&p, &net, &run, &slab)?;
-    files.push(p);
-    let p = out.join("dem_heat_flux.png");
-    plot_flux_field(
-        &p,
+    output.write(input, "transient_profiles.csv", csv.as_bytes())?;
+    output.figures.push(profiles_figure(
+        "dem_transient_profiles.png",
+        &net,
+        &run,
+        &slab,
+    ));
+    output.figures.push(flux_figure(
+        "dem_heat_flux.png",
         network,
         &flux_walls,
         "DEM heat-flux density, homogeneous plate (paper Fig. 4b)",
-    )?;
-    files.push(p);
-    let p = out.join("dem_thermal_homogeneous.vtk");
+    ));
+    let p = input.out.join("dem_thermal_homogeneous.vtk");
     write_vtk(
         &p,
         network,
@@ -375,22 +312,20 @@ pub fn artifacts_on(
         &flux_walls,
         "demhom DEM thermal, homogeneous plate",
     )?;
-    files.push(p);
+    output.add_paths([p]);
 
     // One inclusion field.
     let inclusion = config.case(Problem::Thermal, FIELD_CONTRAST)?;
     let net_c = network_of(network, &inclusion, config, config.dem_thermal.boundary)?;
     let steady_c = solve_steady(&net_c)?;
     let flux_c = flux_summary(&net_c, &steady_c.temperatures);
-    let p = out.join("dem_heat_flux_inclusion.png");
-    plot_flux_field(
-        &p,
+    output.figures.push(flux_figure(
+        "dem_heat_flux_inclusion.png",
         network,
         &flux_c,
         &format!("DEM heat-flux density, inclusion c = {FIELD_CONTRAST}"),
-    )?;
-    files.push(p);
-    let p = out.join("dem_thermal_inclusion.vtk");
+    ));
+    let p = input.out.join("dem_thermal_inclusion.vtk");
     write_vtk(
         &p,
         network,
@@ -398,7 +333,7 @@ pub fn artifacts_on(
         &flux_c,
         "demhom DEM thermal, single inclusion",
     )?;
-    files.push(p);
+    output.add_paths([p]);
 
     // Report section.
     let lm = case.matrix.conductivity;
@@ -463,20 +398,15 @@ pub fn artifacts_on(
         let mut worst: f64 = 0.0;
         for &c in contrasts {
             let inc = config.case(Problem::Thermal, c)?;
-            let tn = ThermalNetwork::build(
-                network,
-                &bond_phases(network, &inc),
-                &inc,
-                rule,
-                BoundaryRule::WallFaces,
-                h.t_bottom,
-                h.t_top,
-            )?;
-            let sol = solve_steady(&tn)?;
-            let v = inc.normalize(
-                crate::core::case::Property::Conductivity,
-                flux_summary(&tn, &sol.temperatures).etc_eq12,
-            );
+            let stored = (rule == config.dem_thermal.interface
+                && config.dem_thermal.boundary == BoundaryRule::WallFaces)
+                .then(|| crate::core::results::find(input.results, "dem", Problem::Thermal, c))
+                .flatten()
+                .and_then(|r| r.value(crate::core::case::Property::Conductivity));
+            let v = match stored {
+                Some(v) => v,
+                None => rule_value(network, &inc, rule, h)?,
+            };
             let d = v / perrins_conductivity(c, inc.cell.fraction()) - 1.0;
             worst = worst.max(d.abs());
             let _ = write!(row, " {:+.3} |", 100.0 * d);
@@ -511,5 +441,30 @@ pub fn artifacts_on(
         "\n![transient profiles](dem_transient_profiles.png)\n\n![heat flux](dem_heat_flux.png)\n\n![heat flux, inclusion](dem_heat_flux_inclusion.png)\n\nFields for ParaView: `dem_thermal_homogeneous.vtk`, `dem_thermal_inclusion.vtk` (c = {FIELD_CONTRAST}); profiles: `transient_profiles.csv`. Written in {:.1} s.\n",
         started.elapsed().as_secs_f64()
     );
-    Ok(Artifacts { files, report: md })
+    output.report = md;
+    Ok(output)
+}
+
+/// The normalized conductivity of `case` on `network` with the interface `rule` and the
+/// wall-face boundary rule (steady solve).
+fn rule_value(
+    network: &Network,
+    case: &Case,
+    rule: InterfaceRule,
+    h: &crate::core::case::HomogeneousTestConfig,
+) -> Result<f64> {
+    let tn = ThermalNetwork::build(
+        network,
+        &bond_phases(network, case),
+        case,
+        rule,
+        BoundaryRule::WallFaces,
+        h.t_bottom,
+        h.t_top,
+    )?;
+    let sol = solve_steady(&tn)?;
+    Ok(case.normalize(
+        crate::core::case::Property::Conductivity,
+        flux_summary(&tn, &sol.temperatures).etc_eq12,
+    ))
 }

@@ -2,13 +2,15 @@
 //! normalized values.
 
 use std::fmt::Write as _;
-use std::path::Path;
 use std::sync::Arc;
 
-use super::Setup;
+use rayon::prelude::*;
+
+use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, TopEdge};
 use crate::core::error::Result;
-use crate::core::method::{Artifacts, Method};
+use crate::core::method::Method;
+use crate::core::results::CaseRecord;
 use crate::stages::fem::output::write_vtk;
 use crate::stages::fem::{physics_of, Diagonal, FemMethod, MeshKind};
 
@@ -25,63 +27,141 @@ pub struct ConvergenceRow {
     pub dofs: usize,
 }
 
-/// Normalized values of `problems` x `contrasts` for both FE methods on the meshes `ns`.
-pub fn convergence(
-    config: &Setup,
-    ns: &[usize],
+/// One sweep of the convergence study: a mesh, a method and a problem over the contrasts.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    n: usize,
     kind: MeshKind,
+    periodic: bool,
+    problem: Problem,
+}
+
+/// Normalized values of `problems` x `contrasts` for both FE methods on the meshes `ns`
+/// of `kind`. A value the run's case records already hold (same mesh size and kind,
+/// and otherwise the run's FE settings) is taken from `results`; the other sweeps run in
+/// parallel, each with one mesh and one symbolic factorization.
+pub fn convergence(
+    setup: &Setup,
+    results: &[CaseRecord],
+    ns: &[usize],
+    kinds: &[MeshKind],
     problems: &[Problem],
     contrasts: &[f64],
 ) -> Result<Vec<ConvergenceRow>> {
-    let mut rows = Vec::new();
-    for &n in ns {
-        for periodic in [false, true] {
-            let mut method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
-            method.config.mesh_n = n;
-            method.config.mesh = kind;
-            if method.config.diagonal == Diagonal::Mirrored && n % 2 == 1 {
-                continue;
-            }
-            let mesh = Arc::new(method.mesh(&config.cell())?);
-            for problem in problems {
-                if !method.supports(problem) {
-                    continue;
-                }
-                let first = config.case(*problem, contrasts[0])?;
-                let prepared = method.prepare(mesh.clone(), &first)?;
-                for &c in contrasts {
-                    let case = config.case(*problem, c)?;
-                    let sol = prepared.solve(&physics_of(&case))?;
-                    let eff = method.effective(&case, &mesh, &sol)?;
-                    let property = problem.properties()[0];
-                    rows.push(ConvergenceRow {
+    let mut jobs = Vec::new();
+    for &kind in kinds {
+        for &n in ns {
+            for periodic in [false, true] {
+                for &problem in problems {
+                    jobs.push(Job {
                         n,
-                        mesh: kind,
-                        method: method.row(),
-                        problem: problem.name(),
-                        contrast: c,
-                        value: eff.get(property).unwrap_or(f64::NAN),
-                        dofs: sol.dofs,
+                        kind,
+                        periodic,
+                        problem,
                     });
                 }
             }
         }
     }
-    Ok(rows)
+    let sweeps: Vec<Vec<ConvergenceRow>> = jobs
+        .par_iter()
+        .map(|job| sweep(setup, results, *job, contrasts))
+        .collect::<Result<_>>()?;
+    Ok(sweeps.into_iter().flatten().collect())
 }
 
-/// The report artifacts: VTK fields of the thermal and tensile tests at c = 10 (FEM) and
-/// of the periodic thermal problem, and the mesh-convergence table (CSV + Markdown) of the
-/// normalized conductivity and Young modulus at c = 0.01 and 100, structured and fitted.
-pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
-    let mut files = Vec::new();
+fn sweep(
+    setup: &Setup,
+    results: &[CaseRecord],
+    job: Job,
+    contrasts: &[f64],
+) -> Result<Vec<ConvergenceRow>> {
+    let mut method = FemMethod::new(setup.fem.clone(), job.periodic, &setup.homogeneous_test);
+    method.config.mesh_n = job.n;
+    method.config.mesh = job.kind;
+    if !method.supports(&job.problem)
+        || (method.config.diagonal == Diagonal::Mirrored && job.n % 2 == 1)
+    {
+        return Ok(Vec::new());
+    }
+    let property = job.problem.properties()[0];
+    let row = |c: f64, value: f64, dofs: usize| ConvergenceRow {
+        n: job.n,
+        mesh: job.kind,
+        method: method.row(),
+        problem: job.problem.name(),
+        contrast: c,
+        value,
+        dofs,
+    };
+    // The run's own FE cases, when this sweep is theirs.
+    if method.config == setup.fem {
+        let stored: Option<Vec<ConvergenceRow>> = contrasts
+            .iter()
+            .map(|&c| {
+                let record = crate::core::results::find(results, method.id(), job.problem, c)?;
+                Some(row(c, record.value(property)?, record.info.dofs?))
+            })
+            .collect();
+        if let Some(rows) = stored {
+            return Ok(rows);
+        }
+    }
+    let mesh = Arc::new(method.mesh(&setup.cell())?);
+    let first = setup.case(job.problem, contrasts[0])?;
+    let prepared = method.prepare(mesh.clone(), &first)?;
+    contrasts
+        .iter()
+        .map(|&c| {
+            let case = setup.case(job.problem, c)?;
+            let sol = prepared.solve(&physics_of(&case))?;
+            let eff = method.effective(&case, &mesh, &sol)?;
+            let value = eff.get(property).ok_or_else(|| {
+                crate::core::error::Error::numerical(format!(
+                    "FE convergence: no {} in the answer",
+                    property.name()
+                ))
+            })?;
+            Ok(row(c, value, sol.dofs))
+        })
+        .collect()
+}
+
+/// The mesh sizes of the convergence study.
+fn ladder(setup: &Setup, quick: bool) -> Vec<usize> {
+    if quick {
+        vec![20, 40, setup.fem.mesh_n.min(100)]
+    } else {
+        vec![50, 100, 200, 400, setup.fem.mesh_n]
+    }
+}
+
+/// What the study depends on: the cell, the phases, the FE settings and the profile.
+pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
+    serde_json::json!({
+        "cell": setup.cell,
+        "matrix": setup.matrix,
+        "inclusion_poisson": setup.inclusion_poisson,
+        "homogeneous_test": setup.homogeneous_test,
+        "fem": setup.fem,
+        "ladder": ladder(setup, quick),
+        "quick": quick,
+    })
+}
+
+/// VTK fields of the thermal and tensile tests at c = 10 (FEM) and of the periodic
+/// thermal problem, and the mesh-convergence table (CSV + Markdown) of the normalized
+/// conductivity and Young modulus at c = 0.01 and 100, structured and fitted.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let config = input.setup;
+    let mut output = StudyOutput::default();
     let mut report = String::new();
-    let vtk_n = if quick {
+    let vtk_n = if input.quick {
         config.fem.vtk_mesh_n.min(50)
     } else {
         config.fem.vtk_mesh_n
     };
-    for (periodic, problem) in [
+    let fields = [
         (false, Problem::Thermal),
         (
             false,
@@ -90,34 +170,33 @@ pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
             },
         ),
         (true, Problem::Thermal),
-    ] {
-        let mut method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
-        method.config.mesh_n = vtk_n - vtk_n % 2;
-        let case = config.case(problem, 10.0)?;
-        let (mesh, sol) = method.solve_fields(&case)?;
-        let stem = format!("fem_{}_{}_c10", method.id(), problem.name());
-        files.extend(write_vtk(out, &stem, &mesh, &sol)?);
-    }
-    let ns: Vec<usize> = if quick {
-        vec![20, 40, config.fem.mesh_n.min(100)]
-    } else {
-        vec![50, 100, 200, 400, config.fem.mesh_n]
-    };
-    let mut rows = Vec::new();
-    for kind in [MeshKind::Structured, MeshKind::Fitted] {
-        rows.extend(convergence(
-            config,
-            &ns,
-            kind,
-            &[
-                Problem::Thermal,
-                Problem::Tension {
-                    top: TopEdge::Plane,
-                },
-            ],
-            &[0.01, 100.0],
-        )?);
-    }
+    ];
+    let written: Vec<Vec<std::path::PathBuf>> = fields
+        .par_iter()
+        .map(|&(periodic, problem)| {
+            let mut method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
+            method.config.mesh_n = vtk_n - vtk_n % 2;
+            let case = config.case(problem, 10.0)?;
+            let (mesh, sol) = method.solve_fields(&case)?;
+            let stem = format!("fem_{}_{}_c10", method.id(), problem.name());
+            write_vtk(input.out, &stem, &mesh, &sol)
+        })
+        .collect::<Result<_>>()?;
+    output.add_paths(written.into_iter().flatten());
+    let ns = ladder(config, input.quick);
+    let rows = convergence(
+        config,
+        input.results,
+        &ns,
+        &[MeshKind::Structured, MeshKind::Fitted],
+        &[
+            Problem::Thermal,
+            Problem::Tension {
+                top: TopEdge::Plane,
+            },
+        ],
+        &[0.01, 100.0],
+    )?;
     let mut csv = String::from("n,mesh,method,problem,contrast,value,dofs\n");
     for r in &rows {
         let _ = writeln!(
@@ -126,9 +205,7 @@ pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
             r.n, r.mesh, r.method, r.problem, r.contrast, r.value, r.dofs
         );
     }
-    let csv_path = out.join("fem_convergence.csv");
-    crate::core::io::write_atomic(&csv_path, csv.to_lowercase().as_bytes())?;
-    files.push(csv_path);
+    output.write(input, "fem_convergence.csv", csv.to_lowercase().as_bytes())?;
     let _ = writeln!(report, "## Finite elements: mesh convergence\n");
     let _ = writeln!(
         report,
@@ -183,5 +260,6 @@ pub fn artifacts(config: &Setup, out: &Path, quick: bool) -> Result<Artifacts> {
         crate::stages::analytic::perrins_conductivity(0.01, f),
         crate::stages::analytic::perrins_conductivity(100.0, f)
     );
-    Ok(Artifacts { files, report })
+    output.report = report;
+    Ok(output)
 }

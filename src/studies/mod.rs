@@ -1,7 +1,9 @@
 //! Studies: what the report shows beyond the contrast tables (packing statistics over
 //! seeds, the network, interface-rule comparisons, the calibration, FE mesh convergence,
-//! transient profiles, static against explicit). Each study takes a [`Setup`] (the
-//! settings of the run, by stage) and writes its files and a Markdown section.
+//! transient profiles, static against explicit). Each study reads a [`StudyInput`] (the
+//! settings of the run by stage, the run context, the case results) and returns a
+//! [`StudyOutput`]: the data files it wrote, its figures as data and a Markdown section.
+//! Studies compute; the report renders.
 
 pub mod dem_elastic;
 pub mod dem_thermal;
@@ -11,11 +13,13 @@ pub mod tessellation;
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem};
+use crate::core::context::RunContext;
 use crate::core::error::Result;
-use crate::core::method::Artifacts;
+use crate::core::figure::Figure;
+use crate::core::results::CaseRecord;
 use crate::stages::dem::elastic::DemElasticConfig;
 use crate::stages::dem::thermal::DemThermalConfig;
 use crate::stages::fem::FemConfig;
@@ -68,15 +72,79 @@ impl Setup {
     }
 }
 
-/// A study: its files and report section written into the output folder (`quick` is the
-/// CI profile: fewer seeds and smaller meshes).
-pub type Study = fn(setup: &Setup, out: &Path, quick: bool) -> Result<Artifacts>;
+/// What a study reads: the run's settings, its shared intermediate results and its case
+/// results (a study takes a value from a record instead of solving it again).
+pub struct StudyInput<'a> {
+    pub setup: &'a Setup,
+    pub context: &'a RunContext,
+    pub results: &'a [CaseRecord],
+    /// The CI profile: fewer seeds and smaller meshes.
+    pub quick: bool,
+    /// The folder the study writes its data files into.
+    pub out: &'a Path,
+}
 
-/// Every study, in report order: (name, study).
-pub const STUDIES: [(&str, Study); 5] = [
-    ("packing", packing::artifacts),
-    ("tessellation", tessellation::artifacts),
-    ("fem", fem::artifacts),
-    ("dem_thermal", dem_thermal::artifacts),
-    ("dem_elastic", dem_elastic::artifacts),
+/// What a study leaves: the data files it wrote (CSV, JSON, VTK; names relative to the
+/// output folder), the figures for the report to render, and its Markdown section
+/// (figures and files linked by name).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StudyOutput {
+    pub files: Vec<String>,
+    pub figures: Vec<Figure>,
+    pub report: String,
+}
+
+impl StudyOutput {
+    /// Writes `bytes` as `input.out/name` (atomically) and lists the file.
+    pub fn write(&mut self, input: &StudyInput<'_>, name: &str, bytes: &[u8]) -> Result<()> {
+        crate::core::io::write_atomic(&input.out.join(name), bytes)?;
+        self.files.push(name.to_string());
+        Ok(())
+    }
+
+    /// Lists the files at `paths` (written by a stage's writer into the output folder).
+    pub fn add_paths(&mut self, paths: impl IntoIterator<Item = std::path::PathBuf>) {
+        self.files.extend(paths.into_iter().map(|p| {
+            p.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        }));
+    }
+}
+
+/// A study: its name, the settings its output depends on (hashed: a stored output whose
+/// settings are unchanged is reused), and the computation.
+pub struct Study {
+    pub name: &'static str,
+    pub settings: fn(setup: &Setup, quick: bool) -> serde_json::Value,
+    pub run: fn(input: &StudyInput<'_>) -> Result<StudyOutput>,
+}
+
+/// Every study, in report order.
+pub const STUDIES: [Study; 5] = [
+    Study {
+        name: "packing",
+        settings: packing::settings,
+        run: packing::run,
+    },
+    Study {
+        name: "tessellation",
+        settings: tessellation::settings,
+        run: tessellation::run,
+    },
+    Study {
+        name: "fem",
+        settings: fem::settings,
+        run: fem::run,
+    },
+    Study {
+        name: "dem_thermal",
+        settings: dem_thermal::settings,
+        run: dem_thermal::run,
+    },
+    Study {
+        name: "dem_elastic",
+        settings: dem_elastic::settings,
+        run: dem_elastic::run,
+    },
 ];

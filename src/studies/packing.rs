@@ -1,13 +1,16 @@
 //! The packing study: the ECD statistics of the case packing over seeds (`packing.csv`)
 //! and the report section.
 
-use std::path::Path;
+use std::sync::Arc;
 
-use super::Setup;
+use rayon::prelude::*;
+
+use super::{Setup, StudyInput, StudyOutput};
 use crate::core::error::Result;
 use crate::stages::packing::{
     pack, stats, Packing, PackingConfig, PackingStats, CSV_HEADER, TOLERANCE_SWEEP,
 };
+use crate::stages::tessellation::packed_network;
 
 /// One `packing.csv` row for a packing made with `seed`.
 fn csv_row(seed: u64, s: &PackingStats) -> String {
@@ -32,19 +35,37 @@ fn csv_row(seed: u64, s: &PackingStats) -> String {
     )
 }
 
-/// Writes `packing.csv` (the ECD statistics of the packing of `config`, one row per
-/// seed: the configured seed, plus two more in the full profile) and a report section.
-pub fn artifacts(
-    config: &Setup,
-    out: &Path,
-    quick: bool,
-) -> Result<crate::core::method::Artifacts> {
-    let seeds: Vec<u64> = if quick {
-        vec![config.packing.seed]
+/// What the study depends on: the packing settings, the cell side and the profile.
+pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
+    serde_json::json!({ "packing": setup.packing, "side": setup.cell.side, "quick": quick })
+}
+
+/// Writes `packing.csv` (the ECD statistics of the packing of the configured settings,
+/// one row per seed: the configured seed, plus two more in the full profile, packed in
+/// parallel) and a report section. The configured seed's packing is the run's.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let setup = input.setup;
+    let seeds: Vec<u64> = if input.quick {
+        vec![setup.packing.seed]
     } else {
-        (0..3).map(|k| config.packing.seed + k).collect()
+        (0..3).map(|k| setup.packing.seed + k).collect()
     };
-    let mut first: Option<Packing> = None;
+    let side = setup.cell.side;
+    let packings: Vec<Arc<Packing>> = seeds
+        .par_iter()
+        .map(|&seed| {
+            if seed == setup.packing.seed {
+                packed_network(input.context, &setup.packing, side)
+                    .map(|shared| Arc::new(shared.0.clone()))
+            } else {
+                let config = PackingConfig {
+                    seed,
+                    ..setup.packing.clone()
+                };
+                pack(&config, side).map(Arc::new)
+            }
+        })
+        .collect::<Result<_>>()?;
     let mut csv = String::from(CSV_HEADER);
     csv.push('\n');
     let mut report = String::from(
@@ -56,16 +77,10 @@ pub fn artifacts(
          | seed | N | compacity | coordination | rattlers | CV | fabric anisotropy | events | DEM steps | s |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
     );
-    for seed in seeds {
-        let packing_config = PackingConfig {
-            seed,
-            ..config.packing.clone()
-        };
-        let p = pack(&packing_config, config.cell.side)?;
-        let s = p.stats.clone();
-        let s = &s;
+    for (seed, p) in seeds.iter().zip(&packings) {
+        let s = &p.stats;
         let [low, high] = stats::eigenvalues(&s.fabric);
-        csv.push_str(&csv_row(seed, s));
+        csv.push_str(&csv_row(*seed, s));
         csv.push('\n');
         report.push_str(&format!(
             "| {seed} | {} | {:.4} | {:.3} | {} | {:.4} | {:.3} | {} | {} | {:.2} |\n",
@@ -79,11 +94,8 @@ pub fn artifacts(
             s.dem_steps,
             s.seconds
         ));
-        if first.is_none() {
-            first = Some(p);
-        }
     }
-    if let Some(p) = &first {
+    if let Some(p) = packings.first() {
         report.push_str(
             "\nCoordination versus the contact tolerance (first packing; gap below the \
              tolerance times the mean radius counts as a contact):\n\n\
@@ -102,11 +114,11 @@ pub fn artifacts(
              compressed packing with overlaps, or a loose contact tolerance.\n",
         );
     }
-    report.push_str("\nStatistics: `packing.csv`. Timings on a shared machine.\n");
-    let path = out.join("packing.csv");
-    crate::core::io::write_atomic(&path, csv.as_bytes())?;
-    Ok(crate::core::method::Artifacts {
-        files: vec![path],
+    report.push_str("\nStatistics: `packing.csv`. Packing times: the wall-clock time of each packing, alone or beside others on a shared machine.\n");
+    let mut output = StudyOutput {
         report,
-    })
+        ..StudyOutput::default()
+    };
+    output.write(input, "packing.csv", csv.as_bytes())?;
+    Ok(output)
 }

@@ -3,146 +3,82 @@
 //! statistics of the densified network.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
-use plotters::prelude::*;
-
-use super::Setup;
+use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::Cell;
+use crate::core::context::RunContext;
 use crate::core::error::Result;
+use crate::core::figure::{circle, rectangle, Figure, Layer, Panel, Rgb, BLACK};
 use crate::core::geometry::symmetric_eigenvalues;
-use crate::core::io::write_atomic;
-use crate::core::plot::{plot_err, save_png};
 use crate::stages::packing::Packing;
 use crate::stages::tessellation::output::*;
-use crate::stages::tessellation::Network;
+use crate::stages::tessellation::{packed_network, Network};
 
-const MATRIX_DISK: RGBColor = RGBColor(96, 140, 196);
-const MATRIX_CELL: RGBColor = RGBColor(205, 222, 240);
-const FIBRE_DISK: RGBColor = RGBColor(224, 128, 40);
-const FIBRE_CELL: RGBColor = RGBColor(250, 214, 168);
-const PLAIN_DISK: RGBColor = RGBColor(150, 150, 150);
-const PLAIN_CELL: RGBColor = RGBColor(236, 236, 236);
-const FIBRE_LINE: RGBColor = RGBColor(200, 20, 20);
+const MATRIX_DISK: Rgb = [96, 140, 196];
+const MATRIX_CELL: Rgb = [205, 222, 240];
+const FIBRE_DISK: Rgb = [224, 128, 40];
+const FIBRE_CELL: Rgb = [250, 214, 168];
+const PLAIN_DISK: Rgb = [150, 150, 150];
+const PLAIN_CELL: Rgb = [236, 236, 236];
+const FIBRE_LINE: Rgb = [200, 20, 20];
 
-/// The paper's Fig. 1: the packing (disks to scale, left) beside its clipped Voronoi
-/// cells (right), coloured by phase when `fibre` is given (matrix blue, fibre orange,
-/// the fibre boundary in red). `title` heads the figure. 1800 x 960 pixels.
-pub fn save_figure1(
-    network: &Network,
-    fibre: Option<&Cell>,
-    path: &Path,
-    title: &str,
-) -> Result<()> {
+/// The paper's Fig. 1 as `file`: the packing (disks to scale, left) beside its clipped
+/// Voronoi cells (right), coloured by phase when `fibre` is given (matrix blue, fibre
+/// orange, the fibre boundary in red), under the heading `title`. 1800 x 960 pixels.
+pub fn figure1(network: &Network, fibre: Option<&Cell>, file: &str, title: &str) -> Figure {
     let side = network.side;
     let phase = phases(&network.centres, fibre);
-    let colours = |k: usize| -> (RGBColor, RGBColor) {
+    let colours = |k: usize| -> (Rgb, Rgb) {
         match (fibre, phase[k] > 0.5) {
             (None, _) => (PLAIN_DISK, PLAIN_CELL),
             (Some(_), false) => (MATRIX_DISK, MATRIX_CELL),
             (Some(_), true) => (FIBRE_DISK, FIBRE_CELL),
         }
     };
-    let what = path.display().to_string();
-    let err = plot_err(&what);
-    save_png(path, 1800, 960, |root| {
-        let (head, body) = root.split_vertically(60);
-        head.draw_text(
-            title,
-            &("sans-serif", 26).into_font().color(&BLACK),
-            (24, 18),
-        )
-        .map_err(&err)?;
-        let (left, right) = body.split_horizontally(900);
-        for (panel, caption, disks) in [
-            (&left, "(a) granular packing", true),
-            (
-                &right,
-                "(b) Voronoi tessellation clipped to the square",
-                false,
-            ),
-        ] {
-            let (cap, square) = panel.split_vertically(40);
-            cap.draw_text(
-                caption,
-                &("sans-serif", 22).into_font().color(&BLACK),
-                (36, 8),
-            )
-            .map_err(&err)?;
-            let mut chart = ChartBuilder::on(&square)
-                .margin_top(10)
-                .margin_bottom(10)
-                .margin_left(35)
-                .margin_right(35)
-                .build_cartesian_2d(0.0..side, 0.0..side)
-                .map_err(&err)?;
-            let outline = ShapeStyle::from(&BLACK).stroke_width(1);
-            if disks {
-                for k in 0..network.len() {
-                    let (c, r) = (network.centres[k], network.radii[k]);
-                    let ring: Vec<(f64, f64)> = (0..40)
-                        .map(|m| {
-                            let a = std::f64::consts::TAU * m as f64 / 40.0;
-                            (c[0] + r * a.cos(), c[1] + r * a.sin())
-                        })
-                        .collect();
-                    let mut closed = ring.clone();
-                    closed.push(ring[0]);
-                    chart
-                        .draw_series([
-                            Polygon::new(ring, colours(k).0.filled()).into_dyn(),
-                            PathElement::new(closed, outline).into_dyn(),
-                        ])
-                        .map_err(&err)?;
-                }
-            } else {
-                for (k, cell) in network.cells.iter().enumerate() {
-                    let ring: Vec<(f64, f64)> = cell.polygon.iter().map(|v| (v[0], v[1])).collect();
-                    let mut closed = ring.clone();
-                    if let Some(&first) = ring.first() {
-                        closed.push(first);
-                    }
-                    chart
-                        .draw_series([
-                            Polygon::new(ring, colours(k).1.filled()).into_dyn(),
-                            PathElement::new(closed, outline).into_dyn(),
-                        ])
-                        .map_err(&err)?;
-                }
-            }
-            // The square and, when given, the fibre boundary.
-            let square_path = vec![
-                (0.0, 0.0),
-                (side, 0.0),
-                (side, side),
-                (0.0, side),
-                (0.0, 0.0),
-            ];
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    square_path,
-                    ShapeStyle::from(&BLACK).stroke_width(2),
-                )))
-                .map_err(&err)?;
-            if let Some(cell) = fibre {
-                let [cx, cy] = cell.centre();
-                let rf = cell.fibre_radius;
-                let circle: Vec<(f64, f64)> = (0..=360)
-                    .map(|m| {
-                        let a = std::f64::consts::TAU * m as f64 / 360.0;
-                        (cx + rf * a.cos(), cy + rf * a.sin())
-                    })
-                    .collect();
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        circle,
-                        ShapeStyle::from(&FIBRE_LINE).stroke_width(2),
-                    )))
-                    .map_err(&err)?;
-            }
+    let frame = |mut layers: Vec<Layer>| {
+        layers.push(Layer::line(rectangle(0.0, 0.0, side, side), BLACK, 2));
+        if let Some(cell) = fibre {
+            layers.push(Layer::line(
+                circle(cell.centre(), cell.fibre_radius, 360),
+                FIBRE_LINE,
+                2,
+            ));
         }
-        Ok(())
-    })
+        layers
+    };
+    let disks = Layer::Disks {
+        centres: network.centres.clone(),
+        radii: network.radii.clone(),
+        fills: (0..network.len()).map(|k| colours(k).0).collect(),
+        outline: Some(BLACK),
+    };
+    let cells = Layer::Polygons {
+        rings: network.cells.iter().map(|c| c.polygon.clone()).collect(),
+        fills: (0..network.cells.len()).map(|k| colours(k).1).collect(),
+        outline: Some(BLACK),
+    };
+    Figure {
+        title: Some(title.to_string()),
+        ..Figure::new(
+            file,
+            1800,
+            960,
+            vec![
+                Panel::map(
+                    "(a) granular packing",
+                    [0.0, side],
+                    [0.0, side],
+                    frame(vec![disks]),
+                ),
+                Panel::map(
+                    "(b) Voronoi tessellation clipped to the square",
+                    [0.0, side],
+                    [0.0, side],
+                    frame(vec![cells]),
+                ),
+            ],
+        )
+    }
 }
 
 /// One packing with its network and timings, for the report.
@@ -152,12 +88,18 @@ struct Sample {
     tessellation_seconds: f64,
 }
 
-fn sample(config: &crate::stages::packing::PackingConfig, side: f64) -> Result<Sample> {
-    let packing = crate::stages::packing::pack(config, side)?;
+/// The packing of `config` (through the run context) and a fresh tessellation of it,
+/// timed.
+fn sample(
+    context: &RunContext,
+    config: &crate::stages::packing::PackingConfig,
+    side: f64,
+) -> Result<Sample> {
+    let shared = packed_network(context, config, side)?;
     let start = std::time::Instant::now();
-    let network = crate::stages::tessellation::tessellate(&packing)?;
+    let network = crate::stages::tessellation::tessellate(&shared.0)?;
     Ok(Sample {
-        packing,
+        packing: shared.0.clone(),
         network,
         tessellation_seconds: start.elapsed().as_secs_f64(),
     })
@@ -267,45 +209,44 @@ fn statistics_table(samples: &[(&str, &Sample)]) -> String {
     s
 }
 
-/// The stage's files for the report: Fig. 1 for a 200-particle packing (as the paper's)
-/// and for the case's packing (coloured by phase), the case packing as JSON and CSV, its
-/// network as JSON, the bonds as CSV, VTK of particles, cells and bonds, and a Markdown
-/// section with the ECD criteria and network statistics. `quick` changes nothing here:
-/// the configuration already carries the quick particle count.
-pub fn artifacts(
-    config: &Setup,
-    out: &Path,
-    _quick: bool,
-) -> Result<crate::core::method::Artifacts> {
-    let side = config.cell.side;
-    let fibre = config.cell();
-    let mut files = Vec::new();
+/// What the study depends on: the packing settings and the cell.
+pub fn settings(setup: &Setup, _quick: bool) -> serde_json::Value {
+    serde_json::json!({ "packing": setup.packing, "cell": setup.cell })
+}
+
+/// Fig. 1 for a 200-particle packing (as the paper's) and for the case's packing
+/// (coloured by phase), the case packing as JSON and CSV, its network as JSON, the bonds
+/// as CSV, VTK of particles, cells and bonds, and a Markdown section with the ECD
+/// criteria and network statistics. The profile changes nothing here: the settings
+/// already carry the quick particle count.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let setup = input.setup;
+    let side = setup.cell.side;
+    let fibre = setup.cell();
+    let mut output = StudyOutput::default();
 
     let small_config = crate::stages::packing::PackingConfig {
         particles: 200,
-        ..config.packing.clone()
+        ..setup.packing.clone()
     };
-    let small = sample(&small_config, side)?;
-    let small_png = out.join("fig1_packing_200.png");
-    save_figure1(
+    let small = sample(input.context, &small_config, side)?;
+    output.figures.push(figure1(
         &small.network,
         None,
-        &small_png,
+        "fig1_packing_200.png",
         &format!(
             "Fig. 1 replica: {} disks, compacity {:.3}, clipped Voronoi cells (seed {})",
             small.packing.centres.len(),
             small.packing.stats.compacity,
             small_config.seed
         ),
-    )?;
-    files.push(small_png);
+    ));
 
-    let case = sample(&config.packing, side)?;
-    let case_png = out.join("fig1_packing_case.png");
-    save_figure1(
+    let case = sample(input.context, &setup.packing, side)?;
+    output.figures.push(figure1(
         &case.network,
         Some(&fibre),
-        &case_png,
+        "fig1_packing_case.png",
         &format!(
             "Case packing: {} disks, compacity {:.3}, bonds z = {:.2}; fibre R_f = {:.3} L",
             case.packing.centres.len(),
@@ -313,21 +254,16 @@ pub fn artifacts(
             case.network.stats.coordination,
             fibre.fibre_radius / side
         ),
-    )?;
-    files.push(case_png);
-    let json = out.join("case_packing.json");
-    write_packing_json(&case.packing, &json)?;
-    files.push(json);
-    let csv = out.join("case_packing.csv");
-    write_packing_csv(&case.packing, &csv)?;
-    files.push(csv);
-    let network_json = out.join("case_network.json");
-    write_network_json(&case.network, &network_json)?;
-    files.push(network_json);
-    let bonds = out.join("case_bonds.csv");
-    write_atomic(&bonds, bonds_csv(&case.network).as_bytes())?;
-    files.push(bonds);
-    files.extend(write_network_vtk(&case.network, Some(&fibre), out, "case")?);
+    ));
+    let out = input.out;
+    write_packing_json(&case.packing, &out.join("case_packing.json"))?;
+    write_packing_csv(&case.packing, &out.join("case_packing.csv"))?;
+    write_network_json(&case.network, &out.join("case_network.json"))?;
+    output.add_paths(
+        ["case_packing.json", "case_packing.csv", "case_network.json"].map(|n| out.join(n)),
+    );
+    output.write(input, "case_bonds.csv", bonds_csv(&case.network).as_bytes())?;
+    output.add_paths(write_network_vtk(&case.network, Some(&fibre), out, "case")?);
 
     let mut report = String::from("## Packing and tessellation (Equivalent Continuous Domain)\n\n");
     report += &statistics_table(&[("Fig. 1 example", &small), ("case packing", &case)]);
@@ -344,5 +280,6 @@ pub fn artifacts(
     report += "Files of the case packing: `case_packing.json`, `case_packing.csv` (x, y, r in m), \
         `case_network.json`, `case_bonds.csv`, and for ParaView `case_particles.vtk` (Glyph by \
         `radius`), `case_cells.vtk`, `case_bonds.vtk`.\n";
-    Ok(crate::core::method::Artifacts { files, report })
+    output.report = report;
+    Ok(output)
 }

@@ -23,13 +23,13 @@ pub mod output;
 pub mod problems;
 pub mod solver;
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
 use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
+use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 
@@ -121,6 +121,9 @@ pub struct FemMethod {
     pub periodic: bool,
     /// Imposed temperatures of the DEM-style thermal test (the paper's 25 and 100 deg C).
     pub temperatures: Temperatures,
+    /// Where solve outcomes are shared (the tension-plane and shear rows of
+    /// `fem-periodic` share one periodic stiffness per contrast).
+    pub context: Arc<RunContext>,
 }
 
 impl FemMethod {
@@ -138,7 +141,14 @@ impl FemMethod {
                 bottom: test.t_bottom,
                 top: test.t_top,
             },
+            context: RunContext::shared(),
         }
+    }
+
+    /// The same method sharing the solve outcomes of `context`.
+    pub fn in_context(mut self, context: &Arc<RunContext>) -> FemMethod {
+        self.context = context.clone();
+        self
     }
 
     /// The boundary value problem answering `problem`.
@@ -323,11 +333,9 @@ impl FemMethod {
         )
     }
 
-    /// The outcome of `case` through the process-wide memo: computed by `compute` on the
+    /// The outcome of `case` through the run context: computed by `compute` on the
     /// first request; a concurrent request for the same key waits for that computation
-    /// instead of repeating it (the tension-plane and shear rows of `fem-periodic` share
-    /// one periodic stiffness per contrast). Failures are reported to the waiting callers
-    /// and not kept, so a later request tries again.
+    /// instead of repeating it. Failures are not kept.
     fn memoized(
         &self,
         case: &Case,
@@ -336,39 +344,8 @@ impl FemMethod {
         case.validate()?;
         let bvp = self.bvp(&case.problem)?;
         let key = self.memo_key(case, bvp);
-        let slot = {
-            let mut memo = OUTCOMES
-                .get_or_init(Default::default)
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner());
-            memo.entry(key.clone()).or_default().clone()
-        };
-        // Rayon work stealing can run another sweep of the harness inside a nested
-        // parallel loop of the computation of `key` on this very thread; waiting for
-        // our own slot there would never end, so such a re-entrant request computes
-        // directly (the same inputs give the same bits).
-        if COMPUTING.with(|c| c.borrow().contains(&key)) {
-            return compute(bvp).and_then(|answer| self.effective_of(case, &answer));
-        }
-        let outcome = slot.get_or_init(|| {
-            COMPUTING.with(|c| c.borrow_mut().push(key.clone()));
-            let answer = compute(bvp);
-            COMPUTING.with(|c| c.borrow_mut().retain(|k| *k != key));
-            answer
-        });
-        match outcome {
-            Ok(answer) => self.effective_of(case, answer),
-            Err(e) => {
-                let mut memo = OUTCOMES
-                    .get_or_init(Default::default)
-                    .lock()
-                    .unwrap_or_else(|poisoned| poisoned.into_inner());
-                if memo.get(&key).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
-                    memo.remove(&key);
-                }
-                Err(e.duplicate())
-            }
-        }
+        let answer = self.context.get_or_compute(&key, || compute(bvp))?;
+        self.effective_of(case, &answer)
     }
 }
 
@@ -393,17 +370,6 @@ impl Answer {
         }
     }
 }
-
-/// One memo slot per key, filled once.
-type MemoSlot = Arc<OnceLock<Result<Answer>>>;
-
-thread_local! {
-    /// Memo keys whose computation runs on this thread.
-    static COMPUTING: std::cell::RefCell<Vec<String>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// The process-wide memo of solve outcomes (a few hundred bytes per case).
-static OUTCOMES: OnceLock<Mutex<HashMap<String, MemoSlot>>> = OnceLock::new();
 
 impl Method for FemMethod {
     fn id(&self) -> &'static str {

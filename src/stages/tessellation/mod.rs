@@ -559,18 +559,17 @@ pub fn find_contacts(
 /// A packing and its tessellation, shared between the stages of a run.
 pub type PackedNetwork = std::sync::Arc<(Packing, Network)>;
 
-static NETWORKS: std::sync::LazyLock<crate::core::memo::Memo<(Packing, Network)>> =
-    std::sync::LazyLock::new(Default::default);
-
 /// The packing of `config` in a square of side `side` and its tessellation, computed once
-/// per process and shared by every stage that asks (DEM thermal and elastic methods,
-/// figures, statistics). Deterministic: the same parameters give the same network.
+/// per run context and shared by every method and study that asks (DEM thermal and
+/// elastic, figures, statistics). Deterministic: the same parameters give the same
+/// network.
 pub fn packed_network(
+    context: &crate::core::context::RunContext,
     config: &crate::stages::packing::PackingConfig,
     side: f64,
 ) -> Result<PackedNetwork> {
-    let key = crate::core::memo::key_of(&(config, side));
-    NETWORKS.get_or_compute(&key, || {
+    let key = crate::core::context::key_of(&(config, side));
+    context.get_or_compute(&key, || {
         let packing = crate::stages::packing::pack(config, side)?;
         let network = tessellate(&packing)?;
         Ok((packing, network))

@@ -22,18 +22,18 @@ pub mod static_solver;
 mod tests;
 pub mod vtk;
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::core::case::{Case, Effective, Problem, Property, TopEdge};
+use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 use crate::stages::packing::PackingConfig;
 use crate::stages::tessellation::Network;
-use crate::stages::tessellation::PackedNetwork;
+use crate::stages::tessellation::{packed_network, PackedNetwork};
 
 pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarget};
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
@@ -230,17 +230,6 @@ impl DemElasticConfig {
     }
 }
 
-fn calibration_cache() -> &'static Mutex<HashMap<String, Arc<Calibration>>> {
-    static CACHE: OnceLock<Mutex<HashMap<String, Arc<Calibration>>>> = OnceLock::new();
-    CACHE.get_or_init(|| Mutex::new(HashMap::new()))
-}
-
-/// The network of `packing` in a square of side `side`, shared with every other stage
-/// of the run ([`crate::stages::tessellation::packed_network`]).
-pub fn cached_network(packing: &PackingConfig, side: f64) -> Result<PackedNetwork> {
-    crate::stages::tessellation::packed_network(packing, side)
-}
-
 /// The calibration target of `config` for a matrix of Young modulus `young` (Pa) and
 /// Poisson ratio `poisson`.
 pub fn calibration_target(
@@ -259,23 +248,17 @@ pub fn calibration_target(
     }
 }
 
-/// The calibration of `network` for `target`, computed once per process and packing.
+/// The calibration of `network` for `target`, computed once per run context and packing
+/// (`key` names the packing).
 pub fn cached_calibration(
+    context: &RunContext,
     key: &str,
     network: &Network,
     cell: crate::core::case::Cell,
     target: &CalibrationTarget,
 ) -> Result<Arc<Calibration>> {
     let key = format!("{key}|{cell:?}|{target:?}");
-    let mut cache = calibration_cache()
-        .lock()
-        .map_err(|_| Error::numerical("calibration cache poisoned"))?;
-    if let Some(c) = cache.get(&key) {
-        return Ok(c.clone());
-    }
-    let cal = Arc::new(calibrate(network, cell, target)?);
-    cache.insert(key, cal.clone());
-    Ok(cal)
+    context.get_or_compute(&key, || calibrate(network, cell, target))
 }
 
 /// The beam parameters of `case` from the calibration (fibre E_mu = E_mu E_i / E_m).
@@ -438,12 +421,24 @@ pub fn solve_network(
 pub struct DemElastic {
     packing: PackingConfig,
     config: DemElasticConfig,
+    context: Arc<RunContext>,
 }
 
 impl DemElastic {
-    /// The method on the packing of `packing` with the lattice settings `config`.
+    /// The method on the packing of `packing` with the lattice settings `config`, in a
+    /// context of its own.
     pub fn new(packing: PackingConfig, config: DemElasticConfig) -> DemElastic {
-        DemElastic { packing, config }
+        DemElastic {
+            packing,
+            config,
+            context: RunContext::shared(),
+        }
+    }
+
+    /// The same method sharing the packings and calibrations of `context`.
+    pub fn in_context(mut self, context: &Arc<RunContext>) -> DemElastic {
+        self.context = context.clone();
+        self
     }
 
     /// Network and calibration for cases in `cell` with matrix `matrix`.
@@ -452,10 +447,10 @@ impl DemElastic {
         cell: crate::core::case::Cell,
         matrix: &crate::core::case::Material,
     ) -> Result<(PackedNetwork, Arc<Calibration>)> {
-        let network = cached_network(&self.packing, cell.side)?;
+        let network = packed_network(&self.context, &self.packing, cell.side)?;
         let target = calibration_target(&self.config, matrix.young, matrix.poisson);
-        let key = serde_json::to_string(&self.packing).unwrap_or_default();
-        let cal = cached_calibration(&key, &network.1, cell, &target)?;
+        let key = crate::core::context::key_of(&self.packing);
+        let cal = cached_calibration(&self.context, &key, &network.1, cell, &target)?;
         Ok((network, cal))
     }
 

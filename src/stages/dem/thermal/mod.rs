@@ -20,6 +20,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::core::case::{Case, Effective, Problem, Property};
+use crate::core::context::RunContext;
 use crate::core::error::{require_positive, Error, Result};
 use crate::core::method::Method;
 use crate::stages::tessellation::Network;
@@ -155,16 +156,6 @@ impl DemThermalConfig {
     }
 }
 
-/// The densified, tessellated packing of `config` in a square of side `side`, shared
-/// with the other stages through [`crate::stages::tessellation::packed_network`] (computed once
-/// per process).
-pub fn build_network(
-    config: &crate::stages::packing::PackingConfig,
-    side: f64,
-) -> Result<Arc<(crate::stages::packing::Packing, Network)>> {
-    crate::stages::tessellation::packed_network(config, side)
-}
-
 /// The transient settings of `config` for a run from `t_initial` recording `profile_times`.
 pub fn transient_settings(
     config: &DemThermalConfig,
@@ -189,6 +180,7 @@ pub struct DemThermal {
     t_bottom: f64,
     t_top: f64,
     t_initial: f64,
+    context: Arc<RunContext>,
 }
 
 impl DemThermal {
@@ -204,12 +196,19 @@ impl DemThermal {
             t_bottom: test.t_bottom,
             t_top: test.t_top,
             t_initial: test.t_initial,
+            context: RunContext::shared(),
         }
     }
 
-    /// The network for a cell of side `side` (built once per process, shared).
-    pub fn network(&self, side: f64) -> Result<Arc<(crate::stages::packing::Packing, Network)>> {
-        build_network(&self.packing, side)
+    /// The same method sharing the packings of `context`.
+    pub fn in_context(mut self, context: &Arc<RunContext>) -> DemThermal {
+        self.context = context.clone();
+        self
+    }
+
+    /// The network for a cell of side `side` (built once per run context, shared).
+    pub fn network(&self, side: f64) -> Result<crate::stages::tessellation::PackedNetwork> {
+        crate::stages::tessellation::packed_network(&self.context, &self.packing, side)
     }
 
     fn thermal_network(&self, network: &Network, case: &Case) -> Result<ThermalNetwork> {

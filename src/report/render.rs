@@ -1,0 +1,285 @@
+//! Renders a [`Figure`] (plain data) to a PNG file: panels side by side (or stacked),
+//! each a chart with linear or logarithmic axes, its layers drawn in order, a legend of
+//! the labelled layers and an optional colour bar.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::ranged1d::AsRangedCoord;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::core::error::Result;
+use crate::core::figure::{ColourBar, Corner, Figure, Layer, Marker, Panel, Rgb};
+use crate::report::plot::{plot_err, save_png, Canvas};
+
+type Area<'a> = DrawingArea<Canvas<'a>, Shift>;
+
+/// Width of the colour-bar strip at the right of a panel (pixels).
+const BAR_WIDTH: u32 = 180;
+/// Height of the figure heading (pixels).
+const HEADING: u32 = 60;
+
+fn rgb(c: Rgb) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
+}
+
+/// Draws `figure` into `out/figure.file` (atomically) and returns the path.
+pub fn render(figure: &Figure, out: &Path) -> Result<PathBuf> {
+    let path = out.join(&figure.file);
+    let err = plot_err(&figure.file);
+    save_png(&path, figure.width, figure.height, |root| {
+        let body = match &figure.title {
+            Some(title) => {
+                let (head, body) = root.split_vertically(HEADING);
+                head.draw_text(
+                    title,
+                    &("sans-serif", 26).into_font().color(&BLACK),
+                    (24, 18),
+                )
+                .map_err(&err)?;
+                body
+            }
+            None => root.clone(),
+        };
+        let n = figure.panels.len().max(1);
+        let areas = if figure.stacked {
+            body.split_evenly((n, 1))
+        } else {
+            body.split_evenly((1, n))
+        };
+        for (panel, area) in figure.panels.iter().zip(&areas) {
+            draw_panel(panel, area)?;
+        }
+        Ok(())
+    })?;
+    Ok(path)
+}
+
+/// Draws every figure of `figures` into `out` (in parallel) and returns the paths.
+pub fn render_all(figures: &[Figure], out: &Path) -> Result<Vec<PathBuf>> {
+    use rayon::prelude::*;
+    figures.par_iter().map(|f| render(f, out)).collect()
+}
+
+fn draw_panel(panel: &Panel, area: &Area<'_>) -> Result<()> {
+    let chart_area = match &panel.colour_bar {
+        Some(bar) => {
+            let width = area.dim_in_pixel().0;
+            let (left, right) = area.split_horizontally(width.saturating_sub(BAR_WIDTH));
+            draw_colour_bar(bar, &right)?;
+            left
+        }
+        None => area.clone(),
+    };
+    let (x, y) = (&panel.x, &panel.y);
+    match (x.log, y.log) {
+        (false, false) => chart(panel, &chart_area, x.lo..x.hi, y.lo..y.hi),
+        (true, false) => chart(panel, &chart_area, (x.lo..x.hi).log_scale(), y.lo..y.hi),
+        (false, true) => chart(panel, &chart_area, x.lo..x.hi, (y.lo..y.hi).log_scale()),
+        (true, true) => chart(
+            panel,
+            &chart_area,
+            (x.lo..x.hi).log_scale(),
+            (y.lo..y.hi).log_scale(),
+        ),
+    }
+}
+
+fn position(corner: Corner) -> SeriesLabelPosition {
+    match corner {
+        Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+        Corner::UpperRight => SeriesLabelPosition::UpperRight,
+        Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+        Corner::LowerRight => SeriesLabelPosition::LowerRight,
+    }
+}
+
+fn chart<X, Y>(panel: &Panel, area: &Area<'_>, x: X, y: Y) -> Result<()>
+where
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let err = plot_err(&panel.caption);
+    let mut chart = if panel.axes {
+        ChartBuilder::on(area)
+            .caption(&panel.caption, ("sans-serif", 22))
+            .margin(14)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x, y)
+            .map_err(&err)?
+    } else {
+        // A map: the caption in a 40-pixel strip, then the data area with fixed margins
+        // (10 above and below, 35 at the sides).
+        let (strip, body) = area.split_vertically(40);
+        strip
+            .draw_text(
+                &panel.caption,
+                &("sans-serif", 22).into_font().color(&BLACK),
+                (36, 8),
+            )
+            .map_err(&err)?;
+        ChartBuilder::on(&body)
+            .margin_top(10)
+            .margin_bottom(10)
+            .margin_left(35)
+            .margin_right(35)
+            .build_cartesian_2d(x, y)
+            .map_err(&err)?
+    };
+    if panel.axes {
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&panel.x.label)
+            .y_desc(&panel.y.label)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .draw()
+            .map_err(&err)?;
+    }
+    let mut labelled = false;
+    for layer in &panel.layers {
+        match layer {
+            Layer::Polygons {
+                rings,
+                fills,
+                outline,
+            } => {
+                for (ring, fill) in rings.iter().zip(fills) {
+                    let pts: Vec<(f64, f64)> = ring.iter().map(|p| (p[0], p[1])).collect();
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            pts.clone(),
+                            rgb(*fill).filled(),
+                        )))
+                        .map_err(&err)?;
+                    if let Some(line) = outline {
+                        let mut closed = pts;
+                        if let Some(&first) = closed.first() {
+                            closed.push(first);
+                        }
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(closed, rgb(*line))))
+                            .map_err(&err)?;
+                    }
+                }
+            }
+            Layer::Disks {
+                centres,
+                radii,
+                fills,
+                outline,
+            } => {
+                for ((c, r), fill) in centres.iter().zip(radii).zip(fills) {
+                    let ring = crate::core::figure::circle(*c, *r, 40);
+                    let pts: Vec<(f64, f64)> = ring.iter().map(|p| (p[0], p[1])).collect();
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            pts.clone(),
+                            rgb(*fill).filled(),
+                        )))
+                        .map_err(&err)?;
+                    if let Some(line) = outline {
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(pts, rgb(*line))))
+                            .map_err(&err)?;
+                    }
+                }
+            }
+            Layer::Line {
+                label,
+                points,
+                colour,
+                width,
+            } => {
+                let style = rgb(*colour).stroke_width(*width);
+                let pts: Vec<(f64, f64)> = points.iter().map(|p| (p[0], p[1])).collect();
+                let drawn = chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(&err)?;
+                if let Some(label) = label {
+                    labelled = true;
+                    drawn
+                        .label(label)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                }
+            }
+            Layer::Markers {
+                label,
+                points,
+                colour,
+                size,
+                shape,
+            } => {
+                let colour = rgb(*colour);
+                let size = *size as i32;
+                let pts = points.iter().map(|p| (p[0], p[1]));
+                let drawn = match shape {
+                    Marker::Dot => chart
+                        .draw_series(pts.map(|p| Circle::new(p, size, colour.filled())))
+                        .map_err(&err)?,
+                    Marker::Cross => chart
+                        .draw_series(pts.map(|p| Cross::new(p, size, colour.stroke_width(2))))
+                        .map_err(&err)?,
+                };
+                if let Some(label) = label {
+                    labelled = true;
+                    drawn
+                        .label(label)
+                        .legend(move |(x, y)| Circle::new((x + 10, y), 3, colour.filled()));
+                }
+            }
+        }
+    }
+    if let (true, Some(corner)) = (labelled, panel.legend) {
+        chart
+            .configure_series_labels()
+            .position(position(corner))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(&err)?;
+    }
+    Ok(())
+}
+
+fn draw_colour_bar(bar: &ColourBar, area: &Area<'_>) -> Result<()> {
+    let err = plot_err(&bar.label);
+    let span = if bar.hi > bar.lo {
+        bar.hi - bar.lo
+    } else {
+        1.0
+    };
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(45)
+        .margin_right(20)
+        .y_label_area_size(100)
+        .build_cartesian_2d(0.0..1.0, bar.lo..(bar.lo + span))
+        .map_err(&err)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(&bar.label)
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
+        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .draw()
+        .map_err(&err)?;
+    let steps = 100;
+    chart
+        .draw_series((0..steps).map(|k| {
+            let a = bar.lo + span * k as f64 / steps as f64;
+            let b = bar.lo + span * (k + 1) as f64 / steps as f64;
+            let s = (k as f64 + 0.5) / steps as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], rgb(bar.scale.colour(s)).filled())
+        }))
+        .map_err(&err)?;
+    Ok(())
+}
