@@ -288,6 +288,56 @@ fn resume_recomputes_only_missing_cases() {
     assert_eq!(log(dir.path())["computed"].as_array().unwrap().len(), 13);
 }
 
+/// Work is done once: a rerun with nothing changed computes no case and no study, and a
+/// setting that only one study reads recomputes that study alone.
+#[test]
+fn a_rerun_computes_nothing_and_a_study_setting_recomputes_only_its_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    ok(&["reproduce", "--quick", "--out", out]);
+    let first = log(dir.path());
+    assert!(!first["computed"].as_array().unwrap().is_empty());
+    assert_eq!(first["studies_computed"].as_array().unwrap().len(), 5);
+    let report = read(&dir.path().join("REPORT.md"));
+    ok(&["reproduce", "--quick", "--out", out]);
+    let second = log(dir.path());
+    assert_eq!(second["computed"], serde_json::json!([]));
+    assert_eq!(second["studies_computed"], serde_json::json!([]));
+    assert_eq!(second["studies_reused"].as_array().unwrap().len(), 5);
+    // Everything is re-rendered from the stored records: the same report, except the
+    // column that says whether a study was computed or reused.
+    let reused = read(&dir.path().join("REPORT.md")).replace("| reused |", "| computed |");
+    assert_eq!(reused, report);
+    // Each configuration keeps the earlier changes and adds one.
+    let mut text = String::new();
+    for (section, study) in [
+        (
+            "[homogeneous_test]\nprofile_times = [3.0, 60.0]\n",
+            "dem_thermal",
+        ),
+        ("[fem]\nvtk_mesh_n = 40\n", "fem"),
+    ] {
+        text.push_str(section);
+        let cfg = dir.path().join("c.toml");
+        std::fs::write(&cfg, &text).unwrap();
+        ok(&[
+            "reproduce",
+            "--quick",
+            "--out",
+            out,
+            "--config",
+            cfg.to_str().unwrap(),
+        ]);
+        let changed = log(dir.path());
+        assert_eq!(changed["computed"], serde_json::json!([]), "{section}");
+        assert_eq!(
+            changed["studies_computed"],
+            serde_json::json!([study]),
+            "{section}"
+        );
+    }
+}
+
 fn tables(dir: &Path) -> Vec<String> {
     let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()

@@ -1,7 +1,8 @@
 //! The crate's layers depend only downward: core <- stages <- studies <- harness <-
 //! report <- app. This test reads the sources and fails when a module imports a layer
-//! above its own (which is also how an import circle between layers would start), or when
-//! a stage names the aggregate configuration, the command-line crate or the plotting crate.
+//! above its own (which is also how an import circle between layers would start), when
+//! a stage names the aggregate configuration, the command-line crate or the plotting crate,
+//! or when any layer but the report names the plotting crate.
 
 use std::path::{Path, PathBuf};
 
@@ -78,6 +79,21 @@ fn stages_name_no_aggregate_config_no_clap_no_plotters() {
         for word in ["Config", "clap", "plotters"] {
             if names(&code, word) {
                 wrong.push(format!("{} names {word}", file.display()));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// Only the report draws: no layer below it names the plotting crate, so a study or a
+/// stage can compute a figure's data but never render it.
+#[test]
+fn only_the_report_draws() {
+    let mut wrong = Vec::new();
+    for layer in ["core", "stages", "studies", "harness", "app"] {
+        for file in layer_files(layer) {
+            if names(&code_of(&file), "plotters") {
+                wrong.push(format!("{} names plotters", file.display()));
             }
         }
     }

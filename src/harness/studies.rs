@@ -71,7 +71,7 @@ fn save(out: &Path, record: &StudyRecord) -> Result<()> {
 /// `force`, and stores each new record. Results are in the order of `studies`.
 pub fn run_studies(studies: &[Study], input: &StudyInput<'_>, force: bool) -> Vec<StudyRun> {
     if let Err(e) = std::fs::create_dir_all(studies_dir(input.out)) {
-        let message = Error::io(&studies_dir(input.out), e).to_string();
+        let message = Error::io(studies_dir(input.out), e).to_string();
         return studies
             .iter()
             .map(|s| StudyRun {

@@ -142,7 +142,7 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "cell": setup.cell,
         "matrix": setup.matrix,
         "inclusion_poisson": setup.inclusion_poisson,
-        "homogeneous_test": setup.homogeneous_test,
+        "temperatures": [setup.homogeneous_test.t_bottom, setup.homogeneous_test.t_top],
         "fem": setup.fem,
         "ladder": ladder(setup, quick),
         "quick": quick,

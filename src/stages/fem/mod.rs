@@ -399,6 +399,10 @@ impl Method for FemMethod {
     fn settings(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(&self.config).unwrap_or(serde_json::Value::Null);
         if let serde_json::Value::Object(map) = &mut v {
+            // Neither changes an answer: how many solves run at once, and the mesh of
+            // the field files.
+            map.remove("concurrent_solves");
+            map.remove("vtk_mesh_n");
             map.insert("periodic".into(), self.periodic.into());
             map.insert("t_bottom".into(), self.temperatures.bottom.into());
             map.insert("t_top".into(), self.temperatures.top.into());
