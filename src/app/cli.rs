@@ -480,11 +480,17 @@ pub fn run(cli: Cli) -> Result<i32> {
                 references,
             };
             let log = crate::app::run::reproduce(&config, &options)?;
+            let t = &log.phase_seconds;
             println!(
-                "{} cases computed, {} reused, {} failed; results in {}",
+                "{} cases computed, {} reused, {} failed; {} studies computed, {} reused; cases {:.1} s, studies {:.1} s, figures {:.1} s; results in {}",
                 log.computed.len(),
                 log.reused.len(),
                 log.failed.len(),
+                log.studies_computed.len(),
+                log.studies_reused.len(),
+                t.cases,
+                t.studies,
+                t.figures,
                 out.display()
             );
             if !log.failed.is_empty() {

@@ -287,6 +287,7 @@ pub fn write_outputs(
     }
 
     let setup = config.setup();
+    let started = std::time::Instant::now();
     let studies = run_studies(
         &crate::studies::STUDIES,
         &StudyInput {
@@ -308,7 +309,10 @@ pub fn write_outputs(
             log.studies_reused.push(study.name.clone());
         }
     }
+    log.phase_seconds.studies = started.elapsed().as_secs_f64();
+    let started = std::time::Instant::now();
     crate::report::render::render_all(&figures, out)?;
+    log.phase_seconds.figures = started.elapsed().as_secs_f64();
     let text = serde_json::to_string_pretty(&*log).map_err(|e| Error::numerical(e.to_string()))?;
     write_atomic(&out.join("run_log.json"), text.as_bytes())?;
 

@@ -77,6 +77,17 @@ pub struct RunLog {
     /// Studies whose stored output was reused.
     #[serde(default)]
     pub studies_reused: Vec<String>,
+    /// Wall-clock seconds of the phases of the run: the cases, the studies, the figures.
+    #[serde(default)]
+    pub phase_seconds: PhaseSeconds,
+}
+
+/// Wall-clock seconds of the phases of a run.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct PhaseSeconds {
+    pub cases: f64,
+    pub studies: f64,
+    pub figures: f64,
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).
@@ -148,6 +159,7 @@ pub fn run_cases(
     out: &Path,
     force: bool,
 ) -> Result<RunLog> {
+    let started = Instant::now();
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
     store::remove_stale_temporaries(out);
     let mut log = RunLog::default();
@@ -254,6 +266,7 @@ pub fn run_cases(
     log.failed = failed.into_inner().unwrap_or_default();
     log.computed.sort();
     log.failed.sort();
+    log.phase_seconds.cases = started.elapsed().as_secs_f64();
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run_log.json"), text.as_bytes())?;
     Ok(log)

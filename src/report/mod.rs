@@ -10,8 +10,10 @@ pub mod tables;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use crate::core::case::Property;
+use crate::core::case::{Problem, Property, TopEdge};
+use crate::core::choice::Choice;
 use crate::core::method::Method;
+use crate::core::results::find;
 use crate::harness::check::{CheckReport, PaperTable};
 use crate::harness::store::CaseRecord;
 use crate::harness::studies::StudyRun;
@@ -260,7 +262,7 @@ pub fn render(input: &ReportInput<'_>) -> String {
         }
         s.push('\n');
     }
-    s.push_str(DIFFERENCES);
+    s.push_str(&differences(input));
     s
 }
 
@@ -310,16 +312,146 @@ fn perrins_against_rayleigh() -> String {
     s
 }
 
-/// Where and why we differ from the paper (facts measured on this code; the numbers of
-/// a given run are in the tables above).
-const DIFFERENCES: &str = "## Where we differ from the paper\n\n\
-- **The yardstick.** For this mirror-symmetric cell the DEM-style boundary conditions give exactly the periodic problem (FEM and 2SFEM agree to about 1e-8 here), so the exact square-array conductivity (the Rayleigh multipole solution, row RAY; the formula of Perrins, McKenzie and McPhedran, row PMM, agrees with it to 2.4e-8 at this fraction) is the reference of every conductivity row. Hashin (HM) is within 0.02 % of it and reproduces the paper's HM row to its printed 3 decimals.\n\
-- **FE on the paper's structured mesh** converges to PMM only like h (staircase interface): 1.4881, 1.4825, 1.4800, 1.4786, 1.4781 at c = 100 for n = 100, 200, 400, 700, 1000 against the exact 1.47692; the fitted mesh (`--mesh fitted`) is within 1e-5 of PMM at n = 700. Our FEM and 2SFEM rows match the paper's to within 0.002.\n\
-- **The paper's FFT value 1.472 at c = 100** is 0.33 % below the exact 1.47692; our Eyre-Milton FFT with the same centre-inside pixels at 1024^2 gives 1.4777 (+0.056 %), and composite pixels bring the worst error over the sweep to 0.009 %. The paper's value looks under-converged.\n\
-- **DEM conductivity.** The interface rule of the spec (two conductances in series, split at the fibre circle) reads 1.1-1.4 % low at c <= 0.05 on 5000 particles: the bonds cut by an insulating fibre make it act larger. The default rule `matrix-bound` mixes each cut bond on the matrix side of the bounds (series when the fibre conducts better, parallel when it conducts worse) and lands within 0.4 % of PMM at every contrast on every packing seed we measured (the remaining error is mostly packing-to-packing scatter, largest at c = 0.01). `--interface series|harmonic|centre` give the others; the DEM thermal section above compares all four.\n\
-- **Homogeneous ETC.** With the imposed temperatures acting through the wall faces of the boundary cells, a linear field is exact and the ETC is 30 to round-off, both from the boundary heat flow and from the eq. 12 average (the paper reports 30.008 and 64303 W/m^2; ours is 64285.7 = 30 x 75 / 0.035). With the paper-style rule (boundary particles held at the wall temperature) the boundary ETC is about 30.5.\n\
-- **Packing coordination.** Our jammed frictionless packings reach the compacity target (0.842-0.844 against 0.85 +- 0.01) but a contact coordination of 3.94-3.96 at a contact gap of 1 % of the mean radius, not 4.5: a jammed frictionless packing is isostatic (z = 4 on its load-bearing network, slightly less with wall contacts excluded). 4.5 needs friction, finite overlaps or a loose contact tolerance (10 % of the mean radius gives 4.50); the packing section lists coordination against tolerance. After Delaunay densification the coordination is 5.89, the paper's 5.9.\n\
-- **Calibration relations.** The beam lattice is linear: E_M is exactly proportional to E_mu (E_M / E_mu constant to 1e-13) and nu_M does not depend on E_mu; nu_M falls with r_mu, roughly quadratically. The paper words it as \"EYM linearly depends on r_mu and quadratically depends on E_mu\".\n\
-- **Mori-Tanaka is isotropic, the square array is not**: MT differs from the periodic E* by about 3 % at c = 100 and 6 % at c = 0.01, and from the periodic G* by much more, so DEM is compared with FE under the same boundary conditions, never with MT.\n\
-- **DEM elastic interface.** The spec's rule for a bond cut by the fibre circle (two half-beams in series) makes a soft inclusion act larger, as for conduction: E 1.7 % and G 6.2 % below FE at c = 0.01 on 5000 particles. The default `matrix-bound` rule keeps series half-beams for a stiffer fibre and gives a cut bond the Voigt modulus f E_f + (1 - f) E_m of its segment for a softer one; it changes nothing for c >= 1 and brings the worst E to 0.6 % and the worst G to 4.6 % (both at c = 0.01). `--interface series|harmonic` give the others; the DEM elasticity section above compares all three.\n\
-- **DEM shear modulus.** The calibrated lattice reproduces E and nu of the matrix exactly but its homogeneous shear modulus is about 1.7 % below E / (2 (1 + nu)) (a disordered beam lattice is only statistically isotropic); this offset runs through the whole G row, and the soft-inclusion cases fall further below FE (4.6 % at c = 0.01). The Young modulus is within 1 % of FE at every contrast. Both are discretization errors that shrink with N (seed 1, against the n = 700 FE): with 20000 particles the homogeneous G is 0.9 % low (1.0 % with seed 2; at 5000: 1.65 % and 1.0 %), G at c = 0.01 is 1.9 % below FE (4.7 % at 5000) and E within 0.4 % at c = 0.01 and 100.\n";
+/// The normalized value of `property` of `method` for `problem` at `contrast`.
+fn value_of(input: &ReportInput<'_>, method: &str, problem: Problem, contrast: f64) -> Option<f64> {
+    find(input.records, method, problem, contrast)?.value(problem.properties()[0])
+}
+
+/// The largest |a / b - 1| over the sweep for `problem` (with its contrast), if any
+/// contrast has both values.
+fn worst_ratio(input: &ReportInput<'_>, a: &str, b: &str, problem: Problem) -> Option<(f64, f64)> {
+    input
+        .setup
+        .contrasts
+        .iter()
+        .filter_map(|&c| {
+            let d = value_of(input, a, problem, c)? / value_of(input, b, problem, c)? - 1.0;
+            d.is_finite().then_some((d, c))
+        })
+        .max_by(|x, y| x.0.abs().total_cmp(&y.0.abs()))
+}
+
+/// "+1.23 % at c = 0.01", or "not in this run".
+fn percent_at(worst: Option<(f64, f64)>) -> String {
+    match worst {
+        Some((d, c)) => format!("{:+.2} % at c = {c}", 100.0 * d),
+        None => "not in this run".to_string(),
+    }
+}
+
+/// "1.2e-8", or "not in this run".
+fn magnitude(worst: Option<(f64, f64)>) -> String {
+    match worst {
+        Some((d, _)) => format!("{:.1e}", d.abs()),
+        None => "not in this run".to_string(),
+    }
+}
+
+/// The largest |ours - paper| of `row` (method `method`) over the paper's contrasts.
+fn worst_against_paper(input: &ReportInput<'_>, row: &str, method: &str) -> Option<f64> {
+    let paper = input.paper?;
+    input
+        .setup
+        .contrasts
+        .iter()
+        .filter_map(|&c| {
+            Some((value_of(input, method, Problem::Thermal, c)? - paper.value(row, c)?).abs())
+        })
+        .reduce(f64::max)
+}
+
+/// Where and why we differ from the paper: every number is computed from this run's
+/// records, settings and the paper's table.
+fn differences(input: &ReportInput<'_>) -> String {
+    let thermal = Problem::Thermal;
+    let plane = Problem::Tension {
+        top: TopEdge::Plane,
+    };
+    let f = input.setup.cell().fraction();
+    let mut s = String::from("## Where we differ from the paper\n\n");
+    let _ = writeln!(
+        s,
+        "- **The yardstick.** For this mirror-symmetric cell the DEM-style boundary conditions give the periodic problem (FEM and 2SFEM differ by at most {} here), so the exact square-array conductivity (the Rayleigh multipole solution, row RAY; the formula of Perrins, McKenzie and McPhedran, row PMM, differs from it by at most {} at this fraction) is the reference of every conductivity row. Hashin (HM) differs from it by at most {}{}.",
+        magnitude(worst_ratio(input, "fem", "fem-periodic", thermal)),
+        magnitude(worst_ratio(input, "perrins", "rayleigh", thermal)),
+        percent_at(worst_ratio(input, "hashin", "rayleigh", thermal)),
+        match worst_against_paper(input, "HM", "hashin") {
+            Some(d) => format!(" and from the paper's HM row by at most {d:.1e} (the paper prints 3 decimals)"),
+            None => String::new(),
+        }
+    );
+    let fe_rows: Vec<String> = [("FEM", "fem"), ("2SFEM", "fem-periodic")]
+        .iter()
+        .filter_map(|(row, id)| {
+            worst_against_paper(input, row, id).map(|d| format!("{row} {d:.4}"))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **FE on the paper's structured mesh** converges only like h (a staircase interface); the fitted mesh moves nodes onto the fibre boundary (the FE section's convergence table shows both against Perrins). The run's FE mesh is `{}` with n = {}; the largest differences of our FE rows from the paper's: {}.",
+        input.setup.fem.mesh.choice_name(),
+        input.setup.fem.mesh_n,
+        if fe_rows.is_empty() { "not in this run".to_string() } else { fe_rows.join(", ") }
+    );
+    let exact_100 = crate::stages::analytic::rayleigh::rayleigh_conductivity(
+        crate::stages::analytic::rayleigh::Lattice::Square,
+        f,
+        100.0,
+    )
+    .ok()
+    .map(|r| r.conductivity());
+    if let (Some(paper), Some(exact)) = (input.paper.and_then(|p| p.value("FFT", 100.0)), exact_100)
+    {
+        let _ = writeln!(
+            s,
+            "- **The paper's FFT value {paper} at c = 100** is {:+.2} % from the exact {exact:.5}. Our Eyre-Milton FFT ({} pixels, N = {}) differs from RAY by at most {} over the sweep.",
+            100.0 * (paper / exact - 1.0),
+            input.setup.fft.pixels.choice_name(),
+            input.setup.fft.resolution,
+            percent_at(worst_ratio(input, "fft", "rayleigh", thermal))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "- **DEM conductivity.** With the `{}` interface rule the DEM row differs from RAY by at most {}; the interface rule of the paper (two conductances in series, split at the fibre circle) makes an insulating fibre act larger. The DEM heat conduction section compares all four rules over the sweep on this packing; the remaining error is partly packing-to-packing scatter (run other `--seed`s to see it).",
+        input.setup.dem_thermal.interface.choice_name(),
+        percent_at(worst_ratio(input, "dem", "rayleigh", thermal))
+    );
+    let h = &input.setup.homogeneous_test;
+    let m = &input.setup.matrix;
+    let _ = writeln!(
+        s,
+        "- **Homogeneous ETC.** With the imposed temperatures acting through the wall faces of the boundary cells a linear field is exact: the ETC is lambda_m = {} and the flux lambda_m |T_top - T_bottom| / L = {:.1} W/m^2, both to round-off (the DEM heat conduction section); the paper reports 30.008 and 64303 W/m^2. The paper-style rule (boundary particles held at the wall temperature) is listed beside it.",
+        m.conductivity,
+        m.conductivity * (h.t_top - h.t_bottom).abs() / input.setup.cell.side
+    );
+    let densified = find(input.records, "dem", thermal, 1.0)
+        .and_then(|r| Some(2.0 * r.info.bonds? as f64 / r.info.particles? as f64));
+    let _ = writeln!(
+        s,
+        "- **Packing coordination.** A jammed frictionless packing is isostatic (z = 4 on its load-bearing network, less with wall contacts excluded), so our packings reach the compacity target but not the paper's contact coordination 4.5, which needs friction, finite overlaps or a loose contact tolerance: the packing section lists the coordination against the tolerance. After Delaunay densification the coordination 2 B / N is {} (the paper's 5.9).",
+        densified.map(|z| format!("{z:.2}")).unwrap_or_else(|| "not in this run".into())
+    );
+    let _ = writeln!(
+        s,
+        "- **Calibration relations.** The beam lattice is linear: E_M is proportional to E_mu and nu_M does not depend on E_mu; nu_M falls with r_mu (the DEM elasticity section gives the measured spreads and the fit). The paper words it as \"EYM linearly depends on r_mu and quadratically depends on E_mu\"."
+    );
+    let _ = writeln!(
+        s,
+        "- **Mori-Tanaka is isotropic, the square array is not**: MT differs from the periodic E* (2SFEM) by at most {} and from the periodic G* by at most {}, so DEM is compared with FE under the same boundary conditions, never with MT.",
+        percent_at(worst_ratio(input, "mori-tanaka", "fem-periodic", plane)),
+        percent_at(worst_ratio(input, "mori-tanaka", "fem-periodic", Problem::Shear))
+    );
+    let homogeneous_g = value_of(input, "dem", Problem::Shear, 1.0);
+    let _ = writeln!(
+        s,
+        "- **DEM elasticity.** With the `{}` interface rule the DEM E* differs from FEM by at most {} and G* by at most {}. The calibrated lattice reproduces E and nu of the matrix but its homogeneous shear modulus is {} from E / (2 (1 + nu)) (a disordered beam lattice is only statistically isotropic), an offset that runs through the whole G row. Both are discretization errors of the packing; the DEM elasticity section compares the interface rules.",
+        input.setup.dem_elastic.interface.choice_name(),
+        percent_at(worst_ratio(input, "dem", "fem", plane)),
+        percent_at(worst_ratio(input, "dem", "fem", Problem::Shear)),
+        homogeneous_g
+            .map(|g| format!("{:+.2} %", 100.0 * (g - 1.0)))
+            .unwrap_or_else(|| "not in this run".into())
+    );
+    s
+}

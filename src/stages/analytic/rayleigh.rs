@@ -57,8 +57,8 @@
 //! about 30 % per step until the effective value changes by less than
 //! [`TOLERANCE`] relative; beyond [`MAX_ORDER`] the solver returns
 //! [`Error::NotConverged`]. The order needed grows like (1 - f/f_c)^{-1/2} near touching
-//! (at c = 0 or inf, 99.9 % of the touching fraction needs order 733), so the maximum is
-//! reached only within about 6e-5 (relative) of touching. The dense system is
+//! (`cargo bench --bench rayleigh` measures it), so the maximum is reached only very
+//! close to touching. The dense system is
 //! solved by LU with partial pivoting (nalgebra).
 //!
 //! # Lattice sums

@@ -50,15 +50,14 @@ pub struct FemConfig {
     /// symmetric about x = L/2 and y = L/2; needs an even n).
     pub diagonal: Diagonal,
     /// Contrasts of a sweep factorized at the same time (each holds its own Cholesky
-    /// factor: about 0.6 GB thermal, 1.5 GB elastic at n = 700). 1 = one after the other.
+    /// factor; [`memory_estimate`] gives its size). 1 = one after the other.
     pub concurrent_solves: usize,
     /// Mesh size n of the VTK field files written with the report (ASCII VTK grows as
-    /// n^2: n = 200 gives about 10 MB per file).
+    /// n^2).
     pub vtk_mesh_n: usize,
     /// Fill-reducing ordering of the Cholesky factorization: `nested-dissection` (of the
-    /// node grid, the default; measured at n = 700 elastic: DEM-style tests about 31 %
-    /// fewer factor entries and 25-45 % less factorization time than `amd`, periodic
-    /// about 1 % fewer entries and 20 % less time) or `amd`. Results agree to round-off.
+    /// node grid, the default) or `amd` (faer's approximate minimum degree). Results
+    /// agree to round-off; `cargo bench --bench fem` compares their factor size and time.
     pub ordering: FillOrdering,
 }
 

@@ -7,11 +7,8 @@
 //! - [`solver`]: the three schemes, their reference media and stopping rules;
 //! - [`FftMethod`]: the `fft` method of the harness (row `FFT`).
 //!
-//! Measured (N = 1024, centre-inside pixels, Eyre-Milton): lambda*/lambda_m within
-//! 0.056 % of the exact square-array value (Perrins et al.) at every contrast of the
-//! sweep; composite pixels bring it to 0.009 %. The paper's FFT row agrees within 0.002
-//! except at c = 100, where the paper's 1.472 is 0.33 % below the exact 1.47692 and ours
-//! is 1.47774 (+0.056 %).
+//! Accuracy against the exact square-array value is measured by the report (the
+//! conductivity table's relative differences) and by `tests/fft_accuracy.rs`.
 //!
 //! The periodic cell answers the paper's tests exactly for this mirror-symmetric cell:
 //! the thermal value is lambda_yy, the tension test (top edge `plane`) is the uniaxial

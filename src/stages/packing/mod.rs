@@ -11,14 +11,11 @@
 //! overlap release by one uniform shrink of all radii (no overlap left, so
 //! `max_overlap` is 0 to rounding); statistics ([`stats`]).
 //!
-//! Measured (N = 5000, CV 0.3, seeds 1-4): compacity 0.842-0.844 (target 0.85 +- 0.01:
-//! inside), coordination 3.94-3.96 at the contact tolerance of 1 % of the mean radius,
-//! 12 % rattlers (target 4.5 +- 0.3: not reached). A frictionless jammed packing
-//! is isostatic: z = 2 d = 4 on its load-bearing network, slightly less here because
-//! wall disks lean on the walls (wall contacts are not counted in z). 4.5 needs friction,
-//! a compressed packing with finite overlaps, or a contact tolerance of about 5 % of the
-//! mean radius (z = 4.27 there; 4.50 at 10 %); the report tabulates z against the
-//! tolerance.
+//! A frictionless jammed packing is isostatic: z = 2 d = 4 on its load-bearing network,
+//! slightly less here because wall disks lean on the walls (wall contacts are not counted
+//! in z), so the paper's contact coordination 4.5 needs friction, a compressed packing
+//! with finite overlaps, or a loose contact tolerance. The packing study measures the
+//! compacity and coordination over seeds and tabulates z against the tolerance.
 
 use std::time::Instant;
 
