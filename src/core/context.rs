@@ -13,15 +13,23 @@
 //! it directly instead of waiting for itself (the same inputs give the same bits).
 
 use std::any::{Any, TypeId};
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
+use std::thread::ThreadId;
 
 use crate::core::error::Result;
 
 type Value = Arc<dyn Any + Send + Sync>;
-type Slot = Arc<OnceLock<Result<Value>>>;
 type SlotKey = (TypeId, String);
+
+/// One value: filled once, and the thread filling it while it is being computed.
+#[derive(Default)]
+struct SlotState {
+    value: OnceLock<Result<Value>>,
+    computing: Mutex<Option<ThreadId>>,
+}
+
+type Slot = Arc<SlotState>;
 
 /// The shared intermediate results of one run (see the module documentation). Cheap to
 /// create; share one per run through an [`Arc`].
@@ -40,11 +48,6 @@ impl std::fmt::Debug for RunContext {
     }
 }
 
-thread_local! {
-    /// The (type, key) pairs whose computation runs on this thread's stack.
-    static COMPUTING: RefCell<Vec<SlotKey>> = const { RefCell::new(Vec::new()) };
-}
-
 impl RunContext {
     /// A fresh, empty context behind an [`Arc`].
     pub fn shared() -> Arc<RunContext> {
@@ -58,9 +61,6 @@ impl RunContext {
         compute: impl FnOnce() -> Result<T>,
     ) -> Result<Arc<T>> {
         let slot_key: SlotKey = (TypeId::of::<T>(), key.to_string());
-        if COMPUTING.with(|c| c.borrow().contains(&slot_key)) {
-            return compute().map(Arc::new);
-        }
         let slot = self
             .slots
             .lock()
@@ -68,10 +68,25 @@ impl RunContext {
             .entry(slot_key.clone())
             .or_default()
             .clone();
-        let outcome = slot.get_or_init(|| {
-            COMPUTING.with(|c| c.borrow_mut().push(slot_key.clone()));
+        let me = std::thread::current().id();
+        let computing_here = *slot
+            .computing
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            == Some(me);
+        if computing_here {
+            return compute().map(Arc::new);
+        }
+        let outcome = slot.value.get_or_init(|| {
+            let set = |who| {
+                *slot
+                    .computing
+                    .lock()
+                    .unwrap_or_else(|poisoned| poisoned.into_inner()) = who;
+            };
+            set(Some(me));
             let value = compute().map(|v| Arc::new(v) as Value);
-            COMPUTING.with(|c| c.borrow_mut().retain(|k| *k != slot_key));
+            set(None);
             value
         });
         match outcome {
@@ -100,7 +115,7 @@ impl RunContext {
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         slots
             .iter()
-            .filter(|((t, _), s)| *t == TypeId::of::<T>() && matches!(s.get(), Some(Ok(_))))
+            .filter(|((t, _), s)| *t == TypeId::of::<T>() && matches!(s.value.get(), Some(Ok(_))))
             .count()
     }
 }
