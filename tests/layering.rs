@@ -85,6 +85,20 @@ fn stages_name_no_aggregate_config_no_clap_no_plotters() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// The command-line crate belongs to the application: no layer below it names `clap`.
+#[test]
+fn only_the_application_parses_the_command_line() {
+    let mut wrong = Vec::new();
+    for layer in ["core", "stages", "studies", "harness", "report"] {
+        for file in layer_files(layer) {
+            if names(&code_of(&file), "clap") {
+                wrong.push(format!("{} names clap", file.display()));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// Only the report draws: no layer below it names the plotting crate, so a study or a
 /// stage can compute a figure's data but never render it.
 #[test]

@@ -72,7 +72,7 @@ pub struct CaseArgs {
     pub radius: Option<f64>,
     /// Fibre arrangement: the paper's cell (`single`, the square array), `square-array`,
     /// or `hexagonal` (method `rayleigh` only).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = choice::<crate::core::case::Microstructure>())]
     pub microstructure: Option<crate::core::case::Microstructure>,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]

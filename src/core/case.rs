@@ -10,9 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::core::error::{require_positive, Error, Result};
 
 /// The fibre arrangement a [`Cell`] stands for.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Microstructure {
     /// The paper's cell: one centred fibre in a square of side L; periodically repeated
@@ -24,6 +22,14 @@ pub enum Microstructure {
     /// The hexagonal array of fibres of radius R_f whose primitive cell has the area L^2
     /// of the square cell (so f = pi R_f^2 / L^2 still); only `rayleigh` solves it.
     Hexagonal,
+}
+
+impl crate::core::choice::Choice for Microstructure {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Microstructure::Single, "single"),
+        (Microstructure::SquareArray, "square-array"),
+        (Microstructure::Hexagonal, "hexagonal"),
+    ];
 }
 
 impl Microstructure {

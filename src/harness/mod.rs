@@ -80,6 +80,20 @@ pub struct RunLog {
     /// Wall-clock seconds of the phases of the run: the cases, the studies, the figures.
     #[serde(default)]
     pub phase_seconds: PhaseSeconds,
+    /// When each sweep (one method, one problem) ran, in seconds from the start of the
+    /// cases phase: how the work filled the cores.
+    #[serde(default)]
+    pub sweeps: Vec<SweepTiming>,
+}
+
+/// The wall-clock interval of one sweep of a run.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct SweepTiming {
+    pub method: String,
+    pub problem: String,
+    pub cases: usize,
+    pub start: f64,
+    pub end: f64,
 }
 
 /// Wall-clock seconds of the phases of a run.
@@ -159,7 +173,7 @@ pub fn run_cases(
     out: &Path,
     force: bool,
 ) -> Result<RunLog> {
-    let started = Instant::now();
+    let phase_start = Instant::now();
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
     store::remove_stale_temporaries(out);
     let mut log = RunLog::default();
@@ -180,6 +194,7 @@ pub fn run_cases(
         .collect();
     let (_multi, bars, terminal) = progress_bars(&names);
     let computed = Mutex::new(Vec::new());
+    let sweeps = Mutex::new(Vec::new());
     let failed = Mutex::new(Vec::new());
     let io_errors = Mutex::new(Vec::new());
     let groups: Vec<_> = groups.into_iter().collect();
@@ -190,6 +205,7 @@ pub fn run_cases(
             let method = &methods[*m];
             let cases: Vec<_> = specs.iter().map(|s| s.case).collect();
             let started = Instant::now();
+            let start = started.duration_since(phase_start).as_secs_f64();
             let last = Mutex::new(started);
             method.solve_sweep(&cases, &|k, answer| {
                 let seconds = {
@@ -245,6 +261,16 @@ pub fn run_cases(
                 }
             });
             bar.finish();
+            sweeps
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(SweepTiming {
+                    method: method.id().to_string(),
+                    problem: specs[0].case.problem.name().to_string(),
+                    cases: specs.len(),
+                    start,
+                    end: phase_start.elapsed().as_secs_f64(),
+                });
             if !terminal {
                 eprintln!(
                     "finished {} {}: {} cases",
@@ -266,7 +292,9 @@ pub fn run_cases(
     log.failed = failed.into_inner().unwrap_or_default();
     log.computed.sort();
     log.failed.sort();
-    log.phase_seconds.cases = started.elapsed().as_secs_f64();
+    log.phase_seconds.cases = phase_start.elapsed().as_secs_f64();
+    log.sweeps = sweeps.into_inner().unwrap_or_default();
+    log.sweeps.sort_by(|a, b| a.start.total_cmp(&b.start));
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run_log.json"), text.as_bytes())?;
     Ok(log)
