@@ -107,6 +107,17 @@ impl RunContext {
         }
     }
 
+    /// True when the context holds a value of type `T` under `key`.
+    pub fn contains<T: Any>(&self, key: &str) -> bool {
+        let slots = self
+            .slots
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        slots
+            .get(&(TypeId::of::<T>(), key.to_string()))
+            .is_some_and(|s| matches!(s.value.get(), Some(Ok(_))))
+    }
+
     /// How many values of type `T` the context holds (for tests and diagnostics).
     pub fn count<T: Any>(&self) -> usize {
         let slots = self

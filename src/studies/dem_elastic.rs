@@ -3,6 +3,8 @@
 
 use std::fmt::Write as _;
 
+use rayon::prelude::*;
+
 use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Case, Problem, Property, TopEdge};
 use crate::core::choice::Choice;
@@ -296,30 +298,30 @@ pub fn study_on(
         .figures
         .push(sweep_figure(&rows, true, "dem_elastic_rules_shear.png"));
 
-    // Static against explicit on the homogeneous tests.
-    let mut agreement = String::new();
-    for problem in [Problem::Tension { top: cfg.top }, Problem::Shear] {
-        let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
-        let params = case_parameters(&case, cal, cfg.interface)?;
-        let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
-        let x = solve_network(network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
-        let xr = x
-            .explicit
-            .as_ref()
-            .map(|r| (r.steps, r.seconds))
-            .unwrap_or_default();
-        let _ = writeln!(
-            agreement,
-            "| {} | {} | {:.6} | {:.6} | {:.2e} | {} | {:.2} |",
-            problem.name(),
-            case.contrast,
-            s.measured.modulus * 1e-9,
-            x.measured.modulus * 1e-9,
-            ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs(),
-            xr.0,
-            xr.1
-        );
-    }
+    // Static against explicit on the homogeneous tests (both tests at once).
+    let lines: Vec<String> = [Problem::Tension { top: cfg.top }, Problem::Shear]
+        .par_iter()
+        .map(|&problem| -> Result<String> {
+            let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
+            let params = case_parameters(&case, cal, cfg.interface)?;
+            let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
+            let x = solve_network(network, &case, &params, cfg, ElasticSolver::Explicit, None)?;
+            let (steps, seconds) = x
+                .explicit
+                .as_ref()
+                .map(|r| (r.steps, r.seconds))
+                .unwrap_or_default();
+            Ok(format!(
+                "| {} | {} | {:.6} | {:.6} | {:.2e} | {steps} | {seconds:.2} |\n",
+                problem.name(),
+                case.contrast,
+                s.measured.modulus * 1e-9,
+                x.measured.modulus * 1e-9,
+                ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs(),
+            ))
+        })
+        .collect::<Result<_>>()?;
+    let agreement = lines.concat();
 
     let (ratio_spread, nu_spread) = cal.linearity();
     let fit = cal.poisson_fit();

@@ -23,8 +23,9 @@ pub mod output;
 pub mod problems;
 pub mod solver;
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
+
+use rayon::prelude::*;
 
 use serde::{Deserialize, Serialize};
 
@@ -49,8 +50,10 @@ pub struct FemConfig {
     /// Split of the squares: `uniform` (one diagonal everywhere) or `mirrored` (mirror
     /// symmetric about x = L/2 and y = L/2; needs an even n).
     pub diagonal: Diagonal,
-    /// Contrasts of a sweep factorized at the same time (each holds its own Cholesky
-    /// factor; [`memory_estimate`] gives its size). 1 = one after the other.
+    /// Contrasts of a sweep factorized at the same time, each on its own thread with its
+    /// own Cholesky factor ([`memory_estimate`] gives its size); the factorization itself
+    /// is sequential, so 2 keeps two cores busy when a sweep runs alone. 1 = one after the
+    /// other.
     pub concurrent_solves: usize,
     /// Mesh size n of the VTK field files written with the report (ASCII VTK grows as
     /// n^2).
@@ -67,7 +70,7 @@ impl Default for FemConfig {
             mesh_n: 700,
             mesh: MeshKind::Structured,
             diagonal: Diagonal::Uniform,
-            concurrent_solves: 1,
+            concurrent_solves: 2,
             vtk_mesh_n: 200,
             ordering: FillOrdering::default(),
         }
@@ -417,9 +420,9 @@ impl Method for FemMethod {
     }
 
     /// Groups the cases by cell and problem; per group one mesh, one pattern and one
-    /// symbolic factorization (built only if some case of the group is not in the memo),
-    /// then a numeric factorization and solve per contrast (`concurrent_solves` at a
-    /// time), each through the process-wide memo.
+    /// symbolic factorization (built only if some case of the group is not yet in the run
+    /// context), then a numeric factorization and solve per contrast, `concurrent_solves`
+    /// at a time on the rayon pool, each through the run context.
     fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
         let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
         for (k, case) in cases.iter().enumerate() {
@@ -431,50 +434,46 @@ impl Method for FemMethod {
                 None => groups.push((*case, vec![k])),
             }
         }
-        let meshes: Mutex<Vec<(Cell, Arc<Mesh>)>> = Mutex::new(Vec::new());
+        let mut meshes: Vec<(Cell, Arc<Mesh>)> = Vec::new();
         for (first, members) in groups {
-            let prepared: OnceLock<Result<Prepared>> = OnceLock::new();
-            let prepare = || {
-                prepared.get_or_init(|| {
-                    first.cell.validate()?;
-                    let solves = self.config.concurrent_solves.min(members.len()).max(1);
-                    self.require_memory(&first.problem, solves)?;
-                    let mut meshes = meshes
-                        .lock()
-                        .unwrap_or_else(|poisoned| poisoned.into_inner());
-                    let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
-                        Some((_, m)) => m.clone(),
-                        None => {
-                            let m = Arc::new(self.mesh(&first.cell)?);
-                            meshes.push((first.cell, m.clone()));
-                            m
-                        }
-                    };
-                    drop(meshes);
-                    self.prepare(mesh, &first)
-                })
+            let solves = self.config.concurrent_solves.min(members.len()).max(1);
+            let known = |k: &usize| {
+                let case = &cases[*k];
+                self.bvp(&case.problem)
+                    .is_ok_and(|bvp| self.context.contains::<Answer>(&self.memo_key(case, bvp)))
             };
-            let next = AtomicUsize::new(0);
-            let worker = || loop {
-                let m = next.fetch_add(1, Ordering::SeqCst);
-                let Some(&k) = members.get(m) else { break };
-                let case = &cases[k];
+            // Prepared on this thread before any solve starts, and only when needed.
+            let prepared: Option<Result<Prepared>> = (!members.iter().all(known)).then(|| {
+                first.cell.validate()?;
+                self.require_memory(&first.problem, solves)?;
+                let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
+                    Some((_, m)) => m.clone(),
+                    None => {
+                        let m = Arc::new(self.mesh(&first.cell)?);
+                        meshes.push((first.cell, m.clone()));
+                        m
+                    }
+                };
+                self.prepare(mesh, &first)
+            });
+            let solve = |k: &usize| {
+                let case = &cases[*k];
                 let answer = self.memoized(case, |_| {
-                    let prepared = prepare().as_ref().map_err(Error::duplicate)?;
+                    let prepared = match &prepared {
+                        Some(p) => p.as_ref().map_err(Error::duplicate)?,
+                        None => return Err(Error::numerical("FE: no prepared system")),
+                    };
                     let solution = prepared.solve(&physics_of(case))?;
                     Ok(Answer::new(&prepared.mesh, &solution))
                 });
-                done(k, answer);
+                done(*k, answer);
             };
-            let threads = self.config.concurrent_solves.min(members.len()).max(1);
-            if threads == 1 {
-                worker();
-            } else {
-                std::thread::scope(|s| {
-                    for _ in 0..threads {
-                        s.spawn(worker);
-                    }
-                });
+            for batch in members.chunks(solves) {
+                if batch.len() == 1 {
+                    solve(&batch[0]);
+                } else {
+                    batch.par_iter().for_each(solve);
+                }
             }
         }
     }
