@@ -36,10 +36,23 @@ fn hashin_matches_paper_hm_row_to_its_printed_digits() {
 #[test]
 fn perrins_limits_and_published_value() {
     assert!((perrins_conductivity(1.0, F) - 1.0).abs() < 1e-15);
-    // Within 0.03 % of Hashin at f = pi/16 for every contrast.
+    // Perrins minus Hashin (Maxwell-Garnett) is, to leading order, the dipole-octupole
+    // coupling 2 kappa beta^3 f^5 / (1 - beta f)^2 with beta = (c - 1) / (c + 1) and
+    // kappa = 0.305827 (the coefficient of the formula below; derived from the lattice sum
+    // S_4 in tests/rayleigh.rs); the next terms are smaller by O(f^4) relative. Checked at
+    // f = pi/16 (largest |Perrins / Hashin - 1| over the paper's contrasts: 1.75e-4 at
+    // c = 100) and for smaller fractions.
+    let leading = |c: f64, f: f64| {
+        let b = (c - 1.0) / (c + 1.0);
+        2.0 * 0.305827 * b.powi(3) * f.powi(5) / (1.0 - b * f).powi(2)
+    };
     for c in PAPER_CONTRASTS {
         let (p, h) = (perrins_conductivity(c, F), hashin_conductivity(c, F));
-        assert!(((p - h) / h).abs() < 3e-4, "c = {c}: {p} vs {h}");
+        let d = leading(c, F);
+        assert!(
+            (p - h - d).abs() <= F.powi(4) * d.abs() + 1e-15,
+            "c = {c}: {p} vs {h}, leading difference {d}"
+        );
     }
     // Perrins, McKenzie and McPhedran (1979), square array of cylinders, written here in
     // its published form with T = (1 + c) / (1 - c):
@@ -57,10 +70,17 @@ fn perrins_limits_and_published_value() {
             "c = {c}: {ours} vs {published}"
         );
     }
-    // Tends to Hashin as f -> 0: the difference is O(f^4), far below f.
-    for f in [1e-1, 1e-2, 1e-3] {
-        let d = (perrins_conductivity(100.0, f) - hashin_conductivity(100.0, f)).abs();
-        assert!(d < 2.0 * f.powi(4), "f = {f}: difference {d}");
+    // Tends to Hashin as f -> 0 with that f^5 law (measured relative deviation from the
+    // leading term 3e-5 at f = 0.1, 2.6e-7 at f = 0.03: below f^4).
+    for c in [0.01, 100.0] {
+        for f in [0.2, 0.1, 0.03] {
+            let d = perrins_conductivity(c, f) - hashin_conductivity(c, f);
+            let lead = leading(c, f);
+            assert!(
+                (d / lead - 1.0).abs() < f.powi(4),
+                "c = {c} f = {f}: difference {d}, leading term {lead}"
+            );
+        }
     }
 }
 
@@ -154,16 +174,16 @@ fn series_boundary_values_and_steady_limit() {
         assert!((s.temperature(0.0, t) - 25.0).abs() < 1e-9);
         assert!((s.temperature(s.length, t) - 100.0).abs() < 1e-9);
     }
-    // Slowest mode decays as exp(-alpha pi^2 t / L^2), time constant ~9.7 s.
+    // Slowest mode decays as exp(-alpha pi^2 t / L^2), time constant L^2 / (pi^2 alpha) =
+    // 9.7 s: at 1000 s its amplitude (48 C) is below 1e-40 C.
     for k in 0..=10 {
         let y = s.length * k as f64 / 10.0;
         assert!((s.temperature(y, 1000.0) - s.steady(y)).abs() < 1e-9);
     }
 }
 
-/// Explicit FTCS on 400 intervals, dt = 0.25 dx^2 / alpha (stable below 0.5).
-fn finite_difference(s: &SlabProblem, times: &[f64]) -> Vec<Vec<f64>> {
-    let n = 400;
+/// Explicit FTCS on `n` intervals, dt = 0.25 dx^2 / alpha (stable below 0.5).
+fn finite_difference(s: &SlabProblem, times: &[f64], n: usize) -> Vec<Vec<f64>> {
     let dx = s.length / n as f64;
     let dt_max = 0.25 * dx * dx / s.diffusivity;
     let mut u = vec![s.t_initial; n + 1];
@@ -190,16 +210,39 @@ fn finite_difference(s: &SlabProblem, times: &[f64]) -> Vec<Vec<f64>> {
     out
 }
 
+/// FTCS with dt proportional to dx^2 is second order in dx, so its distance to the exact
+/// solution drops 4-fold from 200 to 400 intervals. Against the series that holds at
+/// 3 s and 30 s (measured ratios 4.0; errors 4.6e-4 C and 2.8e-5 C at 400 intervals): a
+/// series off by d would show ratios (4 e + d) / (e + d) < 4, so a ratio of at least 3.5
+/// bounds d below e / 5. At 150 s both are within 1e-9 C of the steady line.
 #[test]
 fn series_matches_fine_finite_differences() {
     let s = slab();
     let times = [3.0, 30.0, 150.0];
-    let fd = finite_difference(&s, &times);
+    let worst = |n: usize| -> Vec<f64> {
+        let fd = finite_difference(&s, &times, n);
+        times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| {
+                (0..=n)
+                    .map(|i| (fd[k][i] - s.temperature(s.length * i as f64 / n as f64, t)).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    };
+    let (coarse, fine) = (worst(200), worst(400));
     for (k, &t) in times.iter().enumerate() {
-        let n = fd[k].len() - 1;
-        let worst = (0..=n)
-            .map(|i| (fd[k][i] - s.temperature(s.length * i as f64 / n as f64, t)).abs())
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-3, "t = {t}: max |FD - series| = {worst} C");
+        eprintln!(
+            "t = {t}: max |FD - series| {:.2e} C (200 intervals), {:.2e} C (400)",
+            coarse[k], fine[k]
+        );
+        if t < 100.0 {
+            let ratio = coarse[k] / fine[k];
+            assert!(ratio > 3.5 && ratio < 4.5, "t = {t}: error ratio {ratio}");
+            assert!(fine[k] < 1e-3, "t = {t}: max |FD - series| = {} C", fine[k]);
+        } else {
+            assert!(fine[k] < 1e-9, "t = {t}: max |FD - series| = {} C", fine[k]);
+        }
     }
 }

@@ -195,9 +195,10 @@ fn hashin_band_is_centred_on_the_coated_cylinder_formula() {
 
 #[test]
 fn perrins_band_is_centred_on_the_square_array_value() {
-    // The square-array value lies within 0.03 % of Hashin's at f = pi/16 (their
-    // difference is of order f^4); a value 1 % above Hashin is outside a 0.1 % band
-    // whichever of the two is the centre, a value at Hashin is inside.
+    // The square-array value lies within 3e-4 of Hashin's at f = pi/16 (their difference
+    // is of order f^5: 1.75e-4 relative at c = 100, see tests/analytic.rs); a value 1 %
+    // above Hashin is outside a 0.1 % band whichever of the two is the centre, a value at
+    // Hashin is inside.
     let h = hashin_2d(10.0, F);
     let pmm = demhom::stages::analytic::perrins_conductivity(10.0, F);
     assert!((pmm / h - 1.0).abs() < 3e-4, "PMM {pmm} vs Hashin {h}");

@@ -11,13 +11,22 @@ use demhom::core::method::Method;
 use demhom::stages::analytic::perrins_conductivity;
 use demhom::stages::fem::{Diagonal, FemMethod, MeshKind};
 
-/// Table 2 of the paper, rows FEM and 2SFEM (normalized ETC).
-const PAPER_FEM: [f64; 13] = [
-    0.677, 0.682, 0.698, 0.723, 0.769, 0.878, 1.000, 1.140, 1.302, 1.384, 1.433, 1.467, 1.478,
-];
-const PAPER_2SFEM: [f64; 13] = [
-    0.676, 0.682, 0.698, 0.723, 0.768, 0.877, 1.000, 1.140, 1.301, 1.383, 1.433, 1.466, 1.477,
-];
+/// The paper's Table 2 row `label` (normalized ETC, printed to 3 decimals) at the 13
+/// contrasts, from references/paper_table2.csv.
+fn paper_row(label: &str) -> Vec<f64> {
+    let table = demhom::harness::check::PaperTable::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("references"),
+    )
+    .unwrap();
+    PAPER_CONTRASTS
+        .iter()
+        .map(|&c| {
+            table
+                .value(label, c)
+                .unwrap_or_else(|| panic!("no {label} value at c = {c}"))
+        })
+        .collect()
+}
 
 fn sweep(config: &Config, periodic: bool) -> Vec<f64> {
     let method = FemMethod::new(config.fem.clone(), periodic, &config.homogeneous_test);
@@ -35,8 +44,15 @@ fn sweep(config: &Config, periodic: bool) -> Vec<f64> {
 fn check_rows(n: usize, tol: f64) {
     let mut config = Config::default();
     config.fem.mesh_n = n;
-    for (periodic, paper) in [(false, PAPER_FEM), (true, PAPER_2SFEM)] {
+    for (periodic, label) in [(false, "FEM"), (true, "2SFEM")] {
+        let paper = paper_row(label);
         let ours = sweep(&config, periodic);
+        let worst = ours
+            .iter()
+            .zip(&paper)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!("n = {n} {label}: worst gap to the paper {worst:.5}");
         for ((c, a), b) in PAPER_CONTRASTS.iter().zip(&ours).zip(paper) {
             assert!(
                 (a - b).abs() <= tol,
@@ -88,6 +104,7 @@ fn fitted_gap(n: usize, contrasts: &[f64]) -> f64 {
 #[test]
 fn fitted_mesh_near_perrins_at_n160() {
     let gap = fitted_gap(160, &[0.01, 100.0]);
+    println!("fitted n = 160: worst relative gap to Perrins {gap:.2e}");
     assert!(gap < 2.5e-4, "relative gap to Perrins {gap:e}");
 }
 
@@ -96,6 +113,7 @@ fn fitted_mesh_near_perrins_at_n160() {
 #[ignore = "n = 700: about 1 min on 2 cores"]
 fn fitted_mesh_matches_perrins_at_n700() {
     let gap = fitted_gap(700, &PAPER_CONTRASTS);
+    println!("fitted n = 700: worst relative gap to Perrins {gap:.2e}");
     assert!(gap < 2e-4, "relative gap to Perrins {gap:e}");
 }
 
@@ -107,6 +125,12 @@ fn dn_and_periodic_agree_at_n700() {
     config.fem.mesh_n = 700;
     let a = sweep(&config, false);
     let b = sweep(&config, true);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    println!("n = 700: worst |DN - periodic| {worst:.2e}");
     for ((c, x), y) in PAPER_CONTRASTS.iter().zip(&a).zip(&b) {
         assert!((x - y).abs() < 1e-4, "c={c}: {x} vs {y}");
     }

@@ -60,6 +60,7 @@ fn pixel_rules_converge_to_perrins() {
             errors.push((centre, composite));
         }
         let order_centre = errors[0].0 / errors[1].0;
+        eprintln!("c = {contrast}: centre-rule error ratio N 64 -> 128 {order_centre:.3}");
         assert!(
             (1.6..2.4).contains(&order_centre),
             "centre-rule error ratio {order_centre} for N 64 -> 128"
@@ -99,6 +100,7 @@ fn composite_pixels_at_1024_match_perrins() {
     let mut s = Solver::<2>::new(n, Scheme::EyreMilton).unwrap();
     for &c in &PAPER_CONTRASTS {
         let v = normalized(&mut s, n, c, PixelRule::Composite);
+        eprintln!("c = {c}: composite {v:.6}, error {:+.2e}", error(v, c));
         assert!(error(v, c).abs() < 5e-4, "c = {c}: {v}");
     }
 }
