@@ -233,8 +233,12 @@ fn calibrate_hits_its_targets() {
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let young = line["young"].as_f64().unwrap();
     let poisson = line["poisson"].as_f64().unwrap();
-    assert!((young / 65e9 - 1.0).abs() < 0.005, "E_M = {young}");
-    assert!((poisson - 0.3).abs() < 0.005, "nu_M = {poisson}");
+    // The calibration scales E_mu by the exact linearity of the lattice (E_M to round-off)
+    // and inverts nu_M(r_mu) by false position to |nu_M - nu| < 1e-9 (see
+    // stages::dem::elastic::calibration).
+    let m = demhom::app::config::Config::default().matrix();
+    assert!((young / m.young - 1.0).abs() < 1e-9, "E_M = {young}");
+    assert!((poisson - m.poisson).abs() < 2e-9, "nu_M = {poisson}");
     // A linear lattice: E_M / E_mu and nu_M do not depend on E_mu (round-off).
     assert!(line["linearity_error"].as_f64().unwrap() < 1e-10);
     assert!(line["poisson_spread_over_e_mu"].as_f64().unwrap() < 1e-10);

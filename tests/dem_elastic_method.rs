@@ -40,11 +40,12 @@ fn method_sweep_packs_calibrates_and_is_deterministic() {
     let a = run();
     let b = run();
     assert_eq!(a, b, "same seed, same answers, bit for bit");
-    // The homogeneous tension case reproduces the calibration target (0.5 %, 0.005).
+    // The homogeneous tension case reproduces the calibration target: the calibration scales E_mu by the exact linearity of the lattice (E_M to round-off)
+    // and inverts nu_M(r_mu) by false position to |nu_M - nu| < 1e-9.
     let e1 = a[1].get(Property::Young).unwrap();
     let nu1 = a[1].get(Property::Poisson).unwrap();
     assert!(
-        (e1 - 1.0).abs() < 0.005 && (nu1 - 0.3).abs() < 0.005,
+        (e1 - 1.0).abs() < 1e-9 && (nu1 - config.matrix().poisson).abs() < 2e-9,
         "{e1} {nu1}"
     );
     // Monotone in the contrast, and the info is filled in.

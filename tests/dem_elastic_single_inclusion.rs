@@ -9,11 +9,12 @@
 //! FE (`fem`, fitted mesh, n = 300): within 0.5 % (0.42 % at c = 100).
 //!
 //! CI: the synthetic 40 x 40 network (1600 particles, jittered grid: not isotropic, its
-//! G at c = 1 is already 7.7 % below E / 2 (1 + nu)); measured worst E -2.5 %, G -12.5 %
-//! (c = 0.01); bands 4 % and 15 %. Paper size (LS packing, N = 5000; measured E 1.6 %,
-//! G 6.8 %; bands 5 % and 8 %): `cargo test --release --test
-//! dem_elastic_single_inclusion -- --ignored --nocapture` (packs 5000 disks, about 13
-//! minutes on a loaded machine; or set `DEM_ELASTIC_NETWORK` to a network JSON).
+//! G at c = 1 is already 7.65 % below E / 2 (1 + nu)); default rule `matrix-bound`:
+//! measured worst E -0.91 %, G -9.96 % (both c = 0.01), bands 2 % and 12 %. Paper size
+//! (LS packing, N = 5000, seed 1; measured E -0.62 %, G -4.6 %, both c = 0.01; bands 5 %,
+//! the paper's claim, and 6 %): `cargo test --release --test dem_elastic_single_inclusion
+//! -- --ignored --nocapture` (about a minute; or set `DEM_ELASTIC_NETWORK` to a network
+//! JSON).
 
 use demhom::app::config::Config;
 use demhom::core::case::{Case, Material, Problem, TopEdge};
@@ -199,8 +200,9 @@ fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64
         &calibration_target(&cfg, m.young, m.poisson),
     )
     .unwrap();
-    assert!((cal.young / m.young - 1.0).abs() < 0.005);
-    assert!((cal.poisson - m.poisson).abs() < 0.005);
+    // E_M exact by linearity, nu_M inverted to 1e-9 (stages::dem::elastic::calibration).
+    assert!((cal.young / m.young - 1.0).abs() < 1e-9);
+    assert!((cal.poisson - m.poisson).abs() < 2e-9);
     let mut out = Vec::new();
     for &c in &config.sweep.contrasts {
         let mut rel = [0.0; 2];
@@ -255,17 +257,27 @@ fn fe_reference_is_converged_and_exact_when_homogeneous() {
         };
         assert!((v / exact - 1.0).abs() < 1e-10, "{problem:?} {v}");
         let case = config.case(problem, 100.0).unwrap();
+        // The staircase fibre makes the error first order in h, so a / b - 1 estimates
+        // the error of the n = 200 reference itself (measured 0.42 % tension, 0.27 %
+        // shear: the 0.6 % band); the ignored paper-size test finds the same 0.42 % between
+        // that reference and the crate's fitted-mesh FE (n = 300).
         let (a, b) = (fe_reference(&case, 100), fe_reference(&case, 200));
+        eprintln!(
+            "{problem:?} c = 100: n = 100 {a:e}, n = 200 {b:e}, ratio - 1 {:+.2e}",
+            a / b - 1.0
+        );
         assert!((a / b - 1.0).abs() < 6e-3, "{problem:?}: {a} vs {b}");
     }
 }
 
 #[test]
 fn single_inclusion_within_band_of_fe_ci_size() {
-    // Synthetic 40 x 40 network, default rule `matrix-bound`: measured worst E -0.9 %
-    // (c = 0.01), G -10.0 % (c = 0.01; -7.7 % already at c = 1: the jittered grid is not
-    // isotropic, G != E / 2 (1 + nu)). The spec's `series` rule: E -2.5 %, G -12.5 %.
-    // Both rules coincide for c >= 1; below, matrix-bound is the closer of the two.
+    // Synthetic 40 x 40 network (deterministic), default rule `matrix-bound`: measured
+    // worst E -0.91 % (c = 0.01), G -9.96 % (c = 0.01; -7.65 % already at c = 1: the
+    // jittered grid is not isotropic, G != E / 2 (1 + nu)). The `series` rule (two
+    // half-beams split at the fibre circle): E -2.48 %, G -12.47 %. Bands 2 % and 12 %,
+    // about 1 % and 2 % above the measured worst; both rules coincide for c >= 1 (by the
+    // definition of matrix-bound), below it matrix-bound is the closer of the two.
     let net = network(40);
     let series = compare(&net, InterfaceRule::Series, 120);
     let matrix_bound = compare(&net, InterfaceRule::MatrixBound, 120);
@@ -330,6 +342,9 @@ fn single_inclusion_within_five_percent_of_fe_n5000() {
                 fe_reference(&case, 200),
             );
             println!("{} c = {c}: crate FE (fitted, n = 300) {crate_fe:.5}, local FE (n = 200) {local:.5}", problem.name());
+            // The local FE's staircase fibre: measured 0.42 % at c = 100 (tension), the
+            // largest of the four; the convergence test above allows 0.6 % between
+            // n = 100 and 200.
             assert!((crate_fe / local - 1.0).abs() < 0.005);
         }
     }
@@ -347,9 +362,11 @@ fn single_inclusion_within_five_percent_of_fe_n5000() {
         worst(&series),
         worst(&harmonic)
     );
-    // The claim: E within 5 % at every contrast, with the default rule
-    // `matrix-bound` (measured 0.62 %, c = 0.01; `series` 1.7 %). G is stated as measured
-    // (4.6 % at c = 0.01, `series` 6.2 %; 1.65 % at c = 1), band 6 %.
+    // The paper's claim (5.4 % between its DEM and FE Young moduli), rounded to 5 %: E
+    // within it at every contrast with the default rule `matrix-bound` (measured 0.62 %,
+    // c = 0.01; `series` 1.7 %, harmonic 1.77 %). The paper makes no claim on G; measured
+    // 4.6 % at c = 0.01 (`series` 6.2 %; 1.65 % of it already at c = 1, the homogeneous
+    // lattice's own shear offset), band 6 %.
     for (c, re, rg) in matrix_bound {
         assert!(re.abs() < 0.05, "E at c = {c}: {re:+.4}");
         assert!(rg.abs() < 0.06, "G at c = {c}: {rg:+.4}");

@@ -39,13 +39,19 @@ fn check_calibration(net: &Network) {
     let (ratio_spread, nu_spread) = cal.linearity();
     assert!(ratio_spread < 1e-9, "E_M / E_mu spread {ratio_spread:.2e}");
     assert!(nu_spread < 1e-9, "nu_M spread over E_mu {nu_spread:.2e}");
-    // The inverted parameters reproduce the targets (issue: 0.5 % and 0.005).
+    // The inverted parameters reproduce the targets. The calibration scales E_mu by the exact linearity of the lattice (E_M to round-off)
+    // and inverts nu_M(r_mu) by false position to |nu_M - nu| < 1e-9.
+    let m = config.matrix();
     assert!(
-        (cal.young / 65e9 - 1.0).abs() < 0.005,
+        (cal.young / m.young - 1.0).abs() < 1e-9,
         "E_M = {}",
         cal.young
     );
-    assert!((cal.poisson - 0.3).abs() < 0.005, "nu_M = {}", cal.poisson);
+    assert!(
+        (cal.poisson - m.poisson).abs() < 2e-9,
+        "nu_M = {}",
+        cal.poisson
+    );
     // nu_M decreases with r_mu (bending stiffens shear relative to the axial response).
     let fit = cal.poisson_fit();
     assert!(fit[1] + 2.0 * fit[2] * 0.5 < 0.0, "fit {fit:?}");
