@@ -116,13 +116,16 @@ fn held_boundary_particles_give_eq12_below_the_boundary_flow() {
     assert!((flux.etc_eq12 - 30.0).abs() < 1e-9, "{}", flux.etc_eq12);
 }
 
-#[test]
-fn transient_matches_analytic_series_and_conserves_energy() {
+/// Max |lattice - series| at each profile time on an n x n lattice, and the run.
+fn transient_errors(
+    n: usize,
+    times: &[f64],
+) -> (Vec<f64>, demhom::stages::dem::thermal::TransientRun) {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.side, 35).unwrap();
+    let lattice = square_lattice_network(case.cell.side, n).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
-    let run = solve_transient(&net, &settings(vec![3.0, 30.0, 150.0], None)).unwrap();
-    assert_eq!(run.profiles.len(), 3);
+    let run = solve_transient(&net, &settings(times.to_vec(), None)).unwrap();
+    assert_eq!(run.profiles.len(), times.len());
     let slab = SlabProblem {
         length: case.cell.side,
         diffusivity: case.matrix.diffusivity(),
@@ -130,15 +133,47 @@ fn transient_matches_analytic_series_and_conserves_energy() {
         t_top: 100.0,
         t_initial: 25.0,
     };
-    // Measured: 0.13 C at 3 s (the steep front), below 0.01 C later (h = 1 mm).
-    for (time, field) in &run.profiles {
-        let err = net
-            .centres
-            .iter()
-            .zip(field)
-            .map(|(c, t)| (t - slab.temperature(c[1], *time)).abs())
-            .fold(0.0, f64::max);
-        assert!(err < 0.5, "t = {time}: max error {err} C");
+    let errors = run
+        .profiles
+        .iter()
+        .map(|(time, field)| {
+            net.centres
+                .iter()
+                .zip(field)
+                .map(|(c, t)| (t - slab.temperature(c[1], *time)).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    (errors, run)
+}
+
+/// The square lattice is the cell-centred finite-volume scheme of the slab (wall faces
+/// at half a cell), second order in h, and explicit Euler with dt proportional to h^2 is
+/// too: halving h divides the error by 4 at 3 s and 30 s (measured ratios 4.003 and
+/// 3.998; errors 1.25e-2 C and 8.4e-4 C at h = 1 mm), band 3.8-4.2. At 150 s both fields
+/// are the steady line to within the slowest mode's 48 C exp(-150 s / 9.7 s) = 1e-5 C
+/// (measured 2.9e-8 C). The heat gained equals the boundary inflow to round-off.
+#[test]
+fn transient_matches_analytic_series_and_conserves_energy() {
+    let times = [3.0, 30.0, 150.0];
+    let (coarse, run) = transient_errors(35, &times);
+    let (fine, _) = transient_errors(70, &times);
+    for (k, &time) in times.iter().enumerate() {
+        eprintln!(
+            "t = {time}: max error {:.3e} C (h = 1 mm), {:.3e} C (h = 0.5 mm), ratio {:.3}",
+            coarse[k],
+            fine[k],
+            coarse[k] / fine[k]
+        );
+        if time < 100.0 {
+            let ratio = coarse[k] / fine[k];
+            assert!(
+                ratio > 3.8 && ratio < 4.2,
+                "t = {time}: error ratio {ratio}"
+            );
+        } else {
+            assert!(coarse[k] < 1e-5, "t = {time}: max error {} C", coarse[k]);
+        }
     }
     let gained = run.heat_content_end - run.heat_content_start;
     assert!(

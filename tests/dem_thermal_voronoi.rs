@@ -79,22 +79,31 @@ fn homogeneous_plate_linear_field_and_etc() {
         "steady field departs from linear by {worst} C"
     );
     let f = flux_summary(&tn, &sol.temperatures);
-    // Boundary ETC: 30 within 0.01 % (the bar); measured to round-off.
+    // Boundary ETC: the steady field is the linear one (above), so every wall face
+    // carries lambda Delta T / L times its length exactly and the boundary flow gives 30
+    // to round-off (measured 7e-14).
     assert!(
-        (f.etc_boundary - 30.0).abs() < 30.0 * 1e-4,
+        (f.etc_boundary - 30.0).abs() < 30.0 * 1e-9,
         "{}",
         f.etc_boundary
     );
     // Eq. 12 with the wall faces' lever arms equals L x the wall flow identically.
     assert!((f.etc_eq12 - 30.0).abs() < 30.0 * 1e-9, "{}", f.etc_eq12);
     assert!((f.flow_top + f.flow_bottom).abs() < 1e-9 * f.flow_top.abs());
-    // Paper-style held boundary particles: eq. 12 stays near 30 (band 0.5 %, measured
-    // 0.05 % here), while the boundary flow overestimates by about L / (L - 2 r_mean).
+    // Paper-style held boundary particles (the cells with a face on the bottom or top
+    // wall held at 25 / 100 C): eq. 12 is an identity here, whatever the free particles'
+    // temperatures. Its sum over bonds of W_ij (y_j - y_i) is the Laplacian form T^T K y,
+    // and K y, the flow of the linear field y through the Voronoi faces, vanishes at every
+    // cell without a face on those walls and is the wall-face length at the others (the
+    // cell divergence identity of tests/tessellation_geometry.rs); with T fixed there it
+    // gives lambda Delta T L, so eq. 12 returns 30 to round-off (measured 2e-15; also
+    // 30.000000 on the packings of the quick and full runs). The boundary flow
+    // overestimates by about L / (L - 2 r_mean).
     let held = build(&net, &case, InterfaceRule::Series, BoundaryRule::Particles);
     let sol = solve_steady(&held).unwrap();
     let f = flux_summary(&held, &sol.temperatures);
     assert!(
-        (f.etc_eq12 - 30.0).abs() < 0.005 * 30.0,
+        (f.etc_eq12 - 30.0).abs() < 1e-9 * 30.0,
         "held eq. 12 {}",
         f.etc_eq12
     );
@@ -123,10 +132,15 @@ fn transient_against_analytic_with_energy_balance() {
         t_top: 100.0,
         t_initial: 25.0,
     };
+    // The error is the network's discretization error: measured at this N = 1024 0.093,
+    // 4.2e-3 and 4.6e-8 C at 3, 30 and 150 s; it falls about 4-5 fold from N = 1024 to
+    // 4096 (seeds 2 and 3), as a second-order scheme's, and at 150 s it is below the
+    // slowest mode's 48 C exp(-150 s / 9.7 s) = 1e-5 C. Bands: twice the measured values
+    // at 3 s and 30 s, that bound at 150 s.
     let errors = profile_errors(&tn, &run, &slab);
     assert_eq!(errors.len(), 3);
-    for e in &errors {
-        assert!(e.max < 0.5, "t = {} s: max error {} C", e.time, e.max);
+    for (e, band) in errors.iter().zip([0.2, 0.01, 1e-5]) {
+        assert!(e.max < band, "t = {} s: max error {} C", e.time, e.max);
     }
     let gained = run.heat_content_end - run.heat_content_start;
     assert!((gained - run.boundary_heat).abs() <= 1e-10 * run.boundary_heat.abs());
