@@ -156,7 +156,11 @@ fn homogeneous_cell_is_exact() {
                 let eff = method.solve(&case).unwrap();
                 assert!(eff.info.dofs.is_some());
                 for (p, v) in &eff.values {
-                    let expected = if *p == Property::Poisson { 0.3 } else { 1.0 };
+                    let expected = if *p == Property::Poisson {
+                        config.matrix.poisson
+                    } else {
+                        1.0
+                    };
                     assert!(
                         (v - expected).abs() < 1e-10,
                         "{kind:?} {} {} {}: {v} != {expected}",
@@ -326,7 +330,9 @@ fn mirrored_mesh_dem_style_equals_periodic() {
 
 /// On the uniform-diagonal mesh the x <-> y symmetry still makes the periodic conductivity
 /// isotropic (lambda_xx = lambda_yy to round-off), and the Dirichlet-Neumann ETC and the
-/// periodic one differ by a small amount that shrinks with n.
+/// periodic one, equal in the continuum for this mirror-symmetric cell, differ by the
+/// mesh's broken mirror symmetry only: measured 1.1e-5, 8.7e-7 and 9.1e-7 at n = 25, 50
+/// and 100 (6.6e-9 at n = 700, `fem_paper.rs`); band 2e-6 at n = 100.
 #[test]
 fn uniform_mesh_isotropy_and_dn_periodic_gap() {
     let mut gaps = Vec::new();
@@ -343,7 +349,7 @@ fn uniform_mesh_isotropy_and_dn_periodic_gap() {
             .unwrap();
         gaps.push((d.values[0].1 - p.values[0].1).abs());
     }
-    assert!(gaps[2] < 1e-4, "gaps {gaps:?}");
+    assert!(gaps[2] < 2e-6, "gaps {gaps:?}");
     assert!(gaps[2] < gaps[0], "gap does not shrink: {gaps:?}");
 }
 

@@ -63,14 +63,19 @@ fn check_rows(n: usize, tol: f64) {
 }
 
 /// n = 100: the structured (staircase) interface overestimates the conductive fibre's
-/// effect; measured worst gap to the paper 0.0101 at c = 100 (1.48808 vs 1.478), so the
-/// CI band is 0.012.
+/// effect; measured worst gaps to the paper 0.0101 (FEM, c = 100: 1.48808 vs 1.478) and
+/// 0.0111 (2SFEM, c = 100, against 1.477), so the CI band is 0.012 (as the quick FE bands
+/// of references/bands/fem.csv).
 #[test]
 fn thermal_rows_near_paper_at_n100() {
     check_rows(100, 0.012);
 }
 
-/// The bar: n = 700 reproduces both rows within 0.002 at every contrast.
+/// n = 700, the paper's mesh size: both rows within 0.002 of the paper at every contrast.
+/// The paper prints 3 decimals (0.0005) and its own FEM and 2SFEM rows differ by 0.001 at
+/// c = 100 (1.478 and 1.477) although the two problems coincide for this cell (ours agree
+/// to 7e-9 at n = 700): its mesh details are not ours. Measured worst gaps 0.00086 (FEM)
+/// and 0.0016 (2SFEM, c = 100).
 #[test]
 #[ignore = "n = 700: about 1 min on 2 cores"]
 fn thermal_rows_match_paper_at_n700() {
@@ -99,7 +104,7 @@ fn fitted_gap(n: usize, contrasts: &[f64]) -> f64 {
 }
 
 /// The fitted mesh converges to the exact square-array value; at n = 160 the measured
-/// worst relative gap over c = 0.01 and 100 is 1.1e-4 (c = 0.01; 1.9e-5 at c = 100),
+/// worst relative gap over c = 0.01 and 100 is 1.06e-4 (c = 0.01; 1.9e-5 at c = 100),
 /// the CI band 2.5e-4.
 #[test]
 fn fitted_mesh_near_perrins_at_n160() {
@@ -108,16 +113,20 @@ fn fitted_mesh_near_perrins_at_n160() {
     assert!(gap < 2.5e-4, "relative gap to Perrins {gap:e}");
 }
 
-/// The bar: within 0.02 % of Perrins at n = 700, at every contrast.
+/// n = 700: the fitted mesh converges at second order (tests/artifact_content.rs), so the
+/// CI band carried from n = 160 is 2.5e-4 (160 / 700)^2 = 1.3e-5; band 2e-5 at every
+/// contrast (measured worst 9.6e-6).
 #[test]
 #[ignore = "n = 700: about 1 min on 2 cores"]
 fn fitted_mesh_matches_perrins_at_n700() {
     let gap = fitted_gap(700, &PAPER_CONTRASTS);
     println!("fitted n = 700: worst relative gap to Perrins {gap:.2e}");
-    assert!(gap < 2e-4, "relative gap to Perrins {gap:e}");
+    assert!(gap < 2e-5, "relative gap to Perrins {gap:e}");
 }
 
-/// Uniform mesh at n = 700: the Dirichlet-Neumann and periodic ETC within 1e-4.
+/// Uniform mesh at n = 700: the Dirichlet-Neumann and periodic ETC, equal in the continuum
+/// for this mirror-symmetric cell, within 1e-7 (measured 6.6e-9, against 9.1e-7 at
+/// n = 100 in `fem_exact.rs`).
 #[test]
 #[ignore = "n = 700: about 1 min on 2 cores"]
 fn dn_and_periodic_agree_at_n700() {
@@ -132,7 +141,7 @@ fn dn_and_periodic_agree_at_n700() {
         .fold(0.0, f64::max);
     println!("n = 700: worst |DN - periodic| {worst:.2e}");
     for ((c, x), y) in PAPER_CONTRASTS.iter().zip(&a).zip(&b) {
-        assert!((x - y).abs() < 1e-4, "c={c}: {x} vs {y}");
+        assert!((x - y).abs() < 1e-7, "c={c}: {x} vs {y}");
     }
 }
 

@@ -52,12 +52,17 @@ fn statistics_are_consistent_and_jammed() {
     assert!((s.compacity - area / (SIDE * SIDE)).abs() < 1e-12);
     let mean = p.radii.iter().sum::<f64>() / 1000.0;
     assert!((s.mean_radius - mean).abs() < 1e-15);
-    assert!((s.contact_tolerance - 0.01 * mean).abs() < 1e-15);
+    let tolerance = PackingConfig::default().contact_tolerance;
+    assert!((s.contact_tolerance - tolerance * mean).abs() < 1e-15);
     // Fabric: symmetric, unit trace.
     assert!((s.fabric[0][0] + s.fabric[1][1] - 1.0).abs() < 1e-12);
     assert_eq!(s.fabric[0][1], s.fabric[1][0]);
     // A jammed frictionless packing with walls, N = 1000: compacity near random close
-    // packing (0.82..0.87) and an isostatic network (z near 4) with few rattlers.
+    // packing of polydisperse disks, about 0.84 (O'Hern, Silbert, Liu and Nagel, Phys.
+    // Rev. E 68, 011306 (2003): phi_J = 0.84 for 2D bidisperse disks), a little lower with
+    // walls (band 0.82..0.87; measured 0.837 for seed 1); an isostatic network (z = 2 d = 4
+    // for frictionless disks, fewer next to the walls; band 3.5..4.6, measured 3.83) with
+    // rattlers (fewer than 3 contacts) a minority (measured 131 of 1000; band 250).
     assert!(s.compacity > 0.82 && s.compacity < 0.87, "{s:?}");
     assert!(
         s.coordination_contacts > 3.5 && s.coordination_contacts < 4.6,
@@ -106,8 +111,10 @@ fn packing_radii_have_the_requested_cv() {
     let n = 1000;
     for seed in [1, 2] {
         let p = packing(n, seed);
-        let se_cv = 0.3 * (0.5 / n as f64 + 0.09 / n as f64).sqrt();
-        assert!((p.stats.cv - 0.3).abs() < 4.0 * se_cv, "{}", p.stats.cv);
+        let cv = PackingConfig::default().cv;
+        // 4 standard errors of a sample CV (see radii_follow_the_truncated_gaussian).
+        let se_cv = cv * (0.5 / n as f64 + cv * cv / n as f64).sqrt();
+        assert!((p.stats.cv - cv).abs() < 4.0 * se_cv, "{}", p.stats.cv);
     }
 }
 
@@ -170,9 +177,14 @@ fn bad_input_is_an_error() {
 #[test]
 #[ignore = "N = 5000 packing, about 10-30 s: run with --ignored"]
 fn contact_fabric_is_isotropic_at_5000() {
+    // The fabric of M contact directions has eigenvalues (1 +- |z|) / 2 with z the mean
+    // of exp(2 i theta), so (high - low) / high is about 2 |z|. For M independent
+    // isotropic directions 2 |z| is Rayleigh distributed, P(2 |z| > a) = exp(-a^2 M / 4):
+    // with the M of about 8600 contacts of N = 5000 (z = 3.94 on 4382 non-rattlers), a =
+    // 0.06 is exceeded with probability 4e-4. Measured 0.0039 (seed 1), 0.0091 (seed 2).
     let p = packing(5000, 1);
     let [low, high] = eigenvalues(&p.stats.fabric);
-    assert!((high - low) / high < 0.10, "fabric {:?}", p.stats.fabric);
+    assert!((high - low) / high < 0.06, "fabric {:?}", p.stats.fabric);
 }
 
 #[test]
