@@ -64,10 +64,23 @@ fn real_packing_network() {
     assert_eq!(net.bonds.iter().filter(|b| b.contact).count(), s.contacts);
 }
 
+/// N = 5000 (the paper's size): the densified coordination 2 B / N near the paper's 5.9.
+/// A planar triangulation of N points with h on the hull has 3 N - 3 - h edges (Euler),
+/// so the Delaunay coordination is 6 - (6 + 2 h) / N; the sliver rule drops a few hull
+/// edges, the contacts that are not Delaunay edges add a few: band 5.85..6 (measured
+/// 5.896, Delaunay 5.990).
 #[test]
 #[ignore = "N = 5000, prints the statistics"]
 fn paper_size_packing_network() {
-    describe(5000, 1);
+    let net = describe(5000, 1);
+    let s = &net.stats;
+    let euler = 6.0 - (6.0 + 2.0 * s.hull_edges as f64) / 5000.0;
+    assert!((s.coordination_delaunay - euler).abs() < 1e-12, "{s:?}");
+    assert!(
+        (5.85..6.0).contains(&s.coordination),
+        "z = {}",
+        s.coordination
+    );
 }
 
 #[test]

@@ -115,7 +115,7 @@ pub struct DemElasticConfig {
     pub e_mu: MicroParameter,
     /// Rule for bonds between phases: `matrix-bound` (default: series half-beams for a
     /// stiffer fibre, the Voigt mean of the segment for a softer one), `series` (two
-    /// half-beams, the spec's rule) or `harmonic`.
+    /// half-beams split at the fibre circle) or `harmonic`.
     pub interface: InterfaceRule,
     /// Top edge of the tension test in the sweeps of the report's artifacts (the command
     /// line's `--top` sets the problem of `demhom elastic` itself).
