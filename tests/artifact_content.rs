@@ -572,3 +572,88 @@ fn transient_profiles_are_the_slab_solution_and_the_dem_field() {
         }
     }
 }
+
+/// Every `table_*.csv` (and its `_reldiff` companion) shows the records of `results.csv`:
+/// the cell of row label R and contrast column c is the value recorded for the method of
+/// row R, the table's problem and property, at contrast c (6 decimals), every planned
+/// contrast is a column in sweep order, and a relative-difference cell is 100 (x - r) / r
+/// of the same records with r the FEM row (4 decimals).
+#[test]
+fn contrast_tables_show_the_result_records_in_their_columns() {
+    let config = config();
+    let csv = Csv::read("results.csv");
+    // (row label, problem, property, contrast bits) -> value
+    let by_row: HashMap<(String, String, String, u64), f64> = csv
+        .rows
+        .iter()
+        .map(|r| {
+            let c: f64 = csv.num(r, "contrast");
+            (
+                (r[1].clone(), r[2].clone(), r[3].clone(), c.to_bits()),
+                csv.num(r, "value"),
+            )
+        })
+        .collect();
+    let mut cells = 0;
+    for spec in demhom::report::tables::TABLES {
+        let (problem, property) = (spec.problem.name(), spec.property.name());
+        let table = Csv::read(&format!("{}.csv", spec.stem));
+        assert_eq!(table.header[0], "method");
+        let contrasts: Vec<f64> = table.header[1..]
+            .iter()
+            .map(|h| h.parse().unwrap())
+            .collect();
+        assert_eq!(contrasts, config.sweep.contrasts, "{} columns", spec.stem);
+        let value = |label: &str, c: f64| {
+            by_row
+                .get(&(
+                    label.to_string(),
+                    problem.to_string(),
+                    property.to_string(),
+                    c.to_bits(),
+                ))
+                .copied()
+        };
+        for row in &table.rows {
+            for (k, &c) in contrasts.iter().enumerate() {
+                let text = &row[k + 1];
+                match value(&row[0], c) {
+                    Some(v) => {
+                        let shown: f64 = text.parse().unwrap_or_else(|_| {
+                            panic!("{} {} c = {c}: '{text}'", spec.stem, row[0])
+                        });
+                        assert!(
+                            (shown - v).abs() <= print_tol(text),
+                            "{} row {} column {c}: {shown}, results.csv {v}",
+                            spec.stem,
+                            row[0]
+                        );
+                        cells += 1;
+                    }
+                    None => assert!(text.is_empty(), "{} {} c = {c}", spec.stem, row[0]),
+                }
+            }
+        }
+        let path = run().join(format!("{}_reldiff.csv", spec.stem));
+        if !path.exists() {
+            continue;
+        }
+        let rel = Csv::read(&format!("{}_reldiff.csv", spec.stem));
+        assert_eq!(rel.header, table.header);
+        for row in &rel.rows {
+            for (k, &c) in contrasts.iter().enumerate() {
+                if let (Some(x), Some(r)) = (value(&row[0], c), value("FEM", c)) {
+                    let shown: f64 = row[k + 1].parse().unwrap();
+                    let expected = 100.0 * (x - r) / r;
+                    assert!(
+                        (shown - expected).abs() <= print_tol(&row[k + 1]) + 1e-12,
+                        "{}_reldiff row {} column {c}: {shown}, from results.csv {expected}",
+                        spec.stem,
+                        row[0]
+                    );
+                }
+            }
+        }
+    }
+    assert!(cells > 100, "{cells} table cells checked");
+}
