@@ -96,14 +96,19 @@ fn static_explicit(net: &Network) {
                 info.steps,
                 info.seconds
             );
+            // The explicit run stops at ||F_free|| <= tol ||F_prescribed|| (tol = 1e-7):
+            // its reaction, modulus and Poisson ratio are off by that residual times the
+            // lattice's conditioning (measured 5e-8 to 2.1e-7 relative over these nine
+            // cases); band 100 tol.
+            let band = 100.0 * cfg.explicit_tolerance;
             assert!(
-                rel < 1e-3,
+                rel < band,
                 "{} c = {c}: relative difference {rel:.2e}",
                 problem.name()
             );
             if let Problem::Tension { .. } = problem {
                 assert!(
-                    (x.measured.poisson - s.measured.poisson).abs() < 1e-3 * s.measured.poisson
+                    (x.measured.poisson - s.measured.poisson).abs() < band * s.measured.poisson
                 );
             }
             // Displacement fields agree too (max norm, relative to delta).
@@ -112,8 +117,10 @@ fn static_explicit(net: &Network) {
                     .zip(&x.u)
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0, f64::max);
+            // The residual's slowest modes (softest eigenvalues) carry the largest
+            // displacement error: measured up to 4.8e-5 delta here; band 2e-4 delta.
             assert!(
-                du < 1e-3 * s.constraints.delta,
+                du < 2e-4 * s.constraints.delta,
                 "{} c = {c}: du {du:e}",
                 problem.name()
             );

@@ -282,14 +282,17 @@ fn static_and_explicit_agree_on_tension_and_shear() {
             let s = solve_grid(problem, ElasticSolver::Static, c, 10);
             let x = solve_grid(problem, ElasticSolver::Explicit, c, 10);
             let rel = ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs();
+            // The explicit run stops at a residual of 1e-7 of the prescribed forces; the
+            // moduli follow to that order times the conditioning (the disordered 400-
+            // particle network of tests/dem_elastic_solvers.rs: 2.1e-7 at worst): 1e-5.
             assert!(
-                rel < 1e-3,
+                rel < 1e-5,
                 "{problem:?} c = {c}: static {} explicit {} ({rel:.1e})",
                 s.measured.modulus,
                 x.measured.modulus
             );
             if let Problem::Tension { .. } = problem {
-                assert!((x.measured.poisson - s.measured.poisson).abs() < 1e-3);
+                assert!((x.measured.poisson - s.measured.poisson).abs() < 1e-5);
             }
         }
     }
