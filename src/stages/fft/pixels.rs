@@ -435,7 +435,9 @@ mod tests {
             let total: f64 = g.fraction.iter().sum::<f64>() / (n * n) as f64;
             assert!((total - cell.fraction()).abs() < 1e-13, "n={n}: {total}");
         }
-        // One cut pixel against a midpoint rule with 2000^2 points.
+        // One cut pixel against a midpoint rule with M^2 = 2000^2 points: the count errs by
+        // roundings of random sign, at most one sub-cell 1/M^2 per column the arc crosses,
+        // about sqrt(M) / M^2 = 1.1e-5 in all (measured 2.9e-6); band 1e-5.
         let (r, x0, y0) = (3.3, 1.6, 2.4);
         let exact = disk_rectangle_area(r, x0, x0 + 1.0, y0, y0 + 1.0);
         let m = 2000;
