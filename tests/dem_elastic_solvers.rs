@@ -39,13 +39,19 @@ fn check_calibration(net: &Network) {
     let (ratio_spread, nu_spread) = cal.linearity();
     assert!(ratio_spread < 1e-9, "E_M / E_mu spread {ratio_spread:.2e}");
     assert!(nu_spread < 1e-9, "nu_M spread over E_mu {nu_spread:.2e}");
-    // The inverted parameters reproduce the targets (issue: 0.5 % and 0.005).
+    // The inverted parameters reproduce the targets. The calibration scales E_mu by the exact linearity of the lattice (E_M to round-off)
+    // and inverts nu_M(r_mu) by false position to |nu_M - nu| < 1e-9.
+    let m = config.matrix();
     assert!(
-        (cal.young / 65e9 - 1.0).abs() < 0.005,
+        (cal.young / m.young - 1.0).abs() < 1e-9,
         "E_M = {}",
         cal.young
     );
-    assert!((cal.poisson - 0.3).abs() < 0.005, "nu_M = {}", cal.poisson);
+    assert!(
+        (cal.poisson - m.poisson).abs() < 2e-9,
+        "nu_M = {}",
+        cal.poisson
+    );
     // nu_M decreases with r_mu (bending stiffens shear relative to the axial response).
     let fit = cal.poisson_fit();
     assert!(fit[1] + 2.0 * fit[2] * 0.5 < 0.0, "fit {fit:?}");
@@ -98,14 +104,19 @@ fn static_explicit(net: &Network) {
                 info.steps,
                 info.seconds
             );
+            // The explicit run stops at ||F_free|| <= tol ||F_prescribed|| (tol = 1e-7):
+            // its reaction, modulus and Poisson ratio are off by that residual times the
+            // lattice's conditioning (measured 5e-8 to 2.1e-7 relative over these nine
+            // cases); band 100 tol.
+            let band = 100.0 * cfg.explicit_tolerance;
             assert!(
-                rel < 1e-3,
+                rel < band,
                 "{} c = {c}: relative difference {rel:.2e}",
                 problem.name()
             );
             if let Problem::Tension { .. } = problem {
                 assert!(
-                    (x.measured.poisson - s.measured.poisson).abs() < 1e-3 * s.measured.poisson
+                    (x.measured.poisson - s.measured.poisson).abs() < band * s.measured.poisson
                 );
             }
             // Displacement fields agree too (max norm, relative to delta).
@@ -114,8 +125,10 @@ fn static_explicit(net: &Network) {
                     .zip(&x.u)
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0, f64::max);
+            // The residual's slowest modes (softest eigenvalues) carry the largest
+            // displacement error: measured up to 4.8e-5 delta here; band 2e-4 delta.
             assert!(
-                du < 1e-3 * s.constraints.delta,
+                du < 2e-4 * s.constraints.delta,
                 "{} c = {c}: du {du:e}",
                 problem.name()
             );
