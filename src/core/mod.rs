@@ -12,4 +12,5 @@ pub mod io;
 pub mod linalg;
 pub mod memory;
 pub mod method;
+pub mod microstructure;
 pub mod results;

@@ -5,5 +5,6 @@ pub mod analytic;
 pub mod dem;
 pub mod fem;
 pub mod fft;
+pub mod microstructure;
 pub mod packing;
 pub mod tessellation;

@@ -1,0 +1,265 @@
+//! Generators of periodic fibre microstructures ([`PeriodicCell`]) and the readers of
+//! microstructure files ([`files`]).
+//!
+//! - [`square_array`]: one fibre centred in a square cell, any fraction f < pi/4.
+//! - [`hexagonal`]: the rectangular period L x sqrt(3) L of the hexagonal array, two
+//!   fibres, any f < pi/(2 sqrt 3).
+//! - [`random`]: n equal fibres placed at random in a square periodic cell with a smallest
+//!   gap between any two of them, by Lubachevsky-Stillinger growth with periodic
+//!   boundaries ([`growth`]): seeded and reproducible bit for bit.
+//!
+//! Lengths are in m. Every generator returns a cell that passes
+//! [`PeriodicCell::validate`], with centres in [0, Lx) x [0, Ly).
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::error::{require_positive, Error, Result};
+use crate::core::microstructure::{Circle, PeriodicCell};
+use crate::stages::packing::radii::Rng;
+
+pub mod files;
+pub mod growth;
+
+/// Fibre fraction at which neighbouring fibres of the square array touch: pi/4.
+pub const SQUARE_TOUCHING_FRACTION: f64 = std::f64::consts::FRAC_PI_4;
+
+/// Fibre fraction at which neighbouring fibres of the hexagonal array touch (the densest
+/// packing of equal disks): pi / (2 sqrt 3) = 0.9069.
+pub fn hexagonal_touching_fraction() -> f64 {
+    std::f64::consts::PI / (2.0 * 3f64.sqrt())
+}
+
+/// Relative excess of the hard-core diameter grown by [`random`] over the diameter the
+/// gap asks for, 2 r (1 + g/2): it keeps the requested gap clear of the rounding of the
+/// event-driven dynamics (relative errors of order 1e-15), so that no pair ends closer
+/// than 2 r (1 + g/2) and no two fibres overlap even at g = 0.
+pub const HARD_CORE_MARGIN: f64 = 1e-9;
+
+/// Reduced pressure Z at which the growth of [`random`] gives up as jammed. Z diverges
+/// at jamming as about 2 / (1 - phi / phi_J): 1e4 is within 0.02 % of the jamming
+/// fraction, far above the pressures of a fluid or a crystal that can still grow.
+pub const JAMMED_PRESSURE: f64 = 1e4;
+
+/// Event budget per fibre of the growth of [`random`] (a run that needs more is jamming).
+pub const MAX_EVENTS_PER_FIBRE: u64 = 200_000;
+
+fn check_fraction(fraction: f64, limit: f64, what: &str) -> Result<()> {
+    if !(fraction.is_finite() && fraction > 0.0 && fraction < limit) {
+        return Err(Error::invalid(format!(
+            "fibre fraction {fraction} out of range for {what}: it must lie in (0, {limit})"
+        )));
+    }
+    Ok(())
+}
+
+/// The square array of period `side` (m) at fibre fraction `fraction`: one fibre of
+/// radius side sqrt(f / pi) centred in the square cell. Requires 0 < f < pi/4 (beyond,
+/// neighbouring fibres would overlap).
+pub fn square_array(side: f64, fraction: f64) -> Result<PeriodicCell> {
+    require_positive("square array period", side)?;
+    check_fraction(
+        fraction,
+        SQUARE_TOUCHING_FRACTION,
+        "a square array (fibres touch at pi/4)",
+    )?;
+    let radius = side * (fraction / std::f64::consts::PI).sqrt();
+    let cell = PeriodicCell::square_array(side, radius);
+    cell.validate()?;
+    Ok(cell)
+}
+
+/// The hexagonal array of nearest-neighbour distance `spacing` (m) at fibre fraction
+/// `fraction`, as its rectangular period Lx = spacing, Ly = sqrt(3) spacing with two
+/// fibres of radius spacing sqrt(sqrt(3) f / (2 pi)) (see
+/// [`PeriodicCell::hexagonal_array`]). Requires 0 < f < pi/(2 sqrt 3).
+pub fn hexagonal(spacing: f64, fraction: f64) -> Result<PeriodicCell> {
+    require_positive("hexagonal array spacing", spacing)?;
+    check_fraction(
+        fraction,
+        hexagonal_touching_fraction(),
+        "a hexagonal array (fibres touch at pi/(2 sqrt 3))",
+    )?;
+    let radius = spacing * (3f64.sqrt() * fraction / (2.0 * std::f64::consts::PI)).sqrt();
+    let cell = PeriodicCell::hexagonal_array(spacing, radius);
+    cell.validate()?;
+    Ok(cell)
+}
+
+/// What [`random`] is asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomFibres {
+    /// Fibre area fraction f, in (0, pi/(2 sqrt 3) / (1 + g/2)^2).
+    pub fraction: f64,
+    /// Number n of fibres, >= 1.
+    pub fibres: usize,
+    /// Smallest gap g between two fibres, in fibre radii: every pair of centres is at
+    /// least 2 r + g r apart (minimum image). 0 allows touching fibres.
+    pub min_gap: f64,
+    /// Seed of the geometry (initial positions and velocities).
+    pub seed: u64,
+    /// Growth rate of the hard-core diameter, in units of the mean centre spacing
+    /// sqrt(L^2 / n) per unit time at unit thermal speed (default
+    /// [`RandomFibres::DEFAULT_GROWTH_RATE`]): slower growth is closer to equilibrium and
+    /// jams later, faster growth costs fewer events.
+    #[serde(default = "RandomFibres::default_growth_rate")]
+    pub growth_rate: f64,
+}
+
+impl RandomFibres {
+    /// Default growth rate of the hard-core diameter.
+    pub const DEFAULT_GROWTH_RATE: f64 = 0.01;
+
+    fn default_growth_rate() -> f64 {
+        Self::DEFAULT_GROWTH_RATE
+    }
+
+    /// `fibres` fibres at fraction `fraction` with gap `min_gap` radii, seed `seed`, the
+    /// default growth rate.
+    pub fn new(fraction: f64, fibres: usize, min_gap: f64, seed: u64) -> RandomFibres {
+        RandomFibres {
+            fraction,
+            fibres,
+            min_gap,
+            seed,
+            growth_rate: Self::DEFAULT_GROWTH_RATE,
+        }
+    }
+
+    /// Largest fraction the gap allows: the hard cores of diameter 2 r (1 + g/2) cover
+    /// f (1 + g/2)^2 of the cell, which must stay below the hexagonal close packing
+    /// pi/(2 sqrt 3) (below pi/4 for one fibre, which may not meet its own copies).
+    /// Reaching it is not guaranteed: a random packing of few fibres jams earlier.
+    pub fn fraction_limit(&self) -> f64 {
+        let close = if self.fibres == 1 {
+            SQUARE_TOUCHING_FRACTION
+        } else {
+            hexagonal_touching_fraction()
+        };
+        close / (1.0 + 0.5 * self.min_gap).powi(2)
+    }
+
+    /// Checks n >= 1, g >= 0, a positive growth rate and 0 < f < [`Self::fraction_limit`].
+    pub fn validate(&self) -> Result<()> {
+        if self.fibres == 0 {
+            return Err(Error::invalid(
+                "a random microstructure needs at least one fibre, got 0",
+            ));
+        }
+        if !(self.min_gap.is_finite() && self.min_gap >= 0.0) {
+            return Err(Error::invalid(format!(
+                "the smallest gap between fibres must be finite and >= 0 (in radii), got {}",
+                self.min_gap
+            )));
+        }
+        require_positive("growth rate of the random microstructure", self.growth_rate)?;
+        let limit = self.fraction_limit();
+        if !(self.fraction.is_finite() && self.fraction > 0.0 && self.fraction < limit) {
+            let packing = if self.fibres == 1 {
+                "a lone fibre meets its copies at pi/4"
+            } else {
+                "hexagonal close packing pi/(2 sqrt 3) = 0.9069"
+            };
+            return Err(Error::invalid(format!(
+                "fibre fraction {} impossible with a gap of {} radii: the fraction must lie \
+                 in (0, {limit}), i.e. below {packing} reduced by the factor (1 + g/2)^2 = {}",
+                self.fraction,
+                self.min_gap,
+                (1.0 + 0.5 * self.min_gap).powi(2)
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A random microstructure and how it was grown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomCell {
+    /// The square cell with its n fibres.
+    pub cell: PeriodicCell,
+    /// Events of the growth (collisions, cell and box crossings, re-predictions).
+    pub events: u64,
+    /// Fibre-fibre collisions of the growth.
+    pub collisions: u64,
+    /// Last reduced pressure Z measured during the growth.
+    pub pressure: f64,
+    /// Wall-clock time of the generation (s); the only field that varies between runs.
+    pub seconds: f64,
+}
+
+/// `spec.fibres` equal fibres at fraction `spec.fraction` in the periodic square of side
+/// `side` (m), pairwise at least 2 r (1 + g/2) apart under the periodic wrap, with
+/// r = side sqrt(f / (n pi)) so that the fraction is the requested one to rounding.
+///
+/// Method: uniform random points in the square (seeded ChaCha20, see
+/// [`crate::stages::packing::radii::Rng`]), then Lubachevsky-Stillinger growth with
+/// periodic boundaries ([`growth::grow`]) of the hard-core diameter from 0 to
+/// 2 r (1 + g/2) (1 + [`HARD_CORE_MARGIN`]). Fibres may cross the cell boundary; their
+/// centres are returned in [0, side)^2. Same seed and inputs, same centres bit for bit.
+///
+/// Errors: an impossible request ([`RandomFibres::validate`]), or a growth that jams
+/// (reduced pressure above [`JAMMED_PRESSURE`] or more than [`MAX_EVENTS_PER_FIBRE`]
+/// events per fibre) before the fraction is reached.
+pub fn random(side: f64, spec: &RandomFibres) -> Result<RandomCell> {
+    require_positive("side of the random microstructure", side)?;
+    spec.validate()?;
+    let start = Instant::now();
+    let n = spec.fibres;
+    let mut rng = Rng::new(spec.seed);
+    // Box units: side sqrt(n), a mean centre spacing of 1.
+    let box_side = (n as f64).sqrt();
+    let mut positions: Vec<[f64; 2]> = (0..n)
+        .map(|_| [box_side * rng.uniform(), box_side * rng.uniform()])
+        .collect();
+    let radius_box = box_side * (spec.fraction / (n as f64 * std::f64::consts::PI)).sqrt();
+    let core = 2.0 * radius_box * (1.0 + 0.5 * spec.min_gap) * (1.0 + HARD_CORE_MARGIN);
+    if core >= box_side {
+        return Err(Error::invalid(format!(
+            "fibre fraction {} with a gap of {} radii: the hard core of a fibre, of diameter \
+             2 r (1 + g/2) = {}, would meet its own periodic copies in the cell of side {side}",
+            spec.fraction,
+            spec.min_gap,
+            core * side / box_side
+        )));
+    }
+    let params = growth::GrowthParams {
+        growth_rate: spec.growth_rate,
+        stop_pressure: JAMMED_PRESSURE,
+        max_events_per_disk: MAX_EVENTS_PER_FIBRE,
+    };
+    let outcome = growth::grow(box_side, &mut positions, core, &params, &mut rng);
+    if !outcome.reached {
+        let grown = outcome.diameter / (1.0 + HARD_CORE_MARGIN) / (1.0 + 0.5 * spec.min_gap);
+        // Box units: one fibre per unit area.
+        let reached = std::f64::consts::FRAC_PI_4 * grown * grown;
+        return Err(Error::numerical(format!(
+            "the random packing of {n} fibres jammed at fibre fraction {reached:.4} before \
+             reaching {} (gap {} radii; reduced pressure {:.3e} after {} events): lower the \
+             fraction, the gap or the growth rate, or try another seed",
+            spec.fraction, spec.min_gap, outcome.pressure, outcome.events
+        )));
+    }
+    let to_metres = side / box_side;
+    let radius = side * (spec.fraction / (n as f64 * std::f64::consts::PI)).sqrt();
+    let circles = positions
+        .iter()
+        .map(|p| Circle {
+            centre: [
+                crate::core::microstructure::wrap_coordinate(p[0] * to_metres, side),
+                crate::core::microstructure::wrap_coordinate(p[1] * to_metres, side),
+            ],
+            radius,
+        })
+        .collect();
+    let cell = PeriodicCell::with_circles(side, side, circles);
+    cell.validate()?;
+    Ok(RandomCell {
+        cell,
+        events: outcome.events,
+        collisions: outcome.collisions,
+        pressure: outcome.pressure,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
