@@ -46,9 +46,7 @@ use std::path::Path;
 
 use crate::core::error::{require_positive, Error, Result};
 use crate::core::io::write_atomic;
-use crate::core::microstructure::{
-    Circle, PeriodicCell, PhaseImage, Phases, INCLUSION, MATRIX,
-};
+use crate::core::microstructure::{Circle, PeriodicCell, PhaseImage, Phases, INCLUSION, MATRIX};
 
 /// The size of the square pixels of an image.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -224,7 +222,9 @@ fn numbers<const N: usize>(line: u64, fields: &[String], names: &[&str; N]) -> R
     let mut out = [0.0; N];
     for (k, (field, name)) in fields.iter().zip(names).enumerate() {
         out[k] = field.parse::<f64>().map_err(|_| {
-            Error::invalid(format!("line {line}: column {name}: '{field}' is not a number"))
+            Error::invalid(format!(
+                "line {line}: column {name}: '{field}' is not a number"
+            ))
         })?;
     }
     Ok(out)
@@ -325,11 +325,13 @@ pub fn read_image(path: &Path, reading: &ImageReading) -> Result<PeriodicCell> {
             path.display()
         )));
     }
-    // grey / 65535 >= threshold, compared in the 16-bit levels.
-    let level = reading.threshold * f64::from(u16::MAX);
+    // The grey level as one correctly rounded division, so that an 8-bit sample k,
+    // widened to 257 k, gives the same f64 as k / 255 and a threshold of k / 255 selects
+    // exactly the samples >= k.
+    let full_scale = f64::from(u16::MAX);
     let mut labels = vec![MATRIX; nx * ny];
     for (column, row, pixel) in grey.enumerate_pixels() {
-        if f64::from(pixel.0[0]) >= level {
+        if f64::from(pixel.0[0]) / full_scale >= reading.threshold {
             // File rows run top-down; the phase image's from the bottom.
             let j = ny - 1 - row as usize;
             labels[j * nx + column as usize] = INCLUSION;
@@ -367,17 +369,19 @@ pub fn write_image(path: &Path, image: &PhaseImage) -> Result<()> {
     let mut grey = Vec::with_capacity(nx * ny);
     for row in 0..ny {
         let j = ny - 1 - row;
-        grey.extend(
-            image.labels[j * nx..(j + 1) * nx]
-                .iter()
-                .map(|&l| if l == INCLUSION { 255u8 } else { 0 }),
-        );
+        grey.extend(image.labels[j * nx..(j + 1) * nx].iter().map(|&l| {
+            if l == INCLUSION {
+                255u8
+            } else {
+                0
+            }
+        }));
     }
     let buffer = image::GrayImage::from_raw(nx as u32, ny as u32, grey)
         .ok_or_else(|| Error::invalid(format!("{}: image too large", path.display())))?;
     let mut bytes = std::io::Cursor::new(Vec::new());
-    buffer.write_to(&mut bytes, format).map_err(|e| {
-        Error::invalid(format!("{}: cannot encode the image: {e}", path.display()))
-    })?;
+    buffer
+        .write_to(&mut bytes, format)
+        .map_err(|e| Error::invalid(format!("{}: cannot encode the image: {e}", path.display())))?;
     write_atomic(path, &bytes.into_inner())
 }
