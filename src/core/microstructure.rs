@@ -7,11 +7,11 @@
 //!   periods Lx along x and Ly along y.
 //! - A circle is the open disk |p - centre| < radius; a circle crossing the cell boundary
 //!   continues on the opposite side (periodic wrap), so its centre is only defined modulo
-//!   the periods. The generators and readers of `stages::microstructure` store centres in
-//!   [0, Lx) x [0, Ly).
-//! - A phase image has `nx` x `ny` square-or-rectangular pixels of size Lx / nx by Ly / ny;
-//!   pixel (i, j) covers [i Lx / nx, (i + 1) Lx / nx) x [j Ly / ny, (j + 1) Ly / ny) and
-//!   its label is `labels[j * nx + i]`: 0 for the matrix, 1 for the inclusion. Row j = 0
+//!   the periods. The generators of `stages::microstructure` put centres in
+//!   [0, Lx) x [0, Ly); a file may hold any finite centre.
+//! - A phase image has `nx` x `ny` pixels of size Lx / nx by Ly / ny; pixel (i, j) covers
+//!   [i Lx / nx, (i + 1) Lx / nx) x [j Ly / ny, (j + 1) Ly / ny) and its label is
+//!   `labels[j * nx + i]`: 0 for the matrix, 1 for the inclusion. Row j = 0
 //!   is at the bottom (y = 0), unlike the top-down rows of an image file.
 
 use serde::{Deserialize, Serialize};
@@ -313,14 +313,14 @@ impl PeriodicCell {
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&a, &b| x[a].total_cmp(&x[b]).then(a.cmp(&b)));
         let reach = 2.0 * circles.iter().map(|c| c.radius).fold(0.0, f64::max);
-        let mut worst: Option<(usize, usize, f64)> = None;
+        let mut first: Option<(usize, usize, f64)> = None;
         let mut consider = |a: usize, b: usize| {
             let (i, j) = (a.min(b), a.max(b));
             let d = self.distance(circles[i].centre, circles[j].centre);
             if d < circles[i].radius + circles[j].radius
-                && worst.is_none_or(|(wi, wj, _)| (i, j) < (wi, wj))
+                && first.is_none_or(|(fi, fj, _)| (i, j) < (fi, fj))
             {
-                worst = Some((i, j, d));
+                first = Some((i, j, d));
             }
         };
         // Each circle against the ones after it in x order, within `reach` along x,
@@ -339,12 +339,14 @@ impl PeriodicCell {
                 consider(a, b);
             }
         }
-        worst
+        first
     }
 
     /// True when point (x, y) (m, any position: it is wrapped into the cell) lies in the
     /// inclusion phase: inside a circle (minimum-image distance to its centre < radius),
-    /// or in a pixel labelled [`INCLUSION`].
+    /// or in a pixel labelled [`INCLUSION`]. Costs one distance per circle; to classify
+    /// many points, take the circles that meet their region once with
+    /// [`PeriodicCell::circle_images_meeting`].
     pub fn inclusion_at(&self, x: f64, y: f64) -> bool {
         match &self.phases {
             Phases::Circles(circles) => circles.iter().any(|c| {

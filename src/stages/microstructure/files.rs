@@ -159,42 +159,14 @@ fn parse_csv(bytes: &[u8]) -> Result<PeriodicCell> {
         rows.push((line, fields));
     }
     let mut rows = rows.into_iter();
-    let mut expect_header = |names: &[&str], after: &str| -> Result<()> {
-        match rows.next() {
-            None => Err(Error::invalid(format!(
-                "no header `{}` {after}: the file holds `lx,ly`, one row of periods, then \
-                 `x,y,r` and one row per circle",
-                names.join(",")
-            ))),
-            Some((line, fields)) if fields != names => Err(Error::invalid(format!(
-                "line {line}: expected the header `{}`, got `{}`",
-                names.join(","),
-                fields.join(",")
-            ))),
-            Some(_) => Ok(()),
-        }
-    };
-    expect_header(&["lx", "ly"], "at the start")?;
+    header(rows.next(), &["lx", "ly"], "at the start of the file")?;
     let Some((line, periods)) = rows.next() else {
         return Err(Error::invalid(
             "no row of cell periods after the header `lx,ly`",
         ));
     };
     let [lx, ly] = numbers::<2>(line, &periods, &["lx", "ly"])?;
-    match rows.next() {
-        None => {
-            return Err(Error::invalid(
-                "no header `x,y,r` after the cell periods: a microstructure needs circles",
-            ))
-        }
-        Some((line, fields)) if fields != ["x", "y", "r"] => {
-            return Err(Error::invalid(format!(
-                "line {line}: expected the header `x,y,r`, got `{}`",
-                fields.join(",")
-            )))
-        }
-        Some(_) => {}
-    }
+    header(rows.next(), &["x", "y", "r"], "after the cell periods")?;
     let mut circles = Vec::new();
     for (line, fields) in rows {
         let [x, y, r] = numbers::<3>(line, &fields, &["x", "y", "r"])?;
@@ -207,6 +179,24 @@ fn parse_csv(bytes: &[u8]) -> Result<PeriodicCell> {
         return Err(Error::invalid("no circle row after the header `x,y,r`"));
     }
     Ok(PeriodicCell::with_circles(lx, ly, circles))
+}
+
+/// Checks that `row` (line number, fields) is the header `names`; `place` says where it
+/// was expected.
+fn header(row: Option<(u64, Vec<String>)>, names: &[&str], place: &str) -> Result<()> {
+    match row {
+        None => Err(Error::invalid(format!(
+            "no header `{}` {place}: the file holds the header `lx,ly`, one row of cell \
+             periods, then the header `x,y,r` and one row per circle",
+            names.join(",")
+        ))),
+        Some((line, fields)) if fields != names => Err(Error::invalid(format!(
+            "line {line}: expected the header `{}`, got `{}`",
+            names.join(","),
+            fields.join(",")
+        ))),
+        Some(_) => Ok(()),
+    }
 }
 
 /// The `N` numbers of a CSV row named `names`.

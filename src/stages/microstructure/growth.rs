@@ -299,6 +299,7 @@ impl Growth {
         } else {
             new[axis] = old[axis] - 1;
         }
+        // With m = 1 a wrapping disk stays in the only cell.
         if new != old {
             let list = &mut self.cells[old[1] * m + old[0]];
             if let Some(k) = list.iter().position(|&x| x == i) {
@@ -306,8 +307,6 @@ impl Growth {
             }
             self.cells[new[1] * m + new[0]].push(i);
             self.cell_xy[i] = new;
-        } else {
-            // m = 1: the disk wraps into the same cell.
         }
         self.predict(i, now);
     }

@@ -100,8 +100,9 @@ pub struct RandomFibres {
     pub min_gap: f64,
     /// Seed of the geometry (initial positions and velocities).
     pub seed: u64,
-    /// Growth rate of the hard-core diameter, in units of the mean centre spacing
-    /// sqrt(L^2 / n) per unit time at unit thermal speed (default
+    /// Growth rate of the hard-core diameter during the random placement, in mean centre
+    /// spacings sqrt(L^2 / n) per unit time, with unit masses and a kinetic energy of 1
+    /// per fibre (default
     /// [`RandomFibres::DEFAULT_GROWTH_RATE`]): slower growth is closer to equilibrium and
     /// jams later, faster growth costs fewer events.
     #[serde(default = "RandomFibres::default_growth_rate")]
