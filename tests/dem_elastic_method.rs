@@ -77,7 +77,7 @@ fn artifacts_are_written() {
     let setup = config.setup();
     let input = StudyInput {
         setup: &setup,
-        context: &RunContext::default(),
+        context: &RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

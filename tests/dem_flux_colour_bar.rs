@@ -31,7 +31,7 @@ fn the_heat_flux_colour_bars_show_the_scale() {
     let setup = config.setup();
     let input = StudyInput {
         setup: &setup,
-        context: &RunContext::default(),
+        context: &RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

@@ -16,7 +16,7 @@ fn artifacts_are_written_and_report_both_etcs() {
     let setup = config.setup();
     let input = StudyInput {
         setup: &setup,
-        context: &RunContext::default(),
+        context: &RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

@@ -431,7 +431,7 @@ fn artifacts_quick_profile() {
     let setup = config.setup();
     let art = demhom::studies::fem::run(&demhom::studies::StudyInput {
         setup: &setup,
-        context: &demhom::core::context::RunContext::default(),
+        context: &demhom::core::context::RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

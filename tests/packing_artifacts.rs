@@ -10,7 +10,7 @@ fn artifacts_write_packing_csv() {
     let setup = config.setup();
     let art = demhom::studies::packing::run(&demhom::studies::StudyInput {
         setup: &setup,
-        context: &demhom::core::context::RunContext::default(),
+        context: &demhom::core::context::RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

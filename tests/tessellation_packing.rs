@@ -91,7 +91,7 @@ fn artifacts_write_the_figures_and_files() {
     let setup = config.setup();
     let a = demhom::studies::tessellation::run(&demhom::studies::StudyInput {
         setup: &setup,
-        context: &demhom::core::context::RunContext::default(),
+        context: &demhom::core::context::RunContext::shared(),
         results: &[],
         quick: true,
         out: dir.path(),

@@ -9,7 +9,7 @@ use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::io::write_atomic;
 use crate::harness::store::{self, CaseRecord};
-use crate::harness::studies::run_studies;
+use crate::harness::studies::{run_studies, StudyRun};
 use crate::harness::{
     add_to_plan, check, plan, planned_cases, run_cases, shard_of, write_run_info, RunLog, Shard,
 };
@@ -79,22 +79,25 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
         &run_info(&config, options.quick, planned, false),
         &options.out,
     )?;
-    let mut log = run_cases(&methods, specs, &options.out, options.force)?;
-    if options.shard.is_none() {
-        let records = store::load_all(&options.out)?;
-        write_outputs(
-            &Outputs {
-                config: &config,
-                quick: options.quick,
-                out: &options.out,
-                references: &options.references,
-                context: &context,
-                force: options.force,
-            },
-            &records,
-            &mut log,
-        )?;
+    if options.shard.is_some() {
+        return run_cases(&methods, specs, &options.out, options.force);
     }
+    let outputs = Outputs {
+        config: &config,
+        quick: options.quick,
+        out: &options.out,
+        references: &options.references,
+        context: &context,
+        force: options.force,
+    };
+    let mut log = run_cases(&methods, specs, &options.out, options.force)?;
+    // Then the studies, on the same run context (the packing, the calibration and the FE
+    // solves of the cases) and the case records just written.
+    let records = store::load_all(&options.out)?;
+    let started = std::time::Instant::now();
+    let studies = run_all_studies(&outputs, &records);
+    log.phase_seconds.studies = started.elapsed().as_secs_f64();
+    write_outputs(&outputs, &records, &studies, &mut log)?;
     Ok(log)
 }
 
@@ -179,17 +182,34 @@ pub fn merge(
         missing,
         ..RunLog::default()
     };
-    write_outputs(
-        &Outputs {
-            config: &config,
-            quick,
-            out,
-            references,
-            context: &context,
-            force: false,
+    let outputs = Outputs {
+        config: &config,
+        quick,
+        out,
+        references,
+        context: &context,
+        force: false,
+    };
+    let started = std::time::Instant::now();
+    let studies = run_all_studies(&outputs, &kept);
+    log.phase_seconds.studies = started.elapsed().as_secs_f64();
+    write_outputs(&outputs, &kept, &studies, &mut log)
+}
+
+/// Runs (or reuses) every study of [`crate::studies::STUDIES`] with the case records
+/// `records`.
+pub fn run_all_studies(outputs: &Outputs<'_>, records: &[CaseRecord]) -> Vec<StudyRun> {
+    let setup = outputs.config.setup();
+    run_studies(
+        &crate::studies::STUDIES,
+        &StudyInput {
+            setup: &setup,
+            context: outputs.context,
+            results: records,
+            quick: outputs.quick,
+            out: outputs.out,
         },
-        &kept,
-        &mut log,
+        outputs.force,
     )
 }
 
@@ -202,17 +222,18 @@ pub struct Outputs<'a> {
     pub references: &'a Path,
     /// The run's shared intermediate results (the studies reuse the methods' packing,
     /// calibration and solves).
-    pub context: &'a RunContext,
+    pub context: &'a std::sync::Arc<RunContext>,
     /// Run every study even when its stored output is still valid.
     pub force: bool,
 }
 
-/// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), runs (or
-/// reuses) the studies, renders every figure and writes `REPORT.md` and `run_log.json`
+/// Writes `results.csv`, `timings.csv`, the tables (+ relative differences), renders
+/// every figure (the tables' and the studies') and writes `REPORT.md` and `run_log.json`
 /// (with the studies computed and reused added to `log`).
 pub fn write_outputs(
     outputs: &Outputs<'_>,
     records: &[CaseRecord],
+    studies: &[StudyRun],
     log: &mut RunLog,
 ) -> Result<()> {
     let Outputs {
@@ -287,19 +308,7 @@ pub fn write_outputs(
     }
 
     let setup = config.setup();
-    let started = std::time::Instant::now();
-    let studies = run_studies(
-        &crate::studies::STUDIES,
-        &StudyInput {
-            setup: &setup,
-            context: outputs.context,
-            results: records,
-            quick,
-            out,
-        },
-        outputs.force,
-    );
-    for study in &studies {
+    for study in studies {
         if let Ok(record) = &study.outcome {
             figures.extend(record.output.figures.iter().cloned());
         }
@@ -309,7 +318,6 @@ pub fn write_outputs(
             log.studies_reused.push(study.name.clone());
         }
     }
-    log.phase_seconds.studies = started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     crate::report::render::render_all(&figures, out)?;
     log.phase_seconds.figures = started.elapsed().as_secs_f64();
@@ -330,7 +338,7 @@ pub fn write_outputs(
         tables: &built,
         paper: paper.as_ref(),
         records,
-        studies: &studies,
+        studies,
         check: checked.as_ref(),
         log,
     });

@@ -241,7 +241,7 @@ pub fn render(input: &ReportInput<'_>) -> String {
     }
     let _ = writeln!(
         s,
-        "\nStudies (run in parallel after the cases; a study whose settings did not change since its stored output is reused):\n\n| study | seconds | this run |\n|---|---|---|"
+        "\nStudies (run in parallel after the cases, sharing their packing, calibration and solves; a study whose settings did not change since its stored output is reused):\n\n| study | seconds | this run |\n|---|---|---|"
     );
     for study in input.studies {
         if let Ok(record) = &study.outcome {

@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, TopEdge};
+use crate::core::context::RunContext;
 use crate::core::error::Result;
 use crate::core::method::Method;
 use crate::core::results::CaseRecord;
@@ -42,6 +43,7 @@ struct Job {
 /// parallel, each with one mesh and one symbolic factorization.
 pub fn convergence(
     setup: &Setup,
+    context: &Arc<RunContext>,
     results: &[CaseRecord],
     ns: &[usize],
     kinds: &[MeshKind],
@@ -65,13 +67,14 @@ pub fn convergence(
     }
     let sweeps: Vec<Vec<ConvergenceRow>> = jobs
         .par_iter()
-        .map(|job| sweep(setup, results, *job, contrasts))
+        .map(|job| sweep(setup, context, results, *job, contrasts))
         .collect::<Result<_>>()?;
     Ok(sweeps.into_iter().flatten().collect())
 }
 
 fn sweep(
     setup: &Setup,
+    context: &Arc<RunContext>,
     results: &[CaseRecord],
     job: Job,
     contrasts: &[f64],
@@ -106,6 +109,22 @@ fn sweep(
         if let Some(rows) = stored {
             return Ok(rows);
         }
+        // Otherwise through the run context, where the cases of the run find them (or
+        // have left them): each solve is done once per run.
+        let method = method.clone().in_context(context);
+        return contrasts
+            .iter()
+            .map(|&c| {
+                let eff = method.solve(&setup.case(job.problem, c)?)?;
+                let value = eff.get(property).ok_or_else(|| {
+                    crate::core::error::Error::numerical(format!(
+                        "FE convergence: no {} in the answer",
+                        property.name()
+                    ))
+                })?;
+                Ok(row(c, value, eff.info.dofs.unwrap_or(0)))
+            })
+            .collect();
     }
     let mesh = Arc::new(method.mesh(&setup.cell())?);
     let first = setup.case(job.problem, contrasts[0])?;
@@ -186,6 +205,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let ns = ladder(config, input.quick);
     let rows = convergence(
         config,
+        input.context,
         input.results,
         &ns,
         &[MeshKind::Structured, MeshKind::Fitted],

@@ -76,7 +76,7 @@ impl Setup {
 /// results (a study takes a value from a record instead of solving it again).
 pub struct StudyInput<'a> {
     pub setup: &'a Setup,
-    pub context: &'a RunContext,
+    pub context: &'a std::sync::Arc<RunContext>,
     pub results: &'a [CaseRecord],
     /// The CI profile: fewer seeds and smaller meshes.
     pub quick: bool,
