@@ -1,4 +1,4 @@
-//! Every parameter of the spec in one TOML file, with the paper's values as defaults.
+//! Every parameter of a run in one TOML file, with the paper's values as defaults.
 //!
 //! Each stage owns its section type (`packing`, `dem_thermal`, `dem_elastic`, `fft`, `fem`);
 //! this file only gathers them. Unknown keys are rejected so that a typo is an error.

@@ -1,4 +1,4 @@
-//! The reproduction harness: plans every case of the spec for every registered method,
+//! The reproduction harness: plans every case of the sweep for every registered method,
 //! runs them in parallel with one answer file per case (atomic, resumable, shardable),
 //! then writes the tables, figures, `results.csv`, `timings.csv` and `REPORT.md`.
 
