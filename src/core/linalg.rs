@@ -181,6 +181,18 @@ impl SpdSymbolic {
     /// dimension, same stored entries: an [`Error::InvalidInput`] otherwise). A matrix
     /// that is not symmetric positive definite is an [`Error::Numerical`].
     pub fn factorize(&self, a: SparseColMatRef<'_, usize, f64>, par: Par) -> Result<SpdFactor> {
+        self.factorize_reusing(a, par, Vec::new())
+    }
+
+    /// [`SpdSymbolic::factorize`] with the factor's values stored in `storage` (the
+    /// storage of an earlier factor, see [`SpdFactor::into_storage`]): a sweep of
+    /// factorizations on one pattern then allocates the factor once.
+    pub fn factorize_reusing(
+        &self,
+        a: SparseColMatRef<'_, usize, f64>,
+        par: Par,
+        storage: Vec<f64>,
+    ) -> Result<SpdFactor> {
         if !self.pattern.matches(a.symbolic()) {
             return Err(Error::invalid(format!(
                 "matrix pattern ({} x {}, {} stored entries) differs from the analysed one \
@@ -193,7 +205,8 @@ impl SpdSymbolic {
                 n = self.pattern.n,
             )));
         }
-        let mut l_values = Vec::new();
+        let mut l_values = storage;
+        l_values.clear();
         l_values
             .try_reserve_exact(self.inner.len_val())
             .map_err(|_| Error::numerical("out of memory for the Cholesky factor"))?;
@@ -233,6 +246,11 @@ pub struct SpdFactor {
 }
 
 impl SpdFactor {
+    /// The memory of the factor's values, for the next [`SpdSymbolic::factorize_reusing`].
+    pub fn into_storage(self) -> Vec<f64> {
+        self.l_values
+    }
+
     /// Dimension of the system.
     pub fn dim(&self) -> usize {
         self.symbolic.dim()

@@ -139,6 +139,9 @@ pub struct Prepared {
     pub symbolic: Symbolic,
     pub temperatures: Temperatures,
     pub thickness: f64,
+    /// Factor memory left by earlier solves, reused by the next ones (one buffer per
+    /// solve running at the same time).
+    factor_storage: std::sync::Mutex<Vec<Vec<f64>>>,
 }
 
 impl Prepared {
@@ -188,6 +191,7 @@ impl Prepared {
             symbolic,
             temperatures,
             thickness,
+            factor_storage: Default::default(),
         })
     }
 
@@ -213,12 +217,23 @@ impl Prepared {
         };
         let assembly = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
-        let factor = self.symbolic.factorize(&self.pattern, &values)?;
+        let storage = self
+            .factor_storage
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .pop()
+            .unwrap_or_default();
+        let factor = self
+            .symbolic
+            .factorize_reusing(&self.pattern, &values, storage)?;
         let factorization = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
         factor.solve(&mut rhs)?;
         let solve = clock.elapsed().as_secs_f64();
-        drop(factor);
+        self.factor_storage
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .push(factor.into_storage());
         let solution = self.post_process(physics, &rhs)?;
         Ok((
             solution,

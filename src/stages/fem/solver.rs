@@ -63,6 +63,17 @@ impl Symbolic {
 
     /// Numeric factorization of the matrix with `pattern` (the analysed one) and `values`.
     pub fn factorize(&self, pattern: &Pattern, values: &[f64]) -> Result<Factor> {
+        self.factorize_reusing(pattern, values, Vec::new())
+    }
+
+    /// [`Symbolic::factorize`] storing the factor in `storage` (from
+    /// [`Factor::into_storage`]).
+    pub fn factorize_reusing(
+        &self,
+        pattern: &Pattern,
+        values: &[f64],
+        storage: Vec<f64>,
+    ) -> Result<Factor> {
         if values.len() != pattern.row_idx.len() {
             return Err(Error::invalid(
                 "FE matrix values do not match the pattern's entries",
@@ -70,7 +81,7 @@ impl Symbolic {
         }
         let a = SparseColMatRef::new(structure(pattern), values);
         Ok(Factor {
-            inner: self.inner.factorize(a, PAR)?,
+            inner: self.inner.factorize_reusing(a, PAR, storage)?,
         })
     }
 }
@@ -81,6 +92,11 @@ pub struct Factor {
 }
 
 impl Factor {
+    /// The memory of the factor, for the next [`Symbolic::factorize_reusing`].
+    pub fn into_storage(self) -> Vec<f64> {
+        self.inner.into_storage()
+    }
+
     /// Solves A X = B in place for the columns of `rhs` (each of length n).
     pub fn solve(&self, rhs: &mut [Vec<f64>]) -> Result<()> {
         self.inner.solve_columns(rhs, PAR)
