@@ -245,3 +245,65 @@ fn calibrate_hits_its_targets() {
     assert!(dir.path().join("calibration.csv").exists());
     image::open(dir.path().join("fig6_calibration.png")).expect("Fig. 6 decodes");
 }
+
+/// `demhom microstructure`: a random cell is generated at exactly the requested fraction
+/// (1e-12: the radius is computed from the fraction, so only rounding remains), written,
+/// read back with the same fraction and fibre count, and drawn; impossible requests are
+/// refused with exit 2.
+#[test]
+fn microstructure_generates_writes_reads_and_draws_a_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("cell.json");
+    let png = dir.path().join("cell.png");
+    let line = |args: &[&str]| -> serde_json::Value {
+        let out = demhom(args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let made = line(&[
+        "microstructure",
+        "random",
+        "--fraction",
+        "0.5",
+        "--fibres",
+        "20",
+        "--min-gap",
+        "0.05",
+        "--geometry-seed",
+        "3",
+        "--out",
+        json.to_str().unwrap(),
+        "--figure",
+        png.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    let f = made["fraction"].as_f64().unwrap();
+    assert!((f - 0.5).abs() < 1e-12, "fraction {f}");
+    assert_eq!(made["fibres"], 20);
+    let back = line(&["microstructure", json.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(back["fraction"], made["fraction"]);
+    assert_eq!(back["fibres"], 20);
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 200 && img.height() > 200);
+    assert_clean_error(
+        &["microstructure", "square-array", "--fraction", "0.8"],
+        "pi/4",
+    );
+    assert_clean_error(&["microstructure", "random"], "needs --fraction");
+    assert_clean_error(
+        &[
+            "microstructure",
+            dir.path().join("none.csv").to_str().unwrap(),
+        ],
+        "none.csv",
+    );
+    let code = demhom(&["microstructure", "square-array", "--fraction", "0.8"])
+        .status
+        .code();
+    assert_eq!(code, Some(2));
+}

@@ -133,6 +133,48 @@ pub enum Command {
         #[arg(long, value_enum, default_value = "table")]
         format: Format,
     },
+    /// Generates or reads a periodic microstructure (circular fibres or a phase image),
+    /// validates it and prints its size and fraction; writes it (.csv, .json) and its
+    /// figure (.png) when asked.
+    Microstructure {
+        /// `square-array`, `hexagonal`, `random`, or a file: .csv or .json (the cell size
+        /// and circles), or a segmented image (.png, .pgm and other grey-level formats).
+        source: String,
+        /// Fibre area fraction (generators).
+        #[arg(long)]
+        fraction: Option<f64>,
+        /// Side L of the square cell, or the spacing of the hexagonal array (m); default
+        /// the configured cell side.
+        #[arg(long)]
+        side: Option<f64>,
+        /// Number of fibres (`random`).
+        #[arg(long, default_value_t = 30)]
+        fibres: usize,
+        /// Smallest gap between two fibres, in fibre radii (`random`).
+        #[arg(long, default_value_t = 0.0)]
+        min_gap: f64,
+        /// Seed of the random geometry (`random`).
+        #[arg(long, default_value_t = 1)]
+        geometry_seed: u64,
+        /// Grey level in (0, 1] from which a pixel is inclusion (images).
+        #[arg(long, default_value_t = 0.5)]
+        threshold: f64,
+        /// Pixel side (m) of an image.
+        #[arg(long, conflicts_with = "cell_side")]
+        pixel_size: Option<f64>,
+        /// Width of the cell (m) of an image (instead of --pixel-size).
+        #[arg(long)]
+        cell_side: Option<f64>,
+        /// Write the microstructure to FILE (.csv or .json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Draw it into FILE (.png).
+        #[arg(long)]
+        figure: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
+    },
     /// Lists the registered methods and the problems they answer.
     Methods,
     /// Prints or checks the configuration.
@@ -433,6 +475,105 @@ pub fn run(cli: Cli) -> Result<i32> {
             if format == Format::Table {
                 println!("wrote {} and {}", csv.display(), png.display());
             }
+        }
+        Command::Microstructure {
+            source,
+            fraction,
+            side,
+            fibres,
+            min_gap,
+            geometry_seed,
+            threshold,
+            pixel_size,
+            cell_side,
+            out,
+            figure,
+            format,
+        } => {
+            use crate::stages::microstructure as generate;
+            let start = Instant::now();
+            let side = side.unwrap_or(config.cell.side);
+            let needs_fraction = || {
+                fraction.ok_or_else(|| {
+                    crate::core::error::Error::invalid(format!(
+                        "microstructure {source} needs --fraction"
+                    ))
+                })
+            };
+            let mut line = serde_json::Map::new();
+            let cell = match source.as_str() {
+                "square-array" => generate::square_array(side, needs_fraction()?)?,
+                "hexagonal" => generate::hexagonal(side, needs_fraction()?)?,
+                "random" => {
+                    let spec = generate::RandomFibres::new(
+                        needs_fraction()?,
+                        fibres,
+                        min_gap,
+                        geometry_seed,
+                    );
+                    let grown = generate::random(side, &spec)?;
+                    line.insert("events".into(), grown.events.into());
+                    line.insert("collisions".into(), grown.collisions.into());
+                    line.insert("pressure".into(), grown.pressure.into());
+                    grown.cell
+                }
+                file => {
+                    let scale = match (pixel_size, cell_side) {
+                        (Some(s), _) => Some(generate::files::PixelScale::PixelSize(s)),
+                        (None, Some(l)) => Some(generate::files::PixelScale::CellWidth(l)),
+                        (None, None) => None,
+                    };
+                    let reading =
+                        scale.map(|scale| generate::files::ImageReading { threshold, scale });
+                    generate::files::read(std::path::Path::new(file), reading.as_ref())?
+                }
+            };
+            cell.validate()?;
+            line.insert("source".into(), source.clone().into());
+            line.insert("lx".into(), cell.lx.into());
+            line.insert("ly".into(), cell.ly.into());
+            if let Some(circles) = cell.circles() {
+                line.insert("fibres".into(), circles.len().into());
+            }
+            if let Some(image) = cell.image() {
+                line.insert("pixels".into(), serde_json::json!([image.nx, image.ny]));
+            }
+            line.insert("fraction".into(), cell.fraction().into());
+            if let Some(path) = &out {
+                match path.extension().and_then(|e| e.to_str()) {
+                    Some("csv") => generate::files::write_csv(path, &cell)?,
+                    Some("json") => generate::files::write_json(path, &cell)?,
+                    _ => {
+                        return Err(crate::core::error::Error::invalid(format!(
+                            "--out {}: write a microstructure as .csv or .json",
+                            path.display()
+                        )))
+                    }
+                }
+            }
+            if let Some(path) = &figure {
+                let (dir, name) = match (path.parent(), path.file_name()) {
+                    (Some(d), Some(n)) => (d, n.to_string_lossy().into_owned()),
+                    _ => {
+                        return Err(crate::core::error::Error::invalid(format!(
+                            "--figure {}: not a file path",
+                            path.display()
+                        )))
+                    }
+                };
+                let title = format!("{source}: fraction {:.4}", cell.fraction());
+                let dir = if dir.as_os_str().is_empty() {
+                    std::path::Path::new(".")
+                } else {
+                    dir
+                };
+                crate::report::render::render(
+                    &crate::studies::microstructure::figure(&cell, &name, &title),
+                    dir,
+                )?;
+            }
+            line.insert("seconds".into(), start.elapsed().as_secs_f64().into());
+            print_record(format, &serde_json::Value::Object(line));
         }
         Command::Methods => {
             for m in

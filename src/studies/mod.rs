@@ -8,6 +8,7 @@
 pub mod dem_elastic;
 pub mod dem_thermal;
 pub mod fem;
+pub mod microstructure;
 pub mod packing;
 pub mod tessellation;
 

@@ -1,0 +1,64 @@
+//! The figure of a microstructure: the periodic cell to scale, its fibres (with the
+//! periodic copies of those that cross the boundary, clipped to the cell) or its
+//! inclusion pixels, for the report of a benchmark and for `demhom microstructure`.
+
+use crate::core::figure::{rectangle, Figure, Layer, Panel, Rgb, BLACK};
+use crate::core::microstructure::{PeriodicCell, Phases, INCLUSION};
+
+const MATRIX: Rgb = [205, 222, 240];
+const FIBRE: Rgb = [224, 128, 40];
+
+/// The cell `cell` as `file`, headed `title`: the matrix light blue, the inclusions
+/// orange, the cell outlined in black. Square pixels of the output for a square cell;
+/// the longer side of the cell spans 800 pixels.
+pub fn figure(cell: &PeriodicCell, file: &str, title: &str) -> Figure {
+    let (lx, ly) = (cell.lx, cell.ly);
+    let mut layers = vec![Layer::Polygons {
+        rings: vec![rectangle(0.0, 0.0, lx, ly)],
+        fills: vec![MATRIX],
+        outline: None,
+    }];
+    match &cell.phases {
+        Phases::Circles(_) => {
+            let copies = cell.circle_images_meeting(0.0, lx, 0.0, ly);
+            layers.push(Layer::Disks {
+                centres: copies.iter().map(|c| c.centre).collect(),
+                radii: copies.iter().map(|c| c.radius).collect(),
+                fills: vec![FIBRE; copies.len()],
+                outline: Some(BLACK),
+            });
+        }
+        Phases::Image(image) => {
+            let (dx, dy) = (lx / image.nx as f64, ly / image.ny as f64);
+            let mut rings = Vec::new();
+            for j in 0..image.ny {
+                for i in 0..image.nx {
+                    if image.label(i, j) == INCLUSION {
+                        let (x, y) = (i as f64 * dx, j as f64 * dy);
+                        rings.push(rectangle(x, y, x + dx, y + dy));
+                    }
+                }
+            }
+            layers.push(Layer::Polygons {
+                fills: vec![FIBRE; rings.len()],
+                rings,
+                outline: None,
+            });
+        }
+    }
+    layers.push(Layer::line(rectangle(0.0, 0.0, lx, ly), BLACK, 2));
+    let long = lx.max(ly);
+    let (width, height) = (
+        (800.0 * lx / long).round().max(200.0) as u32 + 70,
+        (800.0 * ly / long).round().max(200.0) as u32 + 120,
+    );
+    Figure {
+        title: Some(title.to_string()),
+        ..Figure::new(
+            file,
+            width,
+            height,
+            vec![Panel::map("", [0.0, lx], [0.0, ly], layers)],
+        )
+    }
+}
