@@ -3,8 +3,6 @@
 //! The harness loops over the application's registry of methods and never special-cases
 //! a method: a new method implements [`Method`] and is added to that registry.
 
-use std::path::PathBuf;
-
 use crate::core::case::{Case, Effective, Problem};
 use crate::core::error::Result;
 
@@ -38,12 +36,4 @@ pub trait Method: Send + Sync {
             done(k, self.solve(case));
         }
     }
-}
-
-/// What a stage writes beside the contrast tables: figures, CSV and VTK files, and a
-/// section of REPORT.md (Markdown, figures linked by file name relative to the folder).
-#[derive(Debug, Clone, Default)]
-pub struct Artifacts {
-    pub files: Vec<PathBuf>,
-    pub report: String,
 }

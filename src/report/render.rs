@@ -150,22 +150,7 @@ where
                 outline,
             } => {
                 for (ring, fill) in rings.iter().zip(fills) {
-                    let pts: Vec<(f64, f64)> = ring.iter().map(|p| (p[0], p[1])).collect();
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(
-                            pts.clone(),
-                            rgb(*fill).filled(),
-                        )))
-                        .map_err(&err)?;
-                    if let Some(line) = outline {
-                        let mut closed = pts;
-                        if let Some(&first) = closed.first() {
-                            closed.push(first);
-                        }
-                        chart
-                            .draw_series(std::iter::once(PathElement::new(closed, rgb(*line))))
-                            .map_err(&err)?;
-                    }
+                    fill_ring(&mut chart, ring, *fill, *outline, &panel.caption)?;
                 }
             }
             Layer::Disks {
@@ -176,18 +161,7 @@ where
             } => {
                 for ((c, r), fill) in centres.iter().zip(radii).zip(fills) {
                     let ring = crate::core::figure::circle(*c, *r, 40);
-                    let pts: Vec<(f64, f64)> = ring.iter().map(|p| (p[0], p[1])).collect();
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(
-                            pts.clone(),
-                            rgb(*fill).filled(),
-                        )))
-                        .map_err(&err)?;
-                    if let Some(line) = outline {
-                        chart
-                            .draw_series(std::iter::once(PathElement::new(pts, rgb(*line))))
-                            .map_err(&err)?;
-                    }
+                    fill_ring(&mut chart, &ring, *fill, *outline, &panel.caption)?;
                 }
             }
             Layer::Line {
@@ -243,6 +217,40 @@ where
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
             .draw()
+            .map_err(&err)?;
+    }
+    Ok(())
+}
+
+/// Fills the polygon `ring` (data coordinates) with `fill` and, when given, draws its
+/// closed outline in `outline`.
+fn fill_ring<X, Y>(
+    chart: &mut ChartContext<'_, Canvas<'_>, Cartesian2d<X, Y>>,
+    ring: &[[f64; 2]],
+    fill: Rgb,
+    outline: Option<Rgb>,
+    what: &str,
+) -> Result<()>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let err = plot_err(what);
+    let mut pts: Vec<(f64, f64)> = ring.iter().map(|p| (p[0], p[1])).collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            pts.clone(),
+            rgb(fill).filled(),
+        )))
+        .map_err(&err)?;
+    if let Some(line) = outline {
+        if let (Some(&first), Some(&last)) = (pts.first(), pts.last()) {
+            if first != last {
+                pts.push(first);
+            }
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(pts, rgb(line))))
             .map_err(&err)?;
     }
     Ok(())

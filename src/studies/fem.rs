@@ -79,7 +79,8 @@ fn sweep(
     job: Job,
     contrasts: &[f64],
 ) -> Result<Vec<ConvergenceRow>> {
-    let mut method = FemMethod::new(setup.fem.clone(), job.periodic, &setup.homogeneous_test);
+    let mut method = FemMethod::new(setup.fem.clone(), job.periodic, &setup.homogeneous_test)
+        .in_context(context);
     method.config.mesh_n = job.n;
     method.config.mesh = job.kind;
     if !method.supports(&job.problem)
@@ -111,7 +112,6 @@ fn sweep(
         }
         // Otherwise through the run context, where the cases of the run find them (or
         // have left them): each solve is done once per run.
-        let method = method.clone().in_context(context);
         return contrasts
             .iter()
             .map(|&c| {
