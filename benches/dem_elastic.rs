@@ -32,7 +32,7 @@ fn main() {
         let net = network(per_side);
         let cal = calibrate(
             &net,
-            config.cell(),
+            config.cell().unwrap(),
             &CalibrationTarget {
                 r_grid: vec![0.1, 0.5, 0.9],
                 e_grid: vec![100e9],
@@ -53,7 +53,7 @@ fn main() {
         let lattice = Lattice::new(&net, &case.cell, &p).expect("lattice");
         let c = Constraints::new(
             case.problem,
-            cfg.strain * case.cell.side,
+            cfg.strain * case.cell.lx(),
             lattice.len(),
             Edges::new(&net).expect("edges"),
         )
@@ -91,7 +91,7 @@ fn main() {
         let net = network(per_side);
         let cal = calibrate(
             &net,
-            config.cell(),
+            config.cell().unwrap(),
             &calibration_target(&cfg, m.young, m.poisson),
         )
         .expect("calibration");

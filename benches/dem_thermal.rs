@@ -25,7 +25,7 @@ fn main() {
     );
     for per_side in [32usize, 50, 71, 100, 122, 141] {
         let network =
-            tessellate(&synthetic_packing(per_side, case.cell.side, 0.3, 1).expect("pack"))
+            tessellate(&synthetic_packing(per_side, case.cell.lx(), 0.3, 1).expect("pack"))
                 .expect("tessellate");
         let (mut build, mut symb, mut solve, mut flux) = (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
         for _ in 0..3 {
@@ -68,7 +68,7 @@ fn main() {
     let homogeneous = config.homogeneous_case(Problem::Thermal).expect("case");
     for per_side in [32usize, 71, 100] {
         let network =
-            tessellate(&synthetic_packing(per_side, case.cell.side, 0.3, 1).expect("pack"))
+            tessellate(&synthetic_packing(per_side, case.cell.lx(), 0.3, 1).expect("pack"))
                 .expect("tessellate");
         let net = ThermalNetwork::build(
             &network,

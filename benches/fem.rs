@@ -47,7 +47,7 @@ fn main() {
     };
     let simplicial = args.get(3).map(String::as_str) == Some("simplicial");
     let config = Config::default();
-    let cell = config.cell();
+    let cell = config.cell().unwrap();
     let temps = Temperatures {
         bottom: config.homogeneous_test.t_bottom,
         top: config.homogeneous_test.t_top,

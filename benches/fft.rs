@@ -25,7 +25,7 @@ use demhom::stages::fft::{FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOpti
 
 fn cell() -> Cell {
     let c = Config::default();
-    c.cell()
+    c.cell().expect("the default cell")
 }
 
 /// CPU seconds (user + system, all threads) of this process, from /proc/self/stat
@@ -243,7 +243,7 @@ fn sweep(n: usize) {
         let total = t.elapsed().as_secs_f64();
         let cpu = cpu_seconds() - cpu0;
         let results = results.into_inner().expect("lock");
-        let f = config.cell().fraction();
+        let f = config.cell().unwrap().fraction();
         let mut iterations = 0;
         let mut worst = 0.0f64;
         for (case, r) in cases.iter().zip(results) {

@@ -216,7 +216,7 @@ fn calibration_grid_and_calibrated_point_reproduce_the_matrix() {
         demhom::stages::tessellation::output::read_packing_json(&run().join("case_packing.json"))
             .unwrap();
     let network = demhom::stages::tessellation::tessellate(&packing).unwrap();
-    let test = HomogeneousTest::new(&network, config.cell(), cfg.strain).unwrap();
+    let test = HomogeneousTest::new(&network, config.cell().unwrap(), cfg.strain).unwrap();
     for row in [&csv.rows[0], csv.rows.last().unwrap()] {
         let p = test
             .measure(csv.num(row, "r_mu"), csv.num(row, "e_mu_gpa") * 1e9)
@@ -307,7 +307,7 @@ fn dem_elastic_moduli_show_the_result_records() {
     let top = config.dem_elastic.top;
     let tension = demhom::core::case::Problem::Tension { top }.name();
     let m = config.matrix();
-    let f = config.cell().fraction();
+    let f = config.cell().unwrap().fraction();
     for (row, &c) in csv.rows.iter().zip(&config.sweep.contrasts) {
         assert_eq!(csv.num(row, "contrast"), c);
         for (column, problem, property) in [
@@ -398,7 +398,7 @@ fn fem_convergence_rows_are_the_fe_records_and_the_fitted_mesh_converges() {
     // Two methods x two problems x two contrasts.
     assert_eq!(matched, 8, "rows of the run's mesh n = {n}, {kind}");
 
-    let f = config.cell().fraction();
+    let f = config.cell().unwrap().fraction();
     let mut ns: Vec<usize> = csv.rows.iter().map(|r| csv.num(r, "n") as usize).collect();
     ns.sort_unstable();
     ns.dedup();

@@ -74,7 +74,7 @@ fn artifacts_are_written() {
     config.dem_elastic.calibration_e_mu = vec![2e9, 100e9, 1000e9];
     let net = tessellate(&synthetic_packing(14, config.cell.side, 0.45, 3).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let input = StudyInput {
         setup: &setup,
         context: &RunContext::shared(),
@@ -87,7 +87,7 @@ fn artifacts_are_written() {
         config.matrix.young,
         config.matrix.poisson,
     );
-    let cal = calibrate(&net, config.cell(), &target).unwrap();
+    let cal = calibrate(&net, config.cell().unwrap(), &target).unwrap();
     let art = study_on(&input, &net, &cal).unwrap();
     demhom::report::render::render_all(&art.figures, dir.path()).unwrap();
     for name in [

@@ -31,7 +31,7 @@ use faer::{Mat, Side};
 /// P1 plane-stress FE of the cell with the DEM test's boundary conditions; returns E (Pa)
 /// for tension (plane top) or G (Pa) for shear.
 fn fe_reference(case: &Case, n: usize) -> f64 {
-    let l = case.cell.side;
+    let l = case.cell.lx();
     let h = l / n as f64;
     let nodes = (n + 1) * (n + 1);
     let id = |i: usize, j: usize| j * (n + 1) + i;
@@ -196,7 +196,7 @@ fn compare(network: &Network, rule: InterfaceRule, fe_n: usize) -> Vec<(f64, f64
     let m = config.matrix();
     let cal = calibrate(
         network,
-        config.cell(),
+        config.cell().unwrap(),
         &calibration_target(&cfg, m.young, m.poisson),
     )
     .unwrap();

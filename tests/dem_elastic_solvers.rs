@@ -19,7 +19,7 @@ fn calibrated(net: &Network, config: &Config) -> Calibration {
     let m = config.matrix();
     calibrate(
         net,
-        config.cell(),
+        config.cell().unwrap(),
         &calibration_target(&config.dem_elastic, m.young, m.poisson),
     )
     .unwrap()
@@ -198,7 +198,7 @@ fn work_balance_and_reactions() {
 fn bad_input_is_an_error_not_a_panic() {
     let net = network(8);
     let config = Config::default();
-    let cell = config.cell();
+    let cell = config.cell().unwrap();
     let ok = BeamParameters {
         r_mu: 0.5,
         e_mu_matrix: 1e9,

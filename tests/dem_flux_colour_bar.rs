@@ -28,7 +28,7 @@ fn the_heat_flux_colour_bars_show_the_scale() {
     let config = Config::default();
     let network = tessellate(&synthetic_packing(16, config.cell.side, 0.3, 5).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let input = StudyInput {
         setup: &setup,
         context: &RunContext::shared(),

@@ -13,7 +13,7 @@ fn artifacts_are_written_and_report_both_etcs() {
     let config = Config::default();
     let network = tessellate(&synthetic_packing(16, config.cell.side, 0.3, 5).unwrap()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let input = StudyInput {
         setup: &setup,
         context: &RunContext::shared(),

@@ -96,7 +96,7 @@ fn table(n: usize, seed: u64, rule: InterfaceRule) -> Vec<f64> {
 
 /// Signed relative errors DEM / exact - 1 at each of the paper's contrasts.
 fn errors_vs_exact(values: &[f64]) -> Vec<f64> {
-    let f = Config::default().cell().fraction();
+    let f = Config::default().cell().unwrap().fraction();
     PAPER_CONTRASTS
         .iter()
         .zip(values)
@@ -107,7 +107,7 @@ fn errors_vs_exact(values: &[f64]) -> Vec<f64> {
 /// The largest relative excursion of `values` outside the Hashin-Shtrikman bounds of
 /// their contrasts (0 when every value lies between them).
 fn hs_excursion(values: &[f64]) -> f64 {
-    let f = Config::default().cell().fraction();
+    let f = Config::default().cell().unwrap().fraction();
     PAPER_CONTRASTS
         .iter()
         .zip(values)

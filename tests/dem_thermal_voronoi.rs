@@ -67,7 +67,7 @@ fn homogeneous_plate_linear_field_and_etc() {
     let case = homogeneous();
     let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
     let sol = solve_steady(&tn).unwrap();
-    let l = case.cell.side;
+    let l = case.cell.lx();
     let worst = tn
         .centres
         .iter()
@@ -126,7 +126,7 @@ fn transient_against_analytic_with_energy_balance() {
     };
     let run = solve_transient(&tn, &settings).unwrap();
     let slab = SlabProblem {
-        length: case.cell.side,
+        length: case.cell.lx(),
         diffusivity: case.matrix.diffusivity(),
         t_bottom: 25.0,
         t_top: 100.0,

@@ -16,12 +16,7 @@ const TEMPS: Temperatures = Temperatures {
 };
 
 fn unit_cell() -> Cell {
-    Cell {
-        side: 1.0,
-        fibre_radius: 0.25,
-        thickness: 1.0,
-        microstructure: Default::default(),
-    }
+    Cell::single(1.0, 0.25, 1.0)
 }
 
 fn meshes() -> Vec<(&'static str, Mesh)> {
@@ -364,18 +359,18 @@ fn bad_input_is_rejected() {
     config.fem.mesh_n = 20;
     let method = FemMethod::new(config.fem.clone(), false, &config.homogeneous_test);
     let good = config.case(Problem::Shear, 2.0).unwrap();
-    let mut bad: Case = good;
+    let mut bad: Case = good.clone();
     bad.inclusion.young = -1.0;
     let err = method.solve(&bad).unwrap_err().to_string();
     assert!(err.contains("Young"), "{err}");
-    let mut bad = good;
+    let mut bad = good.clone();
     bad.matrix.young = 0.0;
     assert!(method.solve(&bad).is_err());
-    let mut bad = good;
+    let mut bad = good.clone();
     bad.inclusion.poisson = 0.5;
     let err = method.solve(&bad).unwrap_err().to_string();
     assert!(err.contains("Poisson"), "{err}");
-    let mut bad = good;
+    let mut bad = good.clone();
     bad.matrix.poisson = -1.0;
     assert!(method.solve(&bad).is_err());
     // The periodic method does not answer the free-top tension.
@@ -428,7 +423,7 @@ fn prepared_rejects_wrong_physics() {
 fn artifacts_quick_profile() {
     let dir = tempfile::tempdir().unwrap();
     let config = Config::default().quick();
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let art = demhom::studies::fem::run(&demhom::studies::StudyInput {
         setup: &setup,
         context: &demhom::core::context::RunContext::shared(),

@@ -87,7 +87,7 @@ fn fitted_gap(n: usize, contrasts: &[f64]) -> f64 {
     config.fem.mesh_n = n;
     config.fem.mesh = MeshKind::Fitted;
     config.fem.diagonal = Diagonal::Uniform;
-    let f = config.cell().fraction();
+    let f = config.cell().unwrap().fraction();
     let method = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test);
     contrasts
         .iter()
@@ -150,7 +150,7 @@ fn dn_and_periodic_agree_at_n700() {
 /// the conflict rule leaves crossing may tip it slightly over).
 #[test]
 fn fitted_mesh_is_valid_and_follows_the_circle() {
-    let cell = Config::default().cell();
+    let cell = Config::default().cell().unwrap();
     for n in [20, 27, 40, 101, 256] {
         for diagonal in [Diagonal::Uniform, Diagonal::Mirrored] {
             if diagonal == Diagonal::Mirrored && n % 2 == 1 {
@@ -160,11 +160,11 @@ fn fitted_mesh_is_valid_and_follows_the_circle() {
                 demhom::stages::fem::Mesh::for_cell(&cell, n, MeshKind::Fitted, diagonal).unwrap();
             let ratio = mesh.min_area_ratio();
             assert!(ratio > 0.01, "n={n} {diagonal:?}: min area ratio {ratio}");
-            let exact = std::f64::consts::PI * cell.fibre_radius.powi(2);
-            let h = cell.side / n as f64;
+            let exact = std::f64::consts::PI * cell.single_fibre().unwrap().radius.powi(2);
+            let h = cell.lx() / n as f64;
             let deficit = (exact - mesh.phase_area(1)) / exact;
             // chord <= sqrt(2) h: area deficit of an inscribed polygon <= chord^2 / (6 R^2)
-            let bound = 2.0 * h * h / (6.0 * cell.fibre_radius.powi(2));
+            let bound = 2.0 * h * h / (6.0 * cell.single_fibre().unwrap().radius.powi(2));
             assert!(
                 deficit.abs() <= bound,
                 "n={n} {diagonal:?}: area deficit {deficit:e} (bound {bound:e})"

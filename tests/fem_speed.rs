@@ -21,12 +21,7 @@ const TEMPS: Temperatures = Temperatures {
 };
 
 fn cell() -> Cell {
-    Cell {
-        side: 1.0,
-        fibre_radius: 0.3,
-        thickness: 1.0,
-        microstructure: Default::default(),
-    }
+    Cell::single(1.0, 0.3, 1.0)
 }
 
 fn all_bvps() -> [Bvp; 6] {

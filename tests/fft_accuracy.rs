@@ -24,7 +24,7 @@ fn paper_fft() -> Vec<f64> {
 }
 
 fn cell() -> Cell {
-    Config::default().cell()
+    Config::default().cell().unwrap()
 }
 
 /// lambda_yy / lambda_m at `contrast` on an `n` grid.

@@ -20,12 +20,7 @@ fn options(scheme: Scheme, tolerance: f64) -> SolveOptions {
 }
 
 fn unit_cell() -> Cell {
-    Cell {
-        side: 1.0,
-        fibre_radius: 0.25,
-        thickness: 1.0,
-        microstructure: Default::default(),
-    }
+    Cell::single(1.0, 0.25, 1.0)
 }
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -14,7 +14,7 @@
 
 use std::path::Path;
 
-use demhom::core::case::{Cell, Microstructure};
+use demhom::core::case::Microstructure;
 use demhom::core::error::Error;
 use demhom::core::microstructure::{Circle, PeriodicCell, PhaseImage, INCLUSION, MATRIX};
 use demhom::stages::microstructure::files::{self, ImageReading, PixelScale};
@@ -124,48 +124,62 @@ fn hexagonal_gives_the_requested_fraction_and_the_hexagonal_neighbours() {
 }
 
 #[test]
-fn a_cell_converts_to_its_centred_fibre() {
+fn the_cell_section_builds_every_kind_of_cell() {
+    use demhom::stages::microstructure::CellSpec;
+    let spec = |microstructure, fraction: Option<f64>| CellSpec {
+        microstructure,
+        side: 1e-3,
+        fibre_radius: 3e-4,
+        fraction,
+        thickness: 1e-4,
+        ..CellSpec::default()
+    };
+    // single and square-array: the same centred fibre, by radius or by fraction.
     for microstructure in [Microstructure::Single, Microstructure::SquareArray] {
-        let cell = Cell {
-            side: 1e-3,
-            fibre_radius: 3e-4,
-            thickness: 1e-4,
-            microstructure,
-        };
-        let periodic = PeriodicCell::from_cell(&cell);
-        periodic.validate().unwrap();
-        assert_eq!((periodic.lx, periodic.ly), (1e-3, 1e-3));
+        let cell = spec(microstructure, None).build().unwrap();
+        assert_eq!(cell.microstructure, microstructure);
+        assert_eq!((cell.lx(), cell.ly(), cell.thickness), (1e-3, 1e-3, 1e-4));
         assert_eq!(
-            circles(&periodic),
+            circles(&cell.geometry),
             &[Circle {
-                centre: cell.centre(),
-                radius: cell.fibre_radius
+                centre: [5e-4, 5e-4],
+                radius: 3e-4
             }]
         );
-        assert_fraction(&periodic, cell.fraction());
-        // Same phase at every point of a 40 x 40 grid inside the cell (the fibre does
-        // not cross the boundary, so the periodic test and Cell's agree).
-        for k in 0..1600 {
-            let x = (k % 40) as f64 * 2.5e-5 + 1e-6;
-            let y = (k / 40) as f64 * 2.5e-5 + 1e-6;
-            assert_eq!(
-                periodic.inclusion_at(x, y),
-                cell.in_fibre(x, y),
-                "({x}, {y})"
-            );
-        }
+        let by_fraction = spec(microstructure, Some(0.3)).build().unwrap();
+        assert_fraction(&by_fraction.geometry, 0.3);
+        assert_eq!(
+            by_fraction.geometry,
+            spec(Microstructure::SquareArray, Some(0.3))
+                .build()
+                .unwrap()
+                .geometry
+        );
     }
-    // The hexagonal cell: the rectangular period of two primitive cells of area L^2.
-    let cell = Cell {
-        side: 1e-3,
-        fibre_radius: 4e-4,
-        thickness: 1e-4,
-        microstructure: Microstructure::Hexagonal,
+    // hexagonal: the rectangle L x sqrt(3) L with two fibres, at the fraction asked for
+    // or at the radius given.
+    let hex = spec(Microstructure::Hexagonal, Some(0.5)).build().unwrap();
+    assert_fraction(&hex.geometry, 0.5);
+    assert!((hex.ly() - 3f64.sqrt() * 1e-3).abs() < 1e-15);
+    let hex_r = spec(Microstructure::Hexagonal, None).build().unwrap();
+    assert_eq!(circles(&hex_r.geometry)[0].radius, 3e-4);
+    // random: reproducible, and it needs a fraction.
+    let random = |seed| {
+        CellSpec {
+            geometry_seed: seed,
+            fibres: 12,
+            min_gap: 0.1,
+            ..spec(Microstructure::Random, Some(0.4))
+        }
+        .build()
     };
-    let periodic = PeriodicCell::from_cell(&cell);
-    periodic.validate().unwrap();
-    assert_fraction(&periodic, cell.fraction());
-    assert!((periodic.area() - 2e-6).abs() < 1e-12 * 2e-6);
+    let a = random(3).unwrap();
+    assert_fraction(&a.geometry, 0.4);
+    assert_eq!(a, random(3).unwrap());
+    assert_ne!(a, random(4).unwrap());
+    expect_invalid(spec(Microstructure::Random, None).build(), &["fraction"]);
+    // file: needs the file.
+    expect_invalid(spec(Microstructure::File, None).build(), &["file"]);
 }
 
 /// The requests of the random generator tested for fraction and gaps: many fibres, few

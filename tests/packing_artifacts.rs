@@ -7,7 +7,7 @@ fn artifacts_write_packing_csv() {
     let mut config = Config::default().quick();
     config.packing.particles = 300;
     let dir = tempfile::tempdir().unwrap();
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let art = demhom::studies::packing::run(&demhom::studies::StudyInput {
         setup: &setup,
         context: &demhom::core::context::RunContext::shared(),

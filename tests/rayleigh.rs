@@ -271,7 +271,7 @@ fn fitted_fe_agrees_with_rayleigh() {
     config.fem.mesh_n = 160;
     config.fem.mesh = MeshKind::Fitted;
     config.fem.diagonal = Diagonal::Uniform;
-    let f = config.cell().fraction();
+    let f = config.cell().unwrap().fraction();
     let method = FemMethod::new(config.fem.clone(), true, &config.homogeneous_test);
     for c in [0.01, 100.0] {
         let v = method
@@ -346,14 +346,14 @@ fn bad_input_is_refused() {
 
 /// Cases: the hexagonal cell and contrasts 0 and inf are accepted by case construction
 /// and by `rayleigh`, refused by the other methods with a message naming `rayleigh`;
-/// the default cell's JSON is unchanged (no microstructure key).
+/// the default cell's JSON has no microstructure key (the default kind, `single`).
 #[test]
 fn other_methods_refuse_what_only_rayleigh_answers() {
     let mut config = Config::default();
-    let json = serde_json::to_string(&config.cell()).unwrap();
+    let json = serde_json::to_string(&config.cell().unwrap()).unwrap();
     assert_eq!(
         json,
-        r#"{"side":0.035,"fibre_radius":0.00875,"thickness":1.0}"#
+        r#"{"geometry":{"lx":0.035,"ly":0.035,"circles":[{"centre":[0.0175,0.0175],"radius":0.00875}]},"thickness":1.0}"#
     );
     let rayleigh = demhom::app::registry::find(&config, "rayleigh", &Problem::Thermal).unwrap();
     let perrins = demhom::app::registry::find(&config, "perrins", &Problem::Thermal).unwrap();
@@ -370,7 +370,7 @@ fn other_methods_refuse_what_only_rayleigh_answers() {
     assert_eq!(answer.values[0].1, exact);
     assert!(answer.info.extra["multipole_order"] >= 7.0);
     let e = perrins.solve(&case).unwrap_err().to_string();
-    assert!(e.contains("hexagonal") && e.contains("`rayleigh`"), "{e}");
+    assert!(e.contains("hexagonal") && e.contains("square array"), "{e}");
     for c in [f64::NAN, -2.0] {
         let e = config.case(Problem::Thermal, c).unwrap_err().to_string();
         assert!(e.contains("contrast must be >= 0"), "{e}");

@@ -14,12 +14,7 @@ use demhom::studies::tessellation::figure1;
 const L: f64 = 0.035;
 
 fn fibre() -> Cell {
-    Cell {
-        side: L,
-        fibre_radius: 0.25 * L,
-        thickness: 1.0,
-        microstructure: Default::default(),
-    }
+    Cell::single(L, 0.25 * L, 1.0)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -163,7 +158,7 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
         }
         let (px, py) = to_px(0, c[0], c[1]);
         let p = img.get_pixel(px, py).0;
-        if cell.in_fibre(c[0], c[1]) {
+        if cell.inclusion_at(c[0], c[1]) {
             // Orange disk (red channel dominant), unless the fibre outline crosses it.
             if p[0] > 180 && p[2] < 100 {
                 fibre_disks += 1;
@@ -173,8 +168,9 @@ fn figure1_shows_disks_and_cells_coloured_by_phase() {
         }
         // The same point in the Voronoi panel lies in its cell: light phase colour.
         let near_fibre_line = {
-            let [fx, fy] = cell.centre();
-            ((c[0] - fx).hypot(c[1] - fy) - cell.fibre_radius).abs() < 4.0 * L / 829.0
+            let [fx, fy] = cell.single_fibre().unwrap().centre;
+            ((c[0] - fx).hypot(c[1] - fy) - cell.single_fibre().unwrap().radius).abs()
+                < 4.0 * L / 829.0
         };
         if near_fibre_line {
             continue;

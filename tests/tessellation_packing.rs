@@ -88,7 +88,7 @@ fn artifacts_write_the_figures_and_files() {
     let dir = tempfile::tempdir().unwrap();
     let mut config = demhom::app::config::Config::default();
     config.packing.particles = 300;
-    let setup = config.setup();
+    let setup = config.setup().unwrap();
     let a = demhom::studies::tessellation::run(&demhom::studies::StudyInput {
         setup: &setup,
         context: &demhom::core::context::RunContext::shared(),

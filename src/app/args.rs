@@ -228,3 +228,88 @@ impl DemElasticArgs {
         }
     }
 }
+
+/// Command-line overrides of the cell ([`crate::stages::microstructure::CellSpec`]).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CellArgs {
+    /// The cell: `single` (the paper's), `square-array`, `hexagonal`, `random`, or a
+    /// file: .csv or .json (the cell size and circles), or a segmented image (.png,
+    /// .pgm and other grey-level formats).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub microstructure: Option<String>,
+    /// Fibre area fraction f (sets the radius of the arrays; required by `random`).
+    #[arg(long, conflicts_with = "radius", allow_negative_numbers = true)]
+    pub fraction: Option<f64>,
+    /// Fibre radius (m) of `single`, `square-array` and `hexagonal`.
+    #[arg(long, allow_negative_numbers = true)]
+    pub radius: Option<f64>,
+    /// Side L of the square cell, or spacing of the hexagonal array (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub side: Option<f64>,
+    /// Number of fibres of a `random` cell.
+    #[arg(long)]
+    pub fibres: Option<usize>,
+    /// Smallest gap between two fibres of a `random` cell, in fibre radii.
+    #[arg(long, allow_negative_numbers = true)]
+    pub min_gap: Option<f64>,
+    /// Seed of a `random` geometry.
+    #[arg(long)]
+    pub geometry_seed: Option<u64>,
+    /// Grey level in (0, 1] from which an image pixel is inclusion.
+    #[arg(long)]
+    pub threshold: Option<f64>,
+    /// Pixel side (m) of an image.
+    #[arg(long, conflicts_with = "cell_side")]
+    pub pixel_size: Option<f64>,
+    /// Width of the cell (m) of an image (instead of --pixel-size).
+    #[arg(long)]
+    pub cell_side: Option<f64>,
+}
+
+impl CellArgs {
+    /// Writes the given options into `config`: a name sets the kind of cell, anything
+    /// else is read as a file; `--fraction` replaces the radius, `--radius` the fraction.
+    pub fn apply(&self, config: &mut Config) {
+        use crate::core::choice::Choice;
+        use crate::core::microstructure::Microstructure;
+        let cell = &mut config.cell;
+        if let Some(source) = &self.microstructure {
+            match Microstructure::from_choice_name(source) {
+                Some(Microstructure::File) | None => {
+                    cell.microstructure = Microstructure::File;
+                    cell.file = Some(source.into());
+                }
+                Some(kind) => cell.microstructure = kind,
+            }
+        }
+        if let Some(f) = self.fraction {
+            cell.fraction = Some(f);
+        }
+        if let Some(r) = self.radius {
+            cell.fibre_radius = r;
+            cell.fraction = None;
+        }
+        let set = |target: &mut f64, value: Option<f64>| {
+            if let Some(v) = value {
+                *target = v;
+            }
+        };
+        set(&mut cell.side, self.side);
+        set(&mut cell.min_gap, self.min_gap);
+        set(&mut cell.threshold, self.threshold);
+        if let Some(n) = self.fibres {
+            cell.fibres = n;
+        }
+        if let Some(s) = self.geometry_seed {
+            cell.geometry_seed = s;
+        }
+        if self.pixel_size.is_some() {
+            cell.pixel_size = self.pixel_size;
+            cell.cell_side = None;
+        }
+        if self.cell_side.is_some() {
+            cell.cell_side = self.cell_side;
+            cell.pixel_size = None;
+        }
+    }
+}

@@ -64,16 +64,8 @@ pub struct CaseArgs {
     /// Default: the config's sweep (the paper's 13 contrasts).
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub contrast: Vec<f64>,
-    /// Fibre area fraction f (sets the radius to L sqrt(f / pi)).
-    #[arg(long, conflicts_with = "radius", allow_negative_numbers = true)]
-    pub fraction: Option<f64>,
-    /// Fibre radius (m).
-    #[arg(long, allow_negative_numbers = true)]
-    pub radius: Option<f64>,
-    /// Fibre arrangement: the paper's cell (`single`, the square array), `square-array`,
-    /// or `hexagonal` (method `rayleigh` only).
-    #[arg(long, value_parser = choice::<crate::core::case::Microstructure>())]
-    pub microstructure: Option<crate::core::case::Microstructure>,
+    #[command(flatten)]
+    pub cell: crate::app::args::CellArgs,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
@@ -140,31 +132,8 @@ pub enum Command {
         /// `square-array`, `hexagonal`, `random`, or a file: .csv or .json (the cell size
         /// and circles), or a segmented image (.png, .pgm and other grey-level formats).
         source: String,
-        /// Fibre area fraction (generators).
-        #[arg(long)]
-        fraction: Option<f64>,
-        /// Side L of the square cell, or the spacing of the hexagonal array (m); default
-        /// the configured cell side.
-        #[arg(long)]
-        side: Option<f64>,
-        /// Number of fibres (`random`).
-        #[arg(long, default_value_t = 30)]
-        fibres: usize,
-        /// Smallest gap between two fibres, in fibre radii (`random`).
-        #[arg(long, default_value_t = 0.0)]
-        min_gap: f64,
-        /// Seed of the random geometry (`random`).
-        #[arg(long, default_value_t = 1)]
-        geometry_seed: u64,
-        /// Grey level in (0, 1] from which a pixel is inclusion (images).
-        #[arg(long, default_value_t = 0.5)]
-        threshold: f64,
-        /// Pixel side (m) of an image.
-        #[arg(long, conflicts_with = "cell_side")]
-        pixel_size: Option<f64>,
-        /// Width of the cell (m) of an image (instead of --pixel-size).
-        #[arg(long)]
-        cell_side: Option<f64>,
+        #[command(flatten)]
+        cell: crate::app::args::CellArgs,
         /// Write the microstructure to FILE (.csv or .json).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -240,28 +209,7 @@ fn load_config(path: &Option<PathBuf>) -> Result<Config> {
 
 impl CaseArgs {
     fn apply(&self, config: &mut Config) -> Result<()> {
-        if let Some(m) = self.microstructure {
-            config.cell.microstructure = m;
-        }
-        if let Some(f) = self.fraction {
-            let hexagonal =
-                config.cell.microstructure == crate::core::case::Microstructure::Hexagonal;
-            let fc = config.cell.microstructure.touching_fraction();
-            if !(f.is_finite() && f > 0.0 && f < fc) {
-                return Err(Error::invalid(if hexagonal {
-                    format!("fibre fraction of the hexagonal array must lie in (0, pi/(2 sqrt 3) = {fc:.6}) for fibres that do not touch, got {f}")
-                } else {
-                    format!(
-                        "fibre fraction must lie in (0, pi/4) for a fibre inside the cell, got {f}"
-                    )
-                }));
-            }
-            config.cell.fibre_radius =
-                crate::core::case::Cell::radius_for_fraction(config.cell.side, f);
-        }
-        if let Some(r) = self.radius {
-            config.cell.fibre_radius = r;
-        }
+        self.cell.apply(config);
         self.packing.apply(config);
         self.fft.apply(config);
         self.fem.apply(config);
@@ -278,9 +226,10 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
     } else {
         args.contrast.clone()
     };
+    let cell = config.cell()?;
     let cases = contrasts
         .iter()
-        .map(|&c| config.case(problem, c))
+        .map(|&c| config.case_on(&cell, problem, c))
         .collect::<Result<Vec<_>>>()?;
     for case in &cases {
         case.validate_for(method.id())?;
@@ -357,7 +306,10 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
                             }
                         }
                         if let Some(t) = &effective.tensor {
-                            obj.insert("tensor".into(), serde_json::json!(t));
+                            obj.insert(
+                                "tensor".into(),
+                                serde_json::json!(cases[k].normalized_tensor(t)),
+                            );
                         }
                     }
                     println!("{line}");
@@ -414,14 +366,14 @@ pub fn run(cli: Cli) -> Result<i32> {
             packing.apply(&mut config);
             config.validate()?;
             let start = Instant::now();
+            let cell = config.cell()?;
             let shared = crate::stages::tessellation::packed_network(
                 &crate::core::context::RunContext::default(),
                 &config.packing,
-                config.cell.side,
+                cell.square_side("pack")?,
             )?;
             let (packed, network) = (&shared.0, &shared.1);
             if let Some(path) = &out {
-                let cell = config.cell();
                 crate::stages::tessellation::output::write_packing_file(packed, path, Some(&cell))?;
             }
             let mut line = crate::stages::tessellation::output::pack_json_line(packed, network);
@@ -438,21 +390,19 @@ pub fn run(cli: Cli) -> Result<i32> {
             packing.apply(&mut config);
             config.validate()?;
             let start = Instant::now();
+            let cell = config.cell()?;
             let network = crate::stages::tessellation::packed_network(
                 &crate::core::context::RunContext::default(),
                 &config.packing,
-                config.cell.side,
+                cell.square_side("calibrate")?,
             )?;
             let target = crate::stages::dem::elastic::calibration_target(
                 &config.dem_elastic,
                 config.matrix.young,
                 config.matrix.poisson,
             );
-            let cal = crate::stages::dem::elastic::calibration::calibrate(
-                &network.1,
-                config.cell(),
-                &target,
-            )?;
+            let cal =
+                crate::stages::dem::elastic::calibration::calibrate(&network.1, cell, &target)?;
             let csv = out.join("calibration.csv");
             crate::core::io::write_atomic(&csv, cal.csv().as_bytes())?;
             let png = crate::report::render::render(
@@ -478,55 +428,36 @@ pub fn run(cli: Cli) -> Result<i32> {
         }
         Command::Microstructure {
             source,
-            fraction,
-            side,
-            fibres,
-            min_gap,
-            geometry_seed,
-            threshold,
-            pixel_size,
-            cell_side,
+            cell: cell_args,
             out,
             figure,
             format,
         } => {
             use crate::stages::microstructure as generate;
             let start = Instant::now();
-            let side = side.unwrap_or(config.cell.side);
-            let needs_fraction = || {
-                fraction.ok_or_else(|| {
-                    crate::core::error::Error::invalid(format!(
-                        "microstructure {source} needs --fraction"
-                    ))
-                })
-            };
+            let mut cell_args = cell_args;
+            cell_args.microstructure = Some(source.clone());
+            cell_args.apply(&mut config);
+            let spec = &config.cell;
             let mut line = serde_json::Map::new();
-            let cell = match source.as_str() {
-                "square-array" => generate::square_array(side, needs_fraction()?)?,
-                "hexagonal" => generate::hexagonal(side, needs_fraction()?)?,
-                "random" => {
-                    let spec = generate::RandomFibres::new(
-                        needs_fraction()?,
-                        fibres,
-                        min_gap,
-                        geometry_seed,
+            let cell = match spec.microstructure {
+                crate::core::microstructure::Microstructure::Random => {
+                    let fraction = spec.fraction.ok_or_else(|| {
+                        Error::invalid(format!("microstructure {source} needs --fraction"))
+                    })?;
+                    let fibres = generate::RandomFibres::new(
+                        fraction,
+                        spec.fibres,
+                        spec.min_gap,
+                        spec.geometry_seed,
                     );
-                    let grown = generate::random(side, &spec)?;
+                    let grown = generate::random(spec.side, &fibres)?;
                     line.insert("events".into(), grown.events.into());
                     line.insert("collisions".into(), grown.collisions.into());
                     line.insert("pressure".into(), grown.pressure.into());
                     grown.cell
                 }
-                file => {
-                    let scale = match (pixel_size, cell_side) {
-                        (Some(s), _) => Some(generate::files::PixelScale::PixelSize(s)),
-                        (None, Some(l)) => Some(generate::files::PixelScale::CellWidth(l)),
-                        (None, None) => None,
-                    };
-                    let reading =
-                        scale.map(|scale| generate::files::ImageReading { threshold, scale });
-                    generate::files::read(std::path::Path::new(file), reading.as_ref())?
-                }
+                _ => (*spec.build()?.geometry).clone(),
             };
             cell.validate()?;
             line.insert("source".into(), source.clone().into());

@@ -13,33 +13,6 @@ pub const PAPER_CONTRASTS: [f64; 13] = [
     0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0,
 ];
 
-/// Geometry of the plate.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct CellConfig {
-    /// Side L (m). Paper: 3.5 cm.
-    pub side: f64,
-    /// Fibre radius R_f (m). Paper: 0.25 L.
-    pub fibre_radius: f64,
-    /// Thickness e (m).
-    pub thickness: f64,
-    /// Fibre arrangement: `single` (the paper's cell, default), `square-array` or
-    /// `hexagonal` (only the `rayleigh` method solves the hexagonal array).
-    #[serde(skip_serializing_if = "crate::core::case::Microstructure::is_default")]
-    pub microstructure: crate::core::case::Microstructure,
-}
-
-impl Default for CellConfig {
-    fn default() -> Self {
-        CellConfig {
-            side: 0.035,
-            fibre_radius: 0.25 * 0.035,
-            thickness: 1.0,
-            microstructure: Default::default(),
-        }
-    }
-}
-
 /// The fibre's properties that the contrast does not set.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -96,7 +69,8 @@ impl Default for QuickConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    pub cell: CellConfig,
+    /// The cell: its kind and how it is made (the paper's cell by default).
+    pub cell: crate::stages::microstructure::CellSpec,
     /// Matrix phase (paper Table 1 and section "Elastic properties").
     pub matrix: MatrixConfig,
     pub inclusion: InclusionConfig,
@@ -162,14 +136,10 @@ impl Config {
         toml::to_string_pretty(&Config::default()).expect("the default config serializes")
     }
 
-    /// The cell.
-    pub fn cell(&self) -> Cell {
-        Cell {
-            side: self.cell.side,
-            fibre_radius: self.cell.fibre_radius,
-            thickness: self.cell.thickness,
-            microstructure: self.cell.microstructure,
-        }
+    /// The cell, generated or read as `[cell]` says (a random cell is grown, a file
+    /// read, at each call: build it once per run).
+    pub fn cell(&self) -> Result<Cell> {
+        self.cell.build()
     }
 
     /// The matrix material.
@@ -184,10 +154,15 @@ impl Config {
         }
     }
 
-    /// The single-inclusion case at `contrast` for `problem`.
+    /// The case at `contrast` for `problem` on the configured cell.
     pub fn case(&self, problem: Problem, contrast: f64) -> Result<Case> {
+        self.case_on(&self.cell()?, problem, contrast)
+    }
+
+    /// The case at `contrast` for `problem` on `cell`, with the configured phases.
+    pub fn case_on(&self, cell: &Cell, problem: Problem, contrast: f64) -> Result<Case> {
         Case::single_inclusion(
-            self.cell(),
+            cell.clone(),
             self.matrix(),
             self.inclusion.poisson,
             contrast,
@@ -201,9 +176,14 @@ impl Config {
     }
 
     /// The settings of the studies.
-    pub fn setup(&self) -> crate::studies::Setup {
+    pub fn setup(&self) -> Result<crate::studies::Setup> {
+        Ok(self.setup_on(self.cell()?))
+    }
+
+    /// The settings of the studies on the cell `cell` (built once by the caller).
+    pub fn setup_on(&self, cell: Cell) -> crate::studies::Setup {
         crate::studies::Setup {
-            cell: self.cell(),
+            cell,
             matrix: self.matrix(),
             inclusion_poisson: self.inclusion.poisson,
             contrasts: self.sweep.contrasts.clone(),
@@ -226,7 +206,7 @@ impl Config {
 
     /// Checks every section.
     pub fn validate(&self) -> Result<()> {
-        self.cell().validate()?;
+        self.cell()?;
         self.matrix().validate("matrix")?;
         let mut inclusion = self.matrix();
         inclusion.poisson = self.inclusion.poisson;

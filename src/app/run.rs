@@ -43,13 +43,14 @@ pub fn effective_config(config: &Config, quick: bool) -> Config {
 /// ratios and the planned cases (`partial` when a merge misses some of them).
 fn run_info(
     config: &Config,
+    setup: &crate::studies::Setup,
     quick: bool,
     plan: Vec<check::PlannedCases>,
     partial: bool,
 ) -> check::RunInfo {
     check::RunInfo {
         profile: if quick { "quick" } else { "full" }.to_string(),
-        fraction: config.cell().fraction(),
+        fraction: setup.cell.fraction(),
         contrasts: config.sweep.contrasts.clone(),
         poisson: Some((config.matrix.poisson, config.inclusion.poisson)),
         plan: Some(plan),
@@ -64,11 +65,12 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     config.validate()?;
     let context = RunContext::shared();
     let methods = registry(&config, &context);
+    let setup = config.setup()?;
     let mut specs = plan(
         &methods,
         &options.methods,
         &config.sweep.contrasts,
-        |p, c| config.case(p, c),
+        |p, c| config.case_on(&setup.cell, p, c),
     )?;
     let planned = planned_cases(&specs);
     if let Some(shard) = options.shard {
@@ -76,7 +78,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     }
     std::fs::create_dir_all(&options.out).map_err(|e| Error::io(&options.out, e))?;
     write_run_info(
-        &run_info(&config, options.quick, planned, false),
+        &run_info(&config, &setup, options.quick, planned, false),
         &options.out,
     )?;
     if options.shard.is_some() {
@@ -84,6 +86,7 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     }
     let outputs = Outputs {
         config: &config,
+        setup: &setup,
         quick: options.quick,
         out: &options.out,
         references: &options.references,
@@ -161,12 +164,16 @@ pub fn merge(
     }
     let quick = profile.as_deref() == Some("quick");
     let config = effective_config(config, quick);
+    let setup = config.setup()?;
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
-    write_run_info(&run_info(&config, quick, planned, !missing.is_empty()), out)?;
+    write_run_info(
+        &run_info(&config, &setup, quick, planned, !missing.is_empty()),
+        out,
+    )?;
     let context = RunContext::shared();
     let methods = registry(&config, &context);
     let specs = plan(&methods, &[], &config.sweep.contrasts, |p, c| {
-        config.case(p, c)
+        config.case_on(&setup.cell, p, c)
     })?;
     let mut kept = Vec::new();
     for record in records {
@@ -184,6 +191,7 @@ pub fn merge(
     };
     let outputs = Outputs {
         config: &config,
+        setup: &setup,
         quick,
         out,
         references,
@@ -199,11 +207,10 @@ pub fn merge(
 /// Runs (or reuses) every study of [`crate::studies::STUDIES`] with the case records
 /// `records`.
 pub fn run_all_studies(outputs: &Outputs<'_>, records: &[CaseRecord]) -> Vec<StudyRun> {
-    let setup = outputs.config.setup();
     run_studies(
         &crate::studies::STUDIES,
         &StudyInput {
-            setup: &setup,
+            setup: outputs.setup,
             context: outputs.context,
             results: records,
             quick: outputs.quick,
@@ -216,6 +223,8 @@ pub fn run_all_studies(outputs: &Outputs<'_>, records: &[CaseRecord]) -> Vec<Stu
 /// Where and how [`write_outputs`] writes.
 pub struct Outputs<'a> {
     pub config: &'a Config,
+    /// The settings of the studies, with the run's cell (built once).
+    pub setup: &'a crate::studies::Setup,
     pub quick: bool,
     pub out: &'a Path,
     /// The references folder (bands, paper values).
@@ -307,7 +316,7 @@ pub fn write_outputs(
         built.push(table);
     }
 
-    let setup = config.setup();
+    let setup = outputs.setup;
     for study in studies {
         if let Ok(record) = &study.outcome {
             figures.extend(record.output.figures.iter().cloned());
@@ -332,7 +341,7 @@ pub fn write_outputs(
         None
     };
     let text = crate::report::render(&crate::report::ReportInput {
-        setup: &setup,
+        setup,
         quick,
         methods: &methods,
         tables: &built,

@@ -9,109 +9,101 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::error::{require_positive, Error, Result};
 
-/// The fibre arrangement a [`Cell`] stands for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Microstructure {
-    /// The paper's cell: one centred fibre in a square of side L; periodically repeated
-    /// it is the square array of period L.
-    #[default]
-    Single,
-    /// The square array of period L (the same periodic problem as `single`).
-    SquareArray,
-    /// The hexagonal array of fibres of radius R_f whose primitive cell has the area L^2
-    /// of the square cell (so f = pi R_f^2 / L^2 still); only `rayleigh` solves it.
-    Hexagonal,
-}
+pub use crate::core::microstructure::Microstructure;
+use crate::core::microstructure::{Circle, PeriodicCell};
 
-impl crate::core::choice::Choice for Microstructure {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (Microstructure::Single, "single"),
-        (Microstructure::SquareArray, "square-array"),
-        (Microstructure::Hexagonal, "hexagonal"),
-    ];
-}
-
-impl Microstructure {
-    /// True for the default (`single`), which is left out of the case JSON.
-    pub fn is_default(&self) -> bool {
-        *self == Microstructure::Single
-    }
-
-    /// Name in the JSON and on the command line.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Microstructure::Single => "single",
-            Microstructure::SquareArray => "square-array",
-            Microstructure::Hexagonal => "hexagonal",
-        }
-    }
-
-    /// Fraction at which neighbouring fibres touch: pi/4 (square), pi/(2 sqrt 3) (hexagonal).
-    pub fn touching_fraction(&self) -> f64 {
-        match self {
-            Microstructure::Hexagonal => std::f64::consts::PI / (2.0 * 3f64.sqrt()),
-            _ => std::f64::consts::PI / 4.0,
-        }
-    }
-}
-
-/// The square unit cell of side `side` with a centred circular fibre of radius `fibre_radius`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The periodic cell of a case: its geometry (the rectangle [0, Lx] x [0, Ly] and its
+/// inclusions), what kind of cell it is, and the out-of-plane thickness.
+///
+/// The geometry is shared (`Arc`): the cases of a sweep differ only by contrast and
+/// problem, and an image cell may hold millions of pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Cell {
-    /// Side L of the square plate (m).
-    pub side: f64,
-    /// Radius R_f of the centred fibre (m); 0 < R_f < L/2.
-    pub fibre_radius: f64,
-    /// Out-of-plane thickness e (m); results are per this thickness.
-    pub thickness: f64,
-    /// The fibre arrangement (default `single`, omitted from the JSON when default).
+    /// The kind of cell (default `single`, left out of the JSON when default).
     #[serde(default, skip_serializing_if = "Microstructure::is_default")]
     pub microstructure: Microstructure,
+    /// The periodic geometry.
+    pub geometry: std::sync::Arc<PeriodicCell>,
+    /// Out-of-plane thickness e (m); results are per this thickness.
+    pub thickness: f64,
 }
 
 impl Cell {
-    /// Checks 0 < R_f < L/2, L > 0, e > 0, all finite.
-    pub fn validate(&self) -> Result<()> {
-        require_positive("cell side L", self.side)?;
-        require_positive("thickness e", self.thickness)?;
-        require_positive("fibre radius", self.fibre_radius)?;
-        if self.microstructure == Microstructure::Hexagonal {
-            let max =
-                self.side * (self.microstructure.touching_fraction() / std::f64::consts::PI).sqrt();
-            if self.fibre_radius >= max {
-                return Err(Error::invalid(format!(
-                    "fibre radius {} must be < {max} (touching fibres of the hexagonal array)",
-                    self.fibre_radius
-                )));
-            }
-        } else if self.fibre_radius >= 0.5 * self.side {
-            return Err(Error::invalid(format!(
-                "fibre radius {} must be < L/2 = {}",
-                self.fibre_radius,
-                0.5 * self.side
-            )));
+    /// A cell of kind `microstructure` with geometry `geometry`.
+    pub fn new(microstructure: Microstructure, geometry: PeriodicCell, thickness: f64) -> Cell {
+        Cell {
+            microstructure,
+            geometry: std::sync::Arc::new(geometry),
+            thickness,
         }
-        Ok(())
     }
 
-    /// Fibre area fraction f = pi R_f^2 / L^2.
+    /// The paper's cell: the square of side `side` (m) with one fibre of radius
+    /// `fibre_radius` (m) at its centre.
+    pub fn single(side: f64, fibre_radius: f64, thickness: f64) -> Cell {
+        Cell::new(
+            Microstructure::Single,
+            PeriodicCell::square_array(side, fibre_radius),
+            thickness,
+        )
+    }
+
+    /// Checks the geometry ([`PeriodicCell::validate`]) and e > 0.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("thickness e", self.thickness)?;
+        self.geometry.validate()
+    }
+
+    /// Inclusion area fraction f.
     pub fn fraction(&self) -> f64 {
-        std::f64::consts::PI * self.fibre_radius * self.fibre_radius / (self.side * self.side)
+        self.geometry.fraction()
     }
 
-    /// Centre of the fibre (L/2, L/2), with the cell spanning [0, L]^2.
-    pub fn centre(&self) -> [f64; 2] {
-        [0.5 * self.side, 0.5 * self.side]
+    /// Period Lx along x (m).
+    pub fn lx(&self) -> f64 {
+        self.geometry.lx
     }
 
-    /// True when point (x, y) lies inside the fibre (distance to the centre < R_f).
-    pub fn in_fibre(&self, x: f64, y: f64) -> bool {
-        let [cx, cy] = self.centre();
-        (x - cx).powi(2) + (y - cy).powi(2) < self.fibre_radius * self.fibre_radius
+    /// Period Ly along y (m).
+    pub fn ly(&self) -> f64 {
+        self.geometry.ly
     }
 
-    /// Radius giving area fraction `f` in a cell of side `side`.
+    /// True for a square cell (Lx = Ly to 1e-12 relative).
+    pub fn is_square(&self) -> bool {
+        (self.lx() - self.ly()).abs() <= 1e-12 * self.lx().max(self.ly())
+    }
+
+    /// The side L of a square cell (m); an error naming `method` for a rectangle.
+    pub fn square_side(&self, method: &str) -> Result<f64> {
+        if self.is_square() {
+            Ok(self.lx())
+        } else {
+            Err(Error::invalid(format!(
+                "method `{method}` models a square plate, and this {} cell is {} x {} m \
+                 (use a periodic method, e.g. `fft`, for a rectangular cell)",
+                self.microstructure.name(),
+                self.lx(),
+                self.ly()
+            )))
+        }
+    }
+
+    /// The one circle of a cell that holds exactly one; None otherwise.
+    pub fn single_fibre(&self) -> Option<Circle> {
+        match self.geometry.circles() {
+            Some([c]) => Some(*c),
+            _ => None,
+        }
+    }
+
+    /// True when point (x, y) (m) lies in the inclusion phase (periodic wrap).
+    pub fn inclusion_at(&self, x: f64, y: f64) -> bool {
+        self.geometry.inclusion_at(x, y)
+    }
+
+    /// Radius giving area fraction `f` for one fibre in a square of side `side`.
     pub fn radius_for_fraction(side: f64, f: f64) -> f64 {
         side * (f / std::f64::consts::PI).sqrt()
     }
@@ -296,7 +288,7 @@ impl Property {
 }
 
 /// One question asked of a method: a cell, two phases, a contrast and a problem.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Case {
     pub cell: Cell,
     pub matrix: Material,
@@ -335,15 +327,10 @@ impl Case {
         Ok(case)
     }
 
-    /// Validates the case for the methods of the square cell: [`Case::validate_general`],
-    /// and a finite positive contrast on a square microstructure.
+    /// Validates the case for the methods that take a finite positive contrast:
+    /// [`Case::validate_general`], and 0 < c < inf.
     pub fn validate(&self) -> Result<()> {
         self.validate_general()?;
-        if self.cell.microstructure == Microstructure::Hexagonal {
-            return Err(Error::invalid(
-                "the hexagonal array is solved only by method `rayleigh` (the other methods model the square cell)",
-            ));
-        }
         if self.contrast == 0.0 || self.contrast == f64::INFINITY {
             return Err(Error::invalid(format!(
                 "contrast {} (insulating fibre or perfect conductor): only method `rayleigh` accepts contrast 0 and inf for now",
@@ -385,13 +372,30 @@ impl Case {
         }
     }
 
-    /// The material at point (x, y): inclusion inside the fibre, matrix elsewhere.
+    /// The material at point (x, y) (m): the inclusion's in the inclusion phase, the
+    /// matrix's elsewhere.
     pub fn material_at(&self, x: f64, y: f64) -> &Material {
-        if self.cell.in_fibre(x, y) {
+        if self.cell.inclusion_at(x, y) {
             &self.inclusion
         } else {
             &self.matrix
         }
+    }
+
+    /// An effective tensor in SI units (2x2 conductivity, W/(m K), or 3x3 plane-stress
+    /// Voigt stiffness, Pa) divided by the matrix's conductivity or Young modulus: the
+    /// `tensor` of the result lines (the identity for a homogeneous conductor; for the
+    /// stiffness, [[1, nu], [nu, 1], (1 - nu)/2] / (1 - nu^2) for a homogeneous plate).
+    pub fn normalized_tensor(&self, tensor: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let scale = if self.problem.is_elastic() {
+            self.matrix.young
+        } else {
+            self.matrix.conductivity
+        };
+        tensor
+            .iter()
+            .map(|row| row.iter().map(|v| v / scale).collect())
+            .collect()
     }
 
     /// Normalizes a raw property value by the matrix value (Poisson ratio returned as is).

@@ -16,8 +16,63 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::{Cell, Microstructure};
 use crate::core::error::{require_positive, Error, Result};
+use crate::core::geometry::{segment_circle_roots, segment_fraction_in_circle};
+
+/// What kind of cell a [`PeriodicCell`] is: its name in the tables, on the command line
+/// and in suites. The geometry itself is the [`PeriodicCell`]; the kind says which exact
+/// references apply (the Rayleigh multipole solution knows only the square and hexagonal
+/// arrays) and how the cell was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Microstructure {
+    /// The paper's cell: one centred fibre in a square of side L; periodically repeated
+    /// it is the square array of period L.
+    #[default]
+    Single,
+    /// The square array of period L: the same cell as `single`.
+    SquareArray,
+    /// The hexagonal array in its rectangular period L x sqrt(3) L, two fibres.
+    Hexagonal,
+    /// Equal fibres placed at random, non-overlapping under the periodic wrap.
+    Random,
+    /// Circles or a segmented image read from a file.
+    File,
+}
+
+impl crate::core::choice::Choice for Microstructure {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Microstructure::Single, "single"),
+        (Microstructure::SquareArray, "square-array"),
+        (Microstructure::Hexagonal, "hexagonal"),
+        (Microstructure::Random, "random"),
+        (Microstructure::File, "file"),
+    ];
+}
+
+impl Microstructure {
+    /// True for the default (`single`).
+    pub fn is_default(&self) -> bool {
+        *self == Microstructure::Single
+    }
+
+    /// Name in the JSON and on the command line.
+    pub fn name(&self) -> &'static str {
+        crate::core::choice::Choice::choice_name(*self)
+    }
+
+    /// The fraction at which neighbouring fibres of an array touch: pi/4 (square),
+    /// pi/(2 sqrt 3) (hexagonal); None for the other kinds.
+    pub fn touching_fraction(&self) -> Option<f64> {
+        match self {
+            Microstructure::Single | Microstructure::SquareArray => {
+                Some(std::f64::consts::PI / 4.0)
+            }
+            Microstructure::Hexagonal => Some(std::f64::consts::PI / (2.0 * 3f64.sqrt())),
+            Microstructure::Random | Microstructure::File => None,
+        }
+    }
+}
 
 /// Label of a matrix pixel in a [`PhaseImage`].
 pub const MATRIX: u8 = 0;
@@ -168,23 +223,6 @@ impl PeriodicCell {
                 },
             ],
         )
-    }
-
-    /// The microstructure a [`Cell`] stands for, with the same fibre radius and fraction:
-    /// the square of side L with its centred fibre for `single` and `square-array`; for
-    /// `hexagonal` (primitive cell of area L^2) the rectangular period of the hexagonal
-    /// array, of area 2 L^2, with its two fibres (see [`PeriodicCell::hexagonal_array`]).
-    pub fn from_cell(cell: &Cell) -> PeriodicCell {
-        match cell.microstructure {
-            Microstructure::Single | Microstructure::SquareArray => {
-                PeriodicCell::square_array(cell.side, cell.fibre_radius)
-            }
-            Microstructure::Hexagonal => {
-                // Primitive cell area (sqrt 3 / 2) a^2 = L^2.
-                let spacing = cell.side * (2.0 / 3f64.sqrt()).sqrt();
-                PeriodicCell::hexagonal_array(spacing, cell.fibre_radius)
-            }
-        }
     }
 
     /// The circles, if the cell is described by circles.
@@ -447,6 +485,140 @@ impl PeriodicCell {
             lx: self.lx,
             ly: self.ly,
             phases,
+        }
+    }
+
+    /// Radius of the smallest circle (m); None for an image.
+    pub fn smallest_radius(&self) -> Option<f64> {
+        self.circles()
+            .map(|c| c.iter().map(|c| c.radius).fold(f64::INFINITY, f64::min))
+    }
+
+    /// The narrowest matrix gap between two circles (m), periodic copies included (a
+    /// circle and its own image are `min(Lx, Ly) - 2 r` apart); None for an image.
+    /// Quadratic in the number of circles.
+    pub fn smallest_gap(&self) -> Option<f64> {
+        let circles = self.circles()?;
+        let mut gap = f64::INFINITY;
+        for (i, a) in circles.iter().enumerate() {
+            gap = gap.min(self.lx.min(self.ly) - 2.0 * a.radius);
+            for b in &circles[i + 1..] {
+                gap = gap.min(self.distance(a.centre, b.centre) - a.radius - b.radius);
+            }
+        }
+        Some(gap)
+    }
+
+    /// Fraction of the segment from `p` to `q` (m, a segment shorter than the periods)
+    /// that lies in the inclusion phase, in [0, 1]. Exact for circles (the chords of
+    /// every periodic copy meeting the segment's box, summed: the circles do not
+    /// overlap); for an image, the length inside inclusion pixels, found by walking the
+    /// pixels the segment crosses.
+    pub fn segment_inclusion_fraction(&self, p: [f64; 2], q: [f64; 2]) -> f64 {
+        match &self.phases {
+            Phases::Circles(_) => {
+                let copies = self.circle_images_meeting(
+                    p[0].min(q[0]),
+                    p[0].max(q[0]),
+                    p[1].min(q[1]),
+                    p[1].max(q[1]),
+                );
+                let sum: f64 = copies
+                    .iter()
+                    .map(|c| segment_fraction_in_circle(p, q, c.centre, c.radius))
+                    .sum();
+                sum.min(1.0)
+            }
+            Phases::Image(_) => {
+                let mut inside = 0.0;
+                self.walk_pixels(p, q, |t0, t1, label| {
+                    if label == INCLUSION {
+                        inside += t1 - t0;
+                    }
+                    false
+                });
+                inside.clamp(0.0, 1.0)
+            }
+        }
+    }
+
+    /// The first parameter t in (0, 1) at which the segment p + t (q - p) (m) changes
+    /// phase: the nearest root of a circle copy met by the segment, or the first pixel
+    /// edge where the label changes; None when the whole segment is in one phase.
+    pub fn first_phase_change(&self, p: [f64; 2], q: [f64; 2]) -> Option<f64> {
+        match &self.phases {
+            Phases::Circles(_) => {
+                let copies = self.circle_images_meeting(
+                    p[0].min(q[0]),
+                    p[0].max(q[0]),
+                    p[1].min(q[1]),
+                    p[1].max(q[1]),
+                );
+                copies
+                    .iter()
+                    .filter_map(|c| segment_circle_roots(p, q, c.centre, c.radius))
+                    .flat_map(|roots| roots.into_iter())
+                    .filter(|&t| t > 0.0 && t < 1.0)
+                    .min_by(f64::total_cmp)
+            }
+            Phases::Image(_) => {
+                let mut first_label = None;
+                let mut change = None;
+                self.walk_pixels(p, q, |t0, _, label| match first_label {
+                    None => {
+                        first_label = Some(label);
+                        false
+                    }
+                    Some(l) if l != label => {
+                        change = Some(t0);
+                        true
+                    }
+                    Some(_) => false,
+                });
+                change
+            }
+        }
+    }
+
+    /// Walks the pixels of an image crossed by the segment p + t (q - p), t in [0, 1],
+    /// calling `visit(t_enter, t_leave, label)` for each in order until it returns true.
+    fn walk_pixels(&self, p: [f64; 2], q: [f64; 2], mut visit: impl FnMut(f64, f64, u8) -> bool) {
+        let Phases::Image(image) = &self.phases else {
+            return;
+        };
+        let size = [self.lx / image.nx as f64, self.ly / image.ny as f64];
+        let counts = [image.nx as i64, image.ny as i64];
+        let d = [q[0] - p[0], q[1] - p[1]];
+        let mut cell = [0i64; 2];
+        let mut step = [0i64; 2];
+        let mut next = [f64::INFINITY; 2];
+        let mut delta = [f64::INFINITY; 2];
+        for a in 0..2 {
+            let u = p[a] / size[a];
+            cell[a] = u.floor() as i64;
+            if d[a] > 0.0 {
+                step[a] = 1;
+                delta[a] = size[a] / d[a];
+                next[a] = ((cell[a] + 1) as f64 * size[a] - p[a]) / d[a];
+            } else if d[a] < 0.0 {
+                step[a] = -1;
+                delta[a] = -size[a] / d[a];
+                next[a] = (cell[a] as f64 * size[a] - p[a]) / d[a];
+            }
+        }
+        let mut t = 0.0;
+        // At most the pixels along both axes plus one: the walk ends at t = 1.
+        loop {
+            let leave = next[0].min(next[1]).min(1.0);
+            let i = cell[0].rem_euclid(counts[0]) as usize;
+            let j = cell[1].rem_euclid(counts[1]) as usize;
+            if visit(t, leave, image.label(i, j)) || leave >= 1.0 {
+                return;
+            }
+            t = leave;
+            let axis = if next[0] <= next[1] { 0 } else { 1 };
+            cell[axis] += step[axis];
+            next[axis] += delta[axis];
         }
     }
 

@@ -203,7 +203,7 @@ pub fn run_cases(
         .zip(bars.par_iter())
         .for_each(|(((m, _), specs), bar)| {
             let method = &methods[*m];
-            let cases: Vec<_> = specs.iter().map(|s| s.case).collect();
+            let cases: Vec<_> = specs.iter().map(|s| s.case.clone()).collect();
             let started = Instant::now();
             let start = started.duration_since(phase_start).as_secs_f64();
             let last = Mutex::new(started);

@@ -100,10 +100,16 @@ pub fn render(input: &ReportInput<'_>) -> String {
     let _ = writeln!(s, "# demhom: reproduction report\n");
     let _ = writeln!(
         s,
-        "Profile: **{profile}**. Cell: L = {} m, fibre radius {} m (fraction f = {:.6}), matrix lambda = {} W/(m K), E = {} GPa, nu = {}; inclusion nu = {}. Contrasts: {:?}.\n",
-        input.setup.cell.side,
-        input.setup.cell.fibre_radius,
-        input.setup.cell().fraction(),
+        "Profile: **{profile}**. Cell: {}, {} x {} m, {} (fraction f = {:.6}), matrix lambda = {} W/(m K), E = {} GPa, nu = {}; inclusion nu = {}. Contrasts: {:?}.\n",
+        input.setup.cell.microstructure.name(),
+        input.setup.cell.lx(),
+        input.setup.cell.ly(),
+        match (input.setup.cell.single_fibre(), input.setup.cell.geometry.circles()) {
+            (Some(c), _) => format!("fibre radius {} m", c.radius),
+            (None, Some(c)) => format!("{} fibres", c.len()),
+            (None, None) => "a phase image".to_string(),
+        },
+        input.setup.cell.fraction(),
         input.setup.matrix.conductivity,
         input.setup.matrix.young / 1e9,
         input.setup.matrix.poisson,
@@ -423,7 +429,7 @@ fn differences(input: &ReportInput<'_>) -> String {
         s,
         "- **Homogeneous ETC.** With the imposed temperatures acting through the wall faces of the boundary cells a linear field is exact: the ETC is lambda_m = {} and the flux lambda_m |T_top - T_bottom| / L = {:.1} W/m^2, both to round-off (the DEM heat conduction section); the paper reports 30.008 and 64303 W/m^2. The paper-style rule (boundary particles held at the wall temperature) is listed beside it.",
         m.conductivity,
-        m.conductivity * (h.t_top - h.t_bottom).abs() / input.setup.cell.side
+        m.conductivity * (h.t_top - h.t_bottom).abs() / input.setup.cell.ly()
     );
     let densified = find(input.records, "dem", thermal, 1.0)
         .and_then(|r| Some(2.0 * r.info.bonds? as f64 / r.info.particles? as f64));

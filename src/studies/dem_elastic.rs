@@ -9,9 +9,7 @@ use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Case, Problem, Property, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
-use crate::core::figure::{
-    circle, series_colour, Axis, Corner, Figure, Layer, Marker, Panel, BLACK,
-};
+use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel, BLACK};
 use crate::stages::dem::elastic::vtk::write_vtk_cells;
 use crate::stages::dem::elastic::{
     cached_calibration, calibration_target, case_parameters, solve_network, Calibration,
@@ -29,7 +27,7 @@ fn model_figure(network: &Network, case: &Case, file: &str) -> Figure {
         .centres
         .iter()
         .map(|c| {
-            if case.cell.in_fibre(c[0], c[1]) {
+            if case.cell.inclusion_at(c[0], c[1]) {
                 [200, 60, 40]
             } else {
                 [70, 110, 190]
@@ -37,19 +35,17 @@ fn model_figure(network: &Network, case: &Case, file: &str) -> Figure {
         })
         .collect();
     let side = network.side;
-    let layers = vec![
-        Layer::Disks {
-            centres: network.centres.clone(),
-            radii: network.radii.clone(),
-            fills,
-            outline: None,
-        },
-        Layer::line(
-            circle(case.cell.centre(), case.cell.fibre_radius, 360),
-            BLACK,
-            2,
-        ),
-    ];
+    let mut layers = vec![Layer::Disks {
+        centres: network.centres.clone(),
+        radii: network.radii.clone(),
+        fills,
+        outline: None,
+    }];
+    layers.extend(crate::studies::microstructure::fibre_outlines(
+        &case.cell.geometry,
+        BLACK,
+        2,
+    ));
     Figure::new(
         file,
         800,
@@ -161,13 +157,17 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
 /// against explicit, and the report section.
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let setup = input.setup;
-    let shared = packed_network(input.context, &setup.packing, setup.cell.side)?;
+    let shared = packed_network(
+        input.context,
+        &setup.packing,
+        setup.cell.square_side("dem")?,
+    )?;
     let target = calibration_target(&setup.dem_elastic, setup.matrix.young, setup.matrix.poisson);
     let cal = cached_calibration(
         input.context,
         &crate::core::context::key_of(&setup.packing),
         &shared.1,
-        setup.cell(),
+        &setup.cell,
         &target,
     )?;
     study_on(input, &shared.1, &cal)

@@ -235,7 +235,8 @@ pub fn settings(setup: &Setup, _quick: bool) -> serde_json::Value {
 /// 4a and 4b, one inclusion field, the interface rules across the sweep (the table's
 /// rule taken from the case records when they hold it), CSV, VTK and the report section.
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
-    let shared = packed_network(input.context, &input.setup.packing, input.setup.cell.side)?;
+    let side = input.setup.cell.square_side("dem")?;
+    let shared = packed_network(input.context, &input.setup.packing, side)?;
     study_on(input, &shared.1)
 }
 
@@ -255,7 +256,7 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
         &transient_settings(&config.dem_thermal, h.t_initial, h.profile_times.clone()),
     )?;
     let slab = SlabProblem {
-        length: case.cell.side,
+        length: case.cell.square_side("dem")?,
         diffusivity: case.matrix.diffusivity(),
         t_bottom: h.t_bottom,
         t_top: h.t_top,

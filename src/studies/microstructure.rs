@@ -62,3 +62,18 @@ pub fn figure(cell: &PeriodicCell, file: &str, title: &str) -> Figure {
         )
     }
 }
+
+/// Outline layers (one closed line per periodic copy meeting the cell, 360 segments) of
+/// the circles of `cell`, in colour `colour` and width `width`; none for an image.
+pub fn fibre_outlines(cell: &PeriodicCell, colour: Rgb, width: u32) -> Vec<Layer> {
+    cell.circle_images_meeting(0.0, cell.lx, 0.0, cell.ly)
+        .iter()
+        .map(|c| {
+            Layer::line(
+                crate::core::figure::circle(c.centre, c.radius, 360),
+                colour,
+                width,
+            )
+        })
+        .collect()
+}

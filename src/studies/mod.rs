@@ -48,7 +48,7 @@ pub struct Setup {
 impl Setup {
     /// The cell.
     pub fn cell(&self) -> Cell {
-        self.cell
+        self.cell.clone()
     }
 
     /// The matrix material.
@@ -59,7 +59,7 @@ impl Setup {
     /// The single-inclusion case at `contrast` for `problem`.
     pub fn case(&self, problem: Problem, contrast: f64) -> Result<Case> {
         Case::single_inclusion(
-            self.cell,
+            self.cell.clone(),
             self.matrix,
             self.inclusion_poisson,
             contrast,

@@ -37,7 +37,7 @@ fn csv_row(seed: u64, s: &PackingStats) -> String {
 
 /// What the study depends on: the packing settings, the cell side and the profile.
 pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
-    serde_json::json!({ "packing": setup.packing, "side": setup.cell.side, "quick": quick })
+    serde_json::json!({ "packing": setup.packing, "side": setup.cell.lx(), "quick": quick })
 }
 
 /// Writes `packing.csv` (the ECD statistics of the packing of the configured settings,
@@ -50,7 +50,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     } else {
         (0..3).map(|k| setup.packing.seed + k).collect()
     };
-    let side = setup.cell.side;
+    let side = setup.cell.square_side("dem")?;
     let packings: Vec<Arc<Packing>> = seeds
         .par_iter()
         .map(|&seed| {

@@ -8,7 +8,7 @@ use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::Cell;
 use crate::core::context::RunContext;
 use crate::core::error::Result;
-use crate::core::figure::{circle, rectangle, Figure, Layer, Panel, Rgb, BLACK};
+use crate::core::figure::{rectangle, Figure, Layer, Panel, Rgb, BLACK};
 use crate::core::geometry::symmetric_eigenvalues;
 use crate::stages::packing::Packing;
 use crate::stages::tessellation::output::*;
@@ -38,8 +38,8 @@ pub fn figure1(network: &Network, fibre: Option<&Cell>, file: &str, title: &str)
     let frame = |mut layers: Vec<Layer>| {
         layers.push(Layer::line(rectangle(0.0, 0.0, side, side), BLACK, 2));
         if let Some(cell) = fibre {
-            layers.push(Layer::line(
-                circle(cell.centre(), cell.fibre_radius, 360),
+            layers.extend(crate::studies::microstructure::fibre_outlines(
+                &cell.geometry,
                 FIBRE_LINE,
                 2,
             ));
@@ -221,7 +221,7 @@ pub fn settings(setup: &Setup, _quick: bool) -> serde_json::Value {
 /// already carry the quick particle count.
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let setup = input.setup;
-    let side = setup.cell.side;
+    let side = setup.cell.square_side("dem")?;
     let fibre = setup.cell();
     let mut output = StudyOutput::default();
 
@@ -248,11 +248,11 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         Some(&fibre),
         "fig1_packing_case.png",
         &format!(
-            "Case packing: {} disks, compacity {:.3}, bonds z = {:.2}; fibre R_f = {:.3} L",
+            "Case packing: {} disks, compacity {:.3}, bonds z = {:.2}; fibre fraction {:.3}",
             case.packing.centres.len(),
             case.packing.stats.compacity,
             case.network.stats.coordination,
-            fibre.fibre_radius / side
+            fibre.fraction()
         ),
     ));
     let out = input.out;

@@ -203,7 +203,19 @@ impl Method for Analytic {
         let conductivity = |v: f64| Effective::new(vec![(Property::Conductivity, v)]);
         match self {
             Analytic::Hashin => conductivity(hashin_conductivity(c_thermal, f)),
-            Analytic::Perrins => conductivity(perrins_conductivity(c_thermal, f)),
+            Analytic::Perrins => {
+                use crate::core::microstructure::Microstructure;
+                if !matches!(
+                    case.cell.microstructure,
+                    Microstructure::Single | Microstructure::SquareArray
+                ) {
+                    return Err(Error::invalid(format!(
+                        "method perrins models the square array only, not a {} cell",
+                        case.cell.microstructure.name()
+                    )));
+                }
+                conductivity(perrins_conductivity(c_thermal, f))
+            }
             Analytic::Rayleigh => rayleigh_effective(case),
             Analytic::MoriTanaka => {
                 elastic_values(case, mori_tanaka(&case.matrix, &case.inclusion, f))
@@ -234,9 +246,16 @@ impl Method for Analytic {
 /// or the hexagonal array; the contrast may be 0 or inf. The tensor is in W/(m K); the
 /// diagnostics carry the multipole order reached and the last relative change.
 fn rayleigh_effective(case: &Case) -> Result<Effective> {
+    use crate::core::microstructure::Microstructure;
     let lattice = match case.cell.microstructure {
-        crate::core::case::Microstructure::Hexagonal => rayleigh::Lattice::Hexagonal,
-        _ => rayleigh::Lattice::Square,
+        Microstructure::Single | Microstructure::SquareArray => rayleigh::Lattice::Square,
+        Microstructure::Hexagonal => rayleigh::Lattice::Hexagonal,
+        other => {
+            return Err(Error::invalid(format!(
+                "method rayleigh solves the square and hexagonal arrays only, not a {} cell",
+                other.name()
+            )))
+        }
     };
     let solution = rayleigh::rayleigh_conductivity(lattice, case.cell.fraction(), case.contrast)?;
     let mut effective = Effective::new(vec![(Property::Conductivity, solution.conductivity())])?;

@@ -73,6 +73,44 @@ pub fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
 }
 
+/// Fewest elements across the smallest fibre diameter for which the FE answers.
+pub const MIN_ELEMENTS_ACROSS_FIBRE: f64 = 4.0;
+
+/// Fewest elements across the narrowest matrix gap between fibres (structured mesh).
+pub const MIN_ELEMENTS_ACROSS_GAP: f64 = 1.0;
+
+/// Gap between fibres, in elements, below which the fitted mesh refuses: the nodes moved
+/// onto one circle would meet those moved onto its neighbour.
+pub const MIN_FITTED_GAP: f64 = 4.0;
+
+/// Refuses a mesh of element size `h` (m) too coarse for the circles of `cell`.
+fn check_elements_across(cell: &Cell, n: usize, h: f64) -> Result<()> {
+    let (Some(radius), Some(gap)) = (
+        cell.geometry.smallest_radius(),
+        cell.geometry.smallest_gap(),
+    ) else {
+        return Ok(());
+    };
+    let side = n as f64 * h;
+    if 2.0 * radius / h < MIN_ELEMENTS_ACROSS_FIBRE {
+        return Err(Error::invalid(format!(
+            "fem: {:.2} elements across the smallest fibre diameter at n = {n}, fewer than \
+             {MIN_ELEMENTS_ACROSS_FIBRE}; use --mesh-n {} or more",
+            2.0 * radius / h,
+            (MIN_ELEMENTS_ACROSS_FIBRE * side / (2.0 * radius)).ceil() as usize
+        )));
+    }
+    if gap / h < MIN_ELEMENTS_ACROSS_GAP {
+        return Err(Error::invalid(format!(
+            "fem: {:.2} elements across the narrowest gap between fibres ({gap:.3e} m) at \
+             n = {n}, fewer than {MIN_ELEMENTS_ACROSS_GAP}; use --mesh-n {} or more",
+            gap / h,
+            (MIN_ELEMENTS_ACROSS_GAP * side / gap).ceil() as usize
+        )));
+    }
+    Ok(())
+}
+
 impl Mesh {
     /// Index of node (i, j).
     pub fn node(&self, i: usize, j: usize) -> usize {
@@ -147,13 +185,39 @@ impl Mesh {
         })
     }
 
-    /// The structured or fitted mesh of the cell, with phases by centroid (1 in the fibre).
+    /// The structured or fitted mesh of the (square) cell, with phases by centroid (1 in
+    /// the inclusion). The fitted mesh fits every circle in turn ([`Mesh::fit_to_circle`]),
+    /// so the circles must stay 2 h clear of the cell boundary and [`MIN_FITTED_GAP`] h
+    /// clear of one another; a phase image has nothing to fit.
     pub fn for_cell(cell: &Cell, n: usize, kind: MeshKind, diagonal: Diagonal) -> Result<Mesh> {
-        let mut mesh = Mesh::structured(cell.side, n, diagonal)?;
+        let side = cell.square_side("fem")?;
+        let mut mesh = Mesh::structured(side, n, diagonal)?;
+        let h = side / n as f64;
+        check_elements_across(cell, n, h)?;
         if kind == MeshKind::Fitted {
-            mesh.fit_to_circle(cell.centre(), cell.fibre_radius)?;
+            let circles = cell.geometry.circles().ok_or_else(|| {
+                Error::invalid(
+                    "fitted mesh: a phase image has no circle to fit; use --mesh structured",
+                )
+            })?;
+            if let Some(gap) = cell
+                .geometry
+                .smallest_gap()
+                .filter(|&g| g < MIN_FITTED_GAP * h)
+            {
+                return Err(Error::invalid(format!(
+                    "fitted mesh: the narrowest gap between fibres is {:.2} h at n = {n}, \
+                     and fitting needs {MIN_FITTED_GAP} h; use --mesh structured or \
+                     --mesh-n {} or more",
+                    gap / h,
+                    (MIN_FITTED_GAP * side / gap).ceil() as usize
+                )));
+            }
+            for c in circles {
+                mesh.fit_to_circle(c.centre, c.radius)?;
+            }
         }
-        mesh.set_phases(|x, y| u8::from(cell.in_fibre(x, y)));
+        mesh.set_phases(|x, y| u8::from(cell.inclusion_at(x, y)));
         Ok(mesh)
     }
 
@@ -263,7 +327,7 @@ impl Mesh {
                 }
             }
         }
-        self.unfitted_edges = unfitted;
+        self.unfitted_edges += unfitted;
         let mut moved = 0;
         for (k, p) in self.nodes.iter_mut().enumerate() {
             if snap[k] {
@@ -273,7 +337,7 @@ impl Mesh {
                 moved += 1;
             }
         }
-        self.snapped_nodes = moved;
+        self.snapped_nodes += moved;
         let ratio = self.min_area_ratio();
         if ratio <= 1e-3 {
             return Err(Error::numerical(format!(

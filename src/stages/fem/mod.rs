@@ -431,7 +431,7 @@ impl Method for FemMethod {
                 .find(|(c, _)| c.cell == case.cell && c.problem == case.problem)
             {
                 Some((_, ks)) => ks.push(k),
-                None => groups.push((*case, vec![k])),
+                None => groups.push((case.clone(), vec![k])),
             }
         }
         let mut meshes: Vec<(Cell, Arc<Mesh>)> = Vec::new();
@@ -450,7 +450,7 @@ impl Method for FemMethod {
                     Some((_, m)) => m.clone(),
                     None => {
                         let m = Arc::new(self.mesh(&first.cell)?);
-                        meshes.push((first.cell, m.clone()));
+                        meshes.push((first.cell.clone(), m.clone()));
                         m
                     }
                 };

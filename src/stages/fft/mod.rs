@@ -156,7 +156,7 @@ impl Workspace {
             None => true,
         };
         if stale {
-            self.geometry = Some((*cell, FibreGeometry::new(cell, n)?));
+            self.geometry = Some((cell.clone(), FibreGeometry::new(cell, n)?));
         }
         Ok(&self.geometry.as_ref().expect("set above").1)
     }

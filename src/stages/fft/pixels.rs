@@ -204,62 +204,135 @@ fn check_resolution(n: usize) -> Result<()> {
     Ok(())
 }
 
-/// Contrast-independent geometry of the centred-fibre pixel grid.
+/// Fewest pixels across the smallest fibre diameter for which the FFT answers.
+pub const MIN_PIXELS_ACROSS_FIBRE: f64 = 4.0;
+
+/// Fewest pixels across the narrowest matrix gap between two fibres: a narrower gap
+/// puts both interfaces in one pixel, whose laminate then has no meaning.
+pub const MIN_PIXELS_ACROSS_GAP: f64 = 1.0;
+
+/// Contrast-independent geometry of the pixel grid of a cell.
 #[derive(Debug, Clone)]
 pub struct FibreGeometry {
     pub n: usize,
-    /// Whether each pixel's centre lies in the fibre (row-major).
+    /// Whether each pixel's centre lies in the inclusion phase (row-major).
     pub centre_inside: Vec<bool>,
-    /// Fibre area fraction of each pixel (exact) and the unit radial normal at the pixel.
+    /// Inclusion area fraction of each pixel (exact for circles) and the unit normal of
+    /// the interface at the pixel (radial from the centre of the circle that covers most
+    /// of the pixel).
     pub fraction: Vec<f64>,
     pub normal: Vec<[f64; 2]>,
 }
 
+/// Refuses a grid too coarse for the circles of `cell` (see [`MIN_PIXELS_ACROSS_FIBRE`]
+/// and [`MIN_PIXELS_ACROSS_GAP`]); `h` is the pixel size (m).
+fn check_pixels_across(cell: &Cell, n: usize, h: f64) -> Result<()> {
+    let (Some(radius), Some(gap)) = (
+        cell.geometry.smallest_radius(),
+        cell.geometry.smallest_gap(),
+    ) else {
+        return Ok(());
+    };
+    let need = |across: f64, min: f64| ((min / across) * n as f64).ceil() as usize;
+    if 2.0 * radius / h < MIN_PIXELS_ACROSS_FIBRE {
+        return Err(Error::invalid(format!(
+            "fft: {:.2} pixels across the smallest fibre diameter at N = {n}, fewer than \
+             {MIN_PIXELS_ACROSS_FIBRE}; use --resolution {} or more",
+            2.0 * radius / h,
+            need(2.0 * radius / h, MIN_PIXELS_ACROSS_FIBRE)
+        )));
+    }
+    if gap / h < MIN_PIXELS_ACROSS_GAP {
+        return Err(Error::invalid(format!(
+            "fft: {:.2} pixels across the narrowest gap between fibres ({gap:.3e} m) at \
+             N = {n}, fewer than {MIN_PIXELS_ACROSS_GAP}; use --resolution {} or more",
+            gap / h,
+            need(gap / h, MIN_PIXELS_ACROSS_GAP)
+        )));
+    }
+    Ok(())
+}
+
 impl FibreGeometry {
-    /// Classifies the pixels of an `n` x `n` grid of the cell.
+    /// Classifies the pixels of an `n` x `n` grid of the (square) cell: circles by the
+    /// exact area of every periodic copy meeting each pixel; an image pixel for pixel at
+    /// its own size, else sampled at the pixel centres (fractions 0 or 1).
     pub fn new(cell: &Cell, n: usize) -> Result<FibreGeometry> {
         check_resolution(n)?;
         cell.validate()?;
-        let h = cell.side / n as f64;
-        // Work in pixel units with the fibre centre at the origin.
-        let r = cell.fibre_radius / h;
-        let c = 0.5 * n as f64;
-        let mut centre_inside = Vec::with_capacity(n * n);
-        let mut fraction = Vec::with_capacity(n * n);
-        let mut normal = Vec::with_capacity(n * n);
-        for iy in 0..n {
-            for ix in 0..n {
-                let (x0, y0) = (ix as f64 - c, iy as f64 - c);
-                let (x1, y1) = (x0 + 1.0, y0 + 1.0);
-                let (xm, ym) = (x0 + 0.5, y0 + 0.5);
-                // The physical test of the case (distance of the centre < R_f).
-                let px = (ix as f64 + 0.5) * h;
-                let py = (iy as f64 + 0.5) * h;
-                centre_inside.push(cell.in_fibre(px, py));
-                let far = |a: f64, b: f64| if a.abs() > b.abs() { a } else { b };
-                let near = |a: f64, b: f64| {
-                    if a * b <= 0.0 {
+        let side = cell.square_side("fft")?;
+        let h = side / n as f64;
+        check_pixels_across(cell, n, h)?;
+        let geometry = &cell.geometry;
+        let mut centre_inside = vec![false; n * n];
+        let mut fraction = vec![0.0; n * n];
+        let mut normal = vec![[1.0, 0.0]; n * n];
+        if geometry.circles().is_none() {
+            let image = geometry.pixelate(n, n)?;
+            for (p, &label) in image.labels.iter().enumerate() {
+                let inside = label == crate::core::microstructure::INCLUSION;
+                centre_inside[p] = inside;
+                fraction[p] = f64::from(u8::from(inside));
+            }
+            return Ok(FibreGeometry {
+                n,
+                centre_inside,
+                fraction,
+                normal,
+            });
+        }
+        // The largest area any copy has in each pixel so far (for the normal).
+        let mut largest = vec![0.0; n * n];
+        for copy in geometry.circle_images_meeting(0.0, side, 0.0, side) {
+            // Pixel units, the copy's centre at the origin.
+            let r = copy.radius / h;
+            let cx = copy.centre[0] / side * n as f64;
+            let cy = copy.centre[1] / side * n as f64;
+            let span = |c: f64| {
+                let low = (c - r).floor().max(0.0) as usize;
+                let high = ((c + r).ceil().max(0.0) as usize).min(n);
+                low..high
+            };
+            for iy in span(cy) {
+                for ix in span(cx) {
+                    let p = iy * n + ix;
+                    let (x0, y0) = (ix as f64 - cx, iy as f64 - cy);
+                    let (x1, y1) = (x0 + 1.0, y0 + 1.0);
+                    let (xm, ym) = (x0 + 0.5, y0 + 0.5);
+                    if xm * xm + ym * ym < r * r {
+                        centre_inside[p] = true;
+                    }
+                    let far = |a: f64, b: f64| if a.abs() > b.abs() { a } else { b };
+                    let near = |a: f64, b: f64| {
+                        if a * b <= 0.0 {
+                            0.0
+                        } else {
+                            a.abs().min(b.abs())
+                        }
+                    };
+                    let (fx, fy) = (far(x0, x1), far(y0, y1));
+                    let (nx, ny) = (near(x0, x1), near(y0, y1));
+                    let f = if fx * fx + fy * fy <= r * r {
+                        1.0
+                    } else if nx * nx + ny * ny >= r * r {
                         0.0
                     } else {
-                        a.abs().min(b.abs())
+                        (disk_rectangle_area(r, x0, x1, y0, y1)).clamp(0.0, 1.0)
+                    };
+                    if f <= 0.0 {
+                        continue;
                     }
-                };
-                let (fx, fy) = (far(x0, x1), far(y0, y1));
-                let (nx, ny) = (near(x0, x1), near(y0, y1));
-                let f = if fx * fx + fy * fy <= r * r {
-                    1.0
-                } else if nx * nx + ny * ny >= r * r {
-                    0.0
-                } else {
-                    (disk_rectangle_area(r, x0, x1, y0, y1)).clamp(0.0, 1.0)
-                };
-                fraction.push(f);
-                let len = (xm * xm + ym * ym).sqrt();
-                normal.push(if len > 0.0 {
-                    [xm / len, ym / len]
-                } else {
-                    [1.0, 0.0]
-                });
+                    fraction[p] = (fraction[p] + f).min(1.0);
+                    if f > largest[p] {
+                        largest[p] = f;
+                        let len = (xm * xm + ym * ym).sqrt();
+                        normal[p] = if len > 0.0 {
+                            [xm / len, ym / len]
+                        } else {
+                            [1.0, 0.0]
+                        };
+                    }
+                }
             }
         }
         Ok(FibreGeometry {
@@ -424,12 +497,7 @@ mod tests {
     /// The pixel areas of the fibre add up to pi R^2 and match a fine quadrature.
     #[test]
     fn pixel_fractions_sum_to_the_fibre_area() {
-        let cell = Cell {
-            side: 1.0,
-            fibre_radius: 0.25,
-            thickness: 1.0,
-            microstructure: Default::default(),
-        };
+        let cell = Cell::single(1.0, 0.25, 1.0);
         for n in [8usize, 33, 64] {
             let g = FibreGeometry::new(&cell, n).unwrap();
             let total: f64 = g.fraction.iter().sum::<f64>() / (n * n) as f64;

@@ -15,8 +15,9 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use crate::core::case::Cell;
 use crate::core::error::{require_positive, Error, Result};
-use crate::core::microstructure::{Circle, PeriodicCell};
+use crate::core::microstructure::{Circle, Microstructure, PeriodicCell};
 use crate::stages::packing::radii::Rng;
 
 pub mod files;
@@ -263,4 +264,133 @@ pub fn random(side: f64, spec: &RandomFibres) -> Result<RandomCell> {
         pressure: outcome.pressure,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// How the cell of a run or of a suite entry is made: the `[cell]` section of the
+/// configuration. Lengths in m.
+///
+/// - `single` and `square-array`: the square of side `side` with one centred fibre, of
+///   radius `fibre_radius`, or of the radius that gives `fraction` when it is set.
+/// - `hexagonal`: the period `side` x sqrt(3) `side` of the hexagonal array of spacing
+///   `side`, two fibres at `fraction` (or of radius `fibre_radius`).
+/// - `random`: `fibres` equal fibres at `fraction` in the square of side `side`, gaps of
+///   at least `min_gap` radii, seed `geometry_seed` ([`random`]).
+/// - `file`: the circles or the segmented image of `file` ([`files::read`]); an image
+///   needs `pixel_size` or `cell_side`, and is thresholded at `threshold`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CellSpec {
+    /// The kind of cell.
+    #[serde(skip_serializing_if = "Microstructure::is_default")]
+    pub microstructure: Microstructure,
+    /// Side L of the square cell, or spacing of the hexagonal array (m). Paper: 3.5 cm.
+    pub side: f64,
+    /// Fibre radius R_f (m) of `single`, `square-array` and `hexagonal` when `fraction`
+    /// is not set. Paper: 0.25 L.
+    pub fibre_radius: f64,
+    /// Fibre area fraction; replaces `fibre_radius` when set, required by `random`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    /// Out-of-plane thickness e (m).
+    pub thickness: f64,
+    /// Number of fibres of a `random` cell.
+    pub fibres: usize,
+    /// Smallest gap between two fibres of a `random` cell, in fibre radii.
+    pub min_gap: f64,
+    /// Seed of a `random` geometry.
+    pub geometry_seed: u64,
+    /// The file of a `file` cell (.csv, .json, or a segmented image).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<std::path::PathBuf>,
+    /// Grey level in (0, 1] from which an image pixel is inclusion.
+    pub threshold: f64,
+    /// Pixel side (m) of an image.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pixel_size: Option<f64>,
+    /// Width (m) of the cell of an image (instead of `pixel_size`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cell_side: Option<f64>,
+}
+
+impl Default for CellSpec {
+    fn default() -> Self {
+        CellSpec {
+            microstructure: Microstructure::Single,
+            side: 0.035,
+            fibre_radius: 0.25 * 0.035,
+            fraction: None,
+            thickness: 1.0,
+            fibres: 30,
+            min_gap: 0.0,
+            geometry_seed: 1,
+            file: None,
+            threshold: 0.5,
+            pixel_size: None,
+            cell_side: None,
+        }
+    }
+}
+
+impl CellSpec {
+    /// Builds the cell (generating or reading its geometry) and validates it.
+    pub fn build(&self) -> Result<Cell> {
+        require_positive("cell side", self.side)?;
+        let fraction_or = |radius_fraction: fn(f64, f64) -> f64| {
+            self.fraction
+                .unwrap_or_else(|| radius_fraction(self.side, self.fibre_radius))
+        };
+        let geometry = match self.microstructure {
+            Microstructure::Single | Microstructure::SquareArray => match self.fraction {
+                Some(f) => square_array(self.side, f)?,
+                None => {
+                    require_positive("fibre radius", self.fibre_radius)?;
+                    if self.fibre_radius >= 0.5 * self.side {
+                        return Err(Error::invalid(format!(
+                            "fibre radius {} must be < L/2 = {} (a fibre inside the cell)",
+                            self.fibre_radius,
+                            0.5 * self.side
+                        )));
+                    }
+                    PeriodicCell::square_array(self.side, self.fibre_radius)
+                }
+            },
+            Microstructure::Hexagonal => {
+                require_positive("fibre radius", self.fibre_radius)?;
+                hexagonal(
+                    self.side,
+                    fraction_or(|l, r| 2.0 * std::f64::consts::PI * r * r / (3f64.sqrt() * l * l)),
+                )?
+            }
+            Microstructure::Random => {
+                let fraction = self.fraction.ok_or_else(|| {
+                    Error::invalid(
+                        "a random cell needs its fibre fraction (cell.fraction, --fraction)",
+                    )
+                })?;
+                random(
+                    self.side,
+                    &RandomFibres::new(fraction, self.fibres, self.min_gap, self.geometry_seed),
+                )?
+                .cell
+            }
+            Microstructure::File => {
+                let path = self.file.as_ref().ok_or_else(|| {
+                    Error::invalid("a file cell needs its file (cell.file, --microstructure FILE)")
+                })?;
+                let scale = match (self.pixel_size, self.cell_side) {
+                    (Some(s), _) => Some(files::PixelScale::PixelSize(s)),
+                    (None, Some(l)) => Some(files::PixelScale::CellWidth(l)),
+                    (None, None) => None,
+                };
+                let reading = scale.map(|scale| files::ImageReading {
+                    threshold: self.threshold,
+                    scale,
+                });
+                files::read(path, reading.as_ref())?
+            }
+        };
+        let cell = Cell::new(self.microstructure, geometry, self.thickness);
+        cell.validate()?;
+        Ok(cell)
+    }
 }

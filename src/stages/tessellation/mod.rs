@@ -247,7 +247,7 @@ impl Network {
     pub fn in_fibre(&self, cell: &crate::core::case::Cell) -> Vec<bool> {
         self.centres
             .iter()
-            .map(|p| cell.in_fibre(p[0], p[1]))
+            .map(|p| cell.inclusion_at(p[0], p[1]))
             .collect()
     }
 }

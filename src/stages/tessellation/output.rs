@@ -20,7 +20,7 @@ pub fn phases(centres: &[[f64; 2]], fibre: Option<&Cell>) -> Vec<f64> {
     centres
         .iter()
         .map(|p| match fibre {
-            Some(cell) if cell.in_fibre(p[0], p[1]) => 1.0,
+            Some(cell) if cell.inclusion_at(p[0], p[1]) => 1.0,
             _ => 0.0,
         })
         .collect()

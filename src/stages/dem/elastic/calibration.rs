@@ -80,7 +80,7 @@ impl<'a> HomogeneousTest<'a> {
             top: TopEdge::Plane,
         };
         let constraints =
-            Constraints::new(problem, strain * cell.side, network.centres.len(), edges)?;
+            Constraints::new(problem, strain * cell.lx(), network.centres.len(), edges)?;
         let lattice = Lattice::new(network, &cell, &params(0.5, 1e9))?;
         let solver = StaticSolver::new(&lattice, &constraints)?;
         Ok(HomogeneousTest {

@@ -1,7 +1,7 @@
 //! Assembly of the beam lattice on the densified network (3 DOF per particle).
 //!
 //! Global unknowns: particle k carries (u_x, u_y, theta) at indices 3k, 3k + 1, 3k + 2.
-//! The phase of a particle is where its centre lies (`Cell::in_fibre`). A bond between
+//! The phase of a particle is where its centre lies (`Cell::inclusion_at`). A bond between
 //! phases follows [`InterfaceRule`].
 
 use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection, Mat6};
@@ -102,6 +102,35 @@ pub fn circle_crossing(a: [f64; 2], b: [f64; 2], centre: [f64; 2], radius: f64) 
     t.clamp(1e-9, 1.0 - 1e-9)
 }
 
+/// Parameter t in (0, 1) where the interface bond a-b leaves the phase of one end: for
+/// circles, [`circle_crossing`] with the periodic copy of the circle that holds the end
+/// inside the inclusion; for an image, the first pixel edge where the label changes.
+/// 0.5 when no crossing is found (an end on the boundary itself).
+pub fn phase_crossing(cell: &Cell, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let geometry = &cell.geometry;
+    if geometry.circles().is_none() {
+        return geometry
+            .first_phase_change(a, b)
+            .unwrap_or(0.5)
+            .clamp(1e-9, 1.0 - 1e-9);
+    }
+    let copies = geometry.circle_images_meeting(
+        a[0].min(b[0]),
+        a[0].max(b[0]),
+        a[1].min(b[1]),
+        a[1].max(b[1]),
+    );
+    let holds = |p: [f64; 2], c: &crate::core::microstructure::CircleImage| {
+        let (dx, dy) = (p[0] - c.centre[0], p[1] - c.centre[1]);
+        dx * dx + dy * dy < c.radius * c.radius
+    };
+    copies
+        .iter()
+        .find(|c| holds(a, c) || holds(b, c))
+        .or(copies.first())
+        .map_or(0.5, |c| circle_crossing(a, b, c.centre, c.radius))
+}
+
 impl Lattice {
     /// Builds the lattice of `network` in `cell` with beams of parameters `p`.
     ///
@@ -118,19 +147,19 @@ impl Lattice {
                 "network: centres, radii and cells differ in length",
             ));
         }
-        if ((network.side - cell.side) / cell.side).abs() > 1e-12 {
+        let side = cell.square_side("dem")?;
+        if ((network.side - side) / side).abs() > 1e-12 {
             return Err(Error::invalid(format!(
-                "network side {} differs from the cell side {}",
-                network.side, cell.side
+                "network side {} differs from the cell side {side}",
+                network.side
             )));
         }
         check_connected(n, network)?;
         let in_fibre: Vec<bool> = network
             .centres
             .iter()
-            .map(|c| cell.in_fibre(c[0], c[1]))
+            .map(|c| cell.inclusion_at(c[0], c[1]))
             .collect();
-        let centre = cell.centre();
         let mut bonds = Vec::with_capacity(network.bonds.len());
         for b in &network.bonds {
             if b.i >= n || b.j >= n || b.i == b.j {
@@ -174,17 +203,16 @@ impl Lattice {
                     }
                     InterfaceRule::Centre => {
                         let mid = [0.5 * (xi[0] + xj[0]), 0.5 * (xi[1] + xj[1])];
-                        local_stiffness(e_of(cell.in_fibre(mid[0], mid[1])), section, length)
+                        local_stiffness(e_of(cell.inclusion_at(mid[0], mid[1])), section, length)
                     }
                     InterfaceRule::MatrixBound if softer_fibre => {
                         // t is the fraction of the segment on i's side.
-                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
-                        let f = if in_fibre[b.i] { t } else { 1.0 - t };
+                        let f = cell.geometry.segment_inclusion_fraction(xi, xj);
                         let voigt = f * p.e_mu_inclusion + (1.0 - f) * p.e_mu_matrix;
                         local_stiffness(voigt, section, length)
                     }
                     InterfaceRule::Series | InterfaceRule::MatrixBound => {
-                        let t = circle_crossing(xi, xj, centre, cell.fibre_radius);
+                        let t = phase_crossing(cell, xi, xj);
                         series_stiffness(ei, ej, section, length, t)
                     }
                 }
@@ -198,7 +226,7 @@ impl Lattice {
             });
         }
         Ok(Lattice {
-            side: cell.side,
+            side,
             thickness: cell.thickness,
             centres: network.centres.clone(),
             radii: network.radii.clone(),

@@ -254,11 +254,14 @@ pub fn cached_calibration(
     context: &RunContext,
     key: &str,
     network: &Network,
-    cell: crate::core::case::Cell,
+    cell: &crate::core::case::Cell,
     target: &CalibrationTarget,
 ) -> Result<Arc<Calibration>> {
-    let key = format!("{key}|{cell:?}|{target:?}");
-    context.get_or_compute(&key, || calibrate(network, cell, target))
+    // The calibration is homogeneous: it depends on the plate, not on the fibres.
+    let side = cell.square_side("dem")?;
+    let key = format!("{key}|{side:e}|{:e}|{target:?}", cell.thickness);
+    let plate = crate::core::case::Cell::single(side, 0.25 * side, cell.thickness);
+    context.get_or_compute(&key, || calibrate(network, plate, target))
 }
 
 /// The beam parameters of `case` from the calibration (fibre E_mu = E_mu E_i / E_m).
@@ -383,7 +386,7 @@ pub fn solve_network(
         Some((c, _)) => c.clone(),
         None => Constraints::new(
             case.problem,
-            config.strain * case.cell.side,
+            config.strain * case.cell.lx(),
             lattice.len(),
             Edges::new(network)?,
         )?,
@@ -444,10 +447,11 @@ impl DemElastic {
     /// Network and calibration for cases in `cell` with matrix `matrix`.
     pub fn prepare(
         &self,
-        cell: crate::core::case::Cell,
+        cell: &crate::core::case::Cell,
         matrix: &crate::core::case::Material,
     ) -> Result<(PackedNetwork, Arc<Calibration>)> {
-        let network = packed_network(&self.context, &self.packing, cell.side)?;
+        let network = packed_network(&self.context, &self.packing, cell.square_side("dem")?)?;
+        crate::stages::dem::check_resolution(cell, &network.1.radii)?;
         let target = calibration_target(&self.config, matrix.young, matrix.poisson);
         let key = crate::core::context::key_of(&self.packing);
         let cal = cached_calibration(&self.context, &key, &network.1, cell, &target)?;
@@ -505,7 +509,7 @@ impl Method for DemElastic {
     }
 
     fn solve(&self, case: &Case) -> Result<Effective> {
-        let (network, cal) = self.prepare(case.cell, &case.matrix)?;
+        let (network, cal) = self.prepare(&case.cell, &case.matrix)?;
         self.solve_one(&network.1, &cal, case, None)
     }
 
@@ -515,8 +519,8 @@ impl Method for DemElastic {
         }
         // Cases of one sweep share the cell and matrix; group by problem so that each
         // group reuses one symbolic factorization.
-        let first = cases[0];
-        let prepared = self.prepare(first.cell, &first.matrix);
+        let first = &cases[0];
+        let prepared = self.prepare(&first.cell, &first.matrix);
         let (network, cal) = match prepared {
             Ok(p) => p,
             Err(e) => {
@@ -540,7 +544,7 @@ impl Method for DemElastic {
                 let lattice = Lattice::new(&network.1, &case.cell, &params)?;
                 let c = Constraints::new(
                     case.problem,
-                    self.config.strain * case.cell.side,
+                    self.config.strain * case.cell.lx(),
                     lattice.len(),
                     Edges::new(&network.1)?,
                 )?;

@@ -16,12 +16,7 @@ fn material(young: f64) -> Material {
 }
 
 fn cell(side: f64) -> Cell {
-    Cell {
-        side,
-        fibre_radius: 0.25 * side,
-        thickness: 1.0,
-        microstructure: Default::default(),
-    }
+    Cell::single(side, 0.25 * side, 1.0)
 }
 
 fn params(r_mu: f64, e: f64, c: f64) -> BeamParameters {

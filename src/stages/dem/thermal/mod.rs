@@ -322,7 +322,7 @@ impl Method for DemThermal {
             ));
         }
         case.validate()?;
-        let network = self.network(case.cell.side)?;
+        let network = self.network(case.cell.square_side(self.id())?)?;
         self.solve_on(&network.1, case, None)
     }
     /// One packing and tessellation for all cases, one symbolic factorization for all
@@ -334,13 +334,12 @@ impl Method for DemThermal {
         };
         let network = match cases
             .iter()
-            .find(|c| c.cell.side != first.cell.side)
+            .find(|c| c.cell != first.cell)
             .map_or(Ok(()), |_| {
-                Err(Error::invalid(
-                    "a DEM sweep needs one cell side for all cases",
-                ))
+                Err(Error::invalid("a DEM sweep needs one cell for all cases"))
             })
-            .and_then(|_| self.network(first.cell.side))
+            .and_then(|_| first.cell.square_side(self.id()))
+            .and_then(|side| self.network(side))
         {
             Ok(n) => n,
             Err(e) => {

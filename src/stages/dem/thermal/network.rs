@@ -34,7 +34,6 @@ pub use crate::core::geometry::segment_fraction_in_circle;
 /// The phase geometry of every bond of `network` for the fibre of `case`.
 pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
     let cell = &case.cell;
-    let centre = cell.centre();
     network
         .bonds
         .iter()
@@ -43,10 +42,10 @@ pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
             let c = network.centres[b.j];
             let mid = [0.5 * (a[0] + c[0]), 0.5 * (a[1] + c[1])];
             BondPhases {
-                inside_fraction: segment_fraction_in_circle(a, c, centre, cell.fibre_radius),
-                i_in_fibre: cell.in_fibre(a[0], a[1]),
-                j_in_fibre: cell.in_fibre(c[0], c[1]),
-                mid_in_fibre: cell.in_fibre(mid[0], mid[1]),
+                inside_fraction: cell.geometry.segment_inclusion_fraction(a, c),
+                i_in_fibre: cell.inclusion_at(a[0], a[1]),
+                j_in_fibre: cell.inclusion_at(c[0], c[1]),
+                mid_in_fibre: cell.inclusion_at(mid[0], mid[1]),
             }
         })
         .collect()
@@ -199,12 +198,14 @@ impl ThermalNetwork {
                 "bond phases do not match the network's bonds",
             ));
         }
-        if (network.side - case.cell.side).abs() > 1e-12 * case.cell.side {
+        let side = case.cell.square_side("dem")?;
+        if (network.side - side).abs() > 1e-12 * side {
             return Err(Error::invalid(format!(
-                "network side {} differs from the cell side {}",
-                network.side, case.cell.side
+                "network side {} differs from the cell side {side}",
+                network.side
             )));
         }
+        crate::stages::dem::check_resolution(&case.cell, &network.radii)?;
         let e = case.cell.thickness;
         let (lm, lf) = (case.matrix.conductivity, case.inclusion.conductivity);
         let mut particle_conductivity = Vec::with_capacity(n);
