@@ -3,6 +3,7 @@
 //! then writes the tables, figures, `results.csv`, `timings.csv` and `REPORT.md`.
 
 pub mod check;
+pub mod external;
 pub mod store;
 pub mod studies;
 
