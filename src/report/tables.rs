@@ -22,7 +22,7 @@ pub const TABLES: [TableSpec; 5] = [
         stem: "table_conductivity",
         property: Property::Conductivity,
         problem: Problem::Thermal,
-        title: "Normalized effective conductivity (paper Table 2)",
+        title: "Normalized effective conductivity lambda_yy*/lambda_m, heat flow along y (paper Table 2)",
     },
     TableSpec {
         stem: "table_young",
@@ -30,13 +30,13 @@ pub const TABLES: [TableSpec; 5] = [
         problem: Problem::Tension {
             top: TopEdge::Plane,
         },
-        title: "Normalized Young modulus, tension test with plane top (paper Fig. 8)",
+        title: "Normalized Young modulus E_x*/E_m, tension along x with plane top (paper Fig. 8)",
     },
     TableSpec {
         stem: "table_shear",
         property: Property::Shear,
         problem: Problem::Shear,
-        title: "Normalized shear modulus, anti-symmetric shear test",
+        title: "Normalized shear modulus G_xy*/G_m, anti-symmetric shear test",
     },
     TableSpec {
         stem: "table_poisson",
@@ -44,13 +44,13 @@ pub const TABLES: [TableSpec; 5] = [
         problem: Problem::Tension {
             top: TopEdge::Plane,
         },
-        title: "Poisson ratio, tension test with plane top",
+        title: "Poisson ratio nu_xy* (contraction along y under tension along x), plane top",
     },
     TableSpec {
         stem: "table_young_free",
         property: Property::Young,
         problem: Problem::Tension { top: TopEdge::Free },
-        title: "Normalized Young modulus, tension test with free top",
+        title: "Normalized Young modulus E_x*/E_m, tension along x with free top",
     },
 ];
 
