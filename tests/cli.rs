@@ -148,6 +148,69 @@ fn json_lines_have_the_documented_keys() {
     assert!((v["value"].as_f64().unwrap() - expected).abs() < 1e-12);
 }
 
+/// The `tensor` of a JSON line is normalized by the matrix: the FFT conductivity of the
+/// homogeneous cell (c = 1) is the identity and the stiffness is the plane-stress
+/// [[1, nu, 0], [nu, 1, 0], [0, 0, (1 - nu) / 2]] / (1 - nu^2), to the solver tolerance.
+#[test]
+fn json_tensors_are_normalized_by_the_matrix() {
+    let line = |args: &[&str]| -> serde_json::Value {
+        let out = demhom(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        serde_json::from_str(text.lines().next().unwrap()).unwrap()
+    };
+    let common = [
+        "--method",
+        "fft",
+        "--contrast",
+        "1",
+        "--resolution",
+        "32",
+        "--format",
+        "json",
+    ];
+    let thermal = line(&[&["thermal"][..], &common[..]].concat());
+    let k: Vec<Vec<f64>> = serde_json::from_value(thermal["tensor"].clone()).unwrap();
+    for (i, row) in k.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            let exact = if i == j { 1.0 } else { 0.0 };
+            assert!((v - exact).abs() < 1e-9, "lambda[{i}][{j}] = {v}");
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("full.toml");
+    std::fs::write(&config, "[fft]\nfull_tensor = true\n").unwrap();
+    let config = config.display().to_string();
+    let shear = line(
+        &[
+            &["--config", config.as_str(), "elastic", "--test", "shear"][..],
+            &common[..],
+        ]
+        .concat(),
+    );
+    let c: Vec<Vec<f64>> = serde_json::from_value(shear["tensor"].clone()).unwrap();
+    let nu: f64 = 0.3;
+    let a = 1.0 / (1.0 - nu * nu);
+    let exact = [
+        [a, a * nu, 0.0],
+        [a * nu, a, 0.0],
+        [0.0, 0.0, 0.5 / (1.0 + nu)],
+    ];
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!(
+                (c[i][j] - exact[i][j]).abs() < 1e-9,
+                "C[{i}][{j}] = {}",
+                c[i][j]
+            );
+        }
+    }
+}
+
 #[test]
 fn every_subcommand_has_help() {
     for sub in [
