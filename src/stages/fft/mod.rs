@@ -1,6 +1,8 @@
 //! FFT-based homogenization of the periodic cell: Moulinec-Suquet,
 //! Eyre-Milton and conjugate-gradient solvers of the Lippmann-Schwinger equation for
-//! scalar conductivity and plane-stress elasticity on an N x N pixel grid.
+//! scalar conductivity and plane-stress elasticity on an nx x ny pixel grid of any
+//! periodic cell: circles (any number, crossing the cell boundary) or a phase image, in a
+//! square or a rectangle Lx x Ly (nx = N, ny = round(N Ly / Lx), see [`FftConfig`]).
 //!
 //! - [`pixels`]: pixel maps (centre-inside and composite laminate pixels);
 //! - [`transform`]: the r2c/c2r transform engine (plans and buffers made once, rayon);
@@ -8,11 +10,16 @@
 //! - [`FftMethod`]: the `fft` method of the harness (row `FFT`).
 //!
 //! Accuracy against the exact square-array value is measured by the report (the
-//! conductivity table's relative differences) and by `tests/fft_accuracy.rs`.
+//! conductivity table's relative differences) and by `tests/fft_accuracy.rs`; other
+//! cells (hexagonal against Rayleigh, shifted and rotated random cells, images) by
+//! `tests/microstructure_fft.rs`.
 //!
-//! The periodic cell answers the paper's tests exactly for this mirror-symmetric cell:
-//! the thermal value is lambda_yy, the tension test (top edge `plane`) is the uniaxial
-//! stress E = 1/S11, nu = -S12/S11, and the shear test is C66.
+//! The answers: the thermal value is lambda_yy / lambda_m, the tension test (top edge
+//! `plane`) is the uniaxial stress E_x = 1/S11, nu_xy = -S12/S11, and the shear test is
+//! G = 1/S66, all from the periodic effective tensor (returned in `Effective::tensor`).
+//! Only for the centred single fibre of a square cell (kinds `single` and `square-array`),
+//! whose pixel map has the square's symmetry, are some loads left out
+//! ([`FftConfig::full_tensor`]); every other cell solves every unit load.
 
 pub mod pixels;
 pub mod solver;
@@ -69,24 +76,27 @@ impl crate::core::choice::Choice for Scheme {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct FftConfig {
-    /// Grid N (N x N pixels, pixel side L / N), N >= 8; any N (not only powers of two).
-    /// Paper: 1024.
+    /// Grid resolution N >= 8 (any N, not only powers of two): a cell Lx x Ly gets
+    /// nx = N pixels along x and ny = round(N Ly / Lx) along y (ny = N for a square cell;
+    /// ny must be >= 8), pixels hx = Lx / nx by hy = Ly / ny. Paper: 1024 (square cell).
     pub resolution: usize,
     /// Pixel map: `centre` (the paper's) or `composite` (laminate boundary pixels).
     pub pixels: PixelRule,
     /// Iterative scheme: `eyre-milton` (default, the paper's), `basic` or `cg`.
     pub scheme: Scheme,
     /// Relative tolerance (dimensionless) on the equilibrium error (RMS divergence of the
-    /// flux or stress over its mean, cell side as length unit) and, for Eyre-Milton, on
-    /// the compatibility error. Default 1e-6.
+    /// flux or stress over its mean, length unit sqrt(Lx Ly): the cell side of a square)
+    /// and, for Eyre-Milton, on the compatibility error. Default 1e-6.
     pub tolerance: f64,
     /// Iteration limit (Green-operator applications per load); reaching it is an error.
     pub max_iterations: usize,
-    /// Solve every unit load and report the full tensor. When false (default) only the
-    /// loads the answer needs are solved, the rest following exactly from the square
-    /// symmetry of the centred-fibre pixel map (mirror: no normal-shear coupling and
-    /// lambda_xy = 0; 90-degree rotation: lambda_xx = lambda_yy, C11 = C22): thermal
-    /// solves the y gradient, tension the x strain, shear the shear strain.
+    /// Solve every unit load and report the full tensor. When false (default) and the
+    /// cell is the centred single fibre of a square (kind `single` or `square-array`, see
+    /// [`has_square_symmetry`]), only the loads the answer needs are solved, the rest
+    /// following exactly from the square symmetry of its pixel map (mirror: no
+    /// normal-shear coupling and lambda_xy = 0; 90-degree rotation: lambda_xx = lambda_yy,
+    /// C11 = C22): thermal solves the y gradient, tension the x strain, shear the shear
+    /// strain. Every other cell always solves every unit load (2 thermal, 3 elastic).
     pub full_tensor: bool,
 }
 
@@ -152,7 +162,7 @@ struct Workspace {
 impl Workspace {
     fn geometry(&mut self, cell: &Cell, n: usize) -> Result<&FibreGeometry> {
         let stale = match &self.geometry {
-            Some((c, g)) => c != cell || g.n != n,
+            Some((c, g)) => c != cell || g.resolution != n,
             None => true,
         };
         if stale {
@@ -162,21 +172,22 @@ impl Workspace {
     }
 }
 
-/// Bytes a solve on an `n` x `n` grid holds with `components` components per field
+/// Bytes a solve on an `nx` x `ny` grid holds with `components` components per field
 /// (2 thermal, 3 elastic), slightly generous. Per pixel: the fibre geometry (flag, area
 /// fraction, normal: 25 bytes, twice as the workspace keeps a copy), the law ids
 /// (4 bytes), and per component the grid's f64 row buffers, its complex half-spectrum
 /// rows, spectrum columns and the spectral store of Eyre-Milton and CG (8 bytes each per
 /// pixel), and the state fields (8 bytes each: 1 basic and Eyre-Milton, 3 CG); plus 10 %
-/// and 64 MiB for everything of size N or smaller.
-pub fn memory_estimate(n: usize, scheme: Scheme, components: usize) -> u64 {
+/// and 64 MiB for everything of size nx or ny or smaller (an image cell's own labels
+/// are counted by its reader).
+pub fn memory_estimate(nx: usize, ny: usize, scheme: Scheme, components: usize) -> u64 {
     let (fields, store) = match scheme {
         Scheme::Basic => (1, 0),
         Scheme::EyreMilton => (1, 1),
         Scheme::Cg => (3, 1),
     };
     let per_pixel = 2 * 25 + 4 + 8 * components as u64 * (4 + store + fields);
-    let pixels = (n as u64).saturating_mul(n as u64);
+    let pixels = (nx as u64).saturating_mul(ny as u64);
     pixels
         .saturating_mul(per_pixel)
         .saturating_add(pixels.saturating_mul(per_pixel) / 10)
@@ -186,15 +197,37 @@ pub fn memory_estimate(n: usize, scheme: Scheme, components: usize) -> u64 {
 fn solver<'a, const D: usize>(
     slot: &'a mut Option<Solver<D>>,
     config: &FftConfig,
+    (nx, ny): (usize, usize),
 ) -> Result<&'a mut Solver<D>> {
     let fresh = match slot {
-        Some(s) => s.resolution() != config.resolution || s.scheme() != config.scheme,
+        Some(s) => s.shape() != (nx, ny) || s.scheme() != config.scheme,
         None => true,
     };
     if fresh {
-        *slot = Some(Solver::new(config.resolution, config.scheme)?);
+        *slot = Some(Solver::rectangular(nx, ny, config.scheme)?);
     }
     Ok(slot.as_mut().expect("set above"))
+}
+
+/// True when the pixel map of `cell` has the symmetry of the square (mirrors x -> L - x,
+/// y -> L - y, x <-> y) for every grid: a cell of kind `single` or `square-array` that is
+/// square and holds one circle centred at (L/2, L/2) (to 1e-12 L). Only then may the FFT
+/// leave out the loads that symmetry answers.
+pub fn has_square_symmetry(cell: &Cell) -> bool {
+    use crate::core::case::Microstructure;
+    if !matches!(
+        cell.microstructure,
+        Microstructure::Single | Microstructure::SquareArray
+    ) || !cell.is_square()
+    {
+        return false;
+    }
+    let side = cell.lx();
+    cell.single_fibre().is_some_and(|c| {
+        c.centre
+            .iter()
+            .all(|&x| (x - 0.5 * side).abs() <= 1e-12 * side)
+    })
 }
 
 impl FftMethod {
@@ -211,17 +244,25 @@ impl FftMethod {
         let cfg = &self.config;
         let options = cfg.options();
         let n = cfg.resolution;
+        let shape = pixels::grid_shape(&case.cell, n)?;
+        let (nx, ny) = shape;
         let components = match case.problem {
             Problem::Thermal => 2,
             _ => 3,
         };
+        let grid_name = if nx == ny {
+            format!("{n}^2 pixels")
+        } else {
+            format!("{nx} x {ny} pixels")
+        };
         crate::core::memory::require_memory(
-            &format!("FFT at {n}^2 pixels"),
-            memory_estimate(n, cfg.scheme, components),
+            &format!("FFT at {grid_name}"),
+            memory_estimate(nx, ny, cfg.scheme, components),
             "lower --resolution",
         )?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
+        let full_tensor = cfg.full_tensor || !has_square_symmetry(&case.cell);
         let (mut eff, iterations, residual, mixed) = match case.problem {
             Problem::Thermal => {
                 let map = PixelMap::<2>::from_geometry(
@@ -230,8 +271,8 @@ impl FftMethod {
                     Iso::conductor(case.inclusion.conductivity),
                     cfg.pixels,
                 )?;
-                let s = solver(&mut ws.thermal, cfg)?;
-                let (k, it, res) = if cfg.full_tensor {
+                let s = solver(&mut ws.thermal, cfg, shape)?;
+                let (k, it, res) = if full_tensor {
                     let t = s.effective_tensor(&map, &options)?;
                     (t.tensor, t.iterations, t.residual)
                 } else {
@@ -253,8 +294,8 @@ impl FftMethod {
                     Iso::elastic(case.inclusion.young, case.inclusion.poisson),
                     cfg.pixels,
                 )?;
-                let s = solver(&mut ws.elastic, cfg)?;
-                if cfg.full_tensor {
+                let s = solver(&mut ws.elastic, cfg, shape)?;
+                if full_tensor {
                     let t = s.effective_tensor(&map, &options)?;
                     let c = mandel_to_voigt(&t.tensor);
                     (
@@ -298,15 +339,27 @@ impl FftMethod {
         };
         eff.info.iterations = Some(iterations);
         eff.info.residual = Some(residual);
-        eff.info.dofs = Some(n * n);
+        eff.info.dofs = Some(nx * ny);
+        let grid = if nx == ny && case.cell.is_square() {
+            String::new()
+        } else {
+            format!(" grid={nx}x{ny}")
+        };
         eff.info.solver = Some(format!(
-            "{} N={} pixels={}{}",
+            "{} N={}{grid} pixels={}{}",
             cfg.scheme.choice_name(),
             n,
             cfg.pixels.choice_name(),
-            if cfg.full_tensor { " full-tensor" } else { "" }
+            if full_tensor { " full-tensor" } else { "" }
         ));
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);
+        if case.cell.geometry.image().is_some() {
+            // 1 when the image was sampled at the grid's pixel centres, 0 when the grid
+            // is the image itself.
+            eff.info
+                .extra
+                .insert("resampled".into(), f64::from(u8::from(geometry.resampled)));
+        }
         eff.info
             .extra
             .insert("seconds".into(), started.elapsed().as_secs_f64());
@@ -322,7 +375,7 @@ impl Method for FftMethod {
         "FFT"
     }
     fn description(&self) -> &'static str {
-        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG) on an N x N pixel grid"
+        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG) on a pixel grid of the periodic cell"
     }
     fn supports(&self, problem: &Problem) -> bool {
         !matches!(problem, Problem::Tension { top: TopEdge::Free })

@@ -1,12 +1,14 @@
-//! Pixel maps of the periodic cell: which local law each pixel of the N x N grid carries.
+//! Pixel maps of the periodic cell: which local law each pixel of the nx x ny grid carries.
 //!
-//! Pixel (ix, iy) covers [ix h, (ix+1) h] x [iy h, (iy+1) h], h = L / N, with the cell
-//! [0, L]^2 and the fibre centred at (L/2, L/2) (`crate::core::case::Cell`). Two rules:
+//! The cell [0, Lx] x [0, Ly] (`crate::core::case::Cell`) gets nx = N pixels along x and
+//! ny = round(N Ly / Lx) along y ([`grid_shape`]; ny = N for a square), and pixel (ix, iy)
+//! covers [ix hx, (ix+1) hx] x [iy hy, (iy+1) hy], hx = Lx / nx, hy = Ly / ny. Two rules:
 //! - centre-inside (the paper's): a pixel takes the phase of its centre;
-//! - composite: a pixel cut by the fibre boundary gets the stiffness of a rank-one
+//! - composite: a pixel cut by a fibre boundary gets the stiffness of a rank-one
 //!   laminate of the two phases, with the fibre's area fraction in the pixel computed
-//!   exactly (disk-rectangle intersection, [`disk_rectangle_area`]) and the lamination
-//!   normal along the local radial direction (fibre centre to pixel centre). Laminate
+//!   exactly (disk-rectangle intersection, [`disk_rectangle_area`], in units of hx so that
+//!   the fibre stays a disk) and the lamination normal along the local radial direction
+//!   (centre of the fibre covering most of the pixel to pixel centre). Laminate
 //!   mixing: the flux (traction) components along the normal and the gradient (strain)
 //!   components tangent to the interface are continuous; for conductivity this is the
 //!   harmonic mean along the normal and the arithmetic mean along the tangent.
@@ -80,11 +82,15 @@ impl Iso {
     }
 }
 
-/// The local laws of an N x N grid: `ids[iy * N + ix]` indexes `tensors`.
+/// The local laws of an nx x ny grid: `ids[iy * nx + ix]` indexes `tensors`.
 #[derive(Debug, Clone)]
 pub struct PixelMap<const D: usize> {
-    /// Grid size N.
-    pub n: usize,
+    /// Pixels along x.
+    pub nx: usize,
+    /// Pixels along y.
+    pub ny: usize,
+    /// Cell periods (Lx, Ly) (m, or any unit: only their ratio sets the frequencies).
+    pub periods: [f64; 2],
     /// The isotropic phases the map is made of (the reference media derive from them).
     pub phases: Vec<Iso>,
     /// Law index of every pixel, row-major (y, then x).
@@ -96,22 +102,37 @@ pub struct PixelMap<const D: usize> {
 }
 
 impl<const D: usize> PixelMap<D> {
-    /// A map of pure phases: pixel (ix, iy) takes phase `phase_of(ix, iy)`.
+    /// A map of pure phases of a square cell on an `n` x `n` grid: pixel (ix, iy) takes
+    /// phase `phase_of(ix, iy)`.
     pub fn from_phases(
         n: usize,
         phases: Vec<Iso>,
         phase_of: impl Fn(usize, usize) -> usize,
     ) -> Result<PixelMap<D>> {
         check_resolution(n)?;
+        Self::from_phases_rectangular(n, n, [1.0, 1.0], phases, phase_of)
+    }
+
+    /// A map of pure phases of the cell with periods `periods` (Lx, Ly) on an `nx` x `ny`
+    /// grid: pixel (ix, iy) takes phase `phase_of(ix, iy)`.
+    pub fn from_phases_rectangular(
+        nx: usize,
+        ny: usize,
+        periods: [f64; 2],
+        phases: Vec<Iso>,
+        phase_of: impl Fn(usize, usize) -> usize,
+    ) -> Result<PixelMap<D>> {
+        check_shape(nx, ny)?;
+        check_periods(periods)?;
         if phases.is_empty() {
             return Err(Error::invalid("fft: a pixel map needs at least one phase"));
         }
         for p in &phases {
             p.validate::<D>()?;
         }
-        let mut ids = Vec::with_capacity(n * n);
-        for iy in 0..n {
-            for ix in 0..n {
+        let mut ids = Vec::with_capacity(nx * ny);
+        for iy in 0..ny {
+            for ix in 0..nx {
                 let p = phase_of(ix, iy);
                 if p >= phases.len() {
                     return Err(Error::invalid(format!("fft: phase index {p} out of range")));
@@ -121,7 +142,9 @@ impl<const D: usize> PixelMap<D> {
         }
         let tensors = phases.iter().map(|p| p.tensor::<D>()).collect();
         Ok(PixelMap {
-            n,
+            nx,
+            ny,
+            periods,
             phases,
             ids,
             tensors,
@@ -129,7 +152,8 @@ impl<const D: usize> PixelMap<D> {
         })
     }
 
-    /// The centred-fibre cell on an `n` x `n` grid (phase 0 matrix, phase 1 fibre).
+    /// The cell on the grid of resolution `n` ([`grid_shape`]; phase 0 matrix, phase 1
+    /// fibre).
     pub fn fibre(
         cell: &Cell,
         n: usize,
@@ -151,9 +175,8 @@ impl<const D: usize> PixelMap<D> {
     ) -> Result<PixelMap<D>> {
         matrix.validate::<D>()?;
         inclusion.validate::<D>()?;
-        let n = geometry.n;
         let mut tensors = vec![matrix.tensor::<D>(), inclusion.tensor::<D>()];
-        let mut ids = Vec::with_capacity(n * n);
+        let mut ids = Vec::with_capacity(geometry.nx * geometry.ny);
         let mut mixed = 0;
         for (p, (&fraction, &normal)) in geometry.fraction.iter().zip(&geometry.normal).enumerate()
         {
@@ -174,7 +197,9 @@ impl<const D: usize> PixelMap<D> {
             ids.push(id);
         }
         Ok(PixelMap {
-            n,
+            nx: geometry.nx,
+            ny: geometry.ny,
+            periods: geometry.periods,
             phases: vec![matrix, inclusion],
             ids,
             tensors,
@@ -190,7 +215,7 @@ impl<const D: usize> PixelMap<D> {
                 counts[id as usize] += 1;
             }
         }
-        let total = (self.n * self.n) as f64;
+        let total = (self.nx * self.ny) as f64;
         counts.into_iter().map(|c| c as f64 / total).collect()
     }
 }
@@ -204,6 +229,62 @@ fn check_resolution(n: usize) -> Result<()> {
     Ok(())
 }
 
+fn check_shape(nx: usize, ny: usize) -> Result<()> {
+    if nx < 8 || ny < 8 {
+        return Err(Error::invalid(format!(
+            "fft grid must have >= 8 pixels along each axis, got {nx} x {ny}"
+        )));
+    }
+    Ok(())
+}
+
+fn check_periods(periods: [f64; 2]) -> Result<()> {
+    if periods.iter().all(|p| p.is_finite() && *p > 0.0) {
+        Ok(())
+    } else {
+        Err(Error::invalid(format!(
+            "fft: cell periods must be finite and > 0, got {} x {}",
+            periods[0], periods[1]
+        )))
+    }
+}
+
+/// Pixels along y for `n` along x in a cell of periods `lx` x `ly`: n for a square
+/// ([`Cell::is_square`] tolerance), round(n ly / lx) otherwise.
+fn rows_for(n: usize, lx: f64, ly: f64) -> usize {
+    if (lx - ly).abs() <= 1e-12 * lx.max(ly) {
+        n
+    } else {
+        // Saturates for absurd ratios; the memory guard then refuses the grid.
+        (n as f64 * ly / lx).round() as usize
+    }
+}
+
+/// The grid of the cell at resolution `n` (>= 8): nx = n pixels along x and
+/// ny = round(n Ly / Lx) along y (ny = n for a square cell), so that the pixels are nearly
+/// square (hy / hx within 1 +- 1/(2 ny)). An error naming `--resolution` when ny < 8.
+pub fn grid_shape(cell: &Cell, n: usize) -> Result<(usize, usize)> {
+    check_resolution(n)?;
+    let (lx, ly) = (cell.lx(), cell.ly());
+    check_periods([lx, ly])?;
+    let ny = rows_for(n, lx, ly);
+    if ny < 8 {
+        let need = (n..)
+            .find(|&m| rows_for(m, lx, ly) >= 8)
+            .expect("ny grows with n");
+        return Err(Error::invalid(format!(
+            "fft: the {lx} x {ly} m cell gets {ny} pixels along y at N = {n}              (ny = round(N Ly / Lx)), fewer than 8; use --resolution {need} or more"
+        )));
+    }
+    Ok((n, ny))
+}
+
+/// The larger pixel side max(Lx / nx, Ly / ny) (m) of the grid of resolution `n`.
+fn coarsest_pixel(cell: &Cell, n: usize) -> f64 {
+    let ny = rows_for(n, cell.lx(), cell.ly());
+    (cell.lx() / n as f64).max(cell.ly() / ny as f64)
+}
+
 /// Fewest pixels across the smallest fibre diameter for which the FFT answers.
 pub const MIN_PIXELS_ACROSS_FIBRE: f64 = 4.0;
 
@@ -214,7 +295,16 @@ pub const MIN_PIXELS_ACROSS_GAP: f64 = 1.0;
 /// Contrast-independent geometry of the pixel grid of a cell.
 #[derive(Debug, Clone)]
 pub struct FibreGeometry {
-    pub n: usize,
+    /// The resolution N the grid was made for ([`grid_shape`]).
+    pub resolution: usize,
+    /// Pixels along x and y.
+    pub nx: usize,
+    pub ny: usize,
+    /// Cell periods (Lx, Ly) (m).
+    pub periods: [f64; 2],
+    /// True for an image cell whose image size differs from (nx, ny): the grid samples
+    /// the image at its pixel centres.
+    pub resampled: bool,
     /// Whether each pixel's centre lies in the inclusion phase (row-major).
     pub centre_inside: Vec<bool>,
     /// Inclusion area fraction of each pixel (exact for circles) and the unit normal of
@@ -225,80 +315,113 @@ pub struct FibreGeometry {
 }
 
 /// Refuses a grid too coarse for the circles of `cell` (see [`MIN_PIXELS_ACROSS_FIBRE`]
-/// and [`MIN_PIXELS_ACROSS_GAP`]); `h` is the pixel size (m).
-fn check_pixels_across(cell: &Cell, n: usize, h: f64) -> Result<()> {
+/// and [`MIN_PIXELS_ACROSS_GAP`]) at resolution `n`, measured with the larger pixel side
+/// max(hx, hy); the error names the smallest `--resolution` that passes.
+fn check_pixels_across(cell: &Cell, n: usize) -> Result<()> {
     let (Some(radius), Some(gap)) = (
         cell.geometry.smallest_radius(),
         cell.geometry.smallest_gap(),
     ) else {
         return Ok(());
     };
-    let need = |across: f64, min: f64| ((min / across) * n as f64).ceil() as usize;
+    let grid = if cell.is_square() {
+        String::new()
+    } else {
+        let ny = rows_for(n, cell.lx(), cell.ly());
+        format!(" ({n} x {ny} pixels)")
+    };
+    // The smallest resolution with `length / h >= min`: h is about Lx / n, so start from
+    // the proportional guess and step to the exact boundary (ny rounds).
+    let need = |length: f64, min: f64| {
+        let passes = |m: usize| length / coarsest_pixel(cell, m) >= min;
+        let mut m = ((min * cell.lx() / length).ceil() as usize).max(n + 1);
+        while !passes(m) {
+            m += 1;
+        }
+        while m > n + 1 && passes(m - 1) {
+            m -= 1;
+        }
+        m
+    };
+    let h = coarsest_pixel(cell, n);
     if 2.0 * radius / h < MIN_PIXELS_ACROSS_FIBRE {
         return Err(Error::invalid(format!(
-            "fft: {:.2} pixels across the smallest fibre diameter at N = {n}, fewer than \
-             {MIN_PIXELS_ACROSS_FIBRE}; use --resolution {} or more",
+            "fft: {:.2} pixels across the smallest fibre diameter at N = {n}{grid}, fewer \
+             than {MIN_PIXELS_ACROSS_FIBRE}; use --resolution {} or more",
             2.0 * radius / h,
-            need(2.0 * radius / h, MIN_PIXELS_ACROSS_FIBRE)
+            need(2.0 * radius, MIN_PIXELS_ACROSS_FIBRE)
         )));
     }
     if gap / h < MIN_PIXELS_ACROSS_GAP {
         return Err(Error::invalid(format!(
             "fft: {:.2} pixels across the narrowest gap between fibres ({gap:.3e} m) at \
-             N = {n}, fewer than {MIN_PIXELS_ACROSS_GAP}; use --resolution {} or more",
+             N = {n}{grid}, fewer than {MIN_PIXELS_ACROSS_GAP}; use --resolution {} or more",
             gap / h,
-            need(gap / h, MIN_PIXELS_ACROSS_GAP)
+            need(gap, MIN_PIXELS_ACROSS_GAP)
         )));
     }
     Ok(())
 }
 
 impl FibreGeometry {
-    /// Classifies the pixels of an `n` x `n` grid of the (square) cell: circles by the
-    /// exact area of every periodic copy meeting each pixel; an image pixel for pixel at
-    /// its own size, else sampled at the pixel centres (fractions 0 or 1).
+    /// Classifies the pixels of the grid of resolution `n` ([`grid_shape`]) of the cell:
+    /// circles by the exact area of every periodic copy meeting each pixel; an image pixel
+    /// for pixel at the grid's size, else sampled at the pixel centres (fractions 0 or 1,
+    /// `resampled` set).
     pub fn new(cell: &Cell, n: usize) -> Result<FibreGeometry> {
-        check_resolution(n)?;
         cell.validate()?;
-        let side = cell.square_side("fft")?;
-        let h = side / n as f64;
-        check_pixels_across(cell, n, h)?;
+        let (nx, ny) = grid_shape(cell, n)?;
+        let (lx, ly) = (cell.lx(), cell.ly());
+        let hx = lx / nx as f64;
+        let hy = ly / ny as f64;
+        check_pixels_across(cell, n)?;
         let geometry = &cell.geometry;
-        let mut centre_inside = vec![false; n * n];
-        let mut fraction = vec![0.0; n * n];
-        let mut normal = vec![[1.0, 0.0]; n * n];
-        if geometry.circles().is_none() {
-            let image = geometry.pixelate(n, n)?;
-            for (p, &label) in image.labels.iter().enumerate() {
+        let pixels = nx * ny;
+        let mut centre_inside = vec![false; pixels];
+        let mut fraction = vec![0.0; pixels];
+        let mut normal = vec![[1.0, 0.0]; pixels];
+        if let Some(image) = geometry.image() {
+            let resampled = (image.nx, image.ny) != (nx, ny);
+            let labels = geometry.pixelate(nx, ny)?.labels;
+            for (p, &label) in labels.iter().enumerate() {
                 let inside = label == crate::core::microstructure::INCLUSION;
                 centre_inside[p] = inside;
                 fraction[p] = f64::from(u8::from(inside));
             }
             return Ok(FibreGeometry {
-                n,
+                resolution: n,
+                nx,
+                ny,
+                periods: [lx, ly],
+                resampled,
                 centre_inside,
                 fraction,
                 normal,
             });
         }
+        // Lengths in units of hx, where the circles stay circles: a pixel is 1 x `aspect`
+        // (exactly 1 x 1 for a square cell).
+        let aspect = hy / hx;
         // The largest area any copy has in each pixel so far (for the normal).
-        let mut largest = vec![0.0; n * n];
-        for copy in geometry.circle_images_meeting(0.0, side, 0.0, side) {
-            // Pixel units, the copy's centre at the origin.
-            let r = copy.radius / h;
-            let cx = copy.centre[0] / side * n as f64;
-            let cy = copy.centre[1] / side * n as f64;
-            let span = |c: f64| {
-                let low = (c - r).floor().max(0.0) as usize;
-                let high = ((c + r).ceil().max(0.0) as usize).min(n);
+        let mut largest = vec![0.0; pixels];
+        for copy in geometry.circle_images_meeting(0.0, lx, 0.0, ly) {
+            // The copy's radius in units of hx; its centre in pixel indices along each axis.
+            let r = copy.radius / hx;
+            let cx = copy.centre[0] / lx * nx as f64;
+            let cy = copy.centre[1] / ly * ny as f64;
+            let span = |c: f64, half: f64, count: usize| {
+                let low = (c - half).floor().max(0.0) as usize;
+                let high = ((c + half).ceil().max(0.0) as usize).min(count);
                 low..high
             };
-            for iy in span(cy) {
-                for ix in span(cx) {
-                    let p = iy * n + ix;
-                    let (x0, y0) = (ix as f64 - cx, iy as f64 - cy);
-                    let (x1, y1) = (x0 + 1.0, y0 + 1.0);
-                    let (xm, ym) = (x0 + 0.5, y0 + 0.5);
+            for iy in span(cy, r / aspect, ny) {
+                for ix in span(cx, r, nx) {
+                    let p = iy * nx + ix;
+                    // The pixel relative to the copy's centre (units of hx).
+                    let x0 = ix as f64 - cx;
+                    let y0 = (iy as f64 - cy) * aspect;
+                    let (x1, y1) = (x0 + 1.0, y0 + aspect);
+                    let (xm, ym) = (x0 + 0.5, y0 + 0.5 * aspect);
                     if xm * xm + ym * ym < r * r {
                         centre_inside[p] = true;
                     }
@@ -311,13 +434,13 @@ impl FibreGeometry {
                         }
                     };
                     let (fx, fy) = (far(x0, x1), far(y0, y1));
-                    let (nx, ny) = (near(x0, x1), near(y0, y1));
+                    let (nearest_x, nearest_y) = (near(x0, x1), near(y0, y1));
                     let f = if fx * fx + fy * fy <= r * r {
                         1.0
-                    } else if nx * nx + ny * ny >= r * r {
+                    } else if nearest_x * nearest_x + nearest_y * nearest_y >= r * r {
                         0.0
                     } else {
-                        (disk_rectangle_area(r, x0, x1, y0, y1)).clamp(0.0, 1.0)
+                        (disk_rectangle_area(r, x0, x1, y0, y1) / aspect).clamp(0.0, 1.0)
                     };
                     if f <= 0.0 {
                         continue;
@@ -336,7 +459,11 @@ impl FibreGeometry {
             }
         }
         Ok(FibreGeometry {
-            n,
+            resolution: n,
+            nx,
+            ny,
+            periods: [lx, ly],
+            resampled: false,
             centre_inside,
             fraction,
             normal,
@@ -500,7 +627,7 @@ mod tests {
         let cell = Cell::single(1.0, 0.25, 1.0);
         for n in [8usize, 33, 64] {
             let g = FibreGeometry::new(&cell, n).unwrap();
-            let total: f64 = g.fraction.iter().sum::<f64>() / (n * n) as f64;
+            let total: f64 = g.fraction.iter().sum::<f64>() / (g.nx * g.ny) as f64;
             assert!((total - cell.fraction()).abs() < 1e-13, "n={n}: {total}");
         }
         // One cut pixel against a midpoint rule with M^2 = 2000^2 points: the count errs by

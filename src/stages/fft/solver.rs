@@ -11,11 +11,12 @@
 //!
 //! Convergence is measured on the equilibrium error
 //! sqrt(sum_xi |xi . s^(xi)|^2) / |s^(0)| (Moulinec-Suquet; with Parseval, the RMS of
-//! div s over the mean flux or stress, the cell side being the length unit), and for
+//! div s over the mean flux or stress, with sqrt(Lx Ly) as the length unit: the cell side
+//! of a square cell, and the same for a rectangle and its 90-degree rotation), and for
 //! Eyre-Milton, whose iterates are neither compatible nor equilibrated, also on the
 //! compatibility error sqrt(sum_xi |curl e^(xi)|^2) / |e^(0)| (conductivity) or the
 //! incompatibility xi_y^2 e_xx + xi_x^2 e_yy - 2 xi_x xi_y e_xy divided by |xi|
-//! (elasticity), so that both errors carry one power of xi. With even N the Nyquist
+//! (elasticity), so that both errors carry one power of xi. With even counts the Nyquist
 //! frequencies are treated as in [`super::transform`] (off-axis Nyquist components of xi
 //! zeroed), which keeps laminates exact and the equilibrium error from stalling.
 //!
@@ -228,7 +229,7 @@ fn norm<const D: usize>(v: &[f64; D]) -> f64 {
 fn apply_laws<const D: usize>(
     ids: &[u32],
     laws: &[Mat<D>],
-    n: usize,
+    nx: usize,
     y0: usize,
     rows: usize,
     state: &mut [f64],
@@ -237,12 +238,12 @@ fn apply_laws<const D: usize>(
 ) -> f64 {
     let mut energy = 0.0;
     for r in 0..rows {
-        let row_ids = &ids[(y0 + r) * n..][..n];
+        let row_ids = &ids[(y0 + r) * nx..][..nx];
         for (x, &id) in row_ids.iter().enumerate() {
             let e = field(state, r, x);
             let s = mat_vec(&laws[id as usize], &e);
             for c in 0..D {
-                out[(r * D + c) * n + x] = s[c];
+                out[(r * D + c) * nx + x] = s[c];
                 energy += e[c] * s[c];
             }
         }
@@ -291,7 +292,7 @@ fn equilibrated<const D: usize>(
 }
 
 /// A solver for one grid size and scheme: plans and buffers are made once and reused by
-/// every load and every map of that size.
+/// every load and every map of that size (whatever the cell periods of the map).
 pub struct Solver<const D: usize> {
     grid: Grid<D>,
     scheme: Scheme,
@@ -300,20 +301,34 @@ pub struct Solver<const D: usize> {
 impl<const D: usize> Solver<D> {
     /// Plans the transforms and allocates the buffers of `scheme` on an `n` x `n` grid.
     pub fn new(n: usize, scheme: Scheme) -> Result<Solver<D>> {
-        let (fields, store) = match scheme {
-            Scheme::Basic => (1, false),
-            Scheme::EyreMilton => (1, true),
-            Scheme::Cg => (3, true),
-        };
+        let (fields, store) = Self::buffers(scheme);
         Ok(Solver {
             grid: Grid::new(n, fields, store)?,
             scheme,
         })
     }
 
-    /// Grid size N.
-    pub fn resolution(&self) -> usize {
-        self.grid.n
+    /// As [`Solver::new`] on an `nx` x `ny` grid (nx pixels along x, ny along y).
+    pub fn rectangular(nx: usize, ny: usize, scheme: Scheme) -> Result<Solver<D>> {
+        let (fields, store) = Self::buffers(scheme);
+        Ok(Solver {
+            grid: Grid::rectangular(nx, ny, fields, store)?,
+            scheme,
+        })
+    }
+
+    /// State fields per pixel and whether the scheme keeps a spectral store.
+    fn buffers(scheme: Scheme) -> (usize, bool) {
+        match scheme {
+            Scheme::Basic => (1, false),
+            Scheme::EyreMilton => (1, true),
+            Scheme::Cg => (3, true),
+        }
+    }
+
+    /// Grid size (nx, ny).
+    pub fn shape(&self) -> (usize, usize) {
+        (self.grid.nx, self.grid.ny)
     }
 
     /// The scheme the buffers were made for.
@@ -321,17 +336,18 @@ impl<const D: usize> Solver<D> {
         self.scheme
     }
 
-    /// Solves for the macroscopic gradient or Mandel strain `load` (not all zero).
+    /// Solves for the macroscopic gradient or Mandel strain `load` (not all zero) on the
+    /// cell of `map` (its grid size and periods).
     pub fn solve(
         &mut self,
         map: &PixelMap<D>,
         load: [f64; D],
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
-        if map.n != self.grid.n {
+        if (map.nx, map.ny) != self.shape() {
             return Err(Error::invalid(format!(
-                "fft: pixel map of size {} given to a solver of size {}",
-                map.n, self.grid.n
+                "fft: pixel map of {} x {} pixels given to a solver of {} x {}",
+                map.nx, map.ny, self.grid.nx, self.grid.ny
             )));
         }
         if options.scheme != self.scheme {
@@ -354,6 +370,7 @@ impl<const D: usize> Solver<D> {
         for p in &map.phases {
             p.validate::<D>()?;
         }
+        self.grid.set_periods(map.periods);
         let reference = reference_medium(self.scheme, &map.phases);
         let solution = match self.scheme {
             Scheme::Basic => self.basic(map, load, &reference, options),
@@ -399,24 +416,21 @@ impl<const D: usize> Solver<D> {
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
         let g = &mut self.grid;
-        let n = g.n;
+        let (nx, ny) = (g.nx, g.ny);
         // e = E everywhere.
-        for chunk in g.state.chunks_exact_mut(n) {
-            chunk.fill(0.0);
-        }
-        for y in 0..n {
+        for y in 0..ny {
             for (c, v) in load.iter().enumerate() {
-                g.state[(y * D + c) * n..][..n].fill(*v);
+                g.state[(y * D + c) * nx..][..nx].fill(*v);
             }
         }
-        let scale = 1.0 / (n * n) as f64;
+        let scale = 1.0 / (nx * ny) as f64;
         let ids = &map.ids;
         let laws = &map.tensors;
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         for iteration in 1..=options.max_iterations {
             g.forward_rows(|y0, rows, state, out| {
-                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
-                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                apply_laws(ids, laws, nx, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * nx + x])
                 });
                 [0.0; SUMS]
             });
@@ -472,18 +486,18 @@ impl<const D: usize> Solver<D> {
         }
         let c0_load = mat_vec(&c0, &load);
         let g = &mut self.grid;
-        let n = g.n;
-        let scale = 1.0 / (n * n) as f64;
+        let (nx, ny) = (g.nx, g.ny);
+        let scale = 1.0 / (nx * ny) as f64;
         let ids = &map.ids;
         // w^0 = (C + C0) E, transformed once into the store.
         g.forward_rows(|y0, rows, state, out| {
             for r in 0..rows {
-                let row_ids = &ids[(y0 + r) * n..][..n];
+                let row_ids = &ids[(y0 + r) * nx..][..nx];
                 for (x, &id) in row_ids.iter().enumerate() {
                     let w = mat_vec(&plus[id as usize], &load);
                     for (c, v) in w.iter().enumerate() {
-                        out[(r * D + c) * n + x] = *v;
-                        state[(r * D + c) * n + x] = *v;
+                        out[(r * D + c) * nx + x] = *v;
+                        state[(r * D + c) * nx + x] = *v;
                     }
                 }
             }
@@ -494,8 +508,8 @@ impl<const D: usize> Solver<D> {
         let load_norm = norm(&load);
         for iteration in 1..=options.max_iterations {
             g.forward_rows(|y0, rows, state, out| {
-                apply_laws(ids, &cayley, n, y0, rows, state, out, |state, r, x| {
-                    std::array::from_fn(|c| state[(r * D + c) * n + x])
+                apply_laws(ids, &cayley, nx, y0, rows, state, out, |state, r, x| {
+                    std::array::from_fn(|c| state[(r * D + c) * nx + x])
                 });
                 [0.0; SUMS]
             });
@@ -567,12 +581,12 @@ impl<const D: usize> Solver<D> {
     ) -> Result<LoadSolution<D>> {
         let c0 = reference.tensor::<D>();
         let g = &mut self.grid;
-        let n = g.n;
-        let scale = 1.0 / (n * n) as f64;
+        let (nx, ny) = (g.nx, g.ny);
+        let scale = 1.0 / (nx * ny) as f64;
         let ids = &map.ids;
         let laws = &map.tensors;
         const F: usize = 3;
-        let at = move |r: usize, f: usize, c: usize, x: usize| ((r * F + f) * D + c) * n + x;
+        let at = move |r: usize, f: usize, c: usize, x: usize| ((r * F + f) * D + c) * nx + x;
         g.state.fill(0.0);
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         let mut iteration = 0;
@@ -580,7 +594,7 @@ impl<const D: usize> Solver<D> {
             // Restart: s = C (E + x); r = -Gamma0 s; p = r.
             iteration += 1;
             g.forward_rows(|y0, rows, state, out| {
-                apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                apply_laws(ids, laws, nx, y0, rows, state, out, |state, r, x| {
                     std::array::from_fn(|c| load[c] + state[at(r, 0, c, x)])
                 });
                 [0.0; SUMS]
@@ -603,10 +617,10 @@ impl<const D: usize> Solver<D> {
             let sums = g.inverse_rows(|_y0, rows, state, field| {
                 let mut rr = 0.0;
                 for r in 0..rows {
-                    for x in 0..n {
+                    for x in 0..nx {
                         let mut res = [0.0; D];
                         for (c, v) in res.iter_mut().enumerate() {
-                            *v = field[(r * D + c) * n + x];
+                            *v = field[(r * D + c) * nx + x];
                             state[at(r, 1, c, x)] = *v;
                             state[at(r, 2, c, x)] = *v;
                         }
@@ -626,7 +640,7 @@ impl<const D: usize> Solver<D> {
                 iteration += 1;
                 // p = r + beta p; q-input = C p; <p, C p>.
                 let sums = g.forward_rows(|y0, rows, state, out| {
-                    let pcp = apply_laws(ids, laws, n, y0, rows, state, out, |state, r, x| {
+                    let pcp = apply_laws(ids, laws, nx, y0, rows, state, out, |state, r, x| {
                         std::array::from_fn(|c| {
                             let next = state[at(r, 1, c, x)] + beta * state[at(r, 2, c, x)];
                             state[at(r, 2, c, x)] = next;
@@ -671,12 +685,12 @@ impl<const D: usize> Solver<D> {
                 let sums = g.inverse_rows(|_y0, rows, state, field| {
                     let mut rr = 0.0;
                     for r in 0..rows {
-                        for x in 0..n {
+                        for x in 0..nx {
                             let mut res = [0.0; D];
                             for (c, v) in res.iter_mut().enumerate() {
                                 state[at(r, 0, c, x)] += alpha * state[at(r, 2, c, x)];
                                 let next =
-                                    state[at(r, 1, c, x)] - alpha * field[(r * D + c) * n + x];
+                                    state[at(r, 1, c, x)] - alpha * field[(r * D + c) * nx + x];
                                 state[at(r, 1, c, x)] = next;
                                 *v = next;
                             }

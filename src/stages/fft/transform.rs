@@ -1,12 +1,12 @@
 //! The 2D real-to-complex transform engine of the FFT solvers.
 //!
-//! Fields with `D` components live on an N x N pixel grid, stored contiguously row by row
-//! as `[y][field][component][x]` (`f64`). One Green-operator application is three
+//! Fields with `D` components live on an nx x ny pixel grid (nx along x, ny rows along y),
+//! stored contiguously row by row as `[y][field][component][x]` (`f64`). One Green-operator application is three
 //! parallel passes with every buffer allocated once, in [`Grid::new`]:
 //!
 //! 1. [`Grid::forward_rows`]: for each block of rows, a caller closure turns the state into
 //!    the field to transform (e.g. the stress `C e`), and realfft's r2c transforms each row
-//!    (along x) into the half spectrum `A`, stored `[y][component][kx]`, kx = 0..=N/2.
+//!    (along x) into the half spectrum `A`, stored `[y][component][kx]`, kx = 0..=nx/2.
 //! 2. [`Grid::columns`]: for each chunk of `W` consecutive kx, the columns are gathered into
 //!    a chunk-contiguous buffer `[component][kx][ky]`, transformed along y by rustfft, handed
 //!    frequency by frequency to a caller closure (the Green operator, the error sums), and,
@@ -15,20 +15,23 @@
 //! 3. [`Grid::inverse_rows`]: for each block of rows, the chunks are gathered back into rows
 //!    and realfft's c2r returns them to real space, where a caller closure updates the state.
 //!
-//! Transforms are unnormalized: forward then inverse multiplies by N^2; the caller divides
+//! Transforms are unnormalized: forward then inverse multiplies by nx ny; the caller divides
 //! in its frequency closure. Partial sums are collected per row block and per chunk in fixed
 //! slots and added in index order, so results do not depend on the thread schedule.
 //!
-//! Frequencies: with the cell side as the length unit, xi_j = 2 pi m_j for the signed index
-//! m_j in (-N/2, N/2]. For even N the Nyquist index m_j = N/2 has no sign. On the axes,
-//! (N/2, 0) and (0, N/2), the sign does not matter (the Green operator is even in xi) and
-//! xi keeps its full magnitude pi N, so that laminates stay exact. Off the axes, (N/2, k)
-//! and its stored partner (N/2, N - k) would need xi = (pi N, xi_k) and (pi N, -xi_k),
+//! Frequencies: for the cell Lx x Ly, with the length unit L = sqrt(Lx Ly) (the side of
+//! the square of the same area; the cell side of a square cell),
+//! xi = (2 pi m_x L / Lx, 2 pi m_y L / Ly) for the signed indices m_x in (-nx/2, nx/2] and
+//! m_y in (-ny/2, ny/2] ([`Grid::set_periods`]; a new grid is the unit square).
+//! For an even count the Nyquist index m = n/2 has no sign. On the axes,
+//! (nx/2, 0) and (0, ny/2), the sign does not matter (the Green operator is even in xi) and
+//! xi keeps its full magnitude, so that laminates stay exact. Off the axes, (nx/2, k)
+//! and its stored partner (nx/2, ny - k) would need xi = (xi_x, xi_k) and (xi_x, -xi_k),
 //! which are not opposite: the transformed field would lose its Hermitian symmetry, the
 //! inverse transform would average two different operators and the equilibrium error
 //! would stall. There the Nyquist component of xi is set to zero (the derivative across a
 //! Nyquist index is not represented), which keeps the Green operator a projector
-//! consistent with the divergence used in the error; at (N/2, N/2), xi = 0.
+//! consistent with the divergence used in the error; at (nx/2, ny/2), xi = 0.
 
 use std::sync::Arc;
 
@@ -54,14 +57,14 @@ pub const SUMS: usize = 8;
 /// A frequency of the half spectrum as the column pass hands it to its closure.
 #[derive(Debug, Clone, Copy)]
 pub struct Freq {
-    /// Column index kx in 0..M and row index ky in 0..N.
+    /// Column index kx in 0..M and row index ky in 0..ny.
     pub kx: usize,
     pub ky: usize,
-    /// The frequency vector (cell side 1, Nyquist components zeroed).
+    /// The frequency vector (length unit sqrt(Lx Ly), Nyquist components zeroed).
     pub xi: [f64; 2],
     /// Weight in sums over the full spectrum ([`Grid::column_weight`]).
     pub weight: f64,
-    /// True when kx or ky is a Nyquist index (even N).
+    /// True when kx or ky is a Nyquist index (even nx or ny).
     pub nyquist: bool,
     /// True at the mean (kx = ky = 0).
     pub mean: bool,
@@ -84,7 +87,7 @@ pub struct ColumnChunk {
     /// Number of kx in the chunk.
     pub width: usize,
     /// `[component][kx - kx0][ky]` working spectrum, each column padded to the stride
-    /// N + COLUMN_PAD.
+    /// ny + COLUMN_PAD.
     data: Vec<Complex64>,
     /// `[component][kx - kx0][ky]` store kept between iterations (empty unless requested),
     /// with the same padded stride.
@@ -95,12 +98,14 @@ pub struct ColumnChunk {
     sums: [f64; SUMS],
 }
 
-/// The transform engine for `D`-component fields on an N x N grid with `fields` state
+/// The transform engine for `D`-component fields on an nx x ny grid with `fields` state
 /// fields per pixel (see the module documentation).
 pub struct Grid<const D: usize> {
-    /// Grid size N.
-    pub n: usize,
-    /// Half-spectrum width M = N/2 + 1.
+    /// Pixels along x.
+    pub nx: usize,
+    /// Pixels along y (rows).
+    pub ny: usize,
+    /// Half-spectrum width M = nx/2 + 1.
     pub m: usize,
     /// State fields per pixel (each with `D` components).
     pub fields: usize,
@@ -113,15 +118,17 @@ pub struct Grid<const D: usize> {
     /// Half spectrum `[y][component][kx]` after the row r2c.
     spec_rows: Vec<Complex64>,
     chunks: Vec<ColumnChunk>,
-    /// xi_x for kx = 0..M (cell side = 1).
+    /// Cell periods (Lx, Ly) the frequencies are made for (any length unit).
+    periods: [f64; 2],
+    /// xi_x for kx = 0..M (length unit sqrt(Lx Ly)).
     pub xi_x: Vec<f64>,
-    /// xi_y for ky = 0..N (cell side = 1).
+    /// xi_y for ky = 0..ny (length unit sqrt(Lx Ly)).
     pub xi_y: Vec<f64>,
     /// The state: `[y][field][component][x]`.
     pub state: Vec<f64>,
 }
 
-/// Signed frequency of index `k` on an `n` grid (cell side 1): 2 pi k for k <= n/2,
+/// Signed frequency of index `k` on an `n`-pixel axis (period 1): 2 pi k for k <= n/2,
 /// 2 pi (k - n) for k > n/2 (so pi n at the Nyquist index of an even n).
 pub fn frequency(k: usize, n: usize) -> f64 {
     let two_pi = 2.0 * std::f64::consts::PI;
@@ -129,6 +136,18 @@ pub fn frequency(k: usize, n: usize) -> f64 {
         two_pi * k as f64
     } else {
         two_pi * (k as f64 - n as f64)
+    }
+}
+
+/// Scale factors (L / Lx, L / Ly), L = sqrt(Lx Ly), of the frequencies of a cell with
+/// periods `periods`: exactly (1, 1) for a square.
+fn frequency_scales(periods: [f64; 2]) -> [f64; 2] {
+    let [lx, ly] = periods;
+    if lx == ly {
+        [1.0, 1.0]
+    } else {
+        let unit = (lx * ly).sqrt();
+        [unit / lx, unit / ly]
     }
 }
 
@@ -141,19 +160,30 @@ impl<const D: usize> Grid<D> {
                 "fft resolution must be >= 8, got {n}"
             )));
         }
-        let m = n / 2 + 1;
+        Self::rectangular(n, n, fields, with_store)
+    }
+
+    /// As [`Grid::new`] for an `nx` x `ny` grid (both >= 8); the frequencies are those
+    /// of a square cell until [`Grid::set_periods`] gives the cell's periods.
+    pub fn rectangular(nx: usize, ny: usize, fields: usize, with_store: bool) -> Result<Grid<D>> {
+        if nx < 8 || ny < 8 {
+            return Err(Error::invalid(format!(
+                "fft grid must have >= 8 pixels along each axis, got {nx} x {ny}"
+            )));
+        }
+        let m = nx / 2 + 1;
         let mut real_planner = RealFftPlanner::<f64>::new();
-        let r2c = real_planner.plan_fft_forward(n);
-        let c2r = real_planner.plan_fft_inverse(n);
+        let r2c = real_planner.plan_fft_forward(nx);
+        let c2r = real_planner.plan_fft_inverse(nx);
         let mut planner = FftPlanner::<f64>::new();
-        let fwd = planner.plan_fft_forward(n);
-        let inv = planner.plan_fft_inverse(n);
+        let fwd = planner.plan_fft_forward(ny);
+        let inv = planner.plan_fft_inverse(ny);
         let zero = Complex64::new(0.0, 0.0);
         let row_scratch = r2c.get_scratch_len().max(c2r.get_scratch_len());
-        let nblocks = n.div_ceil(ROWS_PER_BLOCK);
+        let nblocks = ny.div_ceil(ROWS_PER_BLOCK);
         let blocks = (0..nblocks)
             .map(|_| RowBlock {
-                real: vec![0.0; ROWS_PER_BLOCK * D * n],
+                real: vec![0.0; ROWS_PER_BLOCK * D * nx],
                 spec: vec![zero; ROWS_PER_BLOCK * D * m],
                 scratch: vec![zero; row_scratch],
             })
@@ -165,7 +195,7 @@ impl<const D: usize> Grid<D> {
             .step_by(COLUMNS_PER_CHUNK)
             .map(|kx0| {
                 let width = COLUMNS_PER_CHUNK.min(m - kx0);
-                let len = D * width * (n + COLUMN_PAD);
+                let len = D * width * (ny + COLUMN_PAD);
                 ColumnChunk {
                     kx0,
                     width,
@@ -180,8 +210,10 @@ impl<const D: usize> Grid<D> {
                 }
             })
             .collect();
+        let periods = [1.0, 1.0];
         Ok(Grid {
-            n,
+            nx,
+            ny,
             m,
             fields,
             r2c,
@@ -190,18 +222,32 @@ impl<const D: usize> Grid<D> {
             inv,
             blocks,
             block_sums: vec![[0.0; SUMS]; nblocks],
-            spec_rows: vec![zero; n * D * m],
+            spec_rows: vec![zero; ny * D * m],
             chunks,
-            xi_x: (0..m).map(|k| frequency(k, n)).collect(),
-            xi_y: (0..n).map(|k| frequency(k, n)).collect(),
-            state: vec![0.0; n * fields * D * n],
+            periods,
+            xi_x: (0..m).map(|k| frequency(k, nx)).collect(),
+            xi_y: (0..ny).map(|k| frequency(k, ny)).collect(),
+            state: vec![0.0; ny * fields * D * nx],
         })
     }
 
+    /// Sets the frequencies for the cell periods (Lx, Ly) (any length unit, both finite
+    /// and > 0): xi = (2 pi m_x L / Lx, 2 pi m_y L / Ly) with L = sqrt(Lx Ly), so that a
+    /// square cell has xi = 2 pi m whatever its side.
+    pub fn set_periods(&mut self, periods: [f64; 2]) {
+        if periods == self.periods {
+            return;
+        }
+        let [sx, sy] = frequency_scales(periods);
+        self.xi_x = (0..self.m).map(|k| frequency(k, self.nx) * sx).collect();
+        self.xi_y = (0..self.ny).map(|k| frequency(k, self.ny) * sy).collect();
+        self.periods = periods;
+    }
+
     /// Weight of column kx in sums over the full spectrum from the half spectrum: 1 for
-    /// kx = 0 and (even N) kx = N/2, whose conjugates are not stored; 2 otherwise.
+    /// kx = 0 and (even nx) kx = nx/2, whose conjugates are not stored; 2 otherwise.
     pub fn column_weight(&self, kx: usize) -> f64 {
-        if kx == 0 || 2 * kx == self.n {
+        if kx == 0 || 2 * kx == self.nx {
             1.0
         } else {
             2.0
@@ -215,9 +261,9 @@ impl<const D: usize> Grid<D> {
     where
         F: Fn(usize, usize, &mut [f64], &mut [f64]) -> [f64; SUMS] + Sync,
     {
-        let (n, m) = (self.n, self.m);
+        let (nx, m) = (self.nx, self.m);
         let r2c = &self.r2c;
-        let state_block = ROWS_PER_BLOCK * self.fields * D * n;
+        let state_block = ROWS_PER_BLOCK * self.fields * D * nx;
         self.state
             .par_chunks_mut(state_block)
             .zip(self.spec_rows.par_chunks_mut(ROWS_PER_BLOCK * D * m))
@@ -227,9 +273,9 @@ impl<const D: usize> Grid<D> {
             .for_each(|(b, (((state, spec), block), sums))| {
                 let y0 = b * ROWS_PER_BLOCK;
                 let rows = spec.len() / (D * m);
-                let real = &mut block.real[..rows * D * n];
+                let real = &mut block.real[..rows * D * nx];
                 *sums = fill(y0, rows, state, real);
-                for (line, out) in real.chunks_exact_mut(n).zip(spec.chunks_exact_mut(m)) {
+                for (line, out) in real.chunks_exact_mut(nx).zip(spec.chunks_exact_mut(m)) {
                     // The lengths match the plan, so the transform cannot fail.
                     let _ = r2c.process_with_scratch(line, out, &mut block.scratch);
                 }
@@ -246,16 +292,16 @@ impl<const D: usize> Grid<D> {
     where
         F: Fn(Freq, &mut [Complex64; D], &mut [Complex64], &mut [f64; SUMS]) + Sync,
     {
-        let (n, m) = (self.n, self.m);
+        let (nx, ny, m) = (self.nx, self.ny, self.m);
         let (xi_x, xi_y) = (&self.xi_x, &self.xi_y);
         let (fwd, inv) = (&self.fwd, &self.inv);
         let spec_rows = &self.spec_rows;
         self.chunks.par_iter_mut().for_each(|chunk| {
             let (kx0, width) = (chunk.kx0, chunk.width);
-            let ls = n + COLUMN_PAD;
+            let ls = ny + COLUMN_PAD;
             // Gather [y][c][kx] -> [c][kx][y] by blocks of rows.
-            for yb in (0..n).step_by(GATHER_ROWS) {
-                let rows = GATHER_ROWS.min(n - yb);
+            for yb in (0..ny).step_by(GATHER_ROWS) {
+                let rows = GATHER_ROWS.min(ny - yb);
                 for c in 0..D {
                     for j in 0..width {
                         let dst = &mut chunk.data[(c * width + j) * ls + yb..][..rows];
@@ -266,16 +312,16 @@ impl<const D: usize> Grid<D> {
                 }
             }
             for line in chunk.data.chunks_exact_mut(ls) {
-                fwd.process_with_scratch(&mut line[..n], &mut chunk.scratch);
+                fwd.process_with_scratch(&mut line[..ny], &mut chunk.scratch);
             }
             let mut sums = [0.0; SUMS];
             let has_store = !chunk.store.is_empty();
             let mut stored = [Complex64::new(0.0, 0.0); D];
             for j in 0..width {
                 let kx = kx0 + j;
-                let weight = if kx == 0 || 2 * kx == n { 1.0 } else { 2.0 };
+                let weight = if kx == 0 || 2 * kx == nx { 1.0 } else { 2.0 };
                 for (ky, &xi_ky) in xi_y.iter().enumerate() {
-                    let (nyq_x, nyq_y) = (2 * kx == n, 2 * ky == n);
+                    let (nyq_x, nyq_y) = (2 * kx == nx, 2 * ky == ny);
                     let mut xi = [xi_x[kx], xi_ky];
                     if nyq_x && ky != 0 {
                         xi[0] = 0.0;
@@ -314,7 +360,7 @@ impl<const D: usize> Grid<D> {
             chunk.sums = sums;
             if inverse {
                 for line in chunk.data.chunks_exact_mut(ls) {
-                    inv.process_with_scratch(&mut line[..n], &mut chunk.scratch);
+                    inv.process_with_scratch(&mut line[..ny], &mut chunk.scratch);
                 }
             }
         });
@@ -328,18 +374,19 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Pass 3. Gathers the chunks back into rows, transforms them to real space and calls
-    /// `sink(y0, rows, state_rows, field)` with the real field `[row][component][x]` (N^2
-    /// times what `op` left in `values`, unless `op` divided). Returns the partial sums.
+    /// `sink(y0, rows, state_rows, field)` with the real field `[row][component][x]`
+    /// (nx ny times what `op` left in `values`, unless `op` divided). Returns the partial
+    /// sums.
     pub fn inverse_rows<F>(&mut self, sink: F) -> [f64; SUMS]
     where
         F: Fn(usize, usize, &mut [f64], &[f64]) -> [f64; SUMS] + Sync,
     {
-        let (n, m) = (self.n, self.m);
+        let (nx, ny, m) = (self.nx, self.ny, self.m);
         let c2r = &self.c2r;
         let chunks = &self.chunks;
-        let even = n % 2 == 0;
+        let even = nx % 2 == 0;
         let fields = self.fields;
-        let state_block = ROWS_PER_BLOCK * fields * D * n;
+        let state_block = ROWS_PER_BLOCK * fields * D * nx;
         self.state
             .par_chunks_mut(state_block)
             .zip(self.blocks.par_iter_mut())
@@ -347,9 +394,9 @@ impl<const D: usize> Grid<D> {
             .enumerate()
             .for_each(|(b, ((state, block), sums))| {
                 let y0 = b * ROWS_PER_BLOCK;
-                let rows = state.len() / (fields * D * n);
+                let rows = state.len() / (fields * D * nx);
                 let spec = &mut block.spec[..rows * D * m];
-                let ls = n + COLUMN_PAD;
+                let ls = ny + COLUMN_PAD;
                 for chunk in chunks {
                     let w = chunk.width;
                     for c in 0..D {
@@ -361,8 +408,8 @@ impl<const D: usize> Grid<D> {
                         }
                     }
                 }
-                let real = &mut block.real[..rows * D * n];
-                for (line, input) in real.chunks_exact_mut(n).zip(spec.chunks_exact_mut(m)) {
+                let real = &mut block.real[..rows * D * nx];
+                for (line, input) in real.chunks_exact_mut(nx).zip(spec.chunks_exact_mut(m)) {
                     // A real field has real DC and Nyquist bins; drop the round-off.
                     input[0].im = 0.0;
                     if even {
@@ -397,23 +444,24 @@ fn sum_in_order(parts: &[[f64; SUMS]]) -> [f64; SUMS] {
 mod tests {
     use super::*;
 
-    /// Forward then inverse with a 1/N^2 operator returns the field (even and odd N).
+    /// Forward then inverse with a 1/(nx ny) operator returns the field (even and odd
+    /// counts, square and rectangular grids).
     #[test]
     fn round_trip_is_identity() {
-        for n in [8usize, 12, 15] {
-            let mut g = Grid::<2>::new(n, 1, false).unwrap();
+        for (nx, ny) in [(8usize, 8usize), (12, 12), (15, 15), (8, 13), (15, 10)] {
+            let mut g = Grid::<2>::rectangular(nx, ny, 1, false).unwrap();
             let f = |y: usize, c: usize, x: usize| ((x * 7 + y * 3 + c) % 11) as f64 - 4.5;
             g.forward_rows(|y0, rows, _s, out| {
                 for r in 0..rows {
                     for c in 0..2 {
-                        for x in 0..n {
-                            out[(r * 2 + c) * n + x] = f(y0 + r, c, x);
+                        for x in 0..nx {
+                            out[(r * 2 + c) * nx + x] = f(y0 + r, c, x);
                         }
                     }
                 }
                 [0.0; SUMS]
             });
-            let scale = 1.0 / (n * n) as f64;
+            let scale = 1.0 / (nx * ny) as f64;
             g.columns(true, |_, v, _, _| {
                 for z in v.iter_mut() {
                     *z *= scale;
@@ -423,8 +471,8 @@ mod tests {
                 let mut e = 0.0f64;
                 for r in 0..rows {
                     for c in 0..2 {
-                        for x in 0..n {
-                            e = e.max((field[(r * 2 + c) * n + x] - f(y0 + r, c, x)).abs());
+                        for x in 0..nx {
+                            e = e.max((field[(r * 2 + c) * nx + x] - f(y0 + r, c, x)).abs());
                         }
                     }
                 }
@@ -432,8 +480,21 @@ mod tests {
                 s[0] = e;
                 s
             });
-            assert!(max_err[0] < 1e-12 * n as f64, "n = {n}: {}", max_err[0]);
+            let size = nx.max(ny) as f64;
+            assert!(max_err[0] < 1e-12 * size, "{nx} x {ny}: {}", max_err[0]);
         }
+    }
+
+    /// The frequencies of a rectangular cell: xi = 2 pi m sqrt(Lx Ly) / L per axis.
+    #[test]
+    fn rectangular_frequencies_scale_with_the_periods() {
+        let mut g = Grid::<2>::rectangular(8, 14, 1, false).unwrap();
+        assert_eq!(g.xi_x[1], 2.0 * std::f64::consts::PI);
+        g.set_periods([1.0, 3.0]);
+        let two_pi = 2.0 * std::f64::consts::PI;
+        assert!((g.xi_x[1] - two_pi * 3f64.sqrt()).abs() < 1e-12);
+        assert!((g.xi_y[1] - two_pi / 3f64.sqrt()).abs() < 1e-12);
+        assert!((g.xi_y[13] + two_pi / 3f64.sqrt()).abs() < 1e-12);
     }
 
     /// The mean of the field is the (0, 0) coefficient divided by N^2.
