@@ -42,8 +42,7 @@ fn meshes() -> Vec<(&'static str, Mesh)> {
 }
 
 fn on_boundary(mesh: &Mesh, k: usize) -> bool {
-    let (i, j) = mesh.grid_of(k);
-    i == 0 || j == 0 || i == mesh.n || j == mesh.n
+    mesh.on_boundary(k)
 }
 
 /// A linear temperature imposed on the boundary is reproduced inside to round-off

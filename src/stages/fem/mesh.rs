@@ -1,8 +1,9 @@
-//! Triangle meshes of the square cell [0, L]^2: the paper's structured mesh and a fitted
-//! variant whose nodes next to the fibre boundary are moved onto the circle.
+//! Triangle meshes of the cell [0, Lx] x [0, Ly]: the paper's structured mesh and a
+//! fitted variant whose nodes next to the fibre boundaries are moved onto the circles.
 //!
-//! Node (i, j), 0 <= i, j <= n, sits at (i h, j h) with h = L / n and has index
-//! `j (n + 1) + i`. Each of the n^2 squares is split into two counter-clockwise triangles.
+//! Node (i, j), 0 <= i <= nx, 0 <= j <= ny, sits at (i hx, j hy) with hx = Lx / nx,
+//! hy = Ly / ny and has index `j (nx + 1) + i`. Each of the nx ny rectangles is split
+//! into two counter-clockwise triangles. A square cell (the paper's) has nx = ny = n.
 
 use serde::{Deserialize, Serialize};
 
@@ -17,7 +18,7 @@ pub enum Diagonal {
     /// usual structured mesh. It is symmetric under x <-> y and under the half-turn, not
     /// under the mirrors x -> L - x, y -> L - y.
     Uniform,
-    /// The diagonal mirrored in each quadrant (n even), pointing to the cell centre, so the
+    /// The diagonal mirrored in each quadrant (nx, ny even), pointing to the cell centre, so the
     /// mesh has both mirror symmetries of the cell (and x <-> y): the DEM-style and the
     /// periodic problems then coincide to round-off.
     Mirrored,
@@ -34,7 +35,7 @@ impl crate::core::choice::Choice for Diagonal {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MeshKind {
-    /// n x n squares split in two triangles; phase by triangle centroid (the paper's).
+    /// nx x ny rectangles split in two triangles; phase by triangle centroid (the paper's).
     Structured,
     /// Structured mesh with nodes near the fibre moved onto the circle (see [`Mesh::fitted`]).
     Fitted,
@@ -47,13 +48,17 @@ impl crate::core::choice::Choice for MeshKind {
     ];
 }
 
-/// A P1 triangle mesh of the square with one phase label per triangle.
+/// A P1 triangle mesh of the rectangle [0, Lx] x [0, Ly] with one phase label per triangle.
 #[derive(Debug, Clone)]
 pub struct Mesh {
-    /// Squares per side.
-    pub n: usize,
-    /// Side L (m).
-    pub side: f64,
+    /// Elements (rectangles of two triangles) along x.
+    pub nx: usize,
+    /// Elements along y.
+    pub ny: usize,
+    /// Length Lx along x (m).
+    pub lx: f64,
+    /// Length Ly along y (m).
+    pub ly: f64,
     /// Node coordinates (m).
     pub nodes: Vec<[f64; 2]>,
     /// Counter-clockwise node triples.
@@ -83,29 +88,79 @@ pub const MIN_ELEMENTS_ACROSS_GAP: f64 = 1.0;
 /// onto one circle would meet those moved onto its neighbour.
 pub const MIN_FITTED_GAP: f64 = 4.0;
 
-/// Refuses a mesh of element size `h` (m) too coarse for the circles of `cell`.
-fn check_elements_across(cell: &Cell, n: usize, h: f64) -> Result<()> {
+/// Elements (nx, ny) of the structured mesh of `cell` for the configured size `n`:
+/// nx = n along x and ny = round(n Ly / Lx) along y (at least 2), so the elements stay
+/// nearly square; with the mirrored diagonal ny is the nearest even number,
+/// 2 round(n Ly / (2 Lx)). A phase image of exactly n pixels along x is meshed as its
+/// pixels: ny is its pixel count along y. A square cell has nx = ny = n.
+pub fn mesh_dimensions(cell: &Cell, n: usize, diagonal: Diagonal) -> (usize, usize) {
+    if let Some(image) = cell.geometry.image().filter(|image| image.nx == n) {
+        return (n, image.ny);
+    }
+    let ratio = cell.ly() / cell.lx();
+    let ny = match diagonal {
+        Diagonal::Uniform => (n as f64 * ratio).round(),
+        Diagonal::Mirrored => 2.0 * (0.5 * n as f64 * ratio).round(),
+    };
+    let ny = if ny.is_finite() {
+        ny.max(2.0) as usize
+    } else {
+        2
+    };
+    (n, ny)
+}
+
+/// The larger element size max(Lx / nx, Ly / ny) (m) of the structured mesh of `cell` at
+/// size `n`.
+fn element_size(cell: &Cell, n: usize, diagonal: Diagonal) -> f64 {
+    let (nx, ny) = mesh_dimensions(cell, n, diagonal);
+    (cell.lx() / nx as f64).max(cell.ly() / ny as f64)
+}
+
+/// The smallest mesh size n >= `from` whose element size is at most `h_max` (m): the
+/// `--mesh-n` an error suggests (n grows along x, ny follows by the rule of
+/// [`mesh_dimensions`]).
+fn mesh_n_for(cell: &Cell, diagonal: Diagonal, h_max: f64, from: usize) -> usize {
+    let step = if diagonal == Diagonal::Mirrored { 2 } else { 1 };
+    let mut n = from.max(2);
+    if step == 2 && n % 2 != 0 {
+        n += 1;
+    }
+    while element_size(cell, n, diagonal) > h_max && n < 1 << 20 {
+        n += step;
+    }
+    n
+}
+
+/// Refuses a structured mesh of `cell` at size `n` too coarse for its circles: fewer than
+/// [`MIN_ELEMENTS_ACROSS_FIBRE`] elements across the smallest diameter or
+/// [`MIN_ELEMENTS_ACROSS_GAP`] across the narrowest gap, counted with the larger element
+/// size. The error names the `--mesh-n` that would do.
+fn check_elements_across(cell: &Cell, n: usize, diagonal: Diagonal) -> Result<()> {
     let (Some(radius), Some(gap)) = (
         cell.geometry.smallest_radius(),
         cell.geometry.smallest_gap(),
     ) else {
         return Ok(());
     };
-    let side = n as f64 * h;
+    let h = element_size(cell, n, diagonal);
+    let guess = |h_max: f64| (cell.lx() / h_max).ceil().min(1e9) as usize;
     if 2.0 * radius / h < MIN_ELEMENTS_ACROSS_FIBRE {
+        let h_max = 2.0 * radius / MIN_ELEMENTS_ACROSS_FIBRE;
         return Err(Error::invalid(format!(
             "fem: {:.2} elements across the smallest fibre diameter at n = {n}, fewer than \
              {MIN_ELEMENTS_ACROSS_FIBRE}; use --mesh-n {} or more",
             2.0 * radius / h,
-            (MIN_ELEMENTS_ACROSS_FIBRE * side / (2.0 * radius)).ceil() as usize
+            mesh_n_for(cell, diagonal, h_max, guess(h_max))
         )));
     }
     if gap / h < MIN_ELEMENTS_ACROSS_GAP {
+        let h_max = gap / MIN_ELEMENTS_ACROSS_GAP;
         return Err(Error::invalid(format!(
             "fem: {:.2} elements across the narrowest gap between fibres ({gap:.3e} m) at \
              n = {n}, fewer than {MIN_ELEMENTS_ACROSS_GAP}; use --mesh-n {} or more",
             gap / h,
-            (MIN_ELEMENTS_ACROSS_GAP * side / gap).ceil() as usize
+            mesh_n_for(cell, diagonal, h_max, guess(h_max))
         )));
     }
     Ok(())
@@ -114,56 +169,82 @@ fn check_elements_across(cell: &Cell, n: usize, h: f64) -> Result<()> {
 impl Mesh {
     /// Index of node (i, j).
     pub fn node(&self, i: usize, j: usize) -> usize {
-        j * (self.n + 1) + i
+        j * (self.nx + 1) + i
     }
 
     /// Grid coordinates (i, j) of node `k`.
     pub fn grid_of(&self, k: usize) -> (usize, usize) {
-        (k % (self.n + 1), k / (self.n + 1))
+        (k % (self.nx + 1), k / (self.nx + 1))
     }
 
-    /// Structured mesh of [0, L]^2 with n x n squares (2 n^2 triangles); every triangle
-    /// gets phase 0. Fails for n < 2, or for an odd n with the mirrored diagonal.
+    /// True when node `k` lies on the boundary of the rectangle.
+    pub fn on_boundary(&self, k: usize) -> bool {
+        let (i, j) = self.grid_of(k);
+        i == 0 || j == 0 || i == self.nx || j == self.ny
+    }
+
+    /// Element sizes (hx, hy) = (Lx / nx, Ly / ny) of the structured mesh (m).
+    pub fn element_sizes(&self) -> (f64, f64) {
+        (self.lx / self.nx as f64, self.ly / self.ny as f64)
+    }
+
+    /// Structured mesh of the square [0, L]^2 with n x n squares:
+    /// [`Mesh::rectangular`]`(side, side, n, n, diagonal)`.
     pub fn structured(side: f64, n: usize, diagonal: Diagonal) -> Result<Mesh> {
-        if n < 2 {
-            return Err(Error::invalid(format!("fem mesh n must be >= 2, got {n}")));
-        }
-        if diagonal == Diagonal::Mirrored && n % 2 != 0 {
+        Mesh::rectangular(side, side, n, n, diagonal)
+    }
+
+    /// Structured mesh of [0, Lx] x [0, Ly] with nx x ny rectangles (2 nx ny triangles);
+    /// every triangle gets phase 0. Fails for nx or ny < 2, or for an odd one with the
+    /// mirrored diagonal.
+    pub fn rectangular(lx: f64, ly: f64, nx: usize, ny: usize, diagonal: Diagonal) -> Result<Mesh> {
+        if nx < 2 || ny < 2 {
             return Err(Error::invalid(format!(
-                "fem mesh n must be even for the mirrored diagonal, got {n}"
+                "fem mesh must have >= 2 elements along x and y, got {nx} x {ny}"
             )));
         }
-        if !(side.is_finite() && side > 0.0) {
-            return Err(Error::invalid(format!("mesh side must be > 0, got {side}")));
-        }
-        let elements = 2 * n * n;
-        if elements >= (1 << 26) {
+        if diagonal == Diagonal::Mirrored && (nx % 2 != 0 || ny % 2 != 0) {
             return Err(Error::invalid(format!(
-                "fem mesh n = {n} too large (2 n^2 must stay below 2^26 triangles)"
+                "fem mesh must have an even number of elements along x and y for the \
+                 mirrored diagonal, got {nx} x {ny}"
             )));
         }
-        let h = side / n as f64;
-        let m = n + 1;
-        let mut nodes = Vec::with_capacity(m * m);
-        for j in 0..m {
-            for i in 0..m {
+        for (name, length) in [("Lx", lx), ("Ly", ly)] {
+            if !(length.is_finite() && length > 0.0) {
+                return Err(Error::invalid(format!(
+                    "mesh length {name} must be > 0, got {length}"
+                )));
+            }
+        }
+        let elements = nx.checked_mul(ny).and_then(|e| e.checked_mul(2));
+        let Some(elements) = elements.filter(|&e| e < (1 << 26)) else {
+            return Err(Error::invalid(format!(
+                "fem mesh {nx} x {ny} too large (2 nx ny must stay below 2^26 triangles); \
+                 lower --mesh-n"
+            )));
+        };
+        let (hx, hy) = (lx / nx as f64, ly / ny as f64);
+        let (mx, my) = (nx + 1, ny + 1);
+        let mut nodes = Vec::with_capacity(mx * my);
+        for j in 0..my {
+            for i in 0..mx {
                 // Exact edge coordinates on the boundary.
-                let x = if i == n { side } else { i as f64 * h };
-                let y = if j == n { side } else { j as f64 * h };
+                let x = if i == nx { lx } else { i as f64 * hx };
+                let y = if j == ny { ly } else { j as f64 * hy };
                 nodes.push([x, y]);
             }
         }
         let mut triangles = Vec::with_capacity(elements);
-        let half = n / 2;
-        for j in 0..n {
-            for i in 0..n {
-                let n00 = (j * m + i) as u32;
+        let (half_x, half_y) = (nx / 2, ny / 2);
+        for j in 0..ny {
+            for i in 0..nx {
+                let n00 = (j * mx + i) as u32;
                 let n10 = n00 + 1;
-                let n01 = n00 + m as u32;
+                let n01 = n00 + mx as u32;
                 let n11 = n01 + 1;
                 let slash = match diagonal {
                     Diagonal::Uniform => true,
-                    Diagonal::Mirrored => (i < half) == (j < half),
+                    Diagonal::Mirrored => (i < half_x) == (j < half_y),
                 };
                 if slash {
                     triangles.push([n00, n10, n11]);
@@ -175,8 +256,10 @@ impl Mesh {
             }
         }
         Ok(Mesh {
-            n,
-            side,
+            nx,
+            ny,
+            lx,
+            ly,
             nodes,
             phase: vec![0; triangles.len()],
             triangles,
@@ -185,21 +268,25 @@ impl Mesh {
         })
     }
 
-    /// The structured or fitted mesh of the (square) cell, with phases by centroid (1 in
-    /// the inclusion). The fitted mesh fits every circle in turn ([`Mesh::fit_to_circle`]),
-    /// so the circles must stay 2 h clear of the cell boundary and [`MIN_FITTED_GAP`] h
-    /// clear of one another; a phase image has nothing to fit.
+    /// The structured or fitted mesh of the cell with nx x ny elements by the rule of
+    /// [`mesh_dimensions`], with phases by centroid (1 in the inclusion; a phase image
+    /// meshed as its pixels gets each pixel's label). Refuses a mesh too coarse for the
+    /// circles ([`MIN_ELEMENTS_ACROSS_FIBRE`], [`MIN_ELEMENTS_ACROSS_GAP`]). The fitted
+    /// mesh fits every circle in turn ([`Mesh::fit_to_circle`]), so the circles must stay
+    /// 2 h clear of the cell boundary and [`MIN_FITTED_GAP`] h clear of one another (h the
+    /// larger element size); a phase image has nothing to fit.
     pub fn for_cell(cell: &Cell, n: usize, kind: MeshKind, diagonal: Diagonal) -> Result<Mesh> {
-        let side = cell.square_side("fem")?;
-        let mut mesh = Mesh::structured(side, n, diagonal)?;
-        let h = side / n as f64;
-        check_elements_across(cell, n, h)?;
+        cell.geometry.validate()?;
+        let (nx, ny) = mesh_dimensions(cell, n, diagonal);
+        let mut mesh = Mesh::rectangular(cell.lx(), cell.ly(), nx, ny, diagonal)?;
+        check_elements_across(cell, n, diagonal)?;
         if kind == MeshKind::Fitted {
             let circles = cell.geometry.circles().ok_or_else(|| {
                 Error::invalid(
                     "fitted mesh: a phase image has no circle to fit; use --mesh structured",
                 )
             })?;
+            let h = mesh.element_size();
             if let Some(gap) = cell
                 .geometry
                 .smallest_gap()
@@ -210,7 +297,12 @@ impl Mesh {
                      and fitting needs {MIN_FITTED_GAP} h; use --mesh structured or \
                      --mesh-n {} or more",
                     gap / h,
-                    (MIN_FITTED_GAP * side / gap).ceil() as usize
+                    mesh_n_for(
+                        cell,
+                        diagonal,
+                        gap / MIN_FITTED_GAP,
+                        (MIN_FITTED_GAP * cell.lx() / gap).ceil().min(1e9) as usize
+                    )
                 )));
             }
             for c in circles {
@@ -219,6 +311,12 @@ impl Mesh {
         }
         mesh.set_phases(|x, y| u8::from(cell.inclusion_at(x, y)));
         Ok(mesh)
+    }
+
+    /// The larger element size max(hx, hy) (m).
+    pub fn element_size(&self) -> f64 {
+        let (hx, hy) = self.element_sizes();
+        hx.max(hy)
     }
 
     /// Sets each triangle's phase from its centroid.
@@ -254,17 +352,19 @@ impl Mesh {
     /// Then (but for the few edges the conflict rule leaves crossing, counted in
     /// [`Mesh::unfitted_edges`]) no edge joins a node strictly inside to a node strictly
     /// outside, so every triangle lies wholly in the closed disc or wholly outside the open
-    /// disc, and the interface is the inscribed polygon of the moved nodes. A moved node travels at most
-    /// half the longest crossing edge (h / sqrt 2). The circle must stay clear of the
+    /// disc, and the interface is the inscribed polygon of the moved nodes. With h the
+    /// larger element size ([`Mesh::element_size`]), a moved node travels at most half the
+    /// longest crossing edge (h / sqrt 2). The circle must stay clear of the
     /// boundary (R + 2 h less than the distance from the centre to the edges). Afterwards
     /// every triangle is checked: an inverted or degenerate one (area at most 1e-3 of the
-    /// structured h^2 / 2, see [`Mesh::min_area_ratio`]) is an error, never a silent bad mesh.
+    /// structured hx hy / 2, see [`Mesh::min_area_ratio`]) is an error, never a silent bad
+    /// mesh.
     pub fn fit_to_circle(&mut self, centre: [f64; 2], radius: f64) -> Result<()> {
-        let h = self.side / self.n as f64;
+        let h = self.element_size();
         let margin = centre[0]
             .min(centre[1])
-            .min(self.side - centre[0])
-            .min(self.side - centre[1]);
+            .min(self.lx - centre[0])
+            .min(self.ly - centre[1]);
         if !(radius > 0.0 && radius + 2.0 * h < margin) {
             return Err(Error::invalid(format!(
                 "fitted mesh: the circle (R = {radius}) must stay 2 h = {} clear of the boundary",
@@ -347,10 +447,10 @@ impl Mesh {
         Ok(())
     }
 
-    /// Smallest triangle area divided by the structured area h^2 / 2 (negative if a
+    /// Smallest triangle area divided by the structured area hx hy / 2 (negative if a
     /// triangle is inverted; 1 for the structured mesh).
     pub fn min_area_ratio(&self) -> f64 {
-        let h = self.side / self.n as f64;
+        let (hx, hy) = self.element_sizes();
         self.triangles
             .iter()
             .map(|t| {
@@ -358,7 +458,7 @@ impl Mesh {
                 signed_area(p[0], p[1], p[2])
             })
             .fold(f64::INFINITY, f64::min)
-            / (0.5 * h * h)
+            / (0.5 * hx * hy)
     }
 
     /// Total area of the triangles of phase `phase` (m^2).
@@ -374,15 +474,15 @@ impl Mesh {
             .sum()
     }
 
-    /// Node lists of the four edges: (bottom y = 0, top y = L, left x = 0, right x = L),
+    /// Node lists of the four edges: (bottom y = 0, top y = Ly, left x = 0, right x = Lx),
     /// each ordered by increasing coordinate along the edge, corners included.
     pub fn edge_nodes(&self) -> [Vec<usize>; 4] {
-        let n = self.n;
+        let (nx, ny) = (self.nx, self.ny);
         [
-            (0..=n).map(|i| self.node(i, 0)).collect(),
-            (0..=n).map(|i| self.node(i, n)).collect(),
-            (0..=n).map(|j| self.node(0, j)).collect(),
-            (0..=n).map(|j| self.node(n, j)).collect(),
+            (0..=nx).map(|i| self.node(i, 0)).collect(),
+            (0..=nx).map(|i| self.node(i, ny)).collect(),
+            (0..=ny).map(|j| self.node(0, j)).collect(),
+            (0..=ny).map(|j| self.node(nx, j)).collect(),
         ]
     }
 }

@@ -2,7 +2,8 @@
 //! periodic homogenization (2SFEM row), thermal and plane-stress elastic.
 //!
 //! - [`mesh`]: the paper's structured mesh (n x n squares, 2 n^2 triangles, phase by
-//!   centroid) and a fitted variant (nodes next to the fibre moved onto the circle).
+//!   centroid; nx x ny nearly square rectangles for a rectangular cell) and a fitted
+//!   variant (nodes next to each fibre moved onto its circle).
 //! - [`assembly`]: DOFs with Dirichlet values and identification, the lower-triangle
 //!   pattern with ordered element contributions (parallel, deterministic gather).
 //! - [`solver`]: faer supernodal Cholesky, the symbolic factorization shared by a sweep.
@@ -10,7 +11,11 @@
 //! - [`output`]: VTK fields and the report artifacts (mesh-convergence table).
 //!
 //! Method `fem` (row FEM) answers thermal, tension (`plane` and `free` top) and shear with
-//! the DEM's boundary conditions. Method `fem-periodic` (row 2SFEM) answers thermal,
+//! the DEM's boundary conditions; on a cell other than the centred fibre (`single`,
+//! `square-array`) it also solves the thermal and tension tests in the other direction
+//! and reports both apparent values in the diagnostics (`conductivity_x`,
+//! `conductivity_y`; `young_x`, `young_y`, `poisson_yx`), the paper's direction staying
+//! the value. Method `fem-periodic` (row 2SFEM) answers thermal,
 //! tension with the `plane` top and shear from the periodic tensors. It does not answer
 //! the `free` top: that test is not a periodic problem (the traction-free top is not the
 //! image of the bottom), and answering the periodic uniaxial-stress value under that name
@@ -34,6 +39,7 @@ use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 
+use crate::core::case::Microstructure;
 use assembly::Physics;
 pub use mesh::{Diagonal, Mesh, MeshKind};
 pub use ordering::FillOrdering;
@@ -43,12 +49,16 @@ use problems::{Bvp, Outcome, Prepared, Solution, Temperatures};
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct FemConfig {
-    /// Squares per side n (2 n^2 triangles). Paper: 700.
+    /// Elements along x, n; the paper's square cell has n x n squares (2 n^2 triangles).
+    /// Paper: 700. A rectangular cell Lx x Ly has ny = round(n Ly / Lx) elements along y
+    /// (the nearest even number with the mirrored diagonal), so the elements stay nearly
+    /// square; a phase image of n pixels along x is meshed as its pixels
+    /// ([`mesh::mesh_dimensions`]).
     pub mesh_n: usize,
     /// Structured (the paper's) or fitted to the fibre.
     pub mesh: MeshKind,
     /// Split of the squares: `uniform` (one diagonal everywhere) or `mirrored` (mirror
-    /// symmetric about x = L/2 and y = L/2; needs an even n).
+    /// symmetric about x = Lx/2 and y = Ly/2; needs an even n).
     pub diagonal: Diagonal,
     /// Contrasts of a sweep factorized at the same time, each on its own thread with its
     /// own Cholesky factor ([`memory_estimate`] gives its size); the factorization itself
@@ -171,6 +181,24 @@ impl FemMethod {
         })
     }
 
+    /// The DEM-style test in the other direction, solved besides `bvp` for the apparent
+    /// values of an anisotropic cell: heat along x, tension along y. None for the periodic
+    /// problems, the shear test, and the centred fibre (`single`, `square-array`, whose
+    /// two directions agree by symmetry), so the paper's cases cost one solve.
+    pub fn transverse_bvp(&self, cell: &Cell, bvp: Bvp) -> Option<Bvp> {
+        if matches!(
+            cell.microstructure,
+            Microstructure::Single | Microstructure::SquareArray
+        ) {
+            return None;
+        }
+        match bvp {
+            Bvp::Thermal => Some(Bvp::ThermalX),
+            Bvp::Tension(top) => Some(Bvp::TensionY(top)),
+            _ => None,
+        }
+    }
+
     /// The mesh of `cell` with this method's settings.
     pub fn mesh(&self, cell: &Cell) -> Result<Mesh> {
         self.config.validate()?;
@@ -193,35 +221,40 @@ impl FemMethod {
         )
     }
 
-    /// Solves `case` and returns the full solution (fields included).
+    /// Solves `case` and returns the full solution (fields included; the test in the
+    /// paper's direction only).
     pub fn solve_fields(&self, case: &Case) -> Result<(Arc<Mesh>, Solution)> {
         case.validate()?;
-        self.require_memory(&case.problem, 1)?;
+        self.require_memory(&case.cell, &case.problem, 1)?;
         let mesh = Arc::new(self.mesh(&case.cell)?);
         let prepared = self.prepare(mesh.clone(), case)?;
         Ok((mesh, prepared.solve(&physics_of(case))?))
     }
 
-    /// Refuses a mesh whose solve of `problem`, `solves` numeric factorizations at a
-    /// time, would not fit in the available memory ([`memory_estimate`]).
-    fn require_memory(&self, problem: &Problem, solves: usize) -> Result<()> {
+    /// Refuses a mesh of `cell` whose solve of `problem`, `solves` numeric factorizations
+    /// at a time, would not fit in the available memory ([`memory_estimate`]).
+    fn require_memory(&self, cell: &Cell, problem: &Problem, solves: usize) -> Result<()> {
         self.config.validate()?;
-        let components = match self.bvp(problem)? {
-            Bvp::Thermal | Bvp::PeriodicThermal => 1,
-            _ => 2,
-        };
+        let components = self.bvp(problem)?.ncomp();
         let n = self.config.mesh_n;
+        let (nx, ny) = mesh::mesh_dimensions(cell, n, self.config.diagonal);
+        let nodes = (nx + 1).saturating_mul(ny + 1);
         crate::core::memory::require_memory(
             &format!(
-                "FE at mesh n = {n} ({} DOFs{})",
-                (n + 1) * (n + 1) * components,
+                "FE at mesh n = {n} ({}{} DOFs{})",
+                if nx == ny {
+                    String::new()
+                } else {
+                    format!("{nx} x {ny} elements, ")
+                },
+                nodes.saturating_mul(components),
                 if solves > 1 {
                     format!(", {solves} concurrent solves")
                 } else {
                     String::new()
                 }
             ),
-            memory_estimate(n, components, solves),
+            memory_estimate(nodes, components, solves),
             "lower --mesh-n",
         )
     }
@@ -259,6 +292,17 @@ impl FemMethod {
                 )])?;
                 e.info.extra.insert("heat_flow_top_w".into(), *q_top);
                 e.info.extra.insert("heat_flow_bottom_w".into(), *q_bottom);
+                if let Some(Outcome::ConductivityX { value: x, .. }) = &answer.other_direction {
+                    let extra = &mut e.info.extra;
+                    extra.insert(
+                        "conductivity_x".into(),
+                        case.normalize(Property::Conductivity, *x),
+                    );
+                    extra.insert(
+                        "conductivity_y".into(),
+                        case.normalize(Property::Conductivity, *value),
+                    );
+                }
                 e
             }
             Outcome::Tension {
@@ -273,7 +317,23 @@ impl FemMethod {
                 ])?;
                 e.info.extra.insert("right_edge_force_n".into(), *force);
                 e.info.extra.insert("top_edge_uy_m".into(), *top_uy);
+                if let Some(Outcome::TensionY {
+                    young: y,
+                    poisson: nu_yx,
+                    ..
+                }) = &answer.other_direction
+                {
+                    let extra = &mut e.info.extra;
+                    extra.insert("young_x".into(), case.normalize(Property::Young, *young));
+                    extra.insert("young_y".into(), case.normalize(Property::Young, *y));
+                    extra.insert("poisson_yx".into(), *nu_yx);
+                }
                 e
+            }
+            Outcome::ConductivityX { .. } | Outcome::TensionY { .. } => {
+                return Err(Error::numerical(
+                    "fem: a test across the paper's direction cannot be the answer",
+                ))
             }
             Outcome::Shear {
                 shear,
@@ -355,6 +415,9 @@ impl FemMethod {
 #[derive(Debug, Clone)]
 struct Answer {
     outcome: Outcome,
+    /// The outcome of the DEM-style test in the other direction, when solved
+    /// ([`FemMethod::transverse_bvp`]).
+    other_direction: Option<Outcome>,
     dofs: usize,
     triangles: usize,
     snapped_nodes: usize,
@@ -365,6 +428,7 @@ impl Answer {
     fn new(mesh: &Mesh, solution: &Solution) -> Answer {
         Answer {
             outcome: solution.outcome.clone(),
+            other_direction: None,
             dofs: solution.dofs,
             triangles: mesh.triangles.len(),
             snapped_nodes: mesh.snapped_nodes,
@@ -413,16 +477,29 @@ impl Method for FemMethod {
         v
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
-        self.memoized(case, |_| {
+        self.memoized(case, |bvp| {
             let (mesh, solution) = self.solve_fields(case)?;
-            Ok(Answer::new(&mesh, &solution))
+            let mut answer = Answer::new(&mesh, &solution);
+            if let Some(other) = self.transverse_bvp(&case.cell, bvp) {
+                let prepared = Prepared::with_ordering(
+                    mesh,
+                    other,
+                    self.temperatures,
+                    case.cell.thickness,
+                    self.config.ordering,
+                )?;
+                answer.other_direction = Some(prepared.solve(&physics_of(case))?.outcome);
+            }
+            Ok(answer)
         })
     }
 
     /// Groups the cases by cell and problem; per group one mesh, one pattern and one
     /// symbolic factorization (built only if some case of the group is not yet in the run
     /// context), then a numeric factorization and solve per contrast, `concurrent_solves`
-    /// at a time on the rayon pool, each through the run context.
+    /// at a time on the rayon pool, each through the run context. A group that also
+    /// needs the test in the other direction ([`FemMethod::transverse_bvp`]) prepares it
+    /// on the same mesh and solves both per contrast.
     fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
         let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
         for (k, case) in cases.iter().enumerate() {
@@ -442,10 +519,17 @@ impl Method for FemMethod {
                 self.bvp(&case.problem)
                     .is_ok_and(|bvp| self.context.contains::<Answer>(&self.memo_key(case, bvp)))
             };
-            // Prepared on this thread before any solve starts, and only when needed.
-            let prepared: Option<Result<Prepared>> = (!members.iter().all(known)).then(|| {
+            let transverse = self
+                .bvp(&first.problem)
+                .ok()
+                .and_then(|bvp| self.transverse_bvp(&first.cell, bvp));
+            // Prepared on this thread before any solve starts, and only when needed: the
+            // system of the paper's direction and, if any, the other direction's.
+            type Systems = (Prepared, Option<Prepared>);
+            let prepared: Option<Result<Systems>> = (!members.iter().all(known)).then(|| {
                 first.cell.validate()?;
-                self.require_memory(&first.problem, solves)?;
+                let factors = if transverse.is_some() { 2 } else { 1 };
+                self.require_memory(&first.cell, &first.problem, solves * factors)?;
                 let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
                     Some((_, m)) => m.clone(),
                     None => {
@@ -454,17 +538,33 @@ impl Method for FemMethod {
                         m
                     }
                 };
-                self.prepare(mesh, &first)
+                let other = transverse
+                    .map(|bvp| {
+                        Prepared::with_ordering(
+                            mesh.clone(),
+                            bvp,
+                            self.temperatures,
+                            first.cell.thickness,
+                            self.config.ordering,
+                        )
+                    })
+                    .transpose()?;
+                Ok((self.prepare(mesh, &first)?, other))
             });
             let solve = |k: &usize| {
                 let case = &cases[*k];
                 let answer = self.memoized(case, |_| {
-                    let prepared = match &prepared {
+                    let (prepared, other) = match &prepared {
                         Some(p) => p.as_ref().map_err(Error::duplicate)?,
                         None => return Err(Error::numerical("FE: no prepared system")),
                     };
-                    let solution = prepared.solve(&physics_of(case))?;
-                    Ok(Answer::new(&prepared.mesh, &solution))
+                    let physics = physics_of(case);
+                    let solution = prepared.solve(&physics)?;
+                    let mut answer = Answer::new(&prepared.mesh, &solution);
+                    if let Some(other) = other {
+                        answer.other_direction = Some(other.solve(&physics)?.outcome);
+                    }
+                    Ok(answer)
                 });
                 done(*k, answer);
             };
@@ -479,14 +579,15 @@ impl Method for FemMethod {
     }
 }
 
-/// Bytes an FE solve on an n x n mesh holds with `components` unknowns per node (1
-/// thermal, 2 elastic) and `solves` numeric factorizations at a time, slightly generous:
+/// Bytes an FE solve on a mesh of `nodes` nodes ((n + 1)^2 for the n x n mesh) holds with
+/// `components` unknowns per node (1 thermal, 2 elastic) and `solves` numeric
+/// factorizations at a time, slightly generous:
 /// the mesh, DOF map, pattern and system take a fixed amount per DOF, and the Cholesky
 /// factor of a nested-dissection ordering has O(d log2 d) entries for d DOFs; both
 /// constants are calibrated on the peak resident size of thermal and elastic solves at
 /// n = 100 to 600, rounded up; plus 64 MiB.
-pub fn memory_estimate(n: usize, components: usize, solves: usize) -> u64 {
-    let dofs = ((n as f64) + 1.0).powi(2) * components as f64;
+pub fn memory_estimate(nodes: usize, components: usize, solves: usize) -> u64 {
+    let dofs = nodes as f64 * components as f64;
     let per_dof = PER_DOF_BYTES * dofs;
     let factor = FACTOR_BYTES * dofs * dofs.max(2.0).log2();
     let bytes = per_dof + factor * solves.max(1) as f64 + (64u64 << 20) as f64;

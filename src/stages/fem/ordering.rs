@@ -1,6 +1,7 @@
 //! Fill-reducing orderings of the reduced FE system.
 //!
-//! The meshes of this module are logically structured: node (i, j), i, j = 0..=n, is
+//! The meshes of this module are logically structured: node (i, j), i = 0..=nx,
+//! j = 0..=ny, is
 //! connected only to nodes (i', j') with |i - i'| <= 1 and |j - j'| <= 1, whatever the
 //! diagonal split and whatever the fitted-mesh node moves. So a full grid line of nodes
 //! separates the nodes on its two sides, and nested dissection needs no graph partitioner:
@@ -9,7 +10,7 @@
 //! n^2 nodes this gives O(n^2 log n) factor entries and O(n^3) flops, against the
 //! noticeably larger fill of AMD on these matrices.
 //!
-//! A periodic grid (a torus of n x n nodes, image nodes identified) first loses its
+//! A periodic grid (a torus of nx x ny nodes, image nodes identified) first loses its
 //! wrap-around: one grid column (then one grid row) is ordered last, leaving a plain
 //! rectangle. The node order is expanded to the unknowns through the [`DofMap`]: each
 //! node's unknowns stay together, prescribed components are skipped, an identified
@@ -106,18 +107,23 @@ fn dissect(b: Block, stride: usize, out: &mut Vec<usize>) {
     }
 }
 
-/// Elimination order of the mesh nodes by nested dissection: the full (n+1) x (n+1) grid,
-/// or with `periodic` the n x n grid of representative nodes (i, j < n) on the torus.
+/// Elimination order of the mesh nodes by nested dissection: the full (nx+1) x (ny+1)
+/// grid, or with `periodic` the nx x ny grid of representative nodes (i < nx, j < ny) on
+/// the torus.
 pub fn node_order(mesh: &Mesh, periodic: bool) -> Vec<usize> {
-    let stride = mesh.n + 1;
-    let size = if periodic { mesh.n } else { mesh.n + 1 };
-    let mut out = Vec::with_capacity(size * size);
+    let stride = mesh.nx + 1;
+    let (size_x, size_y) = if periodic {
+        (mesh.nx, mesh.ny)
+    } else {
+        (mesh.nx + 1, mesh.ny + 1)
+    };
+    let mut out = Vec::with_capacity(size_x * size_y);
     dissect(
         Block {
             i0: 0,
-            i1: size,
+            i1: size_x,
             j0: 0,
-            j1: size,
+            j1: size_y,
             wrap_i: periodic,
             wrap_j: periodic,
         },
@@ -171,7 +177,7 @@ pub fn nested_dissection(
     dofs: &DofMap,
     periodic: bool,
 ) -> Result<(Vec<usize>, Vec<usize>)> {
-    if mesh.nodes.len() != (mesh.n + 1) * (mesh.n + 1) {
+    if mesh.nodes.len() != (mesh.nx + 1) * (mesh.ny + 1) {
         return Err(Error::invalid(
             "nested dissection needs the structured node grid",
         ));

@@ -1,24 +1,30 @@
-//! The boundary value problems on the cell [0, L]^2.
+//! The boundary value problems on the cell [0, Lx] x [0, Ly] (the paper's square has
+//! Lx = Ly = L; e is the thickness, eps = [`APPLIED_STRAIN`]).
 //!
 //! DEM-style (the paper's FEM row and paper eqs. 10-11, Fig. 5):
-//! - thermal: T = T_bottom on y = 0, T = T_top on y = L, lateral edges adiabatic;
-//!   ETC = Q / (e Delta T), Q the heat flow through the top edge (the sum of the nodal
-//!   reactions there, equal and opposite to the bottom one to round-off; eq. 10 with
-//!   phi = Q / (L e)).
-//! - tension: u_x = 0 on x = 0, u_y = 0 on y = 0, u_x = delta on x = L; top edge `plane`
-//!   (every top node shares one unknown u_y, whose equation is the zero resultant) or
-//!   `free` (traction-free). E = (F / (L e)) / (delta / L), F the right-edge reaction;
-//!   nu = -(v / L) / (delta / L), v the top-edge displacement (`plane`) or its mean over
-//!   the edge by the trapezoidal rule (`free`).
-//! - shear (anti-symmetry): u_x = 0 on y = 0, u_y = 0 on x = 0, u_x = delta on y = L,
-//!   u_y = delta on x = L, the other component free on each edge; gamma = 2 delta / L,
-//!   tau = (F_x(top) + F_y(right)) / (2 L e) (the mean of the two edge shear forces, so
-//!   that tau gamma L^2 e / 2 is the stored energy), G = tau / gamma.
+//! - thermal: T = T_bottom on y = 0, T = T_top on y = Ly, lateral edges adiabatic;
+//!   ETC = (Q / (Lx e)) / (Delta T / Ly) = Q Ly / (Delta T Lx e), Q the heat flow through
+//!   the top edge (the sum of the nodal reactions there, equal and opposite to the bottom
+//!   one to round-off; eq. 10 with phi = Q / (Lx e)).
+//! - tension: u_x = 0 on x = 0, u_y = 0 on y = 0, u_x = delta = eps Lx on x = Lx; top
+//!   edge `plane` (every top node shares one unknown u_y, whose equation is the zero
+//!   resultant) or `free` (traction-free). E = (F / (Ly e)) / (delta / Lx), F the
+//!   right-edge reaction; nu = -(v / Ly) / (delta / Lx), v the top-edge displacement
+//!   (`plane`) or its mean over the edge by the trapezoidal rule (`free`).
+//! - shear (anti-symmetry): u_x = 0 on y = 0, u_y = 0 on x = 0, u_x = eps Ly on y = Ly,
+//!   u_y = eps Lx on x = Lx, the other component free on each edge; gamma = 2 eps,
+//!   tau = (F_x(top) / Lx + F_y(right) / Ly) / (2 e) (the mean of the two edge shear
+//!   stresses, so that tau gamma Lx Ly e / 2 is the stored energy), G = tau / gamma.
+//! - the same tests in the other direction ([`Bvp::ThermalX`], [`Bvp::TensionY`]), for
+//!   the apparent values of an anisotropic cell: heat between x = 0 and x = Lx,
+//!   lambda_x = Q Lx / (Delta T Ly e); tension along y with the right edge `plane` or
+//!   `free`, E_y = (F / (Lx e)) / eps, nu_yx = -(u / Lx) / eps.
 //!
 //! Periodic (the paper's 2SFEM row): T = G.x + w or u = E.x + w with w periodic, by DOF
-//! identification of node (i, j) with (i mod n, j mod n) and w = 0 at node (0, 0); the
+//! identification of node (i, j) with (i mod nx, j mod ny) and w = 0 at node (0, 0); the
 //! effective tensors are the volume averages of flux and stress, column by column, for the
-//! unit macroscopic gradients e_x, e_y and strains [1,0,0], [0,1,0], [0,0,1] (x 1e-3).
+//! unit macroscopic gradients e_x, e_y and strains [1,0,0], [0,1,0], [0,0,1] (x 1e-3),
+//! with no symmetry assumed (every column is solved).
 
 use std::sync::Arc;
 
@@ -38,10 +44,14 @@ pub const APPLIED_STRAIN: f64 = 1e-3;
 /// Which boundary value problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Bvp {
-    /// DEM-style thermal test.
+    /// DEM-style thermal test, heat along y (the paper's).
     Thermal,
-    /// DEM-style tensile test with the given top edge.
+    /// DEM-style thermal test, heat along x (T imposed on x = 0 and x = Lx).
+    ThermalX,
+    /// DEM-style tensile test along x with the given top edge (the paper's).
     Tension(TopEdge),
+    /// DEM-style tensile test along y; the edge condition applies to the right edge.
+    TensionY(TopEdge),
     /// DEM-style anti-symmetric shear test.
     Shear,
     /// Periodic conduction, two macroscopic gradients.
@@ -54,7 +64,7 @@ impl Bvp {
     /// Components per node.
     pub fn ncomp(&self) -> usize {
         match self {
-            Bvp::Thermal | Bvp::PeriodicThermal => 1,
+            Bvp::Thermal | Bvp::ThermalX | Bvp::PeriodicThermal => 1,
             _ => 2,
         }
     }
@@ -81,12 +91,27 @@ pub enum Outcome {
         q_top: f64,
         q_bottom: f64,
     },
+    /// DEM-style thermal along x: lambda_x (W/(m K)) and the heat flows into the right and
+    /// left edges (W).
+    ConductivityX {
+        value: f64,
+        q_right: f64,
+        q_left: f64,
+    },
     /// DEM-style tension: apparent E (Pa), nu, right-edge force (N) and top u_y (m).
     Tension {
         young: f64,
         poisson: f64,
         force: f64,
         top_uy: f64,
+    },
+    /// DEM-style tension along y: apparent E_y (Pa), nu_yx, top-edge force (N) and
+    /// right-edge u_x (m).
+    TensionY {
+        young: f64,
+        poisson: f64,
+        force: f64,
+        right_ux: f64,
     },
     /// DEM-style shear: G (Pa) and the two edge shear forces (N).
     Shear {
@@ -169,7 +194,7 @@ impl Prepared {
                 "thickness must be > 0, got {thickness}"
             )));
         }
-        if bvp == Bvp::Thermal
+        if matches!(bvp, Bvp::Thermal | Bvp::ThermalX)
             && !(temperatures.top.is_finite()
                 && temperatures.bottom.is_finite()
                 && temperatures.top != temperatures.bottom)
@@ -247,15 +272,20 @@ impl Prepared {
 
     fn post_process(&self, physics: &Physics, x: &[Vec<f64>]) -> Result<Solution> {
         let mesh = &*self.mesh;
-        let n = mesh.n;
-        let l = mesh.side;
+        let (lx, ly) = (mesh.lx, mesh.ly);
         let t = self.thickness;
-        let on_boundary = |k: u32| {
-            let (i, j) = mesh.grid_of(k as usize);
-            i == 0 || j == 0 || i == n || j == n
+        let touches_boundary = |tri: &[u32; 3]| tri.iter().any(|&k| mesh.on_boundary(k as usize));
+        let [bottom, top, left, right] = mesh.edge_nodes();
+        // Mean over an edge of component `c` of `u` by the trapezoidal rule, along axis
+        // `along` of the edge of length `length`.
+        let edge_mean = |u: &[f64], edge: &[usize], c: usize, along: usize, length: f64| {
+            let mut s = 0.0;
+            for w in edge.windows(2) {
+                let d = mesh.nodes[w[1]][along] - mesh.nodes[w[0]][along];
+                s += 0.5 * d * (u[2 * w[0] + c] + u[2 * w[1] + c]);
+            }
+            s / length
         };
-        let touches_boundary = |tri: &[u32; 3]| tri.iter().any(|&k| on_boundary(k));
-        let [bottom, top, _left, right] = mesh.edge_nodes();
         let mut fields = Vec::new();
         let outcome = match self.bvp {
             Bvp::Thermal => {
@@ -266,33 +296,58 @@ impl Prepared {
                 let dt = self.temperatures.top - self.temperatures.bottom;
                 fields.push(self.thermal_fields("temperature", physics, u)?);
                 Outcome::Conductivity {
-                    value: q_top / (t * dt),
+                    // Q Ly / (Delta T Lx e); Ly / Lx is exactly 1 for a square.
+                    value: q_top * (ly / lx) / (t * dt),
                     q_top,
                     q_bottom,
+                }
+            }
+            Bvp::ThermalX => {
+                let u = self.dofs.expand(&x[0]);
+                let f = nodal_forces(mesh, &self.geometry, physics, 1, &u, t, touches_boundary);
+                let q_right: f64 = right.iter().map(|&k| f[k]).sum();
+                let q_left: f64 = left.iter().map(|&k| f[k]).sum();
+                let dt = self.temperatures.top - self.temperatures.bottom;
+                fields.push(self.thermal_fields("temperature", physics, u)?);
+                Outcome::ConductivityX {
+                    value: q_right * (lx / ly) / (t * dt),
+                    q_right,
+                    q_left,
                 }
             }
             Bvp::Tension(top_edge) => {
                 let u = self.dofs.expand(&x[0]);
                 let f = nodal_forces(mesh, &self.geometry, physics, 2, &u, t, touches_boundary);
                 let force: f64 = right.iter().map(|&k| f[2 * k]).sum();
-                let delta = APPLIED_STRAIN * l;
+                let delta = APPLIED_STRAIN * lx;
                 let top_uy = match top_edge {
                     TopEdge::Plane => u[2 * top[0] + 1],
-                    TopEdge::Free => {
-                        let mut s = 0.0;
-                        for w in top.windows(2) {
-                            let dx = mesh.nodes[w[1]][0] - mesh.nodes[w[0]][0];
-                            s += 0.5 * dx * (u[2 * w[0] + 1] + u[2 * w[1] + 1]);
-                        }
-                        s / l
-                    }
+                    TopEdge::Free => edge_mean(&u, &top, 1, 0, lx),
                 };
                 fields.push(self.elastic_fields("displacement", physics, u)?);
                 Outcome::Tension {
-                    young: force / (t * delta),
-                    poisson: -top_uy / delta,
+                    // (F / (Ly e)) / eps; -(v / Ly) / (delta / Lx), Lx / Ly exactly 1 for a
+                    // square.
+                    young: force / (t * (APPLIED_STRAIN * ly)),
+                    poisson: -top_uy * (lx / ly) / delta,
                     force,
                     top_uy,
+                }
+            }
+            Bvp::TensionY(right_edge) => {
+                let u = self.dofs.expand(&x[0]);
+                let f = nodal_forces(mesh, &self.geometry, physics, 2, &u, t, touches_boundary);
+                let force: f64 = top.iter().map(|&k| f[2 * k + 1]).sum();
+                let right_ux = match right_edge {
+                    TopEdge::Plane => u[2 * right[0]],
+                    TopEdge::Free => edge_mean(&u, &right, 0, 1, ly),
+                };
+                fields.push(self.elastic_fields("displacement", physics, u)?);
+                Outcome::TensionY {
+                    young: force / (t * (APPLIED_STRAIN * lx)),
+                    poisson: -(right_ux / lx) / APPLIED_STRAIN,
+                    force,
+                    right_ux,
                 }
             }
             Bvp::Shear => {
@@ -300,10 +355,12 @@ impl Prepared {
                 let f = nodal_forces(mesh, &self.geometry, physics, 2, &u, t, touches_boundary);
                 let force_top_x: f64 = top.iter().map(|&k| f[2 * k]).sum();
                 let force_right_y: f64 = right.iter().map(|&k| f[2 * k + 1]).sum();
-                let delta = APPLIED_STRAIN * l;
+                let delta = APPLIED_STRAIN * lx;
                 fields.push(self.elastic_fields("displacement", physics, u)?);
                 Outcome::Shear {
-                    shear: (force_top_x + force_right_y) / (4.0 * t * delta),
+                    // (F_x / Lx + F_y / Ly) / (4 e eps), written so that a square gives
+                    // (F_x + F_y) / (4 e delta) bit for bit.
+                    shear: (force_top_x + force_right_y * (lx / ly)) / (4.0 * t * delta),
                     force_top_x,
                     force_right_y,
                 }
@@ -326,8 +383,8 @@ impl Prepared {
                         mean[0] -= q[0] * geo.area;
                         mean[1] -= q[1] * geo.area;
                     }
-                    k[0][col] = mean[0] / (l * l);
-                    k[1][col] = mean[1] / (l * l);
+                    k[0][col] = mean[0] / (lx * ly);
+                    k[1][col] = mean[1] / (lx * ly);
                     fields.push(fl);
                 }
                 Outcome::ConductivityTensor(k)
@@ -354,7 +411,7 @@ impl Prepared {
                         }
                     }
                     for r in 0..3 {
-                        c[r][col] = mean[r] / (l * l * APPLIED_STRAIN);
+                        c[r][col] = mean[r] / (lx * ly * APPLIED_STRAIN);
                     }
                     fields.push(fl);
                 }
@@ -416,16 +473,26 @@ fn wrong_physics(label: &str) -> Error {
 
 /// The DOF map of `bvp` on the structured node grid of `mesh`.
 pub fn dof_map(mesh: &Mesh, bvp: Bvp, temperatures: Temperatures) -> Result<DofMap> {
-    let n = mesh.n;
-    let m = n + 1;
-    let delta = APPLIED_STRAIN * mesh.side;
-    let grid = |k: usize| (k % m, k / m);
+    let (nx, ny) = (mesh.nx, mesh.ny);
+    // Imposed displacements: eps Lx across x, eps Ly across y.
+    let (delta_x, delta_y) = (APPLIED_STRAIN * mesh.lx, APPLIED_STRAIN * mesh.ly);
+    let grid = |k: usize| mesh.grid_of(k);
     match bvp {
         Bvp::Thermal => DofMap::build(mesh.nodes.len(), 1, |k, _| {
             let (_, j) = grid(k);
             if j == 0 {
                 Constraint::Fixed(temperatures.bottom)
-            } else if j == n {
+            } else if j == ny {
+                Constraint::Fixed(temperatures.top)
+            } else {
+                Constraint::Free
+            }
+        }),
+        Bvp::ThermalX => DofMap::build(mesh.nodes.len(), 1, |k, _| {
+            let (i, _) = grid(k);
+            if i == 0 {
+                Constraint::Fixed(temperatures.bottom)
+            } else if i == nx {
                 Constraint::Fixed(temperatures.top)
             } else {
                 Constraint::Free
@@ -435,9 +502,19 @@ pub fn dof_map(mesh: &Mesh, bvp: Bvp, temperatures: Temperatures) -> Result<DofM
             let (i, j) = grid(k);
             match c {
                 0 if i == 0 => Constraint::Fixed(0.0),
-                0 if i == n => Constraint::Fixed(delta),
+                0 if i == nx => Constraint::Fixed(delta_x),
                 1 if j == 0 => Constraint::Fixed(0.0),
-                1 if j == n && top == TopEdge::Plane => Constraint::Shared(u64::MAX),
+                1 if j == ny && top == TopEdge::Plane => Constraint::Shared(u64::MAX),
+                _ => Constraint::Free,
+            }
+        }),
+        Bvp::TensionY(right) => DofMap::build(mesh.nodes.len(), 2, |k, c| {
+            let (i, j) = grid(k);
+            match c {
+                1 if j == 0 => Constraint::Fixed(0.0),
+                1 if j == ny => Constraint::Fixed(delta_y),
+                0 if i == 0 => Constraint::Fixed(0.0),
+                0 if i == nx && right == TopEdge::Plane => Constraint::Shared(u64::MAX),
                 _ => Constraint::Free,
             }
         }),
@@ -445,20 +522,20 @@ pub fn dof_map(mesh: &Mesh, bvp: Bvp, temperatures: Temperatures) -> Result<DofM
             let (i, j) = grid(k);
             match c {
                 0 if j == 0 => Constraint::Fixed(0.0),
-                0 if j == n => Constraint::Fixed(delta),
+                0 if j == ny => Constraint::Fixed(delta_y),
                 1 if i == 0 => Constraint::Fixed(0.0),
-                1 if i == n => Constraint::Fixed(delta),
+                1 if i == nx => Constraint::Fixed(delta_x),
                 _ => Constraint::Free,
             }
         }),
         Bvp::PeriodicThermal | Bvp::PeriodicElastic => {
             DofMap::build(mesh.nodes.len(), bvp.ncomp(), |k, c| {
                 let (i, j) = grid(k);
-                let (ri, rj) = (i % n, j % n);
+                let (ri, rj) = (i % nx, j % ny);
                 if ri == 0 && rj == 0 {
                     Constraint::Fixed(0.0)
                 } else {
-                    Constraint::Shared(((rj * n + ri) * 2 + c) as u64)
+                    Constraint::Shared(((rj * nx + ri) * 2 + c) as u64)
                 }
             })
         }
