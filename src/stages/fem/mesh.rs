@@ -367,7 +367,11 @@ impl Mesh {
             .min(self.ly - centre[1]);
         if !(radius > 0.0 && radius + 2.0 * h < margin) {
             return Err(Error::invalid(format!(
-                "fitted mesh: the circle (R = {radius}) must stay 2 h = {} clear of the boundary",
+                "fitted mesh: the circle at ({}, {}) (R = {radius}) must stay 2 h = {} clear \
+                 of the cell boundary (a fibre crossing the boundary is not fitted); use \
+                 --mesh structured",
+                centre[0],
+                centre[1],
                 2.0 * h
             )));
         }
