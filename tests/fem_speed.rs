@@ -24,11 +24,23 @@ fn cell() -> Cell {
     Cell::single(1.0, 0.3, 1.0)
 }
 
-fn all_bvps() -> [Bvp; 6] {
+/// The hexagonal array's rectangular cell (meshed n x 1.73 n).
+fn hexagonal_cell() -> Cell {
+    Cell::new(
+        demhom::core::case::Microstructure::Hexagonal,
+        demhom::stages::microstructure::hexagonal(1.0, 0.4).unwrap(),
+        1.0,
+    )
+}
+
+fn all_bvps() -> [Bvp; 9] {
     [
         Bvp::Thermal,
+        Bvp::ThermalX,
         Bvp::Tension(TopEdge::Plane),
         Bvp::Tension(TopEdge::Free),
+        Bvp::TensionY(TopEdge::Plane),
+        Bvp::TensionY(TopEdge::Free),
         Bvp::Shear,
         Bvp::PeriodicThermal,
         Bvp::PeriodicElastic,
@@ -37,8 +49,12 @@ fn all_bvps() -> [Bvp; 6] {
 
 fn outcome_numbers(o: &Outcome) -> Vec<f64> {
     match o {
-        Outcome::Conductivity { value, .. } => vec![*value],
-        Outcome::Tension { young, poisson, .. } => vec![*young, *poisson],
+        Outcome::Conductivity { value, .. } | Outcome::ConductivityX { value, .. } => {
+            vec![*value]
+        }
+        Outcome::Tension { young, poisson, .. } | Outcome::TensionY { young, poisson, .. } => {
+            vec![*young, *poisson]
+        }
         Outcome::Shear { shear, .. } => vec![*shear],
         Outcome::ConductivityTensor(k) => k.iter().flatten().copied().collect(),
         Outcome::Stiffness(c) => c.iter().flatten().copied().collect(),
@@ -46,11 +62,22 @@ fn outcome_numbers(o: &Outcome) -> Vec<f64> {
 }
 
 /// Forward and inverse are inverse permutations of the unknowns; each node's unknowns are
-/// adjacent; the top-edge unknown shared by all top nodes (plane tension) comes last.
+/// adjacent; the edge unknown shared by all top nodes (plane tension; all right-edge
+/// nodes for the tension along y) comes last. Square and rectangular meshes.
 #[test]
 fn nested_dissection_is_a_node_blocked_permutation() {
-    for kind in [MeshKind::Structured, MeshKind::Fitted] {
-        let mesh = Arc::new(Mesh::for_cell(&cell(), 30, kind, Diagonal::Uniform).unwrap());
+    let meshes = [
+        Mesh::for_cell(&cell(), 30, MeshKind::Structured, Diagonal::Uniform),
+        Mesh::for_cell(&cell(), 30, MeshKind::Fitted, Diagonal::Uniform),
+        Mesh::for_cell(
+            &hexagonal_cell(),
+            30,
+            MeshKind::Structured,
+            Diagonal::Uniform,
+        ),
+    ];
+    for mesh in meshes {
+        let mesh = Arc::new(mesh.unwrap());
         for bvp in all_bvps() {
             let p = Prepared::new(mesh.clone(), bvp, TEMPS, 1.0).unwrap();
             let (fwd, inv) = nested_dissection(&mesh, &p.dofs, bvp.is_periodic()).unwrap();
@@ -65,7 +92,9 @@ fn nested_dissection_is_a_node_blocked_permutation() {
             if bvp.ncomp() == 2 {
                 for k in 0..mesh.nodes.len() {
                     if let (Dof::Free(a), Dof::Free(b)) = (p.dofs.get(k, 0), p.dofs.get(k, 1)) {
-                        let shared = bvp == Bvp::Tension(TopEdge::Plane) && mesh.grid_of(k).1 == 30;
+                        let (i, j) = mesh.grid_of(k);
+                        let shared = (bvp == Bvp::Tension(TopEdge::Plane) && j == mesh.ny)
+                            || (bvp == Bvp::TensionY(TopEdge::Plane) && i == mesh.nx);
                         if !shared {
                             assert_eq!(
                                 inv[a as usize].abs_diff(inv[b as usize]),
@@ -76,10 +105,15 @@ fn nested_dissection_is_a_node_blocked_permutation() {
                     }
                 }
             }
-            if bvp == Bvp::Tension(TopEdge::Plane) {
-                let top = mesh.nodes.len() - 1;
-                let Dof::Free(shared) = p.dofs.get(top, 1) else {
-                    panic!("top u_y is an unknown")
+            let shared_component = match bvp {
+                Bvp::Tension(TopEdge::Plane) => Some(1),
+                Bvp::TensionY(TopEdge::Plane) => Some(0),
+                _ => None,
+            };
+            if let Some(c) = shared_component {
+                let corner = mesh.nodes.len() - 1;
+                let Dof::Free(shared) = p.dofs.get(corner, c) else {
+                    panic!("the shared edge displacement is an unknown")
                 };
                 assert_eq!(inv[shared as usize], n - 1);
             }
@@ -92,11 +126,22 @@ fn nested_dissection_is_a_node_blocked_permutation() {
 #[test]
 fn nested_dissection_matches_amd() {
     let config = Config::default();
-    for kind in [MeshKind::Structured, MeshKind::Fitted] {
-        let mesh = Arc::new(Mesh::for_cell(&cell(), 40, kind, Diagonal::Uniform).unwrap());
+    let meshes = [
+        Mesh::for_cell(&cell(), 40, MeshKind::Structured, Diagonal::Uniform),
+        Mesh::for_cell(&cell(), 40, MeshKind::Fitted, Diagonal::Uniform),
+        Mesh::for_cell(
+            &hexagonal_cell(),
+            40,
+            MeshKind::Structured,
+            Diagonal::Uniform,
+        ),
+    ];
+    for mesh in meshes {
+        let mesh = Arc::new(mesh.unwrap());
+        let kind = (mesh.nx, mesh.ny, mesh.snapped_nodes);
         for bvp in all_bvps() {
             let problem = match bvp {
-                Bvp::Thermal | Bvp::PeriodicThermal => Problem::Thermal,
+                Bvp::Thermal | Bvp::ThermalX | Bvp::PeriodicThermal => Problem::Thermal,
                 Bvp::Shear => Problem::Shear,
                 _ => Problem::Tension {
                     top: TopEdge::Plane,

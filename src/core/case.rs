@@ -485,9 +485,10 @@ impl Effective {
         Ok(eff)
     }
 
-    /// Builds the answer to `case` from a plane-stress Voigt stiffness (Pa): for tension,
-    /// E = 1/S11 and nu = -S12/S11 (loading along x); for shear, G = C66 = 1/S66 when C has
-    /// no normal-shear coupling (square symmetry).
+    /// Builds the answer to `case` from a plane-stress Voigt stiffness (Pa), S = C^-1 in
+    /// full (no symmetry assumed): for tension, E = 1/S11 and nu = -S12/S11 (uniaxial
+    /// stress along x); for shear, G = 1/S66 (pure shear stress), which is C66 when C has
+    /// no normal-shear coupling (square or hexagonal symmetry).
     pub fn from_stiffness(case: &Case, c: [[f64; 3]; 3]) -> Result<Effective> {
         let moduli = plane_stress_moduli(c)?;
         let values = match case.problem {
