@@ -232,7 +232,8 @@ impl FemMethod {
     }
 
     /// Refuses a mesh of `cell` whose solve of `problem`, `solves` numeric factorizations
-    /// at a time, would not fit in the available memory ([`memory_estimate`]).
+    /// held at a time (concurrent contrasts, times two with the test in the other
+    /// direction), would not fit in the available memory ([`memory_estimate`]).
     fn require_memory(&self, cell: &Cell, problem: &Problem, solves: usize) -> Result<()> {
         self.config.validate()?;
         let components = self.bvp(problem)?.ncomp();
@@ -249,7 +250,7 @@ impl FemMethod {
                 },
                 nodes.saturating_mul(components),
                 if solves > 1 {
-                    format!(", {solves} concurrent solves")
+                    format!(", {solves} Cholesky factors held at a time")
                 } else {
                     String::new()
                 }
