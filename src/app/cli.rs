@@ -152,8 +152,18 @@ pub enum Command {
         #[arg(long)]
         print_default: bool,
     },
-    /// Runs every case with every method and writes tables, figures and REPORT.md.
+    /// Lists the bundled benchmark suites (`reproduce --suite NAME`).
+    Suites,
+    /// Runs every case with every method and writes tables, figures and REPORT.md; with
+    /// `--suite`, every instance of a benchmark suite and the suite's report.
     Reproduce {
+        /// A benchmark suite: a bundled name (`demhom suites` lists them) or a TOML file.
+        /// `paper` (the default) is the paper's single-cell reproduction.
+        #[arg(long, value_name = "FILE|NAME")]
+        suite: Option<String>,
+        /// List the bundled suites and exit.
+        #[arg(long)]
+        list_suites: bool,
         /// Output folder.
         #[arg(long, default_value = "reports")]
         out: PathBuf,
@@ -333,6 +343,67 @@ fn print_record(format: Format, line: &serde_json::Value) {
         }
         _ => println!("{line}"),
     }
+}
+
+/// Prints the bundled suites: name and description.
+fn list_suites() {
+    for (name, text) in crate::app::suite::BUNDLED {
+        let description = crate::app::suite::parse(text, name)
+            .map(|f| f.description)
+            .unwrap_or_else(|e| format!("(does not parse: {e})"));
+        println!(
+            "{name:<8} {}",
+            description.split_whitespace().collect::<Vec<_>>().join(" ")
+        );
+    }
+}
+
+/// `reproduce --suite`: runs the suite, prints a summary, the failed cases and the
+/// failing checks; exit code 1 when a case failed, a band failed or a value is missing.
+fn run_suite(
+    config: &Config,
+    suite: &crate::app::suite::Suite,
+    out: PathBuf,
+    quick: bool,
+    force: bool,
+    shard: Option<harness::Shard>,
+) -> Result<i32> {
+    let options = crate::app::suite::SuiteOptions {
+        out: out.clone(),
+        quick,
+        force,
+        shard,
+    };
+    let log = crate::app::suite::run_suite(config, suite, &options)?;
+    println!(
+        "suite {}: {} instances; {} cases computed, {} reused, {} failed in {:.1} s; results in {}",
+        suite.file.name,
+        log.instances,
+        log.computed,
+        log.reused,
+        log.failed.len(),
+        log.seconds,
+        out.display()
+    );
+    for (f, e) in &log.failed {
+        eprintln!("failed: {f}: {e}");
+    }
+    let mut code = i32::from(!log.failed.is_empty());
+    if let Some(check) = &log.check {
+        for v in &check.violations {
+            println!("{v}");
+        }
+        println!(
+            "{} values checked against the {} bands of the suite, {} failing",
+            check.checked,
+            check.profile,
+            check.violations.len()
+        );
+        if !check.violations.is_empty() {
+            code = 1;
+        }
+    }
+    Ok(code)
 }
 
 /// Runs the command line; returns the process exit code.
@@ -535,7 +606,10 @@ pub fn run(cli: Cli) -> Result<i32> {
                 );
             }
         }
+        Command::Suites => list_suites(),
         Command::Reproduce {
+            suite,
+            list_suites: list,
             out,
             quick,
             force,
@@ -543,6 +617,22 @@ pub fn run(cli: Cli) -> Result<i32> {
             methods,
             references,
         } => {
+            if list {
+                list_suites();
+                return Ok(0);
+            }
+            let suite = match suite {
+                Some(arg) => Some(crate::app::suite::Suite::load(&arg)?),
+                None => None,
+            };
+            if let Some(suite) = suite.filter(|s| !s.is_paper()) {
+                if !methods.is_empty() {
+                    return Err(Error::invalid(
+                        "--methods selects methods of the paper's reproduction; a suite lists its own methods",
+                    ));
+                }
+                return run_suite(&config, &suite, out, quick, force, shard);
+            }
             let options = crate::app::run::Options {
                 out: out.clone(),
                 quick,

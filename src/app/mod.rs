@@ -5,3 +5,4 @@ pub mod cli;
 pub mod config;
 pub mod registry;
 pub mod run;
+pub mod suite;

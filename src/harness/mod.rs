@@ -6,6 +6,7 @@ pub mod check;
 pub mod external;
 pub mod store;
 pub mod studies;
+pub mod suite;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;

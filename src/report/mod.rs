@@ -5,6 +5,7 @@
 pub mod figures;
 pub mod plot;
 pub mod render;
+pub mod suite;
 pub mod tables;
 
 use std::collections::BTreeMap;

@@ -1,0 +1,423 @@
+//! Benchmark suites, the part that needs no configuration: the values of every instance
+//! of a suite gathered into ensembles (mean, standard deviation, 95 % Student t
+//! confidence interval over geometry and packing seeds), the relative error of each
+//! method against the reference of its microstructure, the accuracy-versus-cost points
+//! of the resolution ladders, and the suite's band check.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::case::Property;
+
+/// One value of one case of one instance of a suite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Microstructure id of the suite.
+    pub microstructure: String,
+    /// Instance folder name (microstructure, seeds, rung).
+    pub instance: String,
+    pub method: String,
+    pub row: String,
+    /// Ladder rung (index into the method's ladder), `None` for the method's base
+    /// settings.
+    pub rung: Option<usize>,
+    /// Problem name (`thermal`, `tension-plane`, ...).
+    pub problem: String,
+    pub property: Property,
+    pub contrast: f64,
+    /// Geometry seed and packing seed of the instance, when the suite varies them.
+    pub geometry_seed: Option<u64>,
+    pub packing_seed: Option<u64>,
+    pub value: f64,
+    /// Wall-clock seconds of the case.
+    pub seconds: f64,
+}
+
+/// Mean, sample standard deviation and 95 % confidence half-width of n values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ensemble {
+    pub n: usize,
+    pub mean: f64,
+    /// Sample standard deviation (n - 1 in the denominator); `None` for n = 1.
+    pub sd: Option<f64>,
+    /// t_{0.975, n-1} sd / sqrt(n): the interval mean +- this holds the true mean with
+    /// 95 % confidence for normal scatter; `None` for n = 1.
+    pub half_width: Option<f64>,
+}
+
+/// Two-sided 95 % quantiles t_{0.975, df} of Student's t for df = 1 ... 30.
+const T_975: [f64; 30] = [
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+    2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+    2.052, 2.048, 2.045, 2.042,
+];
+
+/// The 0.975 quantile of Student's t with `df` >= 1 degrees of freedom: the table for
+/// df <= 30, beyond it the Cornish-Fisher expansion z + (z^3 + z) / (4 df) +
+/// (5 z^5 + 16 z^3 + 3 z) / (96 df^2) around z = 1.959964 (error below 1e-4 there).
+pub fn student_t_975(df: usize) -> f64 {
+    assert!(df >= 1, "Student t needs at least one degree of freedom");
+    if df <= T_975.len() {
+        return T_975[df - 1];
+    }
+    let z: f64 = 1.959_964;
+    let n = df as f64;
+    z + (z.powi(3) + z) / (4.0 * n)
+        + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)
+}
+
+impl Ensemble {
+    /// The ensemble of `values` (`None` when empty).
+    pub fn of(values: &[f64]) -> Option<Ensemble> {
+        let n = values.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        if n == 1 {
+            return Some(Ensemble {
+                n,
+                mean,
+                sd: None,
+                half_width: None,
+            });
+        }
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let sd = var.sqrt();
+        Some(Ensemble {
+            n,
+            mean,
+            sd: Some(sd),
+            half_width: Some(student_t_975(n - 1) * sd / (n as f64).sqrt()),
+        })
+    }
+}
+
+/// One aggregated value: one method (at one rung) on one microstructure, one problem,
+/// property and contrast, over the seeds of the suite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    pub microstructure: String,
+    pub method: String,
+    pub row: String,
+    pub rung: Option<usize>,
+    pub problem: String,
+    pub property: Property,
+    pub contrast: f64,
+    pub ensemble: Ensemble,
+    /// Mean wall-clock seconds per case.
+    pub seconds: f64,
+    /// The reference method of this microstructure and problem.
+    pub reference_method: Option<String>,
+    /// The reference's ensemble (its base settings, same microstructure, problem,
+    /// property and contrast).
+    pub reference: Option<Ensemble>,
+}
+
+impl Entry {
+    /// mean / reference mean - 1, when the reference is known and non-zero.
+    pub fn rel_error(&self) -> Option<f64> {
+        let r = self.reference?.mean;
+        (r != 0.0 && r.is_finite()).then(|| self.ensemble.mean / r - 1.0)
+    }
+}
+
+type EntryKey = (String, String, Option<usize>, String, Property, u64);
+
+/// Groups `samples` into entries (one per microstructure, method, rung, problem,
+/// property and contrast, in the order first seen); `reference(microstructure,
+/// problem)` names the reference method whose base-settings ensemble each entry is
+/// compared with.
+pub fn aggregate(
+    samples: &[Sample],
+    reference: impl Fn(&str, &str) -> Option<String>,
+) -> Vec<Entry> {
+    let mut order: Vec<EntryKey> = Vec::new();
+    let mut groups: BTreeMap<EntryKey, Vec<&Sample>> = BTreeMap::new();
+    for s in samples {
+        let key = (
+            s.microstructure.clone(),
+            s.method.clone(),
+            s.rung,
+            s.problem.clone(),
+            s.property,
+            s.contrast.to_bits(),
+        );
+        let group = groups.entry(key.clone()).or_default();
+        if group.is_empty() {
+            order.push(key);
+        }
+        group.push(s);
+    }
+    let ensemble_of = |group: &[&Sample]| {
+        Ensemble::of(&group.iter().map(|s| s.value).collect::<Vec<_>>())
+            .expect("a group holds at least one sample")
+    };
+    order
+        .iter()
+        .map(|key| {
+            let group = &groups[key];
+            let first = group[0];
+            let reference_method = reference(&first.microstructure, &first.problem);
+            let reference = reference_method.as_ref().and_then(|m| {
+                let ref_key = (key.0.clone(), m.clone(), None, key.3.clone(), key.4, key.5);
+                groups.get(&ref_key).map(|g| ensemble_of(g))
+            });
+            Entry {
+                microstructure: first.microstructure.clone(),
+                method: first.method.clone(),
+                row: first.row.clone(),
+                rung: first.rung,
+                problem: first.problem.clone(),
+                property: first.property,
+                contrast: first.contrast,
+                ensemble: ensemble_of(group),
+                seconds: group.iter().map(|s| s.seconds).sum::<f64>() / group.len() as f64,
+                reference_method,
+                reference,
+            }
+        })
+        .collect()
+}
+
+/// A point of the accuracy-versus-cost figure: one method at one rung of its ladder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostPoint {
+    pub method: String,
+    pub row: String,
+    /// `None` for the base settings.
+    pub rung: Option<usize>,
+    /// What the rung sets, e.g. `fft.resolution=64`.
+    pub label: String,
+    /// `thermal` or `elastic`.
+    pub kind: &'static str,
+    /// Mean wall-clock seconds per case.
+    pub seconds: f64,
+    /// Mean |relative error| against the reference over the entries of the point.
+    pub error: f64,
+    /// Entries averaged.
+    pub entries: usize,
+}
+
+/// The accuracy-versus-cost points of the laddered methods: for each method with rungs
+/// and each problem kind, one point per rung and one for the base settings, each the
+/// mean seconds per case and the mean |relative error| over the entries of the
+/// microstructures where the rungs ran (the base point over the same microstructures).
+/// `labels(method, rung)` describes a rung. Entries without a reference, or of the
+/// reference itself at its base settings (error 0 by definition), are left out.
+pub fn cost_points(
+    entries: &[Entry],
+    labels: impl Fn(&str, Option<usize>) -> String,
+) -> Vec<CostPoint> {
+    let kind = |problem: &str| {
+        if problem == "thermal" {
+            "thermal"
+        } else {
+            "elastic"
+        }
+    };
+    let mut points = Vec::new();
+    let mut methods: Vec<&str> = Vec::new();
+    for e in entries.iter().filter(|e| e.rung.is_some()) {
+        if !methods.contains(&e.method.as_str()) {
+            methods.push(&e.method);
+        }
+    }
+    for method in methods {
+        for k in ["thermal", "elastic"] {
+            let laddered: Vec<&str> = entries
+                .iter()
+                .filter(|e| e.method == method && e.rung.is_some() && kind(&e.problem) == k)
+                .map(|e| e.microstructure.as_str())
+                .collect();
+            let mut rungs: Vec<Option<usize>> = vec![None];
+            for e in entries
+                .iter()
+                .filter(|e| e.method == method && kind(&e.problem) == k)
+            {
+                if e.rung.is_some() && !rungs.contains(&e.rung) {
+                    rungs.push(e.rung);
+                }
+            }
+            for rung in rungs {
+                let chosen: Vec<&Entry> = entries
+                    .iter()
+                    .filter(|e| {
+                        e.method == method
+                            && e.rung == rung
+                            && kind(&e.problem) == k
+                            && laddered.contains(&e.microstructure.as_str())
+                    })
+                    .collect();
+                let errors: Vec<f64> = chosen
+                    .iter()
+                    .filter(|e| {
+                        !(e.rung.is_none() && e.reference_method.as_deref() == Some(method))
+                    })
+                    .filter_map(|e| e.rel_error())
+                    .filter(|d| d.is_finite())
+                    .map(f64::abs)
+                    .collect();
+                if errors.is_empty() {
+                    continue;
+                }
+                points.push(CostPoint {
+                    method: method.to_string(),
+                    row: chosen[0].row.clone(),
+                    rung,
+                    label: labels(method, rung),
+                    kind: k,
+                    seconds: chosen.iter().map(|e| e.seconds).sum::<f64>() / chosen.len() as f64,
+                    error: errors.iter().sum::<f64>() / errors.len() as f64,
+                    entries: errors.len(),
+                });
+            }
+        }
+    }
+    points
+}
+
+/// A tolerance band of a suite: the (ensemble mean) value of `method` must lie within
+/// max(abs_tol, rel_tol |reference|) of the reference's value of the same
+/// microstructure, problem, property and contrast.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteBand {
+    pub method: String,
+    /// Relative half-width (times |reference|).
+    #[serde(default)]
+    pub rel_tol: f64,
+    /// Absolute half-width.
+    #[serde(default)]
+    pub abs_tol: f64,
+    /// `full` or `quick`; both when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<String>,
+    /// Problem names (`thermal`, `tension-plane`, `tension-free`, `shear`, or `elastic`
+    /// for the three elastic ones); every problem when empty.
+    #[serde(default)]
+    pub problems: Vec<String>,
+    /// Property names; every property when empty.
+    #[serde(default)]
+    pub properties: Vec<String>,
+    /// Microstructure ids; every microstructure when empty.
+    #[serde(default)]
+    pub microstructures: Vec<String>,
+    /// Contrasts; every contrast when empty.
+    #[serde(default)]
+    pub contrasts: Vec<f64>,
+    /// Where the width comes from.
+    #[serde(default)]
+    pub source: String,
+}
+
+impl SuiteBand {
+    /// True when this band checks `entry` (base settings only) in profile `profile`.
+    pub fn applies(&self, entry: &Entry, profile: &str) -> bool {
+        let problem_matches =
+            |p: &String| p == &entry.problem || (p == "elastic" && entry.problem != "thermal");
+        entry.rung.is_none()
+            && entry.method == self.method
+            && self.profile.as_deref().is_none_or(|p| p == profile)
+            && (self.problems.is_empty() || self.problems.iter().any(problem_matches))
+            && (self.properties.is_empty()
+                || self.properties.iter().any(|p| p == entry.property.name()))
+            && (self.microstructures.is_empty()
+                || self.microstructures.contains(&entry.microstructure))
+            && (self.contrasts.is_empty() || self.contrasts.contains(&entry.contrast))
+    }
+}
+
+/// The outcome of a suite's check.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SuiteCheck {
+    pub profile: String,
+    /// Entries compared with a band (an entry checked by two bands counts twice).
+    pub checked: usize,
+    /// One line per failing value: outside its band, without a reference value, or
+    /// planned and missing.
+    pub violations: Vec<String>,
+}
+
+/// Checks the base-settings entries against `bands` of `profile`; `missing` lists the
+/// planned values that no record holds (each is a violation).
+pub fn check(
+    entries: &[Entry],
+    bands: &[SuiteBand],
+    profile: &str,
+    missing: &[String],
+) -> SuiteCheck {
+    let mut report = SuiteCheck {
+        profile: profile.to_string(),
+        ..SuiteCheck::default()
+    };
+    for m in missing {
+        report.violations.push(format!(
+            "MISSING  {m}: planned, no value (the case failed or did not run)"
+        ));
+    }
+    for band in bands {
+        for e in entries.iter().filter(|e| band.applies(e, profile)) {
+            report.checked += 1;
+            let what = format!(
+                "{} {} {} c={} on {}",
+                e.method,
+                e.problem,
+                e.property.name(),
+                e.contrast,
+                e.microstructure
+            );
+            let Some(reference) = e.reference else {
+                report.violations.push(format!(
+                    "NOREF  {what}: {:.6}, the reference {} has no value",
+                    e.ensemble.mean,
+                    e.reference_method.as_deref().unwrap_or("(none)")
+                ));
+                continue;
+            };
+            let r = reference.mean;
+            let tol = band.abs_tol.max(band.rel_tol * r.abs());
+            let v = e.ensemble.mean;
+            if !(v.is_finite() && (v - r).abs() <= tol) {
+                report.violations.push(format!(
+                    "OUT  {what}: {}{v:.6} not in {r:.6} +- {tol:.2e} (reference {}, relative error {:+.3e}; {})",
+                    if e.ensemble.n > 1 { "mean " } else { "" },
+                    e.reference_method.as_deref().unwrap_or(""),
+                    v / r - 1.0,
+                    band.source
+                ));
+            }
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ensemble_of_known_values() {
+        // 1, 2, 3, 4: mean 2.5, sd sqrt(5/3), half-width t_{0.975,3} sd / 2.
+        let e = Ensemble::of(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert_eq!(e.n, 4);
+        assert!((e.mean - 2.5).abs() < 1e-15);
+        let sd = (5.0f64 / 3.0).sqrt();
+        assert!((e.sd.unwrap() - sd).abs() < 1e-15);
+        assert!((e.half_width.unwrap() - 3.182 * sd / 2.0).abs() < 1e-12);
+        let one = Ensemble::of(&[7.0]).unwrap();
+        assert_eq!((one.mean, one.sd, one.half_width), (7.0, None, None));
+        assert!(Ensemble::of(&[]).is_none());
+    }
+
+    #[test]
+    fn student_t_table_and_expansion_agree_at_the_seam() {
+        // t_{0.975, 30} = 2.042, t_{0.975, 40} = 2.021, t_{0.975, 120} = 1.980.
+        assert_eq!(student_t_975(30), 2.042);
+        assert!((student_t_975(31) - 2.040).abs() < 1e-3);
+        assert!((student_t_975(40) - 2.021).abs() < 1e-3);
+        assert!((student_t_975(120) - 1.980).abs() < 1e-3);
+        assert!(student_t_975(1) > student_t_975(2));
+    }
+}
