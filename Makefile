@@ -5,7 +5,9 @@
 CARGO ?= cargo
 OUT ?= reports
 
-.PHONY: reproduce-tables reproduce-quick test test-full snapshot bench lint clean-reports
+SUITES ?= paper arrays random
+
+.PHONY: reproduce-tables reproduce-quick benchmark test test-full snapshot bench lint clean-reports
 
 ## The full reproduction (the paper's resolutions) into reports/, then the band check.
 reproduce-tables:
@@ -16,6 +18,18 @@ reproduce-tables:
 reproduce-quick:
 	$(CARGO) run --release -- reproduce --quick --out target/reports-quick
 	$(CARGO) run --release -- check --against references target/reports-quick
+
+## Every bundled benchmark suite (full profile) into reports/benchmark/<suite>; each
+## writes its REPORT.md and checks its bands (`demhom suites` lists them).
+benchmark:
+	$(CARGO) build --release
+	@status=0; for s in $(SUITES); do \
+		echo "== suite $$s"; \
+		./target/release/demhom reproduce --suite $$s --out reports/benchmark/$$s || status=1; \
+		if [ $$s = paper ]; then \
+			./target/release/demhom check --against references reports/benchmark/paper || status=1; \
+		fi; \
+	done; exit $$status
 
 ## The test suite (the README's test command; CI runs it).
 test:

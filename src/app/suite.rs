@@ -406,7 +406,7 @@ fn check_contrasts(what: &str, contrasts: &[f64]) -> Result<()> {
         return Err(Error::invalid(format!("{what}: `contrasts` is empty")));
     }
     for &c in contrasts {
-        if !(c > 0.0) {
+        if c.is_nan() || c <= 0.0 {
             return Err(Error::invalid(format!("{what}: contrast {c} must be > 0")));
         }
     }
@@ -588,10 +588,7 @@ fn build_methods(
     let what = format!("suite `{}`, method `{}`", suite.file.name, entry.id);
     let empty = toml::Table::new();
     let settings = entry.settings.as_ref().unwrap_or(&empty);
-    let rung_table = match rung {
-        Some(k) => Some(&entry.ladder[k]),
-        None => None,
-    };
+    let rung_table = rung.map(|k| &entry.ladder[k]);
     if entry.is_external() {
         if entry.method.is_some() {
             return Err(Error::invalid(format!(
@@ -657,6 +654,9 @@ fn build_methods(
         })
         .collect())
 }
+
+/// The methods of one instance and, for a ladder instance, (method entry, rung).
+type Variant = (Option<(usize, usize)>, Vec<Box<dyn Method>>);
 
 /// The folder name of an instance.
 fn instance_id(micro: &str, g: Option<u64>, p: Option<u64>, rung: Option<(&str, usize)>) -> String {
@@ -742,7 +742,7 @@ fn instances(
                         .map(|e| build_methods(e, base, suite, p, None, context))
                         .collect::<Result<_>>()?,
                 };
-                let mut variants: Vec<(Option<(usize, usize)>, Vec<Box<dyn Method>>)> = Vec::new();
+                let mut variants: Vec<Variant> = Vec::new();
                 let mut base_list = Vec::new();
                 for (ei, methods) in per_entry.into_iter().enumerate() {
                     if pi > 0 && settings_of(&methods) == first_settings[ei] {
