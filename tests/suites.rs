@@ -451,3 +451,68 @@ cell = { microstructure = "square-array", fraction = 0.3 }
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("neither a bundled suite"));
 }
+
+#[test]
+fn suite_shards_split_the_whole_case_list_and_then_compute_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sharded, whole) = (dir.path().join("sharded"), dir.path().join("whole"));
+    let mut computed = 0;
+    for shard in ["1/2", "2/2"] {
+        let run = demhom(&[
+            "reproduce",
+            "--suite",
+            "arrays",
+            "--quick",
+            "--shard",
+            shard,
+            "--out",
+            sharded.to_str().unwrap(),
+        ]);
+        let out = String::from_utf8_lossy(&run.stdout).to_string();
+        let n: usize = out
+            .split(" cases computed")
+            .next()
+            .and_then(|s| s.rsplit(' ').next()?.parse().ok())
+            .unwrap_or_else(|| panic!("{}", text(&run)));
+        assert!(n > 0, "each shard computes part of the suite: {out}");
+        computed += n;
+        assert!(
+            !sharded.join("REPORT.md").exists(),
+            "a shard writes no report"
+        );
+    }
+    let after = demhom(&[
+        "reproduce",
+        "--suite",
+        "arrays",
+        "--quick",
+        "--out",
+        sharded.to_str().unwrap(),
+    ]);
+    assert!(
+        String::from_utf8_lossy(&after.stdout).contains(" 0 cases computed"),
+        "{}",
+        text(&after)
+    );
+    let direct = demhom(&[
+        "reproduce",
+        "--suite",
+        "arrays",
+        "--quick",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&direct.stdout).to_string();
+    assert!(
+        out.contains(&format!(" {computed} cases computed")),
+        "the shards together ran the whole list: {out}"
+    );
+    for instance in ["square-0.3", "square-0.7", "square-0.3--fft-r1"] {
+        let file = format!("{instance}/results.csv");
+        assert_eq!(
+            read(&sharded.join(&file)),
+            read(&whole.join(&file)),
+            "{file}"
+        );
+    }
+}
