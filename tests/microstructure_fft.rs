@@ -190,13 +190,13 @@ fn rotated_random_cell_swaps_the_axes() {
 
 /// The hexagonal array (cell 1 x sqrt 3, two fibres, f = 0.5, c = 10) with composite
 /// pixels converges to the exact Rayleigh value at first order (relative errors of
-/// lambda_xx, lambda_yy measured 4.9e-4, 6.7e-4 at N = 64 (64 x 111), 1.4e-4, 1.5e-4 at
-/// N = 256; bound: N = 256 below 0.4 times N = 64 and below 3e-4). On the 128 x 222 grid:
+/// lambda_xx, lambda_yy measured 4.4e-4, 6.4e-4 at N = 64 (64 x 112), 1.4e-4, 1.5e-4 at
+/// N = 256; bound: N = 256 below 0.4 times N = 64 and below 3e-4). On the 128 x 224 grid (ny the fast FFT length nearest 128 sqrt 3):
 /// the conductivity is isotropic to discretization accuracy (|xx - yy| / xx measured
-/// 6.8e-5, bound 2e-4), xy = 0 to round-off (the mirror x -> Lx/2 - x maps the grid onto
+/// 3.8e-5, bound 2e-4), xy = 0 to round-off (the mirror x -> Lx/2 - x maps the grid onto
 /// itself; measured 5e-17, bound 1e-9), both within 1e-3 of Rayleigh (measured 2.6e-4,
-/// 3.3e-4). The plane-stress stiffness is isotropic too: C22 = C11 and C12 + 2 C66 = C11
-/// within 8e-4 of C11 (measured 1.0e-4 and 2.5e-4), C16 = C26 = 0 (measured 6e-17,
+/// 2.9e-4). The plane-stress stiffness is isotropic too: C22 = C11 and C12 + 2 C66 = C11
+/// within 8e-4 of C11 (measured 7.3e-5 and 2.4e-4), C16 = C26 = 0 (measured 6e-17,
 /// bound 1e-9 of C11).
 #[test]
 fn hexagonal_array_is_isotropic_and_matches_rayleigh() {
@@ -224,7 +224,7 @@ fn hexagonal_array_is_isotropic_and_matches_rayleigh() {
     let eff = solve(&method, &hex, Problem::Thermal, 10.0);
     let name = eff.info.solver.as_deref().unwrap();
     assert!(
-        name.contains("grid=128x222") && name.contains("full-tensor"),
+        name.contains("grid=128x224") && name.contains("full-tensor"),
         "{name}"
     );
     let k = tensor(&eff);

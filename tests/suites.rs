@@ -103,27 +103,37 @@ fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
             }
         }
     }
-    // The hexagonal array: perrins is excluded, Rayleigh answers it; a method that cannot
-    // answer it yet fails with its message, the run goes on and the check lists it.
-    assert!(base_rows(&rows, "hex-0.5", "perrins", "thermal").is_empty());
-    assert_eq!(base_rows(&rows, "hex-0.5", "rayleigh", "thermal").len(), 2);
+    // The hexagonal array (rectangular period, fibres crossing its boundary): perrins and
+    // the fitted mesh are excluded; the FFT and the stepped-mesh FE within 2e-3 and 1e-2
+    // of the Rayleigh conductivity (measured 3.2e-4 and 5.1e-3), the FFT moduli within
+    // 2e-3 of the finer FFT reference (measured 3.7e-4).
+    let hex = "hex-0.5";
+    assert!(base_rows(&rows, hex, "perrins", "thermal").is_empty());
+    assert!(base_rows(&rows, hex, "fem-periodic", "thermal").is_empty());
+    assert_eq!(base_rows(&rows, hex, "rayleigh", "thermal").len(), 2);
+    for (method, band) in [("fft", 2e-3), ("fem-stepped", 1e-2)] {
+        let thermal = base_rows(&rows, hex, method, "thermal");
+        assert_eq!(thermal.len(), 2, "{method}: both contrasts");
+        for r in thermal {
+            assert_eq!(r["reference"], "rayleigh");
+            assert!(num(r, "rel_error").abs() < band, "{hex} {method}: {r:?}");
+        }
+    }
+    for problem in ["tension-plane", "shear"] {
+        for r in base_rows(&rows, hex, "fft", problem) {
+            assert_eq!(r["reference"], "fft-fine");
+            assert!(
+                num(r, "rel_error").abs() < 2e-3,
+                "{hex} fft {problem}: {r:?}"
+            );
+        }
+    }
     let check = read(&dir.path().join("suite_check.txt"));
     assert!(
-        !check.contains("OUT ") && !check.contains("NOREF"),
+        !check.contains("OUT ") && !check.contains("NOREF") && !check.contains("MISSING"),
         "{check}"
     );
-    for line in check.lines().filter(|l| l.starts_with("MISSING")) {
-        assert!(
-            line.contains("hex-0.5"),
-            "only the hexagonal cell may miss values: {line}"
-        );
-    }
-    assert_eq!(
-        run.status.success(),
-        !check.contains("MISSING"),
-        "exit status follows the check: {}",
-        text(&run)
-    );
+    assert!(run.status.success(), "{}", text(&run));
     // Report: per-microstructure tables, the figures it links exist.
     let report = read(&dir.path().join("REPORT.md"));
     for link in [

@@ -41,7 +41,7 @@ impl PackingArgs {
 /// Command-line overrides of [`crate::stages::fft::FftConfig`].
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct FftArgs {
-    /// FFT grid N (N pixels along x, round(N Ly / Lx) along y).
+    /// FFT grid N (N pixels along x, about N Ly / Lx along y).
     #[arg(long)]
     pub resolution: Option<usize>,
     /// FFT pixel rule.

@@ -49,7 +49,7 @@ impl Default for SweepConfig {
 pub struct QuickConfig {
     /// Particles of the DEM packing.
     pub particles: usize,
-    /// FFT grid N (N pixels along x, round(N Ly / Lx) along y).
+    /// FFT grid N (N pixels along x, about N Ly / Lx along y).
     pub fft_resolution: usize,
     /// FE mesh n (2 n^2 triangles).
     pub fem_mesh_n: usize,

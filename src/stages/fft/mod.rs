@@ -2,7 +2,7 @@
 //! Eyre-Milton and conjugate-gradient solvers of the Lippmann-Schwinger equation for
 //! scalar conductivity and plane-stress elasticity on an nx x ny pixel grid of any
 //! periodic cell: circles (any number, crossing the cell boundary) or a phase image, in a
-//! square or a rectangle Lx x Ly (nx = N, ny = round(N Ly / Lx), see [`FftConfig`]).
+//! square or a rectangle Lx x Ly (nx = N, ny the fast FFT length nearest N Ly / Lx, see [`FftConfig`]).
 //!
 //! - [`pixels`]: pixel maps (centre-inside and composite laminate pixels);
 //! - [`transform`]: the r2c/c2r transform engine (plans and buffers made once, rayon);
@@ -77,8 +77,9 @@ impl crate::core::choice::Choice for Scheme {
 #[serde(default, deny_unknown_fields)]
 pub struct FftConfig {
     /// Grid resolution N >= 8 (any N, not only powers of two): a cell Lx x Ly gets
-    /// nx = N pixels along x and ny = round(N Ly / Lx) along y (ny = N for a square cell;
-    /// ny must be >= 8), pixels hx = Lx / nx by hy = Ly / ny. Paper: 1024 (square cell).
+    /// nx = N pixels along x and, along y, the integer nearest to N Ly / Lx with no prime
+    /// factor above 7 (ny = N for a square cell; ny must be >= 8), pixels hx = Lx / nx by
+    /// hy = Ly / ny. Paper: 1024 (square cell).
     pub resolution: usize,
     /// Pixel map: `centre` (the paper's) or `composite` (laminate boundary pixels).
     pub pixels: PixelRule,

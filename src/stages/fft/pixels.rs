@@ -1,8 +1,8 @@
 //! Pixel maps of the periodic cell: which local law each pixel of the nx x ny grid carries.
 //!
 //! The cell [0, Lx] x [0, Ly] (`crate::core::case::Cell`) gets nx = N pixels along x and
-//! ny = round(N Ly / Lx) along y ([`grid_shape`]; ny = N for a square), and pixel (ix, iy)
-//! covers [ix hx, (ix+1) hx] x [iy hy, (iy+1) hy], hx = Lx / nx, hy = Ly / ny. Two rules:
+//! ny along y, the 7-smooth integer nearest to N Ly / Lx ([`grid_shape`]; ny = N for a
+//! square), and pixel (ix, iy) covers [ix hx, (ix+1) hx] x [iy hy, (iy+1) hy], hx = Lx / nx, hy = Ly / ny. Two rules:
 //! - centre-inside (the paper's): a pixel takes the phase of its centre;
 //! - composite: a pixel cut by a fibre boundary gets the stiffness of a rank-one
 //!   laminate of the two phases, with the fibre's area fraction in the pixel computed
@@ -256,13 +256,49 @@ fn rows_for(n: usize, lx: f64, ly: f64) -> usize {
         n
     } else {
         // Saturates for absurd ratios; the memory guard then refuses the grid.
-        (n as f64 * ly / lx).round() as usize
+        nearest_smooth(n as f64 * ly / lx)
     }
 }
 
-/// The grid of the cell at resolution `n` (>= 8): nx = n pixels along x and
-/// ny = round(n Ly / Lx) along y (ny = n for a square cell), so that the pixels are nearly
-/// square (hy / hx within 1 +- 1/(2 ny)). An error naming `--resolution` when ny < 8.
+/// True when `m` has no prime factor above 7 (a length the FFT does in radix passes; a
+/// large prime length, e.g. round(512 sqrt 3) = 887, needs Bluestein's algorithm, several
+/// times slower).
+fn is_smooth(mut m: usize) -> bool {
+    if m == 0 {
+        return false;
+    }
+    for p in [2, 3, 5, 7] {
+        while m % p == 0 {
+            m /= p;
+        }
+    }
+    m == 1
+}
+
+/// The 7-smooth integer nearest to `x` (the larger one on a tie); `x` saturates to
+/// `usize::MAX` beyond its range.
+fn nearest_smooth(x: f64) -> usize {
+    let below = (x.floor().max(1.0)) as usize;
+    let mut down = below;
+    while down > 1 && !is_smooth(down) {
+        down -= 1;
+    }
+    let mut up = below.saturating_add(1);
+    while up < usize::MAX && !is_smooth(up) {
+        up += 1;
+    }
+    if (up as f64 - x) <= (x - down as f64) {
+        up
+    } else {
+        down
+    }
+}
+
+/// The grid of the cell at resolution `n` (>= 8): nx = n pixels along x and ny along y,
+/// the 7-smooth integer (no prime factor above 7, a fast FFT length) nearest to n Ly / Lx
+/// (ny = n for a square cell), so that the pixels are nearly square: hy / hx within 1 %
+/// for ny >= 100 (7-smooth numbers are that dense there). An error naming
+/// `--resolution` when ny < 8.
 pub fn grid_shape(cell: &Cell, n: usize) -> Result<(usize, usize)> {
     check_resolution(n)?;
     let (lx, ly) = (cell.lx(), cell.ly());
@@ -273,7 +309,8 @@ pub fn grid_shape(cell: &Cell, n: usize) -> Result<(usize, usize)> {
             .find(|&m| rows_for(m, lx, ly) >= 8)
             .expect("ny grows with n");
         return Err(Error::invalid(format!(
-            "fft: the {lx} x {ly} m cell gets {ny} pixels along y at N = {n}              (ny = round(N Ly / Lx)), fewer than 8; use --resolution {need} or more"
+            "fft: the {lx} x {ly} m cell gets {ny} pixels along y at N = {n} \
+             (ny nearest to N Ly / Lx), fewer than 8; use --resolution {need} or more"
         )));
     }
     Ok((n, ny))
@@ -620,6 +657,33 @@ pub fn laminate<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rows of a rectangular grid are the fast FFT length nearest to N Ly / Lx: no
+    /// prime factor above 7, and no 7-smooth integer nearer.
+    #[test]
+    fn rectangular_rows_are_the_nearest_smooth_length() {
+        assert_eq!(nearest_smooth(886.81), 882); // 2 3^2 7^2, not the prime 887
+        assert_eq!(nearest_smooth(221.7), 224); // 2^5 7
+        assert_eq!(nearest_smooth(12.5), 12);
+        assert_eq!(nearest_smooth(13.0), 14); // a tie goes to the larger
+        for x in [8.2, 97.0, 443.4, 1773.6, 3000.5] {
+            let m = nearest_smooth(x);
+            assert!(is_smooth(m), "{m}");
+            let d = (m as f64 - x).abs();
+            let lo = (x - d).ceil().max(1.0) as usize;
+            let hi = (x + d).floor() as usize;
+            for k in lo..=hi {
+                assert!(
+                    !is_smooth(k) || (k as f64 - x).abs() >= d,
+                    "{x}: {k} nearer than {m}"
+                );
+            }
+            // Dense enough for nearly square pixels: within 1.1 % from about 100 rows on.
+            assert!(x < 90.0 || d / x < 0.011, "{x} -> {m}");
+        }
+        assert_eq!(rows_for(512, 1.0, 1.0), 512);
+        assert_eq!(rows_for(509, 1.0, 1.0), 509); // a square keeps N, smooth or not
+    }
 
     /// The pixel areas of the fibre add up to pi R^2 and match a fine quadrature.
     #[test]
