@@ -355,6 +355,9 @@ pub fn parse(text: &str, what: &str) -> Result<SuiteFile> {
     }
     for b in &file.bands {
         known_method(&b.method, "a band")?;
+        if let Some(against) = &b.against {
+            known_method(against, "a band's `against`")?;
+        }
         problems_of(
             &what,
             &b.problems

@@ -307,6 +307,12 @@ pub struct SuiteBand {
     /// Contrasts; every contrast when empty.
     #[serde(default)]
     pub contrasts: Vec<f64>,
+    /// Another method of the same microstructure to compare with instead of the
+    /// reference (e.g. the DEM against the FE with the same boundary conditions, where
+    /// the reference answers the periodic problem); the microstructure's reference when
+    /// unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub against: Option<String>,
     /// Where the width comes from.
     #[serde(default)]
     pub source: String,
@@ -368,11 +374,29 @@ pub fn check(
                 e.contrast,
                 e.microstructure
             );
-            let Some(reference) = e.reference else {
+            // The band's own comparison method, else the microstructure's reference.
+            let (against, compared) = match &band.against {
+                Some(id) => (
+                    Some(id.as_str()),
+                    entries
+                        .iter()
+                        .find(|o| {
+                            &o.method == id
+                                && o.rung.is_none()
+                                && o.microstructure == e.microstructure
+                                && o.problem == e.problem
+                                && o.property == e.property
+                                && o.contrast.to_bits() == e.contrast.to_bits()
+                        })
+                        .map(|o| o.ensemble),
+                ),
+                None => (e.reference_method.as_deref(), e.reference),
+            };
+            let Some(reference) = compared else {
                 report.violations.push(format!(
                     "NOREF  {what}: {:.6}, the reference {} has no value",
                     e.ensemble.mean,
-                    e.reference_method.as_deref().unwrap_or("(none)")
+                    against.unwrap_or("(none)")
                 ));
                 continue;
             };
@@ -383,7 +407,7 @@ pub fn check(
                 report.violations.push(format!(
                     "OUT  {what}: {}{v:.6} not in {r:.6} +- {tol:.2e} (reference {}, relative error {:+.3e}; {})",
                     if e.ensemble.n > 1 { "mean " } else { "" },
-                    e.reference_method.as_deref().unwrap_or(""),
+                    against.unwrap_or(""),
                     v / r - 1.0,
                     band.source
                 ));
