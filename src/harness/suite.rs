@@ -435,6 +435,51 @@ mod tests {
         assert!(Ensemble::of(&[]).is_none());
     }
 
+    /// A band checks the mean against the reference, or against the method it names:
+    /// 1.05 is 5 % from the reference 1.0 and 1 % from the other method's 1.04.
+    #[test]
+    fn a_band_compares_with_the_reference_or_the_method_it_names() {
+        let entry = |method: &str, value: f64| Entry {
+            microstructure: "cell".into(),
+            method: method.into(),
+            row: method.into(),
+            rung: None,
+            problem: "thermal".into(),
+            property: Property::Conductivity,
+            contrast: 10.0,
+            ensemble: Ensemble::of(&[value]).unwrap(),
+            seconds: 0.0,
+            reference_method: Some("exact".into()),
+            reference: Ensemble::of(&[1.0]),
+        };
+        let entries = [entry("dem", 1.05), entry("fem", 1.04)];
+        let band = |against: Option<&str>| SuiteBand {
+            method: "dem".into(),
+            rel_tol: 0.02,
+            abs_tol: 0.0,
+            profile: None,
+            problems: vec![],
+            properties: vec![],
+            microstructures: vec![],
+            contrasts: vec![],
+            against: against.map(str::to_string),
+            source: String::new(),
+        };
+        let to_reference = check(&entries, &[band(None)], "full", &[]);
+        assert_eq!(to_reference.checked, 1);
+        assert_eq!(
+            to_reference.violations.len(),
+            1,
+            "{:?}",
+            to_reference.violations
+        );
+        assert!(to_reference.violations[0].contains("reference exact"));
+        let to_fem = check(&entries, &[band(Some("fem"))], "full", &[]);
+        assert!(to_fem.violations.is_empty(), "{:?}", to_fem.violations);
+        let to_missing = check(&entries, &[band(Some("fft"))], "full", &[]);
+        assert!(to_missing.violations[0].starts_with("NOREF"));
+    }
+
     #[test]
     fn student_t_table_and_expansion_agree_at_the_seam() {
         // t_{0.975, 30} = 2.042, t_{0.975, 40} = 2.021, t_{0.975, 120} = 1.980.
