@@ -58,6 +58,52 @@ fn dem_agrees_with_fe_on_a_random_cell() {
     }
 }
 
+/// On a cell without the paper's mirror symmetry the DEM also answers the other
+/// direction (heat along x, tension along y) on the transposed network.
+/// - Heat along x agrees with the FE's (measured 1.6 % at c = 10) and is exact for c = 1
+///   (the linear field of the homogeneous plate, to round-off), which checks the
+///   transposed walls and faces.
+/// - The lattice is calibrated by tension along x only: with 1000 particles the
+///   homogeneous lattice is 5.1 % stiffer along y (bound 8 %). Divided by that
+///   homogeneous E_y, the DEM's E_y agrees with the FE's (measured 0.5 %, bound 3 %).
+#[test]
+fn dem_answers_both_directions_on_a_random_cell() {
+    let config = random_config();
+    let extra = |method: &str, problem: Problem, contrast: f64, key: &str| -> f64 {
+        let case = config.case(problem, contrast).unwrap();
+        find(&config, method, &problem)
+            .unwrap()
+            .solve(&case)
+            .unwrap()
+            .info
+            .extra[key]
+    };
+    let tension = Problem::Tension {
+        top: TopEdge::Plane,
+    };
+    let dem = extra("dem", Problem::Thermal, 10.0, "conductivity_x");
+    let fem = extra("fem", Problem::Thermal, 10.0, "conductivity_x");
+    assert!(
+        (dem - fem).abs() < 0.04 * fem,
+        "conductivity_x: dem {dem} fem {fem}"
+    );
+    let homogeneous = extra("dem", Problem::Thermal, 1.0, "conductivity_x");
+    assert!((homogeneous - 1.0).abs() < 1e-10, "{homogeneous}");
+
+    let lattice_y = extra("dem", tension, 1.0, "young_y");
+    assert!(
+        (lattice_y - 1.0).abs() < 0.08,
+        "homogeneous E_y {lattice_y}"
+    );
+    let dem = extra("dem", tension, 10.0, "young_y") / lattice_y;
+    let fem = extra("fem", tension, 10.0, "young_y");
+    eprintln!("young_y: dem {dem} (homogeneous lattice {lattice_y}) fem {fem}");
+    assert!(
+        (dem - fem).abs() < 0.03 * fem,
+        "young_y: dem {dem} fem {fem}"
+    );
+}
+
 /// Too few particles across a fibre is refused with the remedy (3 particles in the paper
 /// cell once returned a conductivity of 14.1 at c = 100).
 #[test]
@@ -95,4 +141,57 @@ fn the_dem_refuses_a_rectangular_cell() {
             .to_string();
         assert!(e.contains("square plate") && e.contains("fft"), "{e}");
     }
+}
+
+/// Mirroring across x = y twice gives back the network and the cell exactly; once, it
+/// swaps the walls and keeps every cell counter-clockwise with its area.
+#[test]
+fn transposing_twice_is_the_identity() {
+    use demhom::stages::tessellation::{packed_network, Side, Wall};
+    let mut packing = Config::default().packing;
+    packing.particles = 300;
+    let shared = packed_network(&Default::default(), &packing, 0.035).unwrap();
+    let network = &shared.1;
+    let once = network.transposed();
+    assert_eq!(&once.transposed(), network);
+    for (a, b) in network.cells.iter().zip(&once.cells) {
+        let signed: f64 = (0..b.polygon.len())
+            .map(|k| {
+                let (p, q) = (b.polygon[k], b.polygon[(k + 1) % b.polygon.len()]);
+                0.5 * (p[0] * q[1] - q[0] * p[1])
+            })
+            .sum();
+        assert!(
+            (signed - a.area).abs() < 1e-12 * a.area.max(1e-12),
+            "{signed} {}",
+            a.area
+        );
+        for (k, side) in b.sides.iter().enumerate() {
+            // A side on a wall lies on the mirrored wall.
+            if let Side::Wall(w) = side {
+                let (p, q) = (b.polygon[k], b.polygon[(k + 1) % b.polygon.len()]);
+                let on = |v: [f64; 2]| match w {
+                    Wall::Left => v[0].abs() < 1e-12,
+                    Wall::Bottom => v[1].abs() < 1e-12,
+                    Wall::Right => (v[0] - 0.035).abs() < 1e-12,
+                    Wall::Top => (v[1] - 0.035).abs() < 1e-12,
+                };
+                assert!(on(p) && on(q), "{w:?}: {p:?} {q:?}");
+            }
+        }
+    }
+    let cell = Config {
+        cell: random_config().cell,
+        ..Config::default()
+    }
+    .cell()
+    .unwrap();
+    assert_eq!(cell.transposed().transposed(), cell);
+    let image = cell.geometry.pixelate(12, 7).unwrap();
+    let pixels = demhom::core::microstructure::PeriodicCell::with_image(0.035, 0.02, image);
+    assert_eq!(pixels.transposed().transposed(), pixels);
+    assert_eq!(
+        pixels.transposed().image().unwrap().label(3, 5),
+        pixels.image().unwrap().label(5, 3)
+    );
 }

@@ -103,6 +103,25 @@ impl Cell {
         self.geometry.inclusion_at(x, y)
     }
 
+    /// The cell mirrored across the diagonal x = y ([`PeriodicCell::transposed`]), of the
+    /// same kind.
+    pub fn transposed(&self) -> Cell {
+        Cell::new(
+            self.microstructure,
+            self.geometry.transposed(),
+            self.thickness,
+        )
+    }
+
+    /// True for the paper's centred fibre (`single`, `square-array`), whose mirror
+    /// symmetry makes the test along x the test along y.
+    pub fn is_centred_fibre(&self) -> bool {
+        matches!(
+            self.microstructure,
+            Microstructure::Single | Microstructure::SquareArray
+        )
+    }
+
     /// Radius giving area fraction `f` for one fibre in a square of side `side`.
     pub fn radius_for_fraction(side: f64, f: f64) -> f64 {
         side * (f / std::f64::consts::PI).sqrt()
@@ -300,6 +319,15 @@ pub struct Case {
 }
 
 impl Case {
+    /// The same case on the transposed cell ([`Cell::transposed`]): its tests along y
+    /// are this case's tests along x.
+    pub fn transposed(&self) -> Case {
+        Case {
+            cell: self.cell.transposed(),
+            ..self.clone()
+        }
+    }
+
     /// The single-inclusion case: the inclusion has the matrix's properties with the
     /// conductivity (thermal) or the Young modulus (elastic) multiplied by `contrast`;
     /// the inclusion's Poisson ratio is `inclusion_poisson`.

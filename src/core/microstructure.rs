@@ -446,6 +446,41 @@ impl PeriodicCell {
         out
     }
 
+    /// The cell mirrored across the diagonal x = y: Lx and Ly swap, every centre (x, y)
+    /// becomes (y, x), pixel (i, j) becomes (j, i). Heat along x in this cell is heat
+    /// along y in the transposed one.
+    pub fn transposed(&self) -> PeriodicCell {
+        let phases = match &self.phases {
+            Phases::Circles(circles) => Phases::Circles(
+                circles
+                    .iter()
+                    .map(|c| Circle {
+                        centre: [c.centre[1], c.centre[0]],
+                        radius: c.radius,
+                    })
+                    .collect(),
+            ),
+            Phases::Image(image) => {
+                let mut labels = vec![MATRIX; image.labels.len()];
+                for j in 0..image.ny {
+                    for i in 0..image.nx {
+                        labels[i * image.ny + j] = image.label(i, j);
+                    }
+                }
+                Phases::Image(PhaseImage {
+                    nx: image.ny,
+                    ny: image.nx,
+                    labels,
+                })
+            }
+        };
+        PeriodicCell {
+            lx: self.ly,
+            ly: self.lx,
+            phases,
+        }
+    }
+
     /// The same cell with every circle centre translated by (dx, dy) (m) and wrapped
     /// into [0, Lx) x [0, Ly); an image is rolled by the nearest whole number of pixels.
     pub fn shifted(&self, dx: f64, dy: f64) -> PeriodicCell {

@@ -163,6 +163,76 @@ pub struct Network {
     pub stats: TessellationStats,
 }
 
+impl Wall {
+    /// The wall mirrored across the diagonal x = y: left and bottom swap, right and top.
+    pub fn transposed(self) -> Wall {
+        match self {
+            Wall::Left => Wall::Bottom,
+            Wall::Bottom => Wall::Left,
+            Wall::Right => Wall::Top,
+            Wall::Top => Wall::Right,
+        }
+    }
+}
+
+impl Network {
+    /// The network mirrored across the diagonal x = y: centres (x, y) -> (y, x), cell
+    /// polygons mirrored and reversed (still counter-clockwise, with their side labels),
+    /// walls swapped (left <-> bottom, right <-> top), bond normals mirrored; particle
+    /// and bond indices unchanged. The paper's tests on the transposed network are the
+    /// tests along the other axis on this one.
+    pub fn transposed(&self) -> Network {
+        let swap = |p: [f64; 2]| [p[1], p[0]];
+        let side = |s: Side| match s {
+            Side::Wall(w) => Side::Wall(w.transposed()),
+            other => other,
+        };
+        let cells = self
+            .cells
+            .iter()
+            .map(|c| {
+                let n = c.polygon.len();
+                // Vertex m of the reversed polygon is vertex n - 1 - m; its side m runs
+                // from there to vertex n - 2 - m, the original side n - 2 - m.
+                let polygon = (0..n).map(|m| swap(c.polygon[n - 1 - m])).collect();
+                let sides = if c.sides.len() == n {
+                    (0..n).map(|m| side(c.sides[(2 * n - 2 - m) % n])).collect()
+                } else {
+                    c.sides.iter().map(|&s| side(s)).collect()
+                };
+                VoronoiCell {
+                    polygon,
+                    area: c.area,
+                    walls: c
+                        .walls
+                        .iter()
+                        .map(|w| WallFace {
+                            wall: w.wall.transposed(),
+                            ..*w
+                        })
+                        .collect(),
+                    sides,
+                }
+            })
+            .collect();
+        Network {
+            side: self.side,
+            centres: self.centres.iter().map(|&p| swap(p)).collect(),
+            radii: self.radii.clone(),
+            cells,
+            bonds: self
+                .bonds
+                .iter()
+                .map(|b| Bond {
+                    normal: swap(b.normal),
+                    ..*b
+                })
+                .collect(),
+            stats: self.stats.clone(),
+        }
+    }
+}
+
 /// Statistics of the densified network. Coordinations are means over all particles
 /// (rattlers included), 2 x (pairs) / N.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -478,6 +478,24 @@ impl DemElastic {
             write_vtk(&sol, &path)?;
         }
         let mut eff = sol.effective(case)?;
+        // Tension along y too on any cell but the centred fibre: the tension test of the
+        // transposed network and cell.
+        if matches!(case.problem, Problem::Tension { .. }) && !case.cell.is_centred_fibre() {
+            let transposed = case.transposed();
+            let along_y = solve_network(
+                &network.transposed(),
+                &transposed,
+                &params,
+                cfg,
+                cfg.solver,
+                None,
+            )?
+            .effective(&transposed)?;
+            let extra = &mut eff.info.extra;
+            extra.insert("young_x".into(), eff.values[0].1);
+            extra.insert("young_y".into(), along_y.values[0].1);
+            extra.insert("poisson_yx".into(), along_y.values[1].1);
+        }
         eff.info.extra.insert("r_mu".into(), cal.r_mu);
         eff.info.extra.insert("e_mu_pa".into(), cal.e_mu);
         Ok(eff)

@@ -257,7 +257,26 @@ impl DemThermal {
         Ok(eff)
     }
 
+    /// Solves `case` on `network` (heat along y); on any cell but the centred fibre also
+    /// along x, on the transposed network and cell, reported as the diagnostics
+    /// `conductivity_x` and `conductivity_y` (normalized by the matrix).
     fn solve_on(
+        &self,
+        network: &Network,
+        case: &Case,
+        steady: Option<&SteadySolver>,
+    ) -> Result<Effective> {
+        let mut along_y = self.solve_along_y(network, case, steady)?;
+        if !case.cell.is_centred_fibre() {
+            let along_x = self.solve_along_y(&network.transposed(), &case.transposed(), None)?;
+            let extra = &mut along_y.info.extra;
+            extra.insert("conductivity_x".into(), along_x.values[0].1);
+            extra.insert("conductivity_y".into(), along_y.values[0].1);
+        }
+        Ok(along_y)
+    }
+
+    fn solve_along_y(
         &self,
         network: &Network,
         case: &Case,
