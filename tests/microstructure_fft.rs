@@ -423,3 +423,28 @@ fn pixel_fractions_sum_to_the_inclusion_fraction() {
         }
     }
 }
+
+/// In one run context the tension and shear tests of a random cell share one solve of
+/// the full stiffness: both carry the same tensor, bit for bit, equal to what separate
+/// methods (each with its own context) compute.
+#[test]
+fn tension_and_shear_share_one_stiffness_solve() {
+    let geometry = random(1.0, &RandomFibres::new(0.3, 8, 0.2, 5))
+        .unwrap()
+        .cell;
+    let random_cell = cell(Microstructure::Random, geometry);
+    let context = demhom::core::context::RunContext::shared();
+    let shared = fft(64, PixelRule::Composite, false).in_context(&context);
+    let tension = solve(&shared, &random_cell, TENSION, 10.0);
+    let shear = solve(&shared, &random_cell, Problem::Shear, 10.0);
+    assert_eq!(tension.tensor, shear.tensor);
+    assert_eq!(tension.info.iterations, shear.info.iterations);
+    let alone = solve(
+        &fft(64, PixelRule::Composite, false),
+        &random_cell,
+        Problem::Shear,
+        10.0,
+    );
+    assert_eq!(alone.tensor, shear.tensor);
+    assert_eq!(alone.values, shear.values);
+}

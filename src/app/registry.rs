@@ -33,7 +33,9 @@ pub fn registry(config: &Config, context: &Arc<RunContext>) -> Vec<Box<dyn Metho
                 .in_context(context),
         ));
     }
-    methods.push(Box::new(FftMethod::new(config.fft.clone())));
+    methods.push(Box::new(
+        FftMethod::new(config.fft.clone()).in_context(context),
+    ));
     methods.extend(crate::stages::analytic::methods());
     methods
 }

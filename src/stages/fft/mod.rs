@@ -143,12 +143,38 @@ impl FftConfig {
 /// The FFT method of the harness.
 pub struct FftMethod {
     config: FftConfig,
+    /// Where the full stiffness of a cell is kept once solved: the tension and shear
+    /// tests of a cell without the square's symmetry both read it, so it is solved once
+    /// per cell, phases and contrast.
+    context: std::sync::Arc<crate::core::context::RunContext>,
+}
+
+/// The full effective stiffness of one solve (Mandel form, Pa) with its solver figures:
+/// what the tension and shear tests share.
+#[derive(Debug, Clone, Copy)]
+struct StiffnessSolve {
+    tensor: [[f64; 3]; 3],
+    iterations: usize,
+    residual: f64,
 }
 
 impl FftMethod {
-    /// The method with the given settings.
+    /// The method with the given settings (and a context of its own).
     pub fn new(config: FftConfig) -> FftMethod {
-        FftMethod { config }
+        FftMethod {
+            config,
+            context: crate::core::context::RunContext::shared(),
+        }
+    }
+
+    /// The same method sharing the run's context (the full stiffness of a cell solved
+    /// for one elastic test answers the other).
+    pub fn in_context(
+        mut self,
+        context: &std::sync::Arc<crate::core::context::RunContext>,
+    ) -> Self {
+        self.context = context.clone();
+        self
     }
 }
 
@@ -297,7 +323,23 @@ impl FftMethod {
                 )?;
                 let s = solver(&mut ws.elastic, cfg, shape)?;
                 if full_tensor {
-                    let t = s.effective_tensor(&map, &options)?;
+                    // Keyed by everything but the problem: tension and shear share it.
+                    let key = format!(
+                        "fft-stiffness|{}|{:?}|{:?}|{:?}|{}",
+                        serde_json::to_string(cfg).unwrap_or_default(),
+                        case.cell,
+                        case.matrix,
+                        case.inclusion,
+                        case.contrast
+                    );
+                    let t = self.context.get_or_compute(&key, || {
+                        let t = s.effective_tensor(&map, &options)?;
+                        Ok(StiffnessSolve {
+                            tensor: t.tensor,
+                            iterations: t.iterations,
+                            residual: t.residual,
+                        })
+                    })?;
                     let c = mandel_to_voigt(&t.tensor);
                     (
                         Effective::from_stiffness(case, c)?,
