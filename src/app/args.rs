@@ -1,13 +1,24 @@
 //! Command-line overrides of each stage's config section (the `--resolution`,
 //! `--particles`, `--interface` ... options), written into the aggregate [`Config`].
 
-use crate::app::cli::choice;
 use crate::app::config::Config;
+use crate::core::choice::Choice;
 use crate::stages::dem::elastic::{ElasticSolver, MicroParameter};
 use crate::stages::dem::thermal::{BoundaryRule, InterfaceRule, StabilityEstimate, ThermalSolver};
 use crate::stages::fem::mesh::{Diagonal, MeshKind};
 use crate::stages::fem::ordering::FillOrdering;
 use crate::stages::fft::{PixelRule, Scheme};
+use clap::builder::TypedValueParser as _;
+
+/// The argument parser of a [`Choice`] setting: its names are the possible values.
+pub fn choice<T: Choice + Clone>() -> impl clap::builder::TypedValueParser<Value = T> {
+    clap::builder::PossibleValuesParser::new(T::NAMES.iter().map(|(_, name)| *name)).map(
+        |name: String| {
+            // The parser above admits only the listed names.
+            T::from_choice_name(&name).unwrap_or(T::NAMES[0].0)
+        },
+    )
+}
 
 /// Command-line overrides of [`crate::stages::packing::PackingConfig`].
 #[derive(Debug, Clone, Default, clap::Args)]

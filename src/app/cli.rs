@@ -4,10 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::core::choice::Choice;
+use crate::app::args::choice;
 
 use crate::app::config::Config;
 use crate::core::case::{Problem, TopEdge};
@@ -24,16 +23,6 @@ pub struct Cli {
     pub config: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Command,
-}
-
-/// The argument parser of a [`Choice`] setting: its names are the possible values.
-pub fn choice<T: Choice + Clone>() -> impl clap::builder::TypedValueParser<Value = T> {
-    clap::builder::PossibleValuesParser::new(T::NAMES.iter().map(|(_, name)| *name)).map(
-        |name: String| {
-            // The parser above admits only the listed names.
-            T::from_choice_name(&name).unwrap_or(T::NAMES[0].0)
-        },
-    )
 }
 
 /// Output format of result lines.
