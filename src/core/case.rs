@@ -113,13 +113,24 @@ impl Cell {
         )
     }
 
-    /// True for the paper's centred fibre (`single`, `square-array`), whose mirror
-    /// symmetry makes the test along x the test along y.
+    /// True for the paper's centred fibre: a cell of kind `single` or `square-array` that
+    /// is square and holds one circle centred at (L/2, L/2) (to 1e-12 L). Its mirrors
+    /// (x -> L - x, y -> L - y, x <-> y) make the test along x the test along y, and map
+    /// every pixel grid and structured mesh of it onto itself.
     pub fn is_centred_fibre(&self) -> bool {
-        matches!(
+        if !matches!(
             self.microstructure,
             Microstructure::Single | Microstructure::SquareArray
-        )
+        ) || !self.is_square()
+        {
+            return false;
+        }
+        let side = self.lx();
+        self.single_fibre().is_some_and(|c| {
+            c.centre
+                .iter()
+                .all(|&x| (x - 0.5 * side).abs() <= 1e-12 * side)
+        })
     }
 
     /// Radius giving area fraction `f` for one fibre in a square of side `side`.

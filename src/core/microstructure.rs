@@ -544,6 +544,17 @@ impl PeriodicCell {
         Some(gap)
     }
 
+    /// Every periodic copy of every circle that meets the bounding box of the segment
+    /// from `p` to `q` (m): the only circles the segment can cross.
+    pub fn circle_images_near_segment(&self, p: [f64; 2], q: [f64; 2]) -> Vec<CircleImage> {
+        self.circle_images_meeting(
+            p[0].min(q[0]),
+            p[0].max(q[0]),
+            p[1].min(q[1]),
+            p[1].max(q[1]),
+        )
+    }
+
     /// Fraction of the segment from `p` to `q` (m, a segment shorter than the periods)
     /// that lies in the inclusion phase, in [0, 1]. Exact for circles (the chords of
     /// every periodic copy meeting the segment's box, summed: the circles do not
@@ -552,12 +563,7 @@ impl PeriodicCell {
     pub fn segment_inclusion_fraction(&self, p: [f64; 2], q: [f64; 2]) -> f64 {
         match &self.phases {
             Phases::Circles(_) => {
-                let copies = self.circle_images_meeting(
-                    p[0].min(q[0]),
-                    p[0].max(q[0]),
-                    p[1].min(q[1]),
-                    p[1].max(q[1]),
-                );
+                let copies = self.circle_images_near_segment(p, q);
                 let sum: f64 = copies
                     .iter()
                     .map(|c| segment_fraction_in_circle(p, q, c.centre, c.radius))
@@ -583,12 +589,7 @@ impl PeriodicCell {
     pub fn first_phase_change(&self, p: [f64; 2], q: [f64; 2]) -> Option<f64> {
         match &self.phases {
             Phases::Circles(_) => {
-                let copies = self.circle_images_meeting(
-                    p[0].min(q[0]),
-                    p[0].max(q[0]),
-                    p[1].min(q[1]),
-                    p[1].max(q[1]),
-                );
+                let copies = self.circle_images_near_segment(p, q);
                 copies
                     .iter()
                     .filter_map(|c| segment_circle_roots(p, q, c.centre, c.radius))

@@ -39,7 +39,6 @@ use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 
-use crate::core::case::Microstructure;
 use assembly::Physics;
 pub use mesh::{Diagonal, Mesh, MeshKind};
 pub use ordering::FillOrdering;
@@ -186,10 +185,7 @@ impl FemMethod {
     /// problems, the shear test, and the centred fibre (`single`, `square-array`, whose
     /// two directions agree by symmetry), so the paper's cases cost one solve.
     pub fn transverse_bvp(&self, cell: &Cell, bvp: Bvp) -> Option<Bvp> {
-        if matches!(
-            cell.microstructure,
-            Microstructure::Single | Microstructure::SquareArray
-        ) {
+        if cell.is_centred_fibre() {
             return None;
         }
         match bvp {

@@ -93,7 +93,7 @@ pub struct FftConfig {
     pub max_iterations: usize,
     /// Solve every unit load and report the full tensor. When false (default) and the
     /// cell is the centred single fibre of a square (kind `single` or `square-array`, see
-    /// [`has_square_symmetry`]), only the loads the answer needs are solved, the rest
+    /// [`Cell::is_centred_fibre`]), only the loads the answer needs are solved, the rest
     /// following exactly from the square symmetry of its pixel map (mirror: no
     /// normal-shear coupling and lambda_xy = 0; 90-degree rotation: lambda_xx = lambda_yy,
     /// C11 = C22): thermal solves the y gradient, tension the x strain, shear the shear
@@ -236,27 +236,6 @@ fn solver<'a, const D: usize>(
     Ok(slot.as_mut().expect("set above"))
 }
 
-/// True when the pixel map of `cell` has the symmetry of the square (mirrors x -> L - x,
-/// y -> L - y, x <-> y) for every grid: a cell of kind `single` or `square-array` that is
-/// square and holds one circle centred at (L/2, L/2) (to 1e-12 L). Only then may the FFT
-/// leave out the loads that symmetry answers.
-pub fn has_square_symmetry(cell: &Cell) -> bool {
-    use crate::core::case::Microstructure;
-    if !matches!(
-        cell.microstructure,
-        Microstructure::Single | Microstructure::SquareArray
-    ) || !cell.is_square()
-    {
-        return false;
-    }
-    let side = cell.lx();
-    cell.single_fibre().is_some_and(|c| {
-        c.centre
-            .iter()
-            .all(|&x| (x - 0.5 * side).abs() <= 1e-12 * side)
-    })
-}
-
 impl FftMethod {
     fn solve_in(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
         case.validate()?;
@@ -289,7 +268,7 @@ impl FftMethod {
         )?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
-        let full_tensor = cfg.full_tensor || !has_square_symmetry(&case.cell);
+        let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
         let (mut eff, iterations, residual, mixed) = match case.problem {
             Problem::Thermal => {
                 let map = PixelMap::<2>::from_geometry(

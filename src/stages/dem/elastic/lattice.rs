@@ -114,12 +114,7 @@ pub fn phase_crossing(cell: &Cell, a: [f64; 2], b: [f64; 2]) -> f64 {
             .unwrap_or(0.5)
             .clamp(1e-9, 1.0 - 1e-9);
     }
-    let copies = geometry.circle_images_meeting(
-        a[0].min(b[0]),
-        a[0].max(b[0]),
-        a[1].min(b[1]),
-        a[1].max(b[1]),
-    );
+    let copies = geometry.circle_images_near_segment(a, b);
     let holds = |p: [f64; 2], c: &crate::core::microstructure::CircleImage| {
         let (dx, dy) = (p[0] - c.centre[0], p[1] - c.centre[1]);
         dx * dx + dy * dy < c.radius * c.radius
