@@ -335,10 +335,6 @@ impl CellSpec {
     /// Builds the cell (generating or reading its geometry) and validates it.
     pub fn build(&self) -> Result<Cell> {
         require_positive("cell side", self.side)?;
-        let fraction_or = |radius_fraction: fn(f64, f64) -> f64| {
-            self.fraction
-                .unwrap_or_else(|| radius_fraction(self.side, self.fibre_radius))
-        };
         let geometry = match self.microstructure {
             Microstructure::Single | Microstructure::SquareArray => match self.fraction {
                 Some(f) => square_array(self.side, f)?,
@@ -356,10 +352,10 @@ impl CellSpec {
             },
             Microstructure::Hexagonal => {
                 require_positive("fibre radius", self.fibre_radius)?;
-                hexagonal(
-                    self.side,
-                    fraction_or(|l, r| 2.0 * std::f64::consts::PI * r * r / (3f64.sqrt() * l * l)),
-                )?
+                // Two fibres of radius R in the period L x sqrt(3) L.
+                let (l, r) = (self.side, self.fibre_radius);
+                let from_radius = 2.0 * std::f64::consts::PI * r * r / (3f64.sqrt() * l * l);
+                hexagonal(l, self.fraction.unwrap_or(from_radius))?
             }
             Microstructure::Random => {
                 let fraction = self.fraction.ok_or_else(|| {
