@@ -14,8 +14,14 @@ pub(crate) struct LabelledPolygon {
 impl LabelledPolygon {
     /// The square [0, L]^2, counter-clockwise from the origin.
     pub fn square(side: f64) -> Self {
+        Self::rectangle([0.0, 0.0], [side, side])
+    }
+
+    /// The rectangle [lo, hi], counter-clockwise from `lo`, its sides labelled with the
+    /// walls they lie on.
+    pub fn rectangle(lo: [f64; 2], hi: [f64; 2]) -> Self {
         LabelledPolygon {
-            vertices: vec![[0.0, 0.0], [side, 0.0], [side, side], [0.0, side]],
+            vertices: vec![lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]],
             sides: vec![
                 Side::Wall(Wall::Bottom),
                 Side::Wall(Wall::Right),

@@ -42,8 +42,10 @@
 
 mod clip;
 pub mod output;
+mod periodic;
 mod synthetic;
 
+pub use periodic::tessellate_periodic;
 pub use synthetic::synthetic_packing;
 
 use serde::{Deserialize, Serialize};
@@ -150,13 +152,27 @@ pub struct Bond {
     pub face_length: f64,
     /// True when the bond was a contact of the packing before Delaunay densification.
     pub contact: bool,
+    /// Periodic networks: the bond joins particle i to the image of particle j shifted by
+    /// `shift` periods, at `centres[j] + shift * period` (see [`Network::image_of_j`]);
+    /// `distance` and `normal` are to that image. Always [0, 0] between walls.
+    #[serde(default, skip_serializing_if = "is_zero_shift")]
+    pub shift: [i32; 2],
+}
+
+fn is_zero_shift(shift: &[i32; 2]) -> bool {
+    *shift == [0, 0]
 }
 
 /// The densified network with its Voronoi tessellation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Network {
-    /// Side L of the square (m).
+    /// Side L of the square (m); Lx for a periodic network.
     pub side: f64,
+    /// The periods [Lx, Ly] (m) of a periodic network ([`tessellate_periodic`]): no
+    /// walls, cells may reach past the rectangle, bonds carry their periodic shift.
+    /// `None` for the square between walls.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub period: Option<[f64; 2]>,
     pub centres: Vec<[f64; 2]>,
     pub radii: Vec<f64>,
     /// One cell per particle, same index.
@@ -221,7 +237,8 @@ impl Network {
             })
             .collect();
         Network {
-            side: self.side,
+            side: self.period.map_or(self.side, |p| p[1]),
+            period: self.period.map(|p| [p[1], p[0]]),
             centres: self.centres.iter().map(|&p| swap(p)).collect(),
             radii: self.radii.clone(),
             cells,
@@ -230,6 +247,7 @@ impl Network {
                 .iter()
                 .map(|b| Bond {
                     normal: swap(b.normal),
+                    shift: [b.shift[1], b.shift[0]],
                     ..*b
                 })
                 .collect(),
@@ -294,6 +312,24 @@ impl Network {
     /// True for an empty network.
     pub fn is_empty(&self) -> bool {
         self.centres.is_empty()
+    }
+
+    /// The end of bond `b` at particle j's side: centre j, or for a periodic network its
+    /// image `centres[j] + shift * period` (m).
+    pub fn image_of_j(&self, b: &Bond) -> [f64; 2] {
+        let c = self.centres[b.j];
+        match self.period {
+            Some(p) if b.shift != [0, 0] => [
+                c[0] + f64::from(b.shift[0]) * p[0],
+                c[1] + f64::from(b.shift[1]) * p[1],
+            ],
+            _ => c,
+        }
+    }
+
+    /// The area of the tessellated domain: L^2, or Lx Ly for a periodic network (m^2).
+    pub fn domain_area(&self) -> f64 {
+        self.period.map_or(self.side * self.side, |p| p[0] * p[1])
     }
 
     /// Indices of the bonds of each particle, in bond order.
@@ -468,7 +504,6 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     let contacts = find_contacts(side, centres, radii, tolerance);
 
     // 4. Bonds: merge of the sorted Delaunay edges and contacts.
-    let face_tolerance = FACE_TOLERANCE * side;
     let mut stats = TessellationStats {
         particles: n,
         contact_tolerance: tolerance,
@@ -477,24 +512,73 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
         hull_edges: edges.iter().filter(|e| e.2).count(),
         ..TessellationStats::default()
     };
+    let edges: Vec<(BondKey, bool)> = edges
+        .iter()
+        .map(|&(i, j, hull)| ((i, j, [0, 0]), hull))
+        .collect();
+    let contacts: Vec<BondKey> = contacts.iter().map(|&(i, j)| (i, j, [0, 0])).collect();
+    let bonds = densify(
+        &edges,
+        &contacts,
+        |(i, j, _)| {
+            0.5 * (side_lengths(&cells[i].polygon, &cells[i].sides, Side::Neighbour(j))
+                + side_lengths(&cells[j].polygon, &cells[j].sides, Side::Neighbour(i)))
+        },
+        |(i, j, _)| {
+            let (pi, pj) = (centres[i], centres[j]);
+            [pj[0] - pi[0], pj[1] - pi[1]]
+        },
+        radii,
+        FACE_TOLERANCE * side,
+        &mut stats,
+    );
+    finish_stats(&mut stats, &bonds, &cells, side * side)?;
+    Ok(Network {
+        side,
+        period: None,
+        centres: centres.clone(),
+        radii: radii.clone(),
+        cells,
+        bonds,
+        stats,
+    })
+}
+
+/// A bond before its geometry: particle i, particle j and the periodic shift of j's
+/// image ([0, 0] between walls); i < j, or i = j with a shift after [0, 0].
+pub(crate) type BondKey = (usize, usize, [i32; 2]);
+
+/// Step 4 of the construction: the bonds from the sorted Delaunay edges (key, on the
+/// hull) and the sorted contacts, merged by key. `face(key)` is the face length from the
+/// two cells (zeroed below `face_tolerance`), `branch(key)` the vector from centre i to
+/// (the image of) centre j. Applies the sliver rule and counts into `stats`.
+pub(crate) fn densify(
+    edges: &[(BondKey, bool)],
+    contacts: &[BondKey],
+    face: impl Fn(BondKey) -> f64,
+    branch: impl Fn(BondKey) -> [f64; 2],
+    radii: &[f64],
+    face_tolerance: f64,
+    stats: &mut TessellationStats,
+) -> Vec<Bond> {
     let mut bonds = Vec::with_capacity(edges.len() + contacts.len() / 8);
     let (mut a, mut b) = (0, 0);
     while a < edges.len() || b < contacts.len() {
-        let edge = edges.get(a).map(|e| (e.0, e.1));
+        let edge = edges.get(a).map(|e| e.0);
         let contact = contacts.get(b).copied();
-        let (pair, delaunay, hull, is_contact) = match (edge, contact) {
+        let (key, delaunay, hull, is_contact) = match (edge, contact) {
             (Some(e), Some(c)) if e == c => {
                 a += 1;
                 b += 1;
-                (e, true, edges[a - 1].2, true)
+                (e, true, edges[a - 1].1, true)
             }
             (Some(e), Some(c)) if e < c => {
                 a += 1;
-                (e, true, edges[a - 1].2, false)
+                (e, true, edges[a - 1].1, false)
             }
             (Some(e), None) => {
                 a += 1;
-                (e, true, edges[a - 1].2, false)
+                (e, true, edges[a - 1].1, false)
             }
             (_, Some(c)) => {
                 b += 1;
@@ -502,11 +586,8 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
             }
             (None, None) => unreachable!("loop condition"),
         };
-        let (i, j) = pair;
         let face = if delaunay {
-            let s = 0.5
-                * (side_lengths(&cells[i].polygon, &cells[i].sides, Side::Neighbour(j))
-                    + side_lengths(&cells[j].polygon, &cells[j].sides, Side::Neighbour(i)));
+            let s = face(key);
             if s >= face_tolerance {
                 s
             } else {
@@ -528,8 +609,8 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
         if is_contact && face == 0.0 {
             stats.contacts_without_face += 1;
         }
-        let (pi, pj) = (centres[i], centres[j]);
-        let delta = [pj[0] - pi[0], pj[1] - pi[1]];
+        let (i, j, shift) = key;
+        let delta = branch(key);
         let distance = length(delta[0], delta[1]);
         stats.max_bond_ratio = stats.max_bond_ratio.max(distance / (radii[i] + radii[j]));
         bonds.push(Bond {
@@ -539,8 +620,21 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
             normal: [delta[0] / distance, delta[1] / distance],
             face_length: face,
             contact: is_contact,
+            shift,
         });
     }
+    bonds
+}
+
+/// The counts of `stats` that follow from the bonds and cells, and the check that the
+/// cell areas sum to the domain area `area` (an error past 1e-9 relative).
+pub(crate) fn finish_stats(
+    stats: &mut TessellationStats,
+    bonds: &[Bond],
+    cells: &[VoronoiCell],
+    area: f64,
+) -> Result<()> {
+    let n = cells.len();
     stats.bonds = bonds.len();
     stats.new_bonds = bonds.iter().filter(|b| !b.contact).count();
     let per = 2.0 / n as f64;
@@ -549,22 +643,14 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
     stats.coordination = per * stats.bonds as f64;
     stats.boundary_cells = cells.iter().filter(|c| !c.walls.is_empty()).count();
     stats.area_sum = cells.iter().map(|c| c.area).sum();
-    let relative = (stats.area_sum - side * side).abs() / (side * side);
+    let relative = (stats.area_sum - area).abs() / area;
     if relative.is_nan() || relative >= 1e-9 {
         return Err(Error::numerical(format!(
-            "clipped Voronoi cells cover {} of L^2 = {} (relative error {relative:e})",
+            "Voronoi cells cover {} of the domain area {area} (relative error {relative:e})",
             stats.area_sum,
-            side * side
         )));
     }
-    Ok(Network {
-        side,
-        centres: centres.clone(),
-        radii: radii.clone(),
-        cells,
-        bonds,
-        stats,
-    })
+    Ok(())
 }
 
 /// Euclidean length sqrt(x^2 + y^2) with IEEE-exact operations only, so that networks
@@ -572,7 +658,7 @@ pub fn tessellate_with(packing: &Packing, options: &TessellationOptions) -> Resu
 pub(crate) use crate::core::geometry::length;
 
 /// Total length of the sides labelled `label` of a closed polygon.
-fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
+pub(crate) fn side_lengths(vertices: &[[f64; 2]], sides: &[Side], label: Side) -> f64 {
     let n = vertices.len();
     let mut total = 0.0;
     for k in 0..n {

@@ -56,6 +56,7 @@ pub fn grid_network(n: usize, side: f64) -> Network {
             normal: [(q[0] - p[0]) / d, (q[1] - p[1]) / d],
             face_length: face,
             contact,
+            shift: [0, 0],
         });
     };
     for j in 0..n {
@@ -73,6 +74,7 @@ pub fn grid_network(n: usize, side: f64) -> Network {
     }
     Network {
         side,
+        period: None,
         centres,
         radii: vec![0.5 * h; n * n],
         cells,

@@ -525,6 +525,7 @@ pub fn square_lattice_network(side: f64, n: usize) -> Result<Network> {
                 normal,
                 face_length: h,
                 contact: true,
+                shift: [0, 0],
             };
             if ix + 1 < n {
                 bonds.push(bond(index(ix + 1, iy), [1.0, 0.0]));
@@ -536,6 +537,7 @@ pub fn square_lattice_network(side: f64, n: usize) -> Result<Network> {
     }
     Ok(Network {
         side,
+        period: None,
         radii: vec![0.5 * h; n * n],
         centres,
         cells,
