@@ -9,6 +9,7 @@ use crate::stages::fem::mesh::{Diagonal, MeshKind};
 use crate::stages::fem::ordering::FillOrdering;
 use crate::stages::fem::ElementKind;
 use crate::stages::fft::{Discretization, PixelRule, Scheme};
+use crate::stages::packing::PackingBoundary;
 use clap::builder::TypedValueParser as _;
 
 /// The argument parser of a [`Choice`] setting: its names are the possible values.
@@ -198,9 +199,11 @@ pub struct DemThermalArgs {
     /// DEM rule for bonds across the fibre boundary.
     #[arg(long, value_parser = choice::<InterfaceRule>())]
     pub interface: Option<InterfaceRule>,
-    /// DEM thermal boundary condition: through wall faces, or held boundary particles.
-    #[arg(long, value_parser = choice::<BoundaryRule>())]
-    pub boundary: Option<BoundaryRule>,
+    /// DEM thermal boundary: the plate between walls with the imposed temperatures
+    /// through the wall faces or on the boundary particles, or `periodic` (a periodic
+    /// packing of the cell and the full conductivity tensor).
+    #[arg(long, value_parser = choice::<ThermalBoundary>())]
+    pub boundary: Option<ThermalBoundary>,
     /// DEM explicit scheme: stability estimate.
     #[arg(long, value_parser = choice::<StabilityEstimate>())]
     pub stability: Option<StabilityEstimate>,
@@ -225,9 +228,15 @@ impl DemThermalArgs {
         if let Some(v) = self.interface {
             c.interface = v;
         }
-        if let Some(v) = self.boundary {
-            c.boundary = v;
+        match self.boundary {
+            Some(ThermalBoundary::Walls(rule)) => {
+                c.boundary = rule;
+                config.packing.boundary = PackingBoundary::Walls;
+            }
+            Some(ThermalBoundary::Periodic) => config.packing.boundary = PackingBoundary::Periodic,
+            None => {}
         }
+        let c = &mut config.dem_thermal;
         if let Some(v) = self.stability {
             c.stability = v;
         }
@@ -241,6 +250,24 @@ impl DemThermalArgs {
             c.stationary_tolerance = v;
         }
     }
+}
+
+/// The DEM thermal `--boundary`: a wall rule of the plate, or the periodic cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ThermalBoundary {
+    Walls(BoundaryRule),
+    Periodic,
+}
+
+impl Choice for ThermalBoundary {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (
+            ThermalBoundary::Walls(BoundaryRule::WallFaces),
+            "wall-faces",
+        ),
+        (ThermalBoundary::Walls(BoundaryRule::Particles), "particles"),
+        (ThermalBoundary::Periodic, "periodic"),
+    ];
 }
 
 /// Command-line overrides of [`crate::stages::dem::elastic::DemElasticConfig`].
@@ -270,6 +297,10 @@ pub struct DemElasticArgs {
     /// Write a VTK file per solved case into this folder.
     #[arg(long)]
     pub vtk_dir: Option<String>,
+    /// DEM boundary: the plate between `walls`, or the `periodic` cell (a periodic
+    /// packing and the full stiffness tensor).
+    #[arg(long, value_parser = choice::<PackingBoundary>())]
+    pub boundary: Option<PackingBoundary>,
 }
 
 impl DemElasticArgs {
@@ -299,6 +330,9 @@ impl DemElasticArgs {
         }
         if let Some(v) = &self.vtk_dir {
             c.vtk_dir = Some(v.clone());
+        }
+        if let Some(v) = self.boundary {
+            config.packing.boundary = v;
         }
     }
 }

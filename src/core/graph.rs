@@ -56,9 +56,72 @@ impl DisjointSets {
     }
 }
 
+/// The connected pieces of a periodic graph, unwrapped: `links` (a, b, s) join node a
+/// to the image of node b shifted by s periods. Returns, for each node, its piece
+/// (numbered in order of the first member, `None` for nodes on no link) and its offset:
+/// the shift that places the node's image in the piece's unwrapped frame (the first
+/// member at [0, 0]; across a link (a, b, s), offset(b) = offset(a) + s). A piece whose
+/// links close a loop with a non-zero total shift wraps around the torus: it has no
+/// unwrapped frame, and the error names one of its nodes.
+#[allow(clippy::type_complexity)]
+pub fn unwrapped_pieces(
+    n: usize,
+    links: &[(usize, usize, [i32; 2])],
+) -> std::result::Result<(Vec<Option<usize>>, Vec<[i32; 2]>), usize> {
+    let mut adjacent: Vec<Vec<(usize, [i32; 2])>> = vec![Vec::new(); n];
+    for &(a, b, s) in links {
+        adjacent[a].push((b, s));
+        adjacent[b].push((a, [-s[0], -s[1]]));
+    }
+    let mut piece = vec![None; n];
+    let mut offset = vec![[0, 0]; n];
+    let mut count = 0;
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if piece[start].is_some() || adjacent[start].is_empty() {
+            continue;
+        }
+        piece[start] = Some(count);
+        stack.push(start);
+        while let Some(a) = stack.pop() {
+            for &(b, s) in &adjacent[a] {
+                let o = [offset[a][0] + s[0], offset[a][1] + s[1]];
+                match piece[b] {
+                    None => {
+                        piece[b] = Some(count);
+                        offset[b] = o;
+                        stack.push(b);
+                    }
+                    Some(_) if offset[b] != o => return Err(b),
+                    Some(_) => {}
+                }
+            }
+        }
+        count += 1;
+    }
+    Ok((piece, offset))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unwrapped_pieces_follow_shifts_and_refuse_a_wrapping_loop() {
+        // 0 -(+x)- 1 - 2 ; 3 alone ; 4 - 5.
+        let links = [(0, 1, [1, 0]), (1, 2, [0, 0]), (4, 5, [0, -1])];
+        let (piece, offset) = unwrapped_pieces(6, &links).unwrap();
+        assert_eq!(piece, [Some(0), Some(0), Some(0), None, Some(1), Some(1)]);
+        assert_eq!(offset[1], [1, 0]);
+        assert_eq!(offset[2], [1, 0]);
+        assert_eq!(offset[5], [0, -1]);
+        // Closing 2 back to 0 without a shift: the loop's total shift is (1, 0).
+        let wrapping = [(0, 1, [1, 0]), (1, 2, [0, 0]), (2, 0, [0, 0])];
+        assert!(unwrapped_pieces(3, &wrapping).is_err());
+        // A loop with a zero total shift is fine.
+        let closed = [(0, 1, [1, 0]), (1, 2, [0, 0]), (2, 0, [-1, 0])];
+        assert!(unwrapped_pieces(3, &closed).is_ok());
+    }
 
     #[test]
     fn pieces_of_a_path_and_a_pair() {

@@ -736,3 +736,18 @@ pub fn packed_network(
         Ok((packing, network))
     })
 }
+
+/// The periodic packing of `config` in the cell of sides `lengths` (m) and its periodic
+/// tessellation, computed once per run context, like [`packed_network`].
+pub fn periodic_network(
+    context: &crate::core::context::RunContext,
+    config: &crate::stages::packing::PackingConfig,
+    lengths: [f64; 2],
+) -> Result<std::sync::Arc<(crate::stages::packing::PeriodicPacking, Network)>> {
+    let key = crate::core::context::key_of(&("periodic", config, lengths));
+    context.get_or_compute(&key, || {
+        let packing = crate::stages::packing::pack_periodic(config, lengths)?;
+        let network = tessellate_periodic(&packing)?;
+        Ok((packing, network))
+    })
+}

@@ -13,6 +13,7 @@
 //! given in the cell (results per unit thickness when e = 1 m).
 
 pub mod network;
+pub mod periodic;
 pub mod solve;
 
 use std::sync::Arc;
@@ -26,6 +27,7 @@ use crate::core::method::Method;
 use crate::stages::tessellation::Network;
 
 pub use network::{bond_phases, square_lattice_network, BondPhases, ThermalNetwork};
+pub use periodic::{periodic_conductivity, PeriodicConduction};
 pub use solve::{
     flux_summary, solve_steady, solve_transient, FluxSummary, SteadySolver, TransientRun,
     TransientSettings,
@@ -328,6 +330,62 @@ impl DemThermal {
     }
 }
 
+impl DemThermal {
+    /// True when the packing is periodic: the method then answers the periodic
+    /// homogenization problem ([`periodic`]) instead of the plate between walls.
+    pub fn is_periodic(&self) -> bool {
+        self.packing.boundary == crate::stages::packing::PackingBoundary::Periodic
+    }
+
+    /// The periodic network of `cell` (packed and tessellated once per run context).
+    pub fn periodic_network(
+        &self,
+        cell: &crate::core::case::Cell,
+    ) -> Result<Arc<(crate::stages::packing::PeriodicPacking, Network)>> {
+        crate::stages::tessellation::periodic_network(
+            &self.context,
+            &self.packing,
+            [cell.lx(), cell.ly()],
+        )
+    }
+
+    /// The periodic problem: the full conductivity tensor of the periodic network of the
+    /// cell (value lambda_yy / lambda_m, as the other periodic methods).
+    fn solve_periodic(&self, case: &Case) -> Result<Effective> {
+        if self.config.solver != ThermalSolver::Steady {
+            return Err(Error::invalid(
+                "the periodic DEM solves the steady problem only: use --solver steady",
+            ));
+        }
+        let packed = self.periodic_network(&case.cell)?;
+        let network = &packed.1;
+        crate::stages::dem::check_resolution(&case.cell, &network.radii)?;
+        let phases = bond_phases(network, case);
+        let k = periodic_conductivity(network, &phases, case, self.config.interface)?;
+        let mut eff = Effective::from_conductivity_tensor(case, k.tensor)?;
+        let info = &mut eff.info;
+        info.particles = Some(network.len());
+        info.bonds = Some(network.bonds.len());
+        info.dofs = Some(k.dofs);
+        info.solver = Some("periodic-cholesky".into());
+        let x = &mut info.extra;
+        let lm = case.matrix.conductivity;
+        x.insert("conductivity_x".into(), k.tensor[0][0] / lm);
+        x.insert("conductivity_y".into(), k.tensor[1][1] / lm);
+        x.insert("conductivity_xy".into(), k.tensor[0][1] / lm);
+        if let Some(d) = k.flux_difference {
+            x.insert("flux_energy_difference".into(), d);
+        }
+        if k.dropped > 0 {
+            x.insert("dropped_particles".into(), k.dropped as f64);
+        }
+        if k.bodies > 0 {
+            x.insert("conducting_bodies".into(), k.bodies as f64);
+        }
+        Ok(eff)
+    }
+}
+
 impl Method for DemThermal {
     /// Insulating fibres (c = 0) always; perfect conductors (c = inf) with the steady
     /// solver.
@@ -362,6 +420,9 @@ impl Method for DemThermal {
             ));
         }
         case.validate_general()?;
+        if self.is_periodic() {
+            return self.solve_periodic(case);
+        }
         let network = self.network(case.cell.square_side(self.id())?)?;
         self.solve_on(&network.1, case, None)
     }
@@ -372,6 +433,13 @@ impl Method for DemThermal {
         let Some(first) = cases.first() else {
             return;
         };
+        if self.is_periodic() {
+            // One packing per cell (cached in the context), one solve per case.
+            (0..cases.len())
+                .into_par_iter()
+                .for_each(|k| done(k, self.solve(&cases[k])));
+            return;
+        }
         let network = match cases
             .iter()
             .find(|c| c.cell != first.cell)

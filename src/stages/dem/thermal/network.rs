@@ -40,7 +40,7 @@ pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
         .iter()
         .map(|b| {
             let a = network.centres[b.i];
-            let c = network.centres[b.j];
+            let c = network.image_of_j(b);
             let mid = [0.5 * (a[0] + c[0]), 0.5 * (a[1] + c[1])];
             BondPhases {
                 inside_fraction: cell.geometry.segment_inclusion_fraction(a, c),
