@@ -107,7 +107,8 @@ impl<'a> HomogeneousTest<'a> {
     }
 }
 
-fn params(r_mu: f64, e_mu: f64) -> BeamParameters {
+/// The homogeneous beam parameters (r_mu, E_mu) of the calibration.
+pub fn params(r_mu: f64, e_mu: f64) -> BeamParameters {
     BeamParameters {
         r_mu,
         e_mu_matrix: e_mu,
@@ -116,8 +117,19 @@ fn params(r_mu: f64, e_mu: f64) -> BeamParameters {
     }
 }
 
-/// Sweeps the grid and inverts the map for `target` on the homogeneous `network`.
+/// Sweeps the grid and inverts the map for `target` on the homogeneous `network` (the
+/// tension test of the plate between walls).
 pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> Result<Calibration> {
+    let test = HomogeneousTest::new(network, cell, target.strain)?;
+    calibrate_with(|r, e| test.measure(r, e), target)
+}
+
+/// Sweeps the grid and inverts the map for `target` with `measure(r_mu, E_mu)`, the
+/// (E_M, nu_M) of the homogeneous lattice (linear in E_mu, nu_M a function of r_mu).
+pub fn calibrate_with(
+    measure: impl Fn(f64, f64) -> Result<CalibrationPoint>,
+    target: &CalibrationTarget,
+) -> Result<Calibration> {
     crate::core::error::require_positive("target Young modulus", target.young)?;
     if !(target.poisson > -1.0 && target.poisson < 0.5) {
         return Err(Error::invalid(format!(
@@ -130,11 +142,10 @@ pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> R
             "calibration grids need at least 2 r_mu values and 1 E_mu value",
         ));
     }
-    let test = HomogeneousTest::new(network, cell, target.strain)?;
     let mut grid = Vec::with_capacity(target.r_grid.len() * target.e_grid.len());
     for &r in &target.r_grid {
         for &e in &target.e_grid {
-            grid.push(test.measure(r, e)?);
+            grid.push(measure(r, e)?);
         }
     }
     let e_ref = target.e_grid[0];
@@ -146,7 +157,7 @@ pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> R
                 // nu_M(r) at E_mu = e_ref, from the grid, then refined.
                 let nu_at = |r: f64, evals: &mut usize| -> Result<f64> {
                     *evals += 1;
-                    Ok(test.measure(r, e_ref)?.poisson - target.poisson)
+                    Ok(measure(r, e_ref)?.poisson - target.poisson)
                 };
                 let mut pts: Vec<(f64, f64)> = grid
                     .iter()
@@ -196,13 +207,13 @@ pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> R
                 r
             }
         };
-    let probe = test.measure(r_mu, e_ref)?;
+    let probe = measure(r_mu, e_ref)?;
     evaluations += 1;
     let e_mu = match target.fixed_e_mu {
         Some(e) => e,
         None => e_ref * target.young / probe.young,
     };
-    let reached = test.measure(r_mu, e_mu)?;
+    let reached = measure(r_mu, e_mu)?;
     evaluations += 1;
     Ok(Calibration {
         r_mu,

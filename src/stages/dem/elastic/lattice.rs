@@ -50,8 +50,10 @@ impl BeamParameters {
 pub struct LatticeBond {
     pub i: usize,
     pub j: usize,
-    /// Vector from centre i to centre j (m).
+    /// Vector from centre i to centre j (m), or to j's periodic image.
     pub branch: [f64; 2],
+    /// Periodic shift of j's image ([0, 0] between walls).
+    pub shift: [i32; 2],
     /// Stiffness in global axes on (u_x^i, u_y^i, theta_i, u_x^j, u_y^j, theta_j).
     pub stiffness: Mat6,
     /// True when the two end particles lie in different phases.
@@ -152,13 +154,28 @@ impl Lattice {
                 "network: centres, radii and cells differ in length",
             ));
         }
-        let side = cell.square_side("dem")?;
-        if ((network.side - side) / side).abs() > 1e-12 {
-            return Err(Error::invalid(format!(
-                "network side {} differs from the cell side {side}",
-                network.side
-            )));
-        }
+        let side = match network.period {
+            Some([lx, ly]) => {
+                if ((lx - cell.lx()) / lx).abs() > 1e-12 || ((ly - cell.ly()) / ly).abs() > 1e-12 {
+                    return Err(Error::invalid(format!(
+                        "network periods {lx} x {ly} differ from the cell {} x {}",
+                        cell.lx(),
+                        cell.ly()
+                    )));
+                }
+                lx
+            }
+            None => {
+                let side = cell.square_side("dem")?;
+                if ((network.side - side) / side).abs() > 1e-12 {
+                    return Err(Error::invalid(format!(
+                        "network side {} differs from the cell side {side}",
+                        network.side
+                    )));
+                }
+                side
+            }
+        };
         check_connected(n, network)?;
         let in_fibre: Vec<bool> = network
             .centres
@@ -167,13 +184,13 @@ impl Lattice {
             .collect();
         let mut bonds = Vec::with_capacity(network.bonds.len());
         for b in &network.bonds {
-            if b.i >= n || b.j >= n || b.i == b.j {
+            if b.i >= n || b.j >= n || (b.i == b.j && b.shift == [0, 0]) {
                 return Err(Error::invalid(format!(
                     "network bond ({}, {}) refers to a missing particle",
                     b.i, b.j
                 )));
             }
-            let (xi, xj) = (network.centres[b.i], network.centres[b.j]);
+            let (xi, xj) = (network.centres[b.i], network.image_of_j(b));
             let branch = [xj[0] - xi[0], xj[1] - xi[1]];
             let length = geometry::length(branch[0], branch[1]);
             if !(length.is_finite() && length > 0.0) {
@@ -247,6 +264,7 @@ impl Lattice {
                 i: b.i,
                 j: b.j,
                 branch,
+                shift: b.shift,
                 stiffness: to_global(&local, normal),
                 interface,
                 rigid,

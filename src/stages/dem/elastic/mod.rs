@@ -17,6 +17,7 @@ pub mod explicit;
 pub mod fixtures;
 pub mod lattice;
 pub mod loading;
+pub mod periodic;
 pub mod static_solver;
 #[cfg(test)]
 mod tests;
@@ -39,6 +40,7 @@ pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarge
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
 pub use lattice::{BeamParameters, InterfaceRule, Lattice};
 pub use loading::{measure, Constraints, Edges, Measured};
+pub use periodic::{periodic_stiffness, PeriodicElasticity};
 pub use static_solver::StaticSolver;
 pub use vtk::write_vtk;
 
@@ -515,6 +517,108 @@ impl DemElastic {
     }
 }
 
+impl DemElastic {
+    /// True when the packing is periodic: the method then answers the periodic
+    /// homogenization problem ([`periodic`]) instead of the plate between walls.
+    pub fn is_periodic(&self) -> bool {
+        self.packing.boundary == crate::stages::packing::PackingBoundary::Periodic
+    }
+
+    /// The periodic network of `cell` and the calibration on its homogeneous periodic
+    /// lattice (each computed once per run context).
+    #[allow(clippy::type_complexity)]
+    pub fn prepare_periodic(
+        &self,
+        cell: &crate::core::case::Cell,
+        matrix: &crate::core::case::Material,
+    ) -> Result<(
+        Arc<(crate::stages::packing::PeriodicPacking, Network)>,
+        Arc<Calibration>,
+    )> {
+        let lengths = [cell.lx(), cell.ly()];
+        let packed =
+            crate::stages::tessellation::periodic_network(&self.context, &self.packing, lengths)?;
+        crate::stages::dem::check_resolution(cell, &packed.1.radii)?;
+        let target = calibration_target(&self.config, matrix.young, matrix.poisson);
+        let key = crate::core::context::key_of(&(
+            "periodic-calibration",
+            &self.packing,
+            lengths,
+            cell.thickness,
+            format!("{target:?}"),
+        ));
+        let network = &packed.1;
+        let cal = self.context.get_or_compute(&key, || {
+            // The lattice is linear in E_mu: one solve per r_mu at E_mu = 1 Pa, scaled.
+            let unit = std::cell::RefCell::new(Vec::<CalibrationPoint>::new());
+            calibration::calibrate_with(
+                |r, e| {
+                    let known = unit.borrow().iter().find(|p| p.r_mu == r).copied();
+                    let p = match known {
+                        Some(p) => p,
+                        None => {
+                            let p = periodic::periodic_calibration_point(network, cell, r, 1.0)?;
+                            unit.borrow_mut().push(p);
+                            p
+                        }
+                    };
+                    Ok(CalibrationPoint {
+                        e_mu: e,
+                        young: p.young * e,
+                        ..p
+                    })
+                },
+                &target,
+            )
+        })?;
+        Ok((packed.clone(), cal))
+    }
+
+    /// The periodic problem: the full stiffness tensor of the periodic lattice of the
+    /// cell, read as E_x and nu_xy (tension) or G (shear) like the other periodic methods.
+    fn solve_periodic(&self, case: &Case) -> Result<Effective> {
+        case.validate_general()?;
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(format!(
+                "the elastic DEM (dem) does not solve the {} problem",
+                case.problem.name()
+            )));
+        }
+        if self.config.solver != ElasticSolver::Static {
+            return Err(Error::invalid(
+                "the periodic DEM lattice is solved by the static solver only: use --solver static",
+            ));
+        }
+        let (packed, cal) = self.prepare_periodic(&case.cell, &case.matrix)?;
+        let network = &packed.1;
+        let params = case_parameters(case, &cal, self.config.interface)?;
+        let lattice = Lattice::new(network, &case.cell, &params)?;
+        let period = [case.cell.lx(), case.cell.ly()];
+        let k = periodic_stiffness(&lattice, period)?;
+        let moduli = crate::core::case::plane_stress_moduli(k.tensor)?;
+        let mut eff = Effective::from_stiffness(case, k.tensor)?;
+        let info = &mut eff.info;
+        info.particles = Some(lattice.len());
+        info.bonds = Some(lattice.bonds.len());
+        info.dofs = Some(k.dofs);
+        info.solver = Some("periodic-static".into());
+        let x = &mut info.extra;
+        x.insert("young_x".into(), case.normalize(Property::Young, moduli.young_x));
+        x.insert("young_y".into(), case.normalize(Property::Young, moduli.young_y));
+        x.insert("poisson_xy".into(), moduli.poisson_xy);
+        x.insert("shear_xy".into(), case.normalize(Property::Shear, moduli.shear));
+        x.insert("r_mu".into(), cal.r_mu);
+        x.insert("e_mu_pa".into(), cal.e_mu);
+        if k.dropped > 0 {
+            x.insert("dropped_particles".into(), k.dropped as f64);
+        }
+        if k.bodies > 0 {
+            x.insert("rigid_bodies".into(), k.bodies as f64);
+        }
+        Ok(eff)
+    }
+}
+
 impl Method for DemElastic {
     /// Pores (c = 0) always; rigid fibres (c = inf) with the static solver.
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
@@ -544,12 +648,23 @@ impl Method for DemElastic {
     }
 
     fn solve(&self, case: &Case) -> Result<Effective> {
+        if self.is_periodic() {
+            return self.solve_periodic(case);
+        }
         let (network, cal) = self.prepare(&case.cell, &case.matrix)?;
         self.solve_one(&network.1, &cal, case, None)
     }
 
     fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
         if cases.is_empty() {
+            return;
+        }
+        if self.is_periodic() {
+            // The packing and calibration are cached in the context: one solve per case.
+            cases
+                .par_iter()
+                .enumerate()
+                .for_each(|(k, case)| done(k, self.solve(case)));
             return;
         }
         // Cases of one sweep share the cell and matrix; group by problem so that each
