@@ -15,3 +15,4 @@ pub mod memory;
 pub mod method;
 pub mod microstructure;
 pub mod results;
+pub mod statistics;

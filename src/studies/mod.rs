@@ -6,6 +6,7 @@
 //! Studies compute; the report renders.
 
 pub mod dem_elastic;
+pub mod dem_periodic;
 pub mod dem_thermal;
 pub mod fem;
 pub mod fft;
@@ -123,7 +124,7 @@ pub struct Study {
 }
 
 /// Every study, in report order.
-pub const STUDIES: [Study; 6] = [
+pub const STUDIES: [Study; 7] = [
     Study {
         name: "packing",
         settings: packing::settings,
@@ -153,5 +154,10 @@ pub const STUDIES: [Study; 6] = [
         name: "dem_elastic",
         settings: dem_elastic::settings,
         run: dem_elastic::run,
+    },
+    Study {
+        name: "dem_periodic",
+        settings: dem_periodic::settings,
+        run: dem_periodic::run,
     },
 ];
