@@ -33,7 +33,7 @@ fn bad_contrasts_are_rejected() {
             "contrast",
         );
     }
-    // The limits are valid; a method that cannot take one says which can.
+    // The limits are valid; a method (or setting) that cannot take one says which can.
     assert_clean_error(
         &["thermal", "--method", "fft", "--contrast", "0"],
         "contrast 0",
@@ -47,6 +47,7 @@ fn bad_contrasts_are_rejected() {
             "shear",
             "--contrast",
             "inf",
+            "--refine-check",
         ],
         "rigid fibres",
     );

@@ -1,5 +1,5 @@
 //! The FE at the contrast limits: pores or insulating fibres (c = 0) and perfectly
-//! conducting fibres (c = inf, conduction). Each test compares with an exact value
+//! conducting or rigid fibres (c = inf; rigid fibres have more tests in fem_rigid.rs). Each test compares with an exact value
 //! (Rayleigh, a laminate), with the same mesh at a large finite contrast (the limit is
 //! the limit of the discrete problems), or checks a refusal; the comments give what was
 //! measured.
@@ -195,10 +195,11 @@ fn laminates_are_exact_and_percolation_is_refused() {
     }
 }
 
-/// Pores in elasticity: the DEM-style moduli at c = 0 are the limits of c = 1e-8 (within
-/// 1e-6) and lie in (0, 1); rigid fibres in elasticity are refused with the remedy.
+/// Pores and rigid fibres in elasticity: the DEM-style moduli at c = 0 are the limits of
+/// c = 1e-8 (within 1e-6) and lie in (0, 1); those at c = inf the limits of c = 1e6 and
+/// above 1.
 #[test]
-fn pores_in_elasticity_and_rigid_fibres_refused() {
+fn pores_and_rigid_fibres_in_elasticity() {
     let config = config(60, MeshKind::Structured);
     let cell = config.cell().unwrap();
     for problem in [
@@ -216,10 +217,17 @@ fn pores_in_elasticity_and_rigid_fibres_refused() {
             (zero - near).abs() < 1e-6 * zero,
             "{problem:?}: {zero} vs {near}"
         );
-        let e = error_of(&config, &cell, problem, f64::INFINITY, false);
+        // Rigid fibres: the c = inf value is the limit of c = 1e6 (within 1e-4, about
+        // 1 / c; measured 6.8e-7 (tension) and 4.6e-7 (shear)) and above 1.
+        let (rigid, stiff) = (
+            dem_style(&config, &cell, problem, f64::INFINITY),
+            dem_style(&config, &cell, problem, 1e6),
+        );
+        println!("{problem:?}: c = inf {rigid}, c = 1e6 {stiff}");
+        assert!(rigid > 1.0, "{problem:?}: {rigid}");
         assert!(
-            e.contains("rigid fibres") && e.contains("large finite contrast"),
-            "{e}"
+            (rigid - stiff).abs() < 1e-4 * rigid,
+            "{problem:?}: {rigid} vs {stiff}"
         );
     }
 }

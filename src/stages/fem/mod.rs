@@ -14,6 +14,9 @@
 //! - [`p2`]: P1 and quadratic isoparametric P2 elements on a general triangulation.
 //! - [`unstructured`]: both boundary value problems on such meshes (`--mesh conforming`
 //!   or `--element p2`; the structured P1 path above stays the default).
+//! - [`limits`]: the contrast limits c = 0 and inf on every mesh and element (rigid
+//!   fibres in elasticity are solved on the general element path, on the same P1 mesh
+//!   for `--mesh structured|fitted`).
 //!
 //! `--mesh-size s` sets the element size h = s min(Lx, Ly) (conforming) or n =
 //! ceil(Lx / h) (structured, fitted); `--refine-check` solves again at h / 2 and reports
@@ -304,8 +307,10 @@ impl FemMethod {
         )
     }
 
-    fn solver_label(&self) -> String {
-        if self.is_unstructured() {
+    /// The solver of `case`: the general element path ([`unstructured`], AMD ordering)
+    /// for the conforming mesh, P2 and rigid fibres in elasticity, else the node-grid one.
+    fn solver_label(&self, case: &Case) -> String {
+        if self.is_unstructured() || on_general_path(case) {
             return format!(
                 "{:?} {} mesh {}, faer sparse Cholesky (amd ordering)",
                 self.config.element,
@@ -411,14 +416,7 @@ impl FemMethod {
     /// Solves `case` on the general triangulation (conforming mesh or P2 elements), the
     /// test in the other direction included when [`FemMethod::transverse_bvp`] asks.
     fn solve_unstructured(&self, case: &Case, bvp: Bvp) -> Result<Answer> {
-        if case.is_limit() {
-            return Err(Error::invalid(format!(
-                "fem: contrast {} ({}) is modelled on the P1 structured and fitted meshes \
-                 only; use --mesh structured|fitted --element p1",
-                case.contrast,
-                case.limit_name()
-            )));
-        }
+        let limit = FibreLimit::of(case)?;
         // The mesh and each problem's pattern and symbolic factorization are kept in the
         // run context, so a contrast sweep meshes and analyses once.
         let mesh_key = format!(
@@ -457,15 +455,16 @@ impl FemMethod {
         let problem_of = |bvp: Bvp| {
             self.context.get_or_compute(
                 &format!(
-                    "{mesh_key}|{bvp:?}|{:?}|{:?}",
+                    "{mesh_key}|{bvp:?}|{:?}|{:?}|{limit:?}",
                     self.temperatures, case.cell.thickness
                 ),
                 || {
-                    unstructured::UnstructuredProblem::new(
+                    unstructured::UnstructuredProblem::with_limit(
                         mesh.clone(),
                         bvp,
                         self.temperatures,
                         case.cell.thickness,
+                        limit,
                     )
                 },
             )
@@ -614,14 +613,15 @@ impl FemMethod {
             Outcome::Stiffness(c) => Effective::from_stiffness(case, *c)?,
         };
         eff.info.dofs = Some(answer.dofs);
-        eff.info.solver = Some(self.solver_label());
+        eff.info.solver = Some(self.solver_label(case));
         eff.info
             .extra
             .insert("triangles".into(), answer.triangles as f64);
         for (name, value) in &answer.extra {
             eff.info.extra.insert(name.clone(), *value);
         }
-        if self.config.mesh == MeshKind::Fitted && !self.is_unstructured() {
+        if self.config.mesh == MeshKind::Fitted && !self.is_unstructured() && !on_general_path(case)
+        {
             eff.info
                 .extra
                 .insert("snapped_nodes".into(), answer.snapped_nodes as f64);
@@ -666,6 +666,14 @@ impl FemMethod {
     }
 }
 
+/// True for the cases the structured P1 path hands to the general element assembly
+/// ([`unstructured`], on the same P1 mesh): rigid fibres in elasticity, whose body
+/// nodes move with three master unknowns each ([`limits::couple`]), which the node-grid
+/// assembly's one-unknown-per-component pattern cannot hold.
+fn on_general_path(case: &Case) -> bool {
+    case.contrast == f64::INFINITY && case.problem.is_elastic()
+}
+
 /// A general triangulation kept in the run context with its mesh figures.
 struct Meshed {
     mesh: Arc<p2::LagrangeMesh>,
@@ -703,15 +711,11 @@ impl Answer {
 }
 
 impl Method for FemMethod {
-    /// The P1 structured and fitted meshes take pores (c = 0) in every problem and
-    /// perfect conductors (c = inf) in the thermal one; the other meshes and elements,
-    /// and the refinement check, finite contrasts only.
-    fn takes_contrast(&self, problem: &Problem, contrast: f64) -> bool {
-        if contrast.is_finite() && contrast > 0.0 {
-            return true;
-        }
-        let p1 = !self.is_unstructured() && !self.config.refine_check;
-        p1 && (contrast == 0.0 || (contrast == f64::INFINITY && !problem.is_elastic()))
+    /// Every mesh and element takes pores (c = 0) and perfectly conducting or rigid
+    /// fibres (c = inf) in every problem ([`limits`]); the refinement check finite
+    /// contrasts only.
+    fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
+        (contrast.is_finite() && contrast > 0.0) || !self.config.refine_check
     }
     fn id(&self) -> &'static str {
         if self.periodic {
@@ -753,10 +757,10 @@ impl Method for FemMethod {
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
         if self.config.refine_check {
-            case.validate()?;
+            case.validate_finite("fem takes the limits without --refine-check")?;
             return self.solve_refine_check(case);
         }
-        if self.is_unstructured() {
+        if self.is_unstructured() || on_general_path(case) {
             return self.memoized(case, |bvp| self.solve_unstructured(case, bvp));
         }
         if self.config.mesh_size.is_some() {
@@ -791,6 +795,10 @@ impl Method for FemMethod {
         }
         let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
         for (k, case) in cases.iter().enumerate() {
+            if on_general_path(case) {
+                done(k, self.solve(case));
+                continue;
+            }
             match groups.iter_mut().find(|(c, _)| {
                 c.cell == case.cell
                     && c.problem == case.problem

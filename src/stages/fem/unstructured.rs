@@ -22,6 +22,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use rayon::prelude::*;
 
 use super::assembly::{Constraint, Dof, DofMap, Physics};
+use super::limits::{self, Coupling, FibreLimit, Topology, FIBRE};
 use super::p2::{element_load, element_matrix, element_mean_flux, LagrangeMesh};
 use super::problems::{
     check_inputs, edge_dof_map, Bvp, Outcome, Sides, Temperatures, Timings, APPLIED_STRAIN,
@@ -105,6 +106,11 @@ pub struct UnstructuredProblem {
     symbolic: SpdSymbolic,
     pub temperatures: Temperatures,
     pub thickness: f64,
+    /// The contrast limit the unknowns were built for.
+    pub limit: FibreLimit,
+    /// The nodal values as functions of the unknowns at a contrast limit
+    /// ([`limits::couple`]); `None` at a finite contrast.
+    pub coupling: Option<Coupling>,
 }
 
 /// A solved problem: the outcome, the unknowns, and the nodal fields of each load case
@@ -117,6 +123,23 @@ pub struct UnstructuredSolution {
 }
 
 const CHUNK: usize = 2048;
+
+/// The macroscopic loads of the periodic problems, one per load case: the unit
+/// gradients e_x, e_y (K/m) or the strains [eps, 0, 0], [0, eps, 0], [0, 0, eps] (eps =
+/// [`APPLIED_STRAIN`]); none for the DEM-style tests.
+fn load_cases(bvp: Bvp) -> Vec<[f64; 3]> {
+    match (bvp.is_periodic(), bvp.ncomp()) {
+        (false, _) => Vec::new(),
+        (true, 1) => vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        (true, _) => (0..3)
+            .map(|c| {
+                let mut e = [0.0; 3];
+                e[c] = APPLIED_STRAIN;
+                e
+            })
+            .collect(),
+    }
+}
 
 impl UnstructuredProblem {
     /// DOFs, pattern and symbolic factorization of `bvp` on `mesh`.
@@ -179,7 +202,110 @@ impl UnstructuredProblem {
             symbolic,
             temperatures,
             thickness,
+            limit: FibreLimit::Finite,
+            coupling: None,
         })
+    }
+
+    /// [`UnstructuredProblem::new`] at the contrast `limit`: at c = 0 or inf the unknowns
+    /// are coupled ([`limits::couple`]), the fibre elements are left out of the system
+    /// (no stiffness, or no strain), the unknown field is the total one and the periodic
+    /// tensors come from the energy,
+    /// C_jk = (1 / (Lx Ly)) sum_e u_e^(j) . K_e u_e^(k) over the matrix elements (per unit
+    /// load; for the unit strains divided by the applied strain squared).
+    pub fn with_limit(
+        mesh: std::sync::Arc<LagrangeMesh>,
+        bvp: Bvp,
+        temperatures: Temperatures,
+        thickness: f64,
+        limit: FibreLimit,
+    ) -> Result<UnstructuredProblem> {
+        if limit == FibreLimit::Finite {
+            return UnstructuredProblem::new(mesh, bvp, temperatures, thickness);
+        }
+        check_inputs(bvp, temperatures, thickness)?;
+        let dofs = dof_map(&mesh, bvp, temperatures)?;
+        let loads = load_cases(bvp);
+        let coupling = limits::couple(
+            &Topology::of_lagrange(&mesh),
+            dofs.clone(),
+            limit,
+            bvp.is_periodic(),
+            &loads,
+        )?;
+        let nc = coupling.ncomp;
+        let m = mesh.nodes_per_element();
+        let mut keys: Vec<u64> = (0..mesh.elements.len())
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .filter(|&e| mesh.phase[e] != FIBRE)
+            .flat_map_iter(|e| {
+                let mut unknowns: Vec<u64> = Vec::new();
+                for &node in &mesh.elements[e][..m] {
+                    for c in 0..nc {
+                        for &(p, _) in coupling.terms(node as usize * nc + c) {
+                            unknowns.push(p as u64);
+                        }
+                    }
+                }
+                unknowns.sort_unstable();
+                unknowns.dedup();
+                let mut out = Vec::with_capacity(unknowns.len() * unknowns.len());
+                for &p in &unknowns {
+                    for &q in &unknowns {
+                        if p >= q {
+                            out.push(q << 32 | p);
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        keys.par_sort_unstable();
+        keys.dedup();
+        let n = coupling.n_free;
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::with_capacity(keys.len());
+        for &k in &keys {
+            col_ptr[(k >> 32) as usize + 1] += 1;
+            row_idx.push((k & 0xffff_ffff) as usize);
+        }
+        drop(keys);
+        for q in 0..n {
+            col_ptr[q + 1] += col_ptr[q];
+        }
+        // Every unknown must reach a matrix element, else the system is singular.
+        if let Some(q) = (0..n).find(|&q| {
+            row_idx[col_ptr[q]..col_ptr[q + 1]]
+                .first()
+                .is_none_or(|&r| r != q)
+        }) {
+            return Err(Error::invalid(format!(
+                "fem: unknown {q} of the contrast limit touches no matrix element (the \
+                 system would be singular)"
+            )));
+        }
+        let structure = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic = SpdSymbolic::analyse(structure, None, SupernodalThreshold::AUTO)?;
+        Ok(UnstructuredProblem {
+            bvp,
+            mesh,
+            dofs,
+            col_ptr,
+            row_idx,
+            symbolic,
+            temperatures,
+            thickness,
+            limit,
+            coupling: Some(coupling),
+        })
+    }
+
+    /// Number of unknowns of the reduced system.
+    pub fn unknowns(&self) -> usize {
+        self.coupling
+            .as_ref()
+            .map_or(self.dofs.n_free, |c| c.n_free)
     }
 
     /// Stored entries of the lower triangle.
@@ -229,17 +355,10 @@ impl UnstructuredProblem {
         let nc = self.dofs.ncomp;
         let n = self.dofs.n_free;
         let periodic = self.bvp.is_periodic();
-        let loads: Vec<[f64; 3]> = match (periodic, nc) {
-            (false, _) => Vec::new(),
-            (true, 1) => vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-            (true, _) => (0..3)
-                .map(|c| {
-                    let mut e = [0.0; 3];
-                    e[c] = APPLIED_STRAIN;
-                    e
-                })
-                .collect(),
-        };
+        let loads = load_cases(self.bvp);
+        if let Some(coupling) = &self.coupling {
+            return self.solve_coupled(&self.limit.assembled(physics), coupling, &loads);
+        }
         let clock = std::time::Instant::now();
         let mut values = vec![0.0; self.nnz()];
         let mut rhs = vec![vec![0.0; n]; loads.len().max(1)];
@@ -309,6 +428,157 @@ impl UnstructuredProblem {
                 solve,
             },
         ))
+    }
+
+    /// The nodal values of load case `load` for the reduced solution `x`: the expanded
+    /// DOFs, or at a contrast limit the coupled (total) field.
+    fn nodal_field(&self, load: usize, x: &[f64]) -> Vec<f64> {
+        match &self.coupling {
+            Some(c) => c.expand(load, x),
+            None => self.dofs.expand(x),
+        }
+    }
+
+    /// The assembly, solve and post-processing at a contrast limit: the matrix
+    /// elements' stiffness mapped through the terms of `coupling`,
+    /// K_pq = sum_e sum_(a, b) c_ap c_bq K_e(a, b), and the right-hand sides
+    /// b_p = - sum_e sum_a c_ap (K_e v_known)_a, in element order (deterministic).
+    /// `physics` is the assembled one (fibre zeroed at c = inf).
+    fn solve_coupled(
+        &self,
+        physics: &Physics,
+        coupling: &Coupling,
+        loads: &[[f64; 3]],
+    ) -> Result<(UnstructuredSolution, Timings)> {
+        let mesh = &*self.mesh;
+        let t = self.thickness;
+        let nc = coupling.ncomp;
+        let n = coupling.n_free;
+        let m = mesh.nodes_per_element();
+        let size = m * nc;
+        let clock = std::time::Instant::now();
+        let mut values = vec![0.0; self.nnz()];
+        let mut rhs = vec![vec![0.0; n]; coupling.known.len()];
+        let active: Vec<usize> = (0..mesh.elements.len())
+            .filter(|&e| mesh.phase[e] != FIBRE)
+            .collect();
+        for chunk in active.chunks(CHUNK) {
+            let local: Vec<Vec<f64>> = chunk
+                .par_iter()
+                .map(|&e| {
+                    let mut k = Vec::new();
+                    element_matrix(mesh, e, physics, &mut k);
+                    k
+                })
+                .collect();
+            for (&e, k) in chunk.iter().zip(local) {
+                let el = &mesh.elements[e];
+                let comp = |a: usize| el[a / nc] as usize * nc + a % nc;
+                for a in 0..size {
+                    let terms_a = coupling.terms(comp(a));
+                    if terms_a.is_empty() {
+                        continue;
+                    }
+                    for b in 0..size {
+                        let kab = t * k[a * size + b];
+                        for &(q, cb) in coupling.terms(comp(b)) {
+                            let q = q as usize;
+                            let col = &self.row_idx[self.col_ptr[q]..self.col_ptr[q + 1]];
+                            for &(p, ca) in terms_a {
+                                let p = p as usize;
+                                if p >= q {
+                                    let pos = col.binary_search(&p).map_err(|_| {
+                                        Error::numerical("FE pattern misses an entry")
+                                    })?;
+                                    values[self.col_ptr[q] + pos] += ca * cb * kab;
+                                }
+                            }
+                        }
+                    }
+                    for (r, known) in rhs.iter_mut().zip(&coupling.known) {
+                        let f: f64 = (0..size).map(|b| k[a * size + b] * known[comp(b)]).sum();
+                        if f != 0.0 {
+                            for &(p, ca) in terms_a {
+                                r[p as usize] -= t * ca * f;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let assembly = clock.elapsed().as_secs_f64();
+        let clock = std::time::Instant::now();
+        let structure =
+            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let factor = self
+            .symbolic
+            .factorize(SparseColMatRef::new(structure, &values), Par::Seq)?;
+        let factorization = clock.elapsed().as_secs_f64();
+        let clock = std::time::Instant::now();
+        factor.solve_columns(&mut rhs, Par::Seq)?;
+        let solve = clock.elapsed().as_secs_f64();
+        drop(factor);
+        let solution = self.post_process(physics, &rhs, loads)?;
+        Ok((
+            solution,
+            Timings {
+                assembly,
+                factorization,
+                solve,
+            },
+        ))
+    }
+
+    /// The energy tensor of the total fields `fields` (one per load case, nodal):
+    /// (1 / (Lx Ly)) sum_e u_e^(j) . K_e u_e^(k) over the elements outside the fibre
+    /// phase (per unit thickness), symmetrized; W/(m K) for the unit gradients, Pa times
+    /// the strain squared for the strains.
+    fn energy_tensor(&self, physics: &Physics, fields: &[Vec<f64>]) -> [[f64; 3]; 3] {
+        let mesh = &*self.mesh;
+        let nc = self.dofs.ncomp;
+        let size = mesh.nodes_per_element() * nc;
+        let loads = fields.len();
+        let partial: Vec<[[f64; 3]; 3]> = (0..mesh.elements.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let mut acc = [[0.0; 3]; 3];
+                let mut k = Vec::new();
+                let end = ((chunk + 1) * CHUNK).min(mesh.elements.len());
+                for e in chunk * CHUNK..end {
+                    if mesh.phase[e] == FIBRE {
+                        continue;
+                    }
+                    element_matrix(mesh, e, physics, &mut k);
+                    let v: Vec<[f64; 12]> =
+                        fields.iter().map(|u| self.element_values(e, u)).collect();
+                    for l in 0..loads {
+                        let kv: Vec<f64> = (0..size)
+                            .map(|a| (0..size).map(|b| k[a * size + b] * v[l][b]).sum())
+                            .collect();
+                        for j in 0..loads {
+                            acc[j][l] += (0..size).map(|a| v[j][a] * kv[a]).sum::<f64>();
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut total = [[0.0; 3]; 3];
+        for s in partial {
+            for j in 0..3 {
+                for l in 0..3 {
+                    total[j][l] += s[j][l];
+                }
+            }
+        }
+        let area = mesh.lx * mesh.ly;
+        let mut c = [[0.0; 3]; 3];
+        for j in 0..3 {
+            for l in 0..3 {
+                c[j][l] = 0.5 * (total[j][l] + total[l][j]) / area;
+            }
+        }
+        c
     }
 
     /// The element's nodal values of `u` (full nodal vector).
@@ -402,21 +672,21 @@ impl UnstructuredProblem {
         let mut nodal = Vec::new();
         let outcome = match self.bvp {
             Bvp::Thermal => {
-                let u = self.dofs.expand(&x[0]);
+                let u = self.nodal_field(0, &x[0]);
                 let q_top = self.edge_reaction(physics, &u, 0, |s| s.top);
                 let q_bottom = self.edge_reaction(physics, &u, 0, |s| s.bottom);
                 nodal.push(u);
                 Outcome::conductivity(q_top, q_bottom, (lx, ly), t, dt)
             }
             Bvp::ThermalX => {
-                let u = self.dofs.expand(&x[0]);
+                let u = self.nodal_field(0, &x[0]);
                 let q_right = self.edge_reaction(physics, &u, 0, |s| s.right);
                 let q_left = self.edge_reaction(physics, &u, 0, |s| s.left);
                 nodal.push(u);
                 Outcome::conductivity_x(q_right, q_left, (lx, ly), t, dt)
             }
             Bvp::Tension(top_edge) => {
-                let u = self.dofs.expand(&x[0]);
+                let u = self.nodal_field(0, &x[0]);
                 let force = self.edge_reaction(physics, &u, 0, |s| s.right);
                 let top_uy = match top_edge {
                     TopEdge::Plane => {
@@ -431,7 +701,7 @@ impl UnstructuredProblem {
                 Outcome::tension(force, top_uy, (lx, ly), t)
             }
             Bvp::TensionY(right_edge) => {
-                let u = self.dofs.expand(&x[0]);
+                let u = self.nodal_field(0, &x[0]);
                 let force = self.edge_reaction(physics, &u, 1, |s| s.top);
                 let right_ux = match right_edge {
                     TopEdge::Plane => {
@@ -446,11 +716,26 @@ impl UnstructuredProblem {
                 Outcome::tension_y(force, right_ux, (lx, ly), t)
             }
             Bvp::Shear => {
-                let u = self.dofs.expand(&x[0]);
+                let u = self.nodal_field(0, &x[0]);
                 let force_top_x = self.edge_reaction(physics, &u, 0, |s| s.top);
                 let force_right_y = self.edge_reaction(physics, &u, 1, |s| s.right);
                 nodal.push(u);
                 Outcome::shear(force_top_x, force_right_y, (lx, ly), t)
+            }
+            Bvp::PeriodicThermal | Bvp::PeriodicElastic if self.coupling.is_some() => {
+                nodal = (0..loads.len())
+                    .map(|col| self.nodal_field(col, &x[col]))
+                    .collect();
+                let tensor = self.energy_tensor(physics, &nodal);
+                if self.dofs.ncomp == 1 {
+                    Outcome::ConductivityTensor([
+                        [tensor[0][0], tensor[0][1]],
+                        [tensor[1][0], tensor[1][1]],
+                    ])
+                } else {
+                    let scale = APPLIED_STRAIN * APPLIED_STRAIN;
+                    Outcome::Stiffness(tensor.map(|row| row.map(|v| v / scale)))
+                }
             }
             Bvp::PeriodicThermal | Bvp::PeriodicElastic => {
                 let nc = self.dofs.ncomp;
@@ -508,7 +793,7 @@ impl UnstructuredProblem {
         };
         Ok(UnstructuredSolution {
             outcome,
-            dofs: self.dofs.n_free,
+            dofs: self.unknowns(),
             nodal,
         })
     }
