@@ -742,9 +742,9 @@ pub fn couple(
                 })
                 .collect();
             let scale = topology.periods[0].max(topology.periods[1]);
-            for k in 0..n {
+            for (k, body) in body_of.iter().enumerate() {
                 for c in 0..nc {
-                    match body_of[k] {
+                    match *body {
                         None => {
                             if let Dof::Free(p) = map.get(k, c) {
                                 terms.push((p, 1.0));
