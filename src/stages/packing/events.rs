@@ -212,6 +212,328 @@ impl EventQueue {
     }
 }
 
+/// How a prediction searches the disks of the 3 x 3 cells for the earliest collision.
+/// Both give the same events, the same times and so the same packing, bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PairSearch {
+    /// Candidates copied into contiguous arrays and timed in one vectorized loop.
+    #[default]
+    Batched,
+    /// One disk at a time, straight from the cell lists (the reference).
+    Reference,
+}
+
+/// The disk whose next event is predicted, at the prediction time `now`.
+struct Mover {
+    p: [f64; 2],
+    v: [f64; 2],
+    a: f64,
+    now: f64,
+    /// Radius scale sigma(now).
+    sigma: f64,
+    gamma: f64,
+}
+
+/// The candidate partners of one prediction, structure of arrays: state of disk j at its
+/// last update, the periodic offset (shift times the sides) of its copy, and the
+/// computed time from `now` to contact. The first `n` entries are the candidates; the
+/// arrays are longer (a whole number of 256-bit vectors, whatever is left there from
+/// earlier predictions is timed too and ignored).
+#[derive(Default)]
+struct Candidates {
+    n: usize,
+    j: Vec<u32>,
+    shift: Vec<[i8; 2]>,
+    px: Vec<f64>,
+    py: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    t: Vec<f64>,
+    a: Vec<f64>,
+    off_x: Vec<f64>,
+    off_y: Vec<f64>,
+    time: Vec<f64>,
+}
+
+/// Lanes of the batched timing loop (a 256-bit vector of f64).
+const LANES: usize = 4;
+
+impl Candidates {
+    /// Empties the batch, with room for `capacity` candidates.
+    fn clear(&mut self, capacity: usize) {
+        self.n = 0;
+        let room = capacity.next_multiple_of(LANES);
+        if self.j.len() < room {
+            self.j.resize(room, 0);
+            self.shift.resize(room, [0, 0]);
+            for x in [
+                &mut self.px,
+                &mut self.py,
+                &mut self.vx,
+                &mut self.vy,
+                &mut self.t,
+                &mut self.a,
+                &mut self.off_x,
+                &mut self.off_y,
+                &mut self.time,
+            ] {
+                x.resize(room, 0.0);
+            }
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
+        let k = self.n;
+        self.j[k] = d.j;
+        self.shift[k] = shift;
+        self.px[k] = d.p[0];
+        self.py[k] = d.p[1];
+        self.vx[k] = d.v[0];
+        self.vy[k] = d.v[1];
+        self.t[k] = d.t;
+        self.a[k] = d.a;
+        self.off_x[k] = offset[0];
+        self.off_y[k] = offset[1];
+        self.n = k + 1;
+    }
+
+    /// The state of candidate k as [`contact_time`] reads it.
+    #[inline]
+    fn partner(&self, k: usize) -> Partner {
+        Partner {
+            p: [self.px[k], self.py[k]],
+            v: [self.vx[k], self.vy[k]],
+            t: self.t[k],
+            a: self.a[k],
+            off: [self.off_x[k], self.off_y[k]],
+        }
+    }
+
+    /// Fills `time[..n]` with the time from `me.now` to contact of every candidate
+    /// that does not touch the mover now ([`apart_time`]), NaN for one that does (to be
+    /// timed by [`contact_time`]); `wide` selects the build for 256-bit vectors
+    /// (detected at run time; the results are the same).
+    fn time_all(&mut self, me: &Mover, periodic: bool, wide: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if wide {
+            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
+            unsafe {
+                if periodic {
+                    self.time_all_avx2::<true>(me);
+                } else {
+                    self.time_all_avx2::<false>(me);
+                }
+            }
+            return;
+        }
+        let _ = wide;
+        if periodic {
+            self.time_all_generic::<true>(me);
+        } else {
+            self.time_all_generic::<false>(me);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn time_all_avx2<const PERIODIC: bool>(&mut self, me: &Mover) {
+        self.time_all_generic::<PERIODIC>(me);
+    }
+
+    #[inline(always)]
+    fn time_all_generic<const PERIODIC: bool>(&mut self, me: &Mover) {
+        let n = self.n.next_multiple_of(LANES);
+        let (px, py) = (&self.px[..n], &self.py[..n]);
+        let (vx, vy) = (&self.vx[..n], &self.vy[..n]);
+        let (t, a) = (&self.t[..n], &self.a[..n]);
+        let (off_x, off_y) = (&self.off_x[..n], &self.off_y[..n]);
+        let time = &mut self.time[..n];
+        for k in 0..n {
+            let partner = Partner {
+                p: [px[k], py[k]],
+                v: [vx[k], vy[k]],
+                t: t[k],
+                a: a[k],
+                off: [off_x[k], off_y[k]],
+            };
+            time[k] = apart_time::<PERIODIC>(me, &partner);
+        }
+    }
+}
+
+/// A candidate partner: position `p` at time `t`, velocity `v`, relative radius `a`,
+/// periodic offset `off` of its copy (periodic boxes only).
+struct Partner {
+    p: [f64; 2],
+    v: [f64; 2],
+    t: f64,
+    a: f64,
+    off: [f64; 2],
+}
+
+/// The coefficients of the contact equation of [`State::pair_time`], with the same
+/// operations in the same order: |dx + dv s|^2 = (reach + g s)^2 as
+/// qa s^2 + 2 qb s + qc = 0, and the discriminant qb^2 - qa qc.
+#[inline(always)]
+fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 4] {
+    let dt = me.now - q.t;
+    let pj = [q.p[0] + q.v[0] * dt, q.p[1] + q.v[1] * dt];
+    let dx = if PERIODIC {
+        [pj[0] + q.off[0] - me.p[0], pj[1] + q.off[1] - me.p[1]]
+    } else {
+        [pj[0] - me.p[0], pj[1] - me.p[1]]
+    };
+    let dv = [q.v[0] - me.v[0], q.v[1] - me.v[1]];
+    let sum = me.a + q.a;
+    let reach = sum * me.sigma;
+    let g = sum * me.gamma;
+    let qa = dv[0] * dv[0] + dv[1] * dv[1] - g * g;
+    let qb = dx[0] * dv[0] + dx[1] * dv[1] - reach * g;
+    let qc = dx[0] * dx[0] + dx[1] * dx[1] - reach * reach;
+    [qa, qb, qc, qb * qb - qa * qc]
+}
+
+/// [`State::pair_time`] for a partner that does not touch the mover (qc > 0), written
+/// without branches so that a loop of it vectorizes; NaN when they touch (qc <= 0).
+#[inline(always)]
+fn apart_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
+    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+    let t = qc / (disc.max(0.0).sqrt() - qb);
+    let meets = (qb < 0.0) | (qa < 0.0);
+    let apart = if meets & (disc >= 0.0) {
+        t
+    } else {
+        f64::INFINITY
+    };
+    if qc <= 0.0 {
+        f64::NAN
+    } else {
+        apart
+    }
+}
+
+/// [`State::pair_time`] in full (touching or apart), for the candidates that touch.
+#[inline]
+fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
+    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+    if qc <= 0.0 {
+        if qb < 0.0 {
+            return 0.0;
+        }
+        if qa < 0.0 {
+            return ((qb + disc.max(0.0).sqrt()) / -qa).max(0.0);
+        }
+        return f64::INFINITY;
+    }
+    let t = qc / (disc.max(0.0).sqrt() - qb);
+    if ((qb < 0.0) | (qa < 0.0)) & (disc >= 0.0) {
+        t
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// A copy of the disk states stored cell by cell, each cell's disks in the order of its
+/// list in `State::cells`, so that the batched pair search reads the 3 x 3 cells around
+/// a disk from a few contiguous runs of memory instead of one scattered record per
+/// candidate. Cell c owns slots `c cap .. c cap + len[c]`; a disk leaving a cell is
+/// replaced by the cell's last disk, as `Vec::swap_remove` does in the lists.
+struct CellStore {
+    /// Slots per cell (grown, keeping every order, when a cell fills up).
+    cap: usize,
+    len: Vec<u32>,
+    slots: Vec<Slot>,
+    /// Slot of each disk.
+    slot_of: Vec<u32>,
+}
+
+/// One disk in the [`CellStore`]: its state at its last update and its index.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C)]
+struct Slot {
+    p: [f64; 2],
+    v: [f64; 2],
+    t: f64,
+    a: f64,
+    j: u32,
+}
+
+impl CellStore {
+    /// The store of `cells` (disk lists by cell) and the disk states.
+    fn new(cells: &[Vec<u32>], disk: &[Disk]) -> CellStore {
+        let largest = cells.iter().map(Vec::len).max().unwrap_or(0);
+        let mut store = CellStore {
+            cap: 0,
+            len: Vec::new(),
+            slots: Vec::new(),
+            slot_of: vec![0; disk.len()],
+        };
+        store.fill(cells, disk, (largest + 2).next_multiple_of(4));
+        store
+    }
+
+    fn fill(&mut self, cells: &[Vec<u32>], disk: &[Disk], cap: usize) {
+        self.cap = cap;
+        self.len = cells.iter().map(|c| c.len() as u32).collect();
+        self.slots = vec![Slot::default(); cells.len() * cap];
+        for (c, list) in cells.iter().enumerate() {
+            for (k, &j) in list.iter().enumerate() {
+                let s = c * cap + k;
+                self.slot_of[j as usize] = s as u32;
+                self.slots[s] = Slot::of(j, &disk[j as usize]);
+            }
+        }
+    }
+
+    /// Copies the state of disk i.
+    #[inline]
+    fn update(&mut self, i: usize, d: &Disk) {
+        self.slots[self.slot_of[i] as usize] = Slot::of(i as u32, d);
+    }
+
+    /// The disks of cell c, in list order.
+    #[inline]
+    fn cell(&self, c: usize) -> &[Slot] {
+        let start = c * self.cap;
+        &self.slots[start..start + self.len[c] as usize]
+    }
+
+    /// Moves disk i from cell `from` to the end of cell `to` (after `cells`, the lists,
+    /// have been updated the same way; they are used if the store must grow).
+    fn relocate(&mut self, i: usize, from: usize, to: usize, cells: &[Vec<u32>], disk: &[Disk]) {
+        let s = self.slot_of[i] as usize;
+        let last = from * self.cap + self.len[from] as usize - 1;
+        if s != last {
+            self.slots[s] = self.slots[last];
+            self.slot_of[self.slots[s].j as usize] = s as u32;
+        }
+        self.len[from] -= 1;
+        if self.len[to] as usize == self.cap {
+            // `cells` already holds the move: rebuild from it with room to spare.
+            self.fill(cells, disk, self.cap + 4);
+            return;
+        }
+        let s = to * self.cap + self.len[to] as usize;
+        self.len[to] += 1;
+        self.slot_of[i] = s as u32;
+        self.slots[s] = Slot::of(i as u32, &disk[i]);
+    }
+}
+
+impl Slot {
+    #[inline]
+    fn of(j: u32, d: &Disk) -> Slot {
+        Slot {
+            p: d.p,
+            v: d.v,
+            t: d.t,
+            a: d.a,
+            j,
+        }
+    }
+}
+
 /// Per-disk state kept together (one cache line per neighbour in predictions).
 #[derive(Debug, Clone, Copy)]
 struct Disk {
@@ -241,6 +563,13 @@ struct State {
     kind: Vec<Kind>,
     predictions: u64,
     pair_tests: u64,
+    search: PairSearch,
+    batch: Candidates,
+    /// The cell-ordered copy of the disk states read by the batched search (`None` for
+    /// the reference search).
+    store: Option<CellStore>,
+    /// 256-bit vector build of the batched timing (AVX2 reported by the processor).
+    wide: bool,
 }
 
 impl State {
@@ -254,6 +583,14 @@ impl State {
         let d = &self.disk[i];
         let dt = t - d.t;
         [d.p[0] + d.v[0] * dt, d.p[1] + d.v[1] * dt]
+    }
+
+    /// Copies the state of disk i into the cell store (batched search only).
+    #[inline]
+    fn sync(&mut self, i: usize) {
+        if let Some(store) = self.store.as_mut() {
+            store.update(i, &self.disk[i]);
+        }
     }
 
     fn advance(&mut self, i: usize, t: f64) {
@@ -389,6 +726,26 @@ impl State {
                 }
             }
         }
+        match self.search {
+            PairSearch::Reference => self.scan_pairs(i, now, p, v, &mut best, &mut kind),
+            PairSearch::Batched => self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind),
+        }
+        (now + best, kind)
+    }
+
+    /// The reference pair search: every disk of the 3 x 3 cells around disk i (at `p`
+    /// with velocity `v` at `now`), in stencil order, each timed by [`State::pair_time`];
+    /// lowers `best` (time from `now`) and sets `kind` to the first strictly earlier
+    /// collision found.
+    fn scan_pairs(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) {
         let me = (p, v, self.disk[i].a);
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
         let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
@@ -413,9 +770,9 @@ impl State {
                         continue;
                     }
                     let t = self.pair_time(me, j as usize, shift, now);
-                    if t < best {
-                        best = t;
-                        kind = Kind::Disk {
+                    if t < *best {
+                        *best = t;
+                        *kind = Kind::Disk {
                             j,
                             count: self.count[j as usize],
                             shift,
@@ -424,7 +781,88 @@ impl State {
                 }
             }
         }
-        (now + best, kind)
+    }
+
+    /// The batched pair search, equal to [`State::scan_pairs`] bit for bit: the disks of
+    /// the 3 x 3 cells are first copied, in the same stencil order, into contiguous
+    /// arrays ([`Candidates`]), then timed in one branch-free loop the compiler
+    /// vectorizes (the same floating-point operations in the same order as
+    /// [`State::pair_time`], so the same times), and the first strictly earliest one
+    /// is kept as in the reference scan.
+    fn scan_pairs_batched(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) {
+        let mut batch = std::mem::take(&mut self.batch);
+        let store = self.store.as_ref().expect("the batched search keeps a cell store");
+        batch.clear(9 * store.cap);
+        let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
+        let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
+        for oy in -1..=1isize {
+            let uy = cy + oy;
+            if !self.periodic && (uy < 0 || uy >= my) {
+                continue;
+            }
+            let (wy, sy) = (uy.rem_euclid(my), uy.div_euclid(my) as i8);
+            for ox in -1..=1isize {
+                let ux = cx + ox;
+                if !self.periodic && (ux < 0 || ux >= mx) {
+                    continue;
+                }
+                let (wx, sx) = (ux.rem_euclid(mx), ux.div_euclid(mx) as i8);
+                let shift = [sx, sy];
+                let offset = [
+                    sx as f64 * self.lengths[0],
+                    sy as f64 * self.lengths[1],
+                ];
+                let cell = store.cell((wy * mx + wx) as usize);
+                self.pair_tests += cell.len() as u64;
+                for slot in cell {
+                    if slot.j as usize != i {
+                        batch.push(shift, offset, slot);
+                    }
+                }
+            }
+        }
+        let me = Mover {
+            p,
+            v,
+            a: self.disk[i].a,
+            now,
+            sigma: self.sigma(now),
+            gamma: self.gamma,
+        };
+        batch.time_all(&me, self.periodic, self.wide);
+        let mut found = None;
+        for k in 0..batch.n {
+            let mut t = batch.time[k];
+            if t.is_nan() {
+                let partner = batch.partner(k);
+                t = if self.periodic {
+                    contact_time::<true>(&me, &partner)
+                } else {
+                    contact_time::<false>(&me, &partner)
+                };
+            }
+            if t < *best {
+                *best = t;
+                found = Some(k);
+            }
+        }
+        if let Some(k) = found {
+            let j = batch.j[k];
+            *kind = Kind::Disk {
+                j,
+                count: self.count[j as usize],
+                shift: batch.shift[k],
+            };
+        }
+        self.batch = batch;
     }
 
     /// Predicts the next event of disk i from time `now` and queues it.
@@ -457,6 +895,7 @@ impl State {
             self.disk[i].v[0] *= factor;
             self.disk[i].v[1] *= factor;
             self.count[i] += 1;
+            self.sync(i);
         }
         for i in 0..n {
             let (t, kind) = self.next_event(i, now);
@@ -494,14 +933,19 @@ impl State {
             new[axis] = (old[axis] as isize + step as isize) as usize;
         }
         // With one cell along the axis a wrapping disk stays in the only cell.
+        self.sync(i);
         if new != old {
             let mx = self.n_cells[0];
-            let list = &mut self.cells[old[1] * mx + old[0]];
+            let (from, to) = (old[1] * mx + old[0], new[1] * mx + new[0]);
+            let list = &mut self.cells[from];
             if let Some(k) = list.iter().position(|&x| x as usize == i) {
                 list.swap_remove(k);
             }
-            self.cells[new[1] * mx + new[0]].push(i as u32);
+            self.cells[to].push(i as u32);
             self.cell_xy[i] = new;
+            if let Some(store) = self.store.as_mut() {
+                store.relocate(i, from, to, &self.cells, &self.disk);
+            }
         }
         self.predict(i, now);
     }
@@ -526,6 +970,8 @@ impl State {
         }
         self.count[i] += 1;
         self.count[j] += 1;
+        self.sync(i);
+        self.sync(j);
         self.predict(i, now);
         self.predict(j, now);
         impulse * d
@@ -541,6 +987,7 @@ impl State {
             2.0 * growth - self.disk[i].v[axis]
         };
         self.count[i] += 1;
+        self.sync(i);
         self.predict(i, now);
     }
 }
@@ -556,6 +1003,26 @@ pub fn grow(
     scale: &mut f64,
     params: &GrowthParams,
     rng: &mut Rng,
+) -> GrowthOutcome {
+    grow_with(
+        positions,
+        relative_radii,
+        scale,
+        params,
+        rng,
+        PairSearch::default(),
+    )
+}
+
+/// [`grow`] with the pair search of the predictions chosen (the result does not depend
+/// on it, bit for bit; only the time does).
+pub fn grow_with(
+    positions: &mut [[f64; 2]],
+    relative_radii: &[f64],
+    scale: &mut f64,
+    params: &GrowthParams,
+    rng: &mut Rng,
+    search: PairSearch,
 ) -> GrowthOutcome {
     let n = positions.len();
     let a = relative_radii;
@@ -618,7 +1085,14 @@ pub fn grow(
         kind: vec![Kind::Cell { axis: 0, step: 1 }; n],
         predictions: 0,
         pair_tests: 0,
+        search,
+        batch: Candidates::default(),
+        store: None,
+        wide: avx2_available(),
     };
+    if search == PairSearch::Batched {
+        st.store = Some(CellStore::new(&st.cells, &st.disk));
+    }
     let t_stop = (params.stop_scale - st.sigma0) / st.gamma;
     let budget = params.max_events_per_disk.saturating_mul(n as u64);
     let mut out = GrowthOutcome {
@@ -712,4 +1186,16 @@ pub fn grow(
         .max_cell_occupancy
         .max(st.cells.iter().map(Vec::len).max().unwrap_or(0));
     out
+}
+
+/// True when the processor runs AVX2 (x86-64 only).
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }

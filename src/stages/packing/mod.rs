@@ -113,6 +113,12 @@ pub struct PackingConfig {
     pub lsa_stop_pressure: f64,
     /// Lubachevsky-Stillinger stage: event budget per particle (it stops when spent).
     pub lsa_max_events_per_particle: u64,
+    /// Lubachevsky-Stillinger stage: time the candidate partners of each prediction in
+    /// one vectorized batch (true, default) or one at a time (false, the reference
+    /// search). The packing is the same bit for bit; only the run time differs. Left out
+    /// of the serialized settings when true, so the keys of earlier runs stay valid.
+    #[serde(skip_serializing_if = "is_true")]
+    pub lsa_batched_search: bool,
     /// DEM stage: target summed relative overlap per particle P* (pressure control).
     pub dem_target_overlap: f64,
     /// DEM stage: jamming threshold on the mean kinetic energy per particle, relative to
@@ -138,12 +144,17 @@ impl Default for PackingConfig {
             lsa_growth_rate: 0.01,
             lsa_stop_pressure: 1e5,
             lsa_max_events_per_particle: 5000,
+            lsa_batched_search: true,
             dem_target_overlap: 1e-5,
             dem_kinetic_tolerance: 1.0,
             dem_growth_rate: 1e-3,
             dem_max_steps: 2_000_000,
         }
     }
+}
+
+fn is_true(value: &bool) -> bool {
+    *value
 }
 
 impl PackingConfig {
@@ -445,7 +456,19 @@ fn pack_in(
         max_events_per_disk: config.lsa_max_events_per_particle,
     };
     let lsa_start = Instant::now();
-    let lsa = events::grow(&mut positions, &a, &mut scale, &growth_params, &mut rng);
+    let search = if config.lsa_batched_search {
+        events::PairSearch::Batched
+    } else {
+        events::PairSearch::Reference
+    };
+    let lsa = events::grow_with(
+        &mut positions,
+        &a,
+        &mut scale,
+        &growth_params,
+        &mut rng,
+        search,
+    );
     let lsa_seconds = lsa_start.elapsed().as_secs_f64();
     let params = dem::DemParams {
         target_overlap: config.dem_target_overlap,
