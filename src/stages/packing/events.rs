@@ -118,11 +118,11 @@ enum Kind {
 }
 
 /// Indexed binary min-heap of one event time per disk, ordered by (time, disk index):
-/// the earliest event first, ties to the lowest index, so runs are deterministic.
+/// the earliest event first, ties to the lowest index, so runs are deterministic. Each
+/// heap entry holds its time and its disk, so that a sift compares entries in place.
 struct EventQueue {
-    time: Vec<f64>,
-    /// Heap of disk indices.
-    heap: Vec<u32>,
+    /// Heap of (event time, disk index).
+    heap: Vec<(f64, u32)>,
     /// Position of each disk in `heap`.
     slot: Vec<u32>,
 }
@@ -130,30 +130,28 @@ struct EventQueue {
 impl EventQueue {
     fn new(n: usize) -> Self {
         EventQueue {
-            time: vec![f64::INFINITY; n],
-            heap: (0..n as u32).collect(),
+            heap: (0..n as u32).map(|i| (f64::INFINITY, i)).collect(),
             slot: (0..n as u32).collect(),
         }
     }
 
     #[inline]
-    fn before(&self, a: u32, b: u32) -> bool {
-        let (ta, tb) = (self.time[a as usize], self.time[b as usize]);
-        ta < tb || (ta == tb && a < b)
+    fn before(a: (f64, u32), b: (f64, u32)) -> bool {
+        a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
     }
 
     /// The disk of the earliest event and its time.
     #[inline]
     fn first(&self) -> (usize, f64) {
-        let i = self.heap[0] as usize;
-        (i, self.time[i])
+        let (t, i) = self.heap[0];
+        (i as usize, t)
     }
 
     /// Sets the event time of disk `i` (infinite: no event) and restores the heap.
     fn set(&mut self, i: usize, t: f64) {
-        let old = self.time[i];
-        self.time[i] = t;
         let k = self.slot[i] as usize;
+        let old = self.heap[k].0;
+        self.heap[k].0 = t;
         if t < old {
             self.sift_up(k);
         } else {
@@ -161,7 +159,13 @@ impl EventQueue {
         }
     }
 
-    /// Sets every time at once (then a linear-time heap build).
+    /// Sets the event time of disk `i` without restoring the heap (then [`Self::rebuild`]).
+    #[inline]
+    fn set_unordered(&mut self, i: usize, t: f64) {
+        self.heap[self.slot[i] as usize].0 = t;
+    }
+
+    /// Restores the heap after [`Self::set_unordered`] (a linear-time heap build).
     fn rebuild(&mut self) {
         let n = self.heap.len();
         for k in (0..n / 2).rev() {
@@ -174,15 +178,15 @@ impl EventQueue {
         while k > 0 {
             let parent = (k - 1) / 2;
             let p = self.heap[parent];
-            if !self.before(item, p) {
+            if !Self::before(item, p) {
                 break;
             }
             self.heap[k] = p;
-            self.slot[p as usize] = k as u32;
+            self.slot[p.1 as usize] = k as u32;
             k = parent;
         }
         self.heap[k] = item;
-        self.slot[item as usize] = k as u32;
+        self.slot[item.1 as usize] = k as u32;
     }
 
     fn sift_down(&mut self, mut k: usize) {
@@ -194,21 +198,21 @@ impl EventQueue {
                 break;
             }
             let right = left + 1;
-            let child = if right < n && self.before(self.heap[right], self.heap[left]) {
+            let child = if right < n && Self::before(self.heap[right], self.heap[left]) {
                 right
             } else {
                 left
             };
             let c = self.heap[child];
-            if !self.before(c, item) {
+            if !Self::before(c, item) {
                 break;
             }
             self.heap[k] = c;
-            self.slot[c as usize] = k as u32;
+            self.slot[c.1 as usize] = k as u32;
             k = child;
         }
         self.heap[k] = item;
-        self.slot[item as usize] = k as u32;
+        self.slot[item.1 as usize] = k as u32;
     }
 }
 
@@ -259,9 +263,15 @@ struct Candidates {
 const LANES: usize = 4;
 
 impl Candidates {
-    /// Empties the batch, with room for `capacity` candidates.
-    fn clear(&mut self, capacity: usize) {
+    /// Empties the batch.
+    #[inline]
+    fn clear(&mut self) {
         self.n = 0;
+    }
+
+    /// Room for `capacity` candidates (a whole number of vectors).
+    #[cold]
+    fn reserve(&mut self, capacity: usize) {
         let room = capacity.next_multiple_of(LANES);
         if self.j.len() < room {
             self.j.resize(room, 0);
@@ -283,9 +293,12 @@ impl Candidates {
     }
 
     #[inline]
-    fn push(&mut self, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
+    fn push(&mut self, j: u32, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
         let k = self.n;
-        self.j[k] = d.j;
+        if k == self.j.len() {
+            self.reserve(2 * k + LANES);
+        }
+        self.j[k] = j;
         self.shift[k] = shift;
         self.px[k] = d.p[0];
         self.py[k] = d.p[1];
@@ -436,52 +449,74 @@ fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
 
 /// A copy of the disk states stored cell by cell, each cell's disks in the order of its
 /// list in `State::cells`, so that the batched pair search reads the 3 x 3 cells around
-/// a disk from a few contiguous runs of memory instead of one scattered record per
-/// candidate. Cell c owns slots `c cap .. c cap + len[c]`; a disk leaving a cell is
-/// replaced by the cell's last disk, as `Vec::swap_remove` does in the lists.
+/// a disk from a few short runs of memory instead of one scattered record per
+/// candidate. Cell c owns the slots `start[c] .. start[c] + room[c]`, of which the first
+/// `len[c]` hold its disks; a disk leaving a cell is replaced by the cell's last disk, as
+/// `Vec::swap_remove` does in the lists. The cells are laid out in row order with
+/// [`CELL_SLACK`] spare slots each; a cell that fills up moves to the end of the store
+/// with fresh room, and the store is laid out anew when the slots so abandoned exceed a
+/// quarter of it (and at every velocity rescaling).
 struct CellStore {
-    /// Slots per cell (grown, keeping every order, when a cell fills up).
-    cap: usize,
+    start: Vec<u32>,
+    room: Vec<u32>,
     len: Vec<u32>,
     slots: Vec<Slot>,
+    /// Disk in each slot.
+    ids: Vec<u32>,
     /// Slot of each disk.
     slot_of: Vec<u32>,
+    /// Slots left behind by cells moved to the end.
+    abandoned: usize,
 }
 
-/// One disk in the [`CellStore`]: its state at its last update and its index.
+/// Spare slots per cell when the [`CellStore`] is laid out.
+const CELL_SLACK: usize = 2;
+
+/// One disk in the [`CellStore`]: its state at its last update.
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(C)]
 struct Slot {
     p: [f64; 2],
     v: [f64; 2],
     t: f64,
     a: f64,
-    j: u32,
 }
 
 impl CellStore {
     /// The store of `cells` (disk lists by cell) and the disk states.
     fn new(cells: &[Vec<u32>], disk: &[Disk]) -> CellStore {
-        let largest = cells.iter().map(Vec::len).max().unwrap_or(0);
         let mut store = CellStore {
-            cap: 0,
+            start: Vec::new(),
+            room: Vec::new(),
             len: Vec::new(),
             slots: Vec::new(),
+            ids: Vec::new(),
             slot_of: vec![0; disk.len()],
+            abandoned: 0,
         };
-        store.fill(cells, disk, (largest + 2).next_multiple_of(4));
+        store.fill(cells, disk);
         store
     }
 
-    fn fill(&mut self, cells: &[Vec<u32>], disk: &[Disk], cap: usize) {
-        self.cap = cap;
-        self.len = cells.iter().map(|c| c.len() as u32).collect();
-        self.slots = vec![Slot::default(); cells.len() * cap];
-        for (c, list) in cells.iter().enumerate() {
-            for (k, &j) in list.iter().enumerate() {
-                let s = c * cap + k;
-                self.slot_of[j as usize] = s as u32;
-                self.slots[s] = Slot::of(j, &disk[j as usize]);
+    /// Lays the store out anew from the lists and the disk states.
+    fn fill(&mut self, cells: &[Vec<u32>], disk: &[Disk]) {
+        self.start.clear();
+        self.room.clear();
+        self.len.clear();
+        self.slots.clear();
+        self.ids.clear();
+        self.abandoned = 0;
+        for list in cells {
+            self.start.push(self.slots.len() as u32);
+            self.room.push((list.len() + CELL_SLACK) as u32);
+            self.len.push(list.len() as u32);
+            for &j in list {
+                self.slot_of[j as usize] = self.slots.len() as u32;
+                self.slots.push(Slot::of(&disk[j as usize]));
+                self.ids.push(j);
+            }
+            for _ in 0..CELL_SLACK {
+                self.slots.push(Slot::default());
+                self.ids.push(u32::MAX);
             }
         }
     }
@@ -489,47 +524,68 @@ impl CellStore {
     /// Copies the state of disk i.
     #[inline]
     fn update(&mut self, i: usize, d: &Disk) {
-        self.slots[self.slot_of[i] as usize] = Slot::of(i as u32, d);
+        self.slots[self.slot_of[i] as usize] = Slot::of(d);
     }
 
-    /// The disks of cell c, in list order.
+    /// The slots of the disks of cell c, in list order.
     #[inline]
-    fn cell(&self, c: usize) -> &[Slot] {
-        let start = c * self.cap;
-        &self.slots[start..start + self.len[c] as usize]
+    fn cell(&self, c: usize) -> std::ops::Range<usize> {
+        let start = self.start[c] as usize;
+        start..start + self.len[c] as usize
     }
 
     /// Moves disk i from cell `from` to the end of cell `to` (after `cells`, the lists,
-    /// have been updated the same way; they are used if the store must grow).
+    /// have been updated the same way; they are read if the store is laid out anew).
     fn relocate(&mut self, i: usize, from: usize, to: usize, cells: &[Vec<u32>], disk: &[Disk]) {
         let s = self.slot_of[i] as usize;
-        let last = from * self.cap + self.len[from] as usize - 1;
+        let last = self.start[from] as usize + self.len[from] as usize - 1;
         if s != last {
             self.slots[s] = self.slots[last];
-            self.slot_of[self.slots[s].j as usize] = s as u32;
+            self.ids[s] = self.ids[last];
+            self.slot_of[self.ids[s] as usize] = s as u32;
         }
         self.len[from] -= 1;
-        if self.len[to] as usize == self.cap {
-            // `cells` already holds the move: rebuild from it with room to spare.
-            self.fill(cells, disk, self.cap + 4);
-            return;
+        if self.len[to] == self.room[to] {
+            if 4 * (self.abandoned + self.room[to] as usize) > self.slots.len() {
+                // `cells` already holds the move.
+                self.fill(cells, disk);
+                return;
+            }
+            // Move cell `to` to the end with fresh room.
+            let old = self.start[to] as usize;
+            let n = self.len[to] as usize;
+            let new = self.slots.len();
+            self.abandoned += self.room[to] as usize;
+            for k in 0..n {
+                let slot = self.slots[old + k];
+                let j = self.ids[old + k];
+                self.slots.push(slot);
+                self.ids.push(j);
+                self.slot_of[j as usize] = (new + k) as u32;
+            }
+            for _ in 0..CELL_SLACK + 1 {
+                self.slots.push(Slot::default());
+                self.ids.push(u32::MAX);
+            }
+            self.start[to] = new as u32;
+            self.room[to] = (n + CELL_SLACK + 1) as u32;
         }
-        let s = to * self.cap + self.len[to] as usize;
+        let s = self.start[to] as usize + self.len[to] as usize;
         self.len[to] += 1;
         self.slot_of[i] = s as u32;
-        self.slots[s] = Slot::of(i as u32, &disk[i]);
+        self.slots[s] = Slot::of(&disk[i]);
+        self.ids[s] = i as u32;
     }
 }
 
 impl Slot {
     #[inline]
-    fn of(j: u32, d: &Disk) -> Slot {
+    fn of(d: &Disk) -> Slot {
         Slot {
             p: d.p,
             v: d.v,
             t: d.t,
             a: d.a,
-            j,
         }
     }
 }
@@ -798,9 +854,18 @@ impl State {
         best: &mut f64,
         kind: &mut Kind,
     ) {
-        let mut batch = std::mem::take(&mut self.batch);
+        let me = Mover {
+            p,
+            v,
+            a: self.disk[i].a,
+            now,
+            sigma: self.sigma(now),
+            gamma: self.gamma,
+        };
+        let batch = &mut self.batch;
         let store = self.store.as_ref().expect("the batched search keeps a cell store");
-        batch.clear(9 * store.cap);
+        batch.clear();
+        let own = store.slot_of[i] as usize;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
         let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
         for oy in -1..=1isize {
@@ -822,21 +887,13 @@ impl State {
                 ];
                 let cell = store.cell((wy * mx + wx) as usize);
                 self.pair_tests += cell.len() as u64;
-                for slot in cell {
-                    if slot.j as usize != i {
-                        batch.push(shift, offset, slot);
+                for s in cell {
+                    if s != own {
+                        batch.push(store.ids[s], shift, offset, &store.slots[s]);
                     }
                 }
             }
         }
-        let me = Mover {
-            p,
-            v,
-            a: self.disk[i].a,
-            now,
-            sigma: self.sigma(now),
-            gamma: self.gamma,
-        };
         batch.time_all(&me, self.periodic, self.wide);
         let mut found = None;
         for k in 0..batch.n {
@@ -862,7 +919,6 @@ impl State {
                 shift: batch.shift[k],
             };
         }
-        self.batch = batch;
     }
 
     /// Predicts the next event of disk i from time `now` and queues it.
@@ -895,12 +951,14 @@ impl State {
             self.disk[i].v[0] *= factor;
             self.disk[i].v[1] *= factor;
             self.count[i] += 1;
-            self.sync(i);
+        }
+        if let Some(store) = self.store.as_mut() {
+            store.fill(&self.cells, &self.disk);
         }
         for i in 0..n {
             let (t, kind) = self.next_event(i, now);
             self.kind[i] = kind;
-            self.queue.time[i] = t;
+            self.queue.set_unordered(i, t);
         }
         self.queue.rebuild();
     }
