@@ -1,7 +1,9 @@
 //! The event-driven growth engine (walls or periodic), the periodic packing and the
 //! jammed compaction: geometry to rounding, determinism, statistics between boundaries.
 
-use demhom::stages::packing::events::{grow, Boundary, GrowthParams, Masses};
+use demhom::stages::packing::events::{
+    grow, grow_with, Boundary, GrowthOutcome, GrowthParams, Masses, PairSearch,
+};
 use demhom::stages::packing::radii::{truncated_gaussian_radii, Rng};
 use demhom::stages::packing::{
     pack, pack_periodic, Compaction, PackingBoundary, PackingConfig, PeriodicPacking,
@@ -325,4 +327,88 @@ fn a_jammed_packing_tessellates() {
     assert!((s.area_sum - side * side).abs() <= 1e-12 * side * side);
     assert_eq!(net.bonds.iter().filter(|b| b.contact).count(), s.contacts);
     assert!(s.contacts >= p.stats.overlapping_pairs);
+}
+
+/// Grows `n` polydisperse disks from compacity 0.3 to jamming (or `stop_phi`) with the
+/// given pair search; returns the positions, the scale and the outcome.
+fn grow_once(
+    n: usize,
+    boundary: Boundary,
+    cells: Option<[usize; 2]>,
+    stop_phi: f64,
+    search: PairSearch,
+) -> (Vec<[f64; 2]>, f64, GrowthOutcome) {
+    let periodic = boundary == Boundary::Periodic;
+    let side = (n as f64).sqrt();
+    let lengths = [side * 1.2, side / 1.2];
+    let mut rng = Rng::new(17);
+    let a = truncated_gaussian_radii(n, 0.3, &mut rng);
+    let area: f64 = a.iter().map(|x| std::f64::consts::PI * x * x).sum();
+    let a_max = a.iter().cloned().fold(0.0, f64::max);
+    let scale_of = |phi: f64| (phi * lengths[0] * lengths[1] / area).sqrt();
+    let mut scale = scale_of(0.3);
+    let mut positions = random_start(&a, scale, lengths, periodic, &mut rng);
+    let reach = 2.0 * a_max * scale_of(0.9069) * 1.001;
+    let mut params = engine_params(lengths, boundary, reach, scale_of(stop_phi));
+    if let Some(c) = cells {
+        params.cells = c;
+    }
+    let outcome = grow_with(&mut positions, &a, &mut scale, &params, &mut rng, search);
+    (positions, scale, outcome)
+}
+
+#[test]
+fn batched_pair_search_gives_the_reference_growth_bit_for_bit() {
+    // The batched search times the same candidates with the same arithmetic: every
+    // event, every position and the final scale must be equal to the last bit, for walls,
+    // periodic, and a periodic box of 2 x 1 cells (cells seen twice in the stencil, with
+    // two periodic shifts), to jamming (pressure stop) and to a reached scale.
+    let cases = [
+        (400, Boundary::Walls, None, 0.95),
+        (400, Boundary::Periodic, None, 0.95),
+        (60, Boundary::Periodic, Some([2, 1]), 0.80),
+        (300, Boundary::Walls, None, 0.75),
+    ];
+    for (n, boundary, cells, stop_phi) in cases {
+        let (pa, sa, oa) = grow_once(n, boundary, cells, stop_phi, PairSearch::Batched);
+        let (pb, sb, ob) = grow_once(n, boundary, cells, stop_phi, PairSearch::Reference);
+        assert!(oa.events > 1000, "{boundary:?} {oa:?}");
+        assert_eq!(pa, pb, "{boundary:?} {n}: positions differ");
+        assert_eq!(sa.to_bits(), sb.to_bits(), "{boundary:?} {n}: scale differs");
+        assert_eq!(oa, ob, "{boundary:?} {n}: counters differ");
+        assert_eq!(oa.reached, stop_phi < 0.9, "{boundary:?} {n}: {oa:?}");
+    }
+}
+
+#[test]
+fn batched_and_reference_packings_are_equal_bit_for_bit() {
+    // The whole pipeline (growth, DEM, overlap release, statistics) of the default walled
+    // packing and a periodic one, seeds 1 and 2: same centres, radii and statistics.
+    for seed in [1, 2] {
+        let fast = config(1000, seed, PackingBoundary::Walls, Compaction::OverlapFree);
+        let reference = PackingConfig {
+            lsa_batched_search: false,
+            ..fast.clone()
+        };
+        let (a, b) = (pack(&fast, 0.035).unwrap(), pack(&reference, 0.035).unwrap());
+        assert_eq!(a.centres, b.centres);
+        assert_eq!(a.radii, b.radii);
+        let (mut sa, mut sb) = (a.stats.clone(), b.stats.clone());
+        sa.seconds = 0.0;
+        sb.seconds = 0.0;
+        assert_eq!(sa, sb);
+        println!(
+            "seed {seed}: growth {:.2} s batched, {:.2} s reference ({} events)",
+            a.stats.profile.lsa_seconds, b.stats.profile.lsa_seconds, a.stats.events
+        );
+    }
+    let fast = config(500, 3, PackingBoundary::Periodic, Compaction::Jammed);
+    let reference = PackingConfig {
+        lsa_batched_search: false,
+        ..fast.clone()
+    };
+    let a = pack_periodic(&fast, [0.03, 0.025]).unwrap();
+    let b = pack_periodic(&reference, [0.03, 0.025]).unwrap();
+    assert_eq!(a.centres, b.centres);
+    assert_eq!(a.radii, b.radii);
 }
