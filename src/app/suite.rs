@@ -551,6 +551,9 @@ impl Method for SuiteMethod {
     fn is_bound(&self) -> bool {
         self.inner.is_bound()
     }
+    fn is_exact(&self) -> bool {
+        self.inner.is_exact()
+    }
     fn supports(&self, problem: &Problem) -> bool {
         self.inner.supports(problem) && self.problems.as_ref().is_none_or(|p| p.contains(problem))
     }
@@ -1007,6 +1010,12 @@ fn write_suite_outputs(
             &folder.join("results.csv"),
             crate::report::tables::results_csv(&records).as_bytes(),
         )?;
+        let exact: Vec<&str> = inst
+            .methods
+            .iter()
+            .filter(|m| m.is_exact())
+            .map(|m| m.id())
+            .collect();
         for r in &records {
             for (property, value) in &r.values {
                 samples.push(Sample {
@@ -1021,6 +1030,8 @@ fn write_suite_outputs(
                     geometry_seed: inst.geometry_seed,
                     packing_seed: inst.packing_seed,
                     value: *value,
+                    error_estimate: aggregate::stated_error_estimate(&r.info, *property),
+                    exact: exact.contains(&r.method.as_str()),
                     seconds: r.seconds,
                 });
             }

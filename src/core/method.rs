@@ -19,6 +19,13 @@ pub trait Method: Send + Sync {
     fn is_bound(&self) -> bool {
         false
     }
+    /// True when the answers are the exact effective properties of the case's cell to
+    /// round-off (e.g. the converged multipole solution of an array), so that a report
+    /// says "exact" where other methods state an estimated error or none. False by
+    /// default; a model (Hashin, Mori-Tanaka) is not exact for a cell.
+    fn is_exact(&self) -> bool {
+        false
+    }
     /// Whether the method answers this problem.
     fn supports(&self, problem: &Problem) -> bool;
     /// Whether the method takes this contrast for `problem` with its settings: every

@@ -1,14 +1,31 @@
 //! Benchmark suites, the part that needs no configuration: the values of every instance
 //! of a suite gathered into ensembles (mean, standard deviation, 95 % Student t
 //! confidence interval over geometry and packing seeds), the relative error of each
-//! method against the reference of its microstructure, the accuracy-versus-cost points
-//! of the resolution ladders, and the suite's band check.
+//! method against the reference of its microstructure, the estimated discretization
+//! error a method states for its own answers, the accuracy-versus-cost points of the
+//! resolution ladders, and the suite's band check.
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::Property;
+use crate::core::case::{Property, SolveInfo};
+
+/// Prefix of the diagnostic in which any method states the estimated discretization
+/// error of one of its values: `info.extra["error_estimate_<property>"]` (e.g.
+/// `error_estimate_conductivity`, `error_estimate_young`), an absolute error >= 0 in
+/// the units of the reported value (normalized by the matrix; the Poisson ratio as is).
+/// External methods put it in their `diagnostics`.
+pub const ERROR_ESTIMATE_PREFIX: &str = "error_estimate_";
+
+/// The estimated error of `property` that `info` states (see
+/// [`ERROR_ESTIMATE_PREFIX`]); `None` when absent, negative or not finite.
+pub fn stated_error_estimate(info: &SolveInfo, property: Property) -> Option<f64> {
+    info.extra
+        .get(&format!("{ERROR_ESTIMATE_PREFIX}{}", property.name()))
+        .copied()
+        .filter(|e| e.is_finite() && *e >= 0.0)
+}
 
 /// One value of one case of one instance of a suite.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,8 +47,70 @@ pub struct Sample {
     pub geometry_seed: Option<u64>,
     pub packing_seed: Option<u64>,
     pub value: f64,
+    /// The estimated discretization error of `value` the method stated
+    /// ([`stated_error_estimate`]).
+    pub error_estimate: Option<f64>,
+    /// True when the method declares its answers exact for the cell
+    /// ([`crate::core::method::Method::is_exact`]).
+    pub exact: bool,
     /// Wall-clock seconds of the case.
     pub seconds: f64,
+}
+
+/// How accurate the values of an entry are, as their method states it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accuracy {
+    /// The method declares its answers exact (to round-off), e.g. the converged
+    /// multipole solution of an array.
+    Exact,
+    /// The method stated an error estimate for `estimated` of the ensemble's values.
+    Estimated {
+        /// The largest stated estimate over the ensemble: a bound on the error of the
+        /// ensemble mean when each estimate bounds its value's error (|mean of e_i| <=
+        /// max |e_i|).
+        largest: f64,
+        /// The mean of the stated estimates.
+        mean: f64,
+        /// How many of the ensemble's values carry an estimate.
+        estimated: usize,
+    },
+    /// No estimate stated.
+    NotEstimated,
+}
+
+impl Accuracy {
+    /// The accuracy of an ensemble of samples (all of one method).
+    fn of(group: &[&Sample]) -> Accuracy {
+        if !group.is_empty() && group.iter().all(|s| s.exact) {
+            return Accuracy::Exact;
+        }
+        let estimates: Vec<f64> = group.iter().filter_map(|s| s.error_estimate).collect();
+        if estimates.is_empty() {
+            return Accuracy::NotEstimated;
+        }
+        Accuracy::Estimated {
+            largest: estimates.iter().cloned().fold(0.0, f64::max),
+            mean: estimates.iter().sum::<f64>() / estimates.len() as f64,
+            estimated: estimates.len(),
+        }
+    }
+
+    /// The largest stated estimate, when there is one.
+    pub fn largest(&self) -> Option<f64> {
+        match self {
+            Accuracy::Estimated { largest, .. } => Some(*largest),
+            _ => None,
+        }
+    }
+
+    /// `exact`, `estimated` or `not estimated`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Accuracy::Exact => "exact",
+            Accuracy::Estimated { .. } => "estimated",
+            Accuracy::NotEstimated => "not estimated",
+        }
+    }
 }
 
 /// Mean, sample standard deviation and 95 % confidence half-width of n values.
@@ -106,6 +185,8 @@ pub struct Entry {
     pub property: Property,
     pub contrast: f64,
     pub ensemble: Ensemble,
+    /// The estimated discretization error of the values, as their method states it.
+    pub accuracy: Accuracy,
     /// Mean wall-clock seconds per case.
     pub seconds: f64,
     /// The reference method of this microstructure and problem.
@@ -113,6 +194,8 @@ pub struct Entry {
     /// The reference's ensemble (its base settings, same microstructure, problem,
     /// property and contrast).
     pub reference: Option<Ensemble>,
+    /// The accuracy of the reference's values (`None` without a reference value).
+    pub reference_accuracy: Option<Accuracy>,
 }
 
 impl Entry {
@@ -160,9 +243,9 @@ pub fn aggregate(
             let group = &groups[key];
             let first = group[0];
             let reference_method = reference(&first.microstructure, &first.problem);
-            let reference = reference_method.as_ref().and_then(|m| {
+            let reference_group = reference_method.as_ref().and_then(|m| {
                 let ref_key = (key.0.clone(), m.clone(), None, key.3.clone(), key.4, key.5);
-                groups.get(&ref_key).map(|g| ensemble_of(g))
+                groups.get(&ref_key)
             });
             Entry {
                 microstructure: first.microstructure.clone(),
@@ -173,9 +256,11 @@ pub fn aggregate(
                 property: first.property,
                 contrast: first.contrast,
                 ensemble: ensemble_of(group),
+                accuracy: Accuracy::of(group),
                 seconds: group.iter().map(|s| s.seconds).sum::<f64>() / group.len() as f64,
                 reference_method,
-                reference,
+                reference: reference_group.map(|g| ensemble_of(g)),
+                reference_accuracy: reference_group.map(|g| Accuracy::of(g)),
             }
         })
         .collect()
@@ -448,9 +533,11 @@ mod tests {
             property: Property::Conductivity,
             contrast: 10.0,
             ensemble: Ensemble::of(&[value]).unwrap(),
+            accuracy: Accuracy::NotEstimated,
             seconds: 0.0,
             reference_method: Some("exact".into()),
             reference: Ensemble::of(&[1.0]),
+            reference_accuracy: Some(Accuracy::Exact),
         };
         let entries = [entry("dem", 1.05), entry("fem", 1.04)];
         let band = |against: Option<&str>| SuiteBand {

@@ -1,14 +1,14 @@
 //! The report of a benchmark suite: per microstructure, the table of every method
 //! against the reference (value or ensemble mean with its 95 % confidence interval,
-//! relative error) per problem, property and contrast; the figure of each
-//! microstructure; the accuracy-versus-cost figure of the resolution ladders; the band
-//! check and the failed cases. Renders only: the values come from
-//! [`crate::harness::suite`].
+//! relative error) per problem, property and contrast; the reference values with their
+//! estimated discretization error; the figure of each microstructure; the
+//! accuracy-versus-cost figure of the resolution ladders; the band check and the failed
+//! cases. Renders only: the values come from [`crate::harness::suite`].
 
 use std::fmt::Write as _;
 
 use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel};
-use crate::harness::suite::{CostPoint, Entry, SuiteCheck};
+use crate::harness::suite::{Accuracy, CostPoint, Entry, SuiteCheck};
 
 /// What the report says of one microstructure.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,16 +58,20 @@ fn opt(v: Option<f64>, format: impl Fn(f64) -> String) -> String {
 
 /// Long-form CSV of `entries`: one line per microstructure, method, rung, problem,
 /// property and contrast, with the ensemble (n, mean, sd, 95 % interval), the
-/// reference's mean, the relative error and the mean seconds per case.
+/// reference's mean, the relative error, the mean seconds per case, then the stated
+/// discretization errors: `error_estimate` (this value's, the largest over its
+/// ensemble, absolute), `reference_error_estimate` (the same of the reference's value)
+/// and `reference_accuracy` (`exact`, `estimated` or `not estimated`); an estimate
+/// column is empty where no estimate is stated.
 pub fn values_csv(entries: &[Entry], rung_label: RungLabel<'_>) -> String {
     let mut s = String::from(
-        "microstructure,method,row,rung,problem,property,contrast,n,mean,sd,ci95_low,ci95_high,reference,reference_mean,rel_error,seconds\n",
+        "microstructure,method,row,rung,problem,property,contrast,n,mean,sd,ci95_low,ci95_high,reference,reference_mean,rel_error,seconds,error_estimate,reference_error_estimate,reference_accuracy\n",
     );
     for e in entries {
         let ens = &e.ensemble;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{:.4}",
+            "{},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{:.4},{},{},{}",
             e.microstructure,
             e.method,
             e.row,
@@ -83,7 +87,12 @@ pub fn values_csv(entries: &[Entry], rung_label: RungLabel<'_>) -> String {
             e.reference_method.as_deref().unwrap_or(""),
             opt(e.reference.map(|r| r.mean), |v| format!("{v:e}")),
             opt(e.rel_error(), |v| format!("{v:e}")),
-            e.seconds
+            e.seconds,
+            opt(e.accuracy.largest(), |v| format!("{v:e}")),
+            opt(e.reference_accuracy.and_then(|a| a.largest()), |v| format!(
+                "{v:e}"
+            )),
+            e.reference_accuracy.map(|a| a.name()).unwrap_or("")
         );
     }
     s
@@ -177,6 +186,91 @@ fn value_text(e: &Entry) -> String {
     }
 }
 
+/// The stated error of a reference value: "± 3.1e-6 est." (the largest estimate over
+/// the ensemble, with "k of n" when not every value carries one), "exact" or "not
+/// estimated".
+fn accuracy_text(accuracy: &Accuracy, n: usize) -> String {
+    match accuracy {
+        Accuracy::Exact => "exact".to_string(),
+        Accuracy::NotEstimated => "not estimated".to_string(),
+        Accuracy::Estimated {
+            largest, estimated, ..
+        } if *estimated < n => format!("± {largest:.1e} est. ({estimated} of {n} estimated)"),
+        Accuracy::Estimated { largest, .. } => format!("± {largest:.1e} est."),
+    }
+}
+
+/// The section of the reference values and their stated errors: per microstructure,
+/// problem and property, the reference's mean at each contrast with the largest
+/// estimated discretization error over its ensemble and that error relative to the
+/// mean, or "exact", or "not estimated".
+fn reference_error_section(input: &SuiteReportInput<'_>) -> String {
+    let mut s = String::new();
+    let refs: Vec<&Entry> = input
+        .entries
+        .iter()
+        .filter(|e| e.rung.is_none() && e.reference_method.as_deref() == Some(e.method.as_str()))
+        .collect();
+    if refs.is_empty() {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "## Reference values and their estimated error\n\nThe reference of each table with the discretization error its method states (`info.extra[\"error_estimate_<property>\"]`; for the FE with the refinement check, the Richardson estimate from the solve at half the element size). Over an ensemble the estimate shown is the **largest** over its values (a bound on the error of the mean when each bounds its own), absolute, then relative to the mean in brackets; `exact` for a method that declares its answers exact, `not estimated` where the method states none. CSV: columns `reference_error_estimate` and `reference_accuracy` of `suite_values.csv`.\n"
+    );
+    let _ = write!(s, "| microstructure | problem | property | reference |");
+    for c in input.contrasts {
+        let _ = write!(s, " c = {c} |");
+    }
+    s.push_str("\n|---|---|---|---|");
+    s.push_str(&"---|".repeat(input.contrasts.len()));
+    s.push('\n');
+    let mut rows: Vec<(&str, &str, crate::core::case::Property, &str)> = Vec::new();
+    for e in &refs {
+        let key = (
+            e.microstructure.as_str(),
+            e.problem.as_str(),
+            e.property,
+            e.method.as_str(),
+        );
+        if !rows.contains(&key) {
+            rows.push(key);
+        }
+    }
+    for (micro, problem, property, method) in rows {
+        let _ = write!(s, "| {micro} | {problem} | {} | {method} |", property.name());
+        for &c in input.contrasts {
+            let found = refs.iter().find(|e| {
+                e.microstructure == micro
+                    && e.problem == problem
+                    && e.property == property
+                    && e.method == method
+                    && e.contrast == c
+            });
+            match found {
+                Some(e) => {
+                    let relative = match e.accuracy.largest() {
+                        Some(a) if e.ensemble.mean != 0.0 => {
+                            format!(" ({:.1e})", a / e.ensemble.mean.abs())
+                        }
+                        _ => String::new(),
+                    };
+                    let _ = write!(
+                        s,
+                        " {:.6} {}{relative} |",
+                        e.ensemble.mean,
+                        accuracy_text(&e.accuracy, e.ensemble.n)
+                    );
+                }
+                None => s.push_str(" - |"),
+            }
+        }
+        s.push('\n');
+    }
+    s.push('\n');
+    s
+}
+
 /// The Markdown text of the suite's `REPORT.md`.
 pub fn render(input: &SuiteReportInput<'_>) -> String {
     let mut s = String::new();
@@ -224,6 +318,8 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
         }
         s.push('\n');
     }
+
+    s.push_str(&reference_error_section(input));
 
     if input.has_cost_figure {
         let _ = writeln!(
@@ -290,7 +386,7 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
                 .unwrap_or_else(|| "none".to_string());
             let _ = writeln!(
                 s,
-                "**{} ({problem})**, reference `{reference}`; each cell: value, relative error.\n",
+                "**{} ({problem})**, reference `{reference}`; each cell: value, relative error (the reference's own cell: `ref` and its estimated error).\n",
                 property.name()
             );
             let _ = write!(s, "| method |");
@@ -318,7 +414,10 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
                         Some(e) => {
                             let err = match e.rel_error() {
                                 Some(_) if e.reference_method.as_deref() == Some(method) => {
-                                    "ref".to_string()
+                                    format!(
+                                        "ref {}",
+                                        accuracy_text(&e.accuracy, e.ensemble.n)
+                                    )
                                 }
                                 Some(d) => format!("{:+.2e}", d),
                                 None => "-".to_string(),

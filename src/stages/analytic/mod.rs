@@ -202,6 +202,11 @@ impl Method for Analytic {
     fn is_bound(&self) -> bool {
         matches!(self, Analytic::HashinShtrikman(_))
     }
+    /// The multipole solution, converged to 1e-12, is the array's exact conductivity;
+    /// the Perrins formula truncates the same expansion.
+    fn is_exact(&self) -> bool {
+        matches!(self, Analytic::Rayleigh)
+    }
     /// Every contrast in [0, inf], but the trivial bound (lower at 0, upper at inf).
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
         match self {
