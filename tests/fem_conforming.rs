@@ -320,6 +320,35 @@ fn hexagonal_array_is_isotropic() {
     }
 }
 
+/// d''. Isotropy of the hexagonal array to 1e-8 at f = 0.7, c = 100 on the general
+/// (not mirror-symmetric) cell: |xx - yy| is a difference of two discretization errors,
+/// so it does not fall monotonically with h, but it stays below the error of xx itself.
+/// Measured relative |xx - yy| / xx with conforming P2 (unknowns): h = 0.03 6.7e-8
+/// (13619), 0.028 6.8e-9, 0.025 5.3e-11, 0.022 4.4e-10, 0.02 6.1e-10, 0.018 3.2e-9,
+/// 0.016 3.2e-9, 0.015 2.5e-9, 0.012 2.5e-10 (85755), 0.01 1.7e-10, 0.008 1.5e-11;
+/// |xx - exact| / exact at 0.012: 3.2e-8 (and 6.2e-9 at 0.008). At h = 0.012 (about 2 s
+/// in release) asserted: |xx - yy| and |xy| < 1e-8 xx, |xx - exact| < 1e-7 exact.
+#[test]
+fn hexagonal_array_is_isotropic_to_1e8_at_h_0012() {
+    let (f, c, h) = (0.7, 100.0, 0.012);
+    let geometry = hexagonal(1.0, f).unwrap();
+    assert!(!is_mirror_symmetric(&geometry));
+    let (k, dofs) = periodic_k(&lagrange(&geometry, h, ElementKind::P2), c);
+    let exact = rayleigh_conductivity(Lattice::Hexagonal, f, c)
+        .unwrap()
+        .conductivity();
+    let anisotropy = (k[0][0] - k[1][1]).abs() / k[0][0];
+    println!(
+        "h {h}: {dofs} unknowns, |xx - yy| / xx {anisotropy:.2e}, |xy| / xx {:.2e}, \
+         (xx - exact) / exact {:.2e}",
+        k[0][1].abs() / k[0][0],
+        (k[0][0] - exact) / exact
+    );
+    assert!(anisotropy < 1e-8, "{k:?}");
+    assert!(k[0][1].abs() < 1e-8 * k[0][0] && k[1][0].abs() < 1e-8 * k[0][0]);
+    assert!((k[0][0] - exact).abs() < 1e-7 * exact);
+}
+
 /// d'. A mirror-symmetric cell gets a mirror-symmetric mesh: every node's images under
 /// x -> Lx - x and y -> Ly - y are nodes (to one rounding), and opposite cell edges carry the same
 /// node positions (exactly) for the symmetric and the general construction.

@@ -221,6 +221,34 @@ fn random_quick_profile_gives_ensembles_within_its_bands_and_a_rerun_computes_no
     let report = read(&dir.path().join("REPORT.md"));
     assert!(report.contains("(n=4)") && report.contains("microstructure_random-0.3.png"));
 
+    // The reference, the P2 FE with its refinement check, states its error on every
+    // value: finite, positive and below 2e-3 of the value at h = 0.02 (measured at most
+    // 9.6e-4, shear at c = 0.1); every row compared with it carries the same number,
+    // the FFT (no estimate of its own) an empty column.
+    let reference = base_rows(&rows, "random-0.3", "fem-p2", "shear");
+    assert_eq!(reference.len(), 2, "{rows:?}");
+    for problem in ["thermal", "shear"] {
+        for r in base_rows(&rows, "random-0.3", "fem-p2", problem) {
+            let estimate = num(r, "error_estimate");
+            assert!(
+                estimate.is_finite() && estimate > 0.0 && estimate < 2e-3 * num(r, "mean"),
+                "{r:?}"
+            );
+            assert_eq!(r["reference_error_estimate"], r["error_estimate"]);
+            assert_eq!(r["reference_accuracy"], "estimated");
+        }
+        for r in base_rows(&rows, "random-0.3", "fft", problem) {
+            assert_eq!(r["error_estimate"], "", "{r:?}");
+            assert_eq!(r["reference"], "fem-p2");
+            assert!(num(r, "reference_error_estimate") > 0.0, "{r:?}");
+        }
+    }
+    assert!(report.contains("## Reference values and their estimated error"));
+    assert!(
+        report.contains("ref ± ") && report.contains(" est."),
+        "{report}"
+    );
+
     let again = demhom(&["reproduce", "--suite", "random", "--quick", "--out", out]);
     assert!(again.status.success(), "{}", text(&again));
     assert!(

@@ -26,6 +26,13 @@
 //! optionally `"tensor"` (the normalized 2x2 conductivity or 3x3 plane-stress Voigt
 //! stiffness divided by E_m) and `"diagnostics"` (an object of named numbers).
 //!
+//! A method that estimates its own discretization error states it in the diagnostics as
+//! `"error_estimate_<property>"` (`error_estimate_conductivity`, `error_estimate_young`,
+//! `error_estimate_poisson`, `error_estimate_shear`): an absolute error >= 0 in the units
+//! of the answer (normalized like `value`; the Poisson ratio as is). Suites report it
+//! beside the value (`crate::harness::suite::ERROR_ESTIMATE_PREFIX`), and beside the
+//! reference wherever the method is one; built-in methods use the same key.
+//!
 //! A non-zero exit, a timeout, output that is not one JSON object, a missing field, or a
 //! value that is not a finite number >= 0 fails that case with a message naming the
 //! method; the rest of the run goes on.

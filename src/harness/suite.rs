@@ -567,6 +567,75 @@ mod tests {
         assert!(to_missing.violations[0].starts_with("NOREF"));
     }
 
+    fn sample(method: &str, value: f64, estimate: Option<f64>, exact: bool) -> Sample {
+        Sample {
+            microstructure: "cell".into(),
+            instance: "cell".into(),
+            method: method.into(),
+            row: method.into(),
+            rung: None,
+            problem: "thermal".into(),
+            property: Property::Conductivity,
+            contrast: 10.0,
+            geometry_seed: None,
+            packing_seed: None,
+            value,
+            error_estimate: estimate,
+            exact,
+            seconds: 0.0,
+        }
+    }
+
+    /// The ensemble's stated error is the largest and the mean of its values' estimates
+    /// (2e-3 and 1.5e-3 of 1e-3 and 2e-3), counted when only some values carry one;
+    /// the reference's accuracy travels with every entry compared with it.
+    #[test]
+    fn an_ensemble_states_the_largest_and_mean_estimate_of_its_values() {
+        let samples = [
+            sample("fe", 1.0, Some(1e-3), false),
+            sample("fe", 1.1, Some(2e-3), false),
+            sample("partial", 1.0, Some(4e-3), false),
+            sample("partial", 1.0, None, false),
+            sample("exact", 1.05, None, true),
+            sample("exact", 1.05, None, true),
+            sample("model", 1.2, None, false),
+        ];
+        let entries = aggregate(&samples, |_, _| Some("fe".to_string()));
+        let of = |m: &str| entries.iter().find(|e| e.method == m).unwrap();
+        match of("fe").accuracy {
+            Accuracy::Estimated {
+                largest,
+                mean,
+                estimated,
+            } => {
+                assert_eq!((largest, estimated), (2e-3, 2));
+                assert!((mean - 1.5e-3).abs() < 1e-18);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            of("partial").accuracy,
+            Accuracy::Estimated { estimated: 1, .. }
+        ));
+        assert_eq!(of("exact").accuracy, Accuracy::Exact);
+        assert_eq!(of("model").accuracy, Accuracy::NotEstimated);
+        assert_eq!(of("model").accuracy.largest(), None);
+        assert_eq!(of("model").reference_accuracy, Some(of("fe").accuracy));
+    }
+
+    /// Only a finite, non-negative `error_estimate_<property>` counts.
+    #[test]
+    fn a_stated_estimate_is_read_by_property_and_checked() {
+        let mut info = SolveInfo::default();
+        info.extra.insert("error_estimate_young".into(), 2e-4);
+        info.extra.insert("error_estimate_poisson".into(), f64::NAN);
+        info.extra.insert("error_estimate_shear".into(), -1.0);
+        assert_eq!(stated_error_estimate(&info, Property::Young), Some(2e-4));
+        assert_eq!(stated_error_estimate(&info, Property::Poisson), None);
+        assert_eq!(stated_error_estimate(&info, Property::Shear), None);
+        assert_eq!(stated_error_estimate(&info, Property::Conductivity), None);
+    }
+
     #[test]
     fn student_t_table_and_expansion_agree_at_the_seam() {
         // t_{0.975, 30} = 2.042, t_{0.975, 40} = 2.021, t_{0.975, 120} = 1.980.

@@ -238,7 +238,11 @@ fn reference_error_section(input: &SuiteReportInput<'_>) -> String {
         }
     }
     for (micro, problem, property, method) in rows {
-        let _ = write!(s, "| {micro} | {problem} | {} | {method} |", property.name());
+        let _ = write!(
+            s,
+            "| {micro} | {problem} | {} | {method} |",
+            property.name()
+        );
         for &c in input.contrasts {
             let found = refs.iter().find(|e| {
                 e.microstructure == micro
@@ -414,10 +418,7 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
                         Some(e) => {
                             let err = match e.rel_error() {
                                 Some(_) if e.reference_method.as_deref() == Some(method) => {
-                                    format!(
-                                        "ref {}",
-                                        accuracy_text(&e.accuracy, e.ensemble.n)
-                                    )
+                                    format!("ref {}", accuracy_text(&e.accuracy, e.ensemble.n))
                                 }
                                 Some(d) => format!("{:+.2e}", d),
                                 None => "-".to_string(),
