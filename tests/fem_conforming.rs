@@ -326,8 +326,10 @@ fn hexagonal_array_is_isotropic() {
 /// Measured relative |xx - yy| / xx with conforming P2 (unknowns): h = 0.03 6.7e-8
 /// (13619), 0.028 6.8e-9, 0.025 5.3e-11, 0.022 4.4e-10, 0.02 6.1e-10, 0.018 3.2e-9,
 /// 0.016 3.2e-9, 0.015 2.5e-9, 0.012 2.5e-10 (85755), 0.01 1.7e-10, 0.008 1.5e-11;
-/// |xx - exact| / exact at 0.012: 3.2e-8 (and 6.2e-9 at 0.008). At h = 0.012 (about 2 s
-/// in release) asserted: |xx - yy| and |xy| < 1e-8 xx, |xx - exact| < 1e-7 exact.
+/// |xx - exact| / exact at 0.012: 3.2e-8 (and 6.2e-9 at 0.008). These are the command
+/// line's cell; this test's mesh at h = 0.012 (85775 unknowns, about 2 s in release):
+/// |xx - yy| / xx 1.5e-10, |xy| / xx 1.1e-10, 3.2e-8 from exact. Asserted: |xx - yy| and
+/// |xy| < 1e-8 xx, |xx - exact| < 1e-7 exact.
 #[test]
 fn hexagonal_array_is_isotropic_to_1e8_at_h_0012() {
     let (f, c, h) = (0.7, 100.0, 0.012);
