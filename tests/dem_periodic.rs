@@ -67,7 +67,7 @@ fn assert_spd<const N: usize>(t: &[[f64; N]; N], what: &str) {
 }
 
 /// On the homogeneous periodic network the fluctuations vanish and the conductivity is
-/// lambda_m I to round-off (measured 4e-15): a periodic Voronoi tessellation has
+/// lambda_m I to round-off (measured 3e-15): a periodic Voronoi tessellation has
 /// sum_b s_b d_b n_b n_b = Lx Ly I.
 #[test]
 fn homogeneous_network_conducts_exactly_lambda_m() {
@@ -77,12 +77,13 @@ fn homogeneous_network_conducts_exactly_lambda_m() {
     let k = conductivity(&network, &case);
     let lm = case.matrix.conductivity;
     let identity = [[lm, 0.0], [0.0, lm]];
+    eprintln!("homogeneous: {:.1e}", max_relative(&k, &identity));
     assert!(max_relative(&k, &identity) < 1e-12, "{k:?}");
 }
 
 /// Translating the packing and the fibre together by a fraction of the period relabels
 /// the bonds and changes their shifts but not the network: both tensors stay the same to
-/// round-off (measured 1e-13 and 2e-12). Transposing the network and the cell swaps
+/// round-off (measured 1e-15 and 7e-11). Transposing the network and the cell swaps
 /// xx and yy. All tensors are symmetric positive definite.
 #[test]
 fn translation_and_transposition_of_the_whole_cell() {
@@ -113,6 +114,11 @@ fn translation_and_transposition_of_the_whole_cell() {
     assert!(max_relative(&k, &k_moved) < 1e-10, "{k:?} vs {k_moved:?}");
     let c = stiffness(&network, &elastic, 10.0);
     let c_moved = stiffness(&moved_network, &shifted_cell(&elastic), 10.0);
+    eprintln!(
+        "translation: conductivity {:.1e}, stiffness {:.1e}",
+        max_relative(&k, &k_moved),
+        max_relative(&c, &c_moved)
+    );
     assert!(max_relative(&c, &c_moved) < 1e-9, "{c:?} vs {c_moved:?}");
     assert_spd(&k, "conductivity");
     assert_spd(&c, "stiffness");
@@ -147,7 +153,7 @@ fn sweep(config: &Config, problem: Problem, contrasts: &[f64]) -> Vec<Effective>
 
 /// The paper's cell as a square array, 2000 particles, one packing: the conductivity
 /// within 0.5 % of the exact array value at c = 0, 0.01, 100 and inf (measured at most
-/// 0.2 %), and the limits continuous: within 1e-5 of c = 1e-6 and 1e6.
+/// 0.17 %), and the limits continuous: within 1e-5 of c = 1e-6 and 1e6.
 #[test]
 fn conductivity_against_the_exact_square_array_and_the_limits() {
     let config = config(2000, 1);
@@ -158,6 +164,7 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
     for (k, &c) in contrasts.iter().enumerate() {
         let exact = rayleigh_conductivity(Array::Square, f, c).unwrap().tensor[0][0];
         let error = value(k) / exact - 1.0;
+        eprintln!("conductivity c = {c}: {:.6} vs exact {exact:.6} ({error:+.2e})", value(k));
         assert!(error.abs() < 5e-3, "c = {c}: {} vs {exact} ({error:+.2e})", value(k));
         let t = answers[k].tensor.as_ref().unwrap();
         assert!(t[0][1].abs() < 5e-3 * t[1][1], "c = {c}: off-diagonal {t:?}");
@@ -169,8 +176,8 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
 }
 
 /// The periodic lattice, 2000 particles, against the periodic FE (fitted mesh n = 200)
-/// at c = 0.01 and 100: E and G within 3 % (measured at 5000 particles: within 0.6 %;
-/// the walled lattice's G is 4-8 % low). Pores and rigid fibres: continuous with
+/// at c = 0.01 and 100: E and G within 3 % (measured here at most 1.4 %;
+/// on 5000 particles within 0.6 %). Pores and rigid fibres: continuous with
 /// c = 1e-6 and 1e6 (within 1e-4).
 #[test]
 fn lattice_moduli_against_the_periodic_fe_and_the_limits() {
@@ -199,6 +206,11 @@ fn lattice_moduli_against_the_periodic_fe_and_the_limits() {
                 .get(property)
                 .unwrap();
             let error = value(k) / reference - 1.0;
+            eprintln!(
+                "{property:?} c = {}: {:.5} vs FE {reference:.5} ({error:+.2e})",
+                contrasts[k],
+                value(k)
+            );
             assert!(
                 error.abs() < 3e-2,
                 "{property:?} at c = {}: {} vs FE {reference} ({error:+.2e})",
