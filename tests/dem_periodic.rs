@@ -9,6 +9,7 @@ use std::sync::Mutex;
 use demhom::app::config::Config;
 use demhom::app::registry::find;
 use demhom::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
+use demhom::core::statistics::Ensemble;
 use demhom::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice as Array};
 use demhom::stages::dem::elastic::calibration::params;
 use demhom::stages::dem::elastic::{periodic_stiffness, Lattice};
@@ -63,7 +64,10 @@ fn assert_spd<const N: usize>(t: &[[f64; N]; N], what: &str) {
         }
     }
     let m = nalgebra::DMatrix::from_fn(N, N, |r, c| t[r][c]);
-    assert!(m.cholesky().is_some(), "{what}: not positive definite {t:?}");
+    assert!(
+        m.cholesky().is_some(),
+        "{what}: not positive definite {t:?}"
+    );
 }
 
 /// On the homogeneous periodic network the fluctuations vanish and the conductivity is
@@ -164,14 +168,27 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
     for (k, &c) in contrasts.iter().enumerate() {
         let exact = rayleigh_conductivity(Array::Square, f, c).unwrap().tensor[0][0];
         let error = value(k) / exact - 1.0;
-        eprintln!("conductivity c = {c}: {:.6} vs exact {exact:.6} ({error:+.2e})", value(k));
-        assert!(error.abs() < 5e-3, "c = {c}: {} vs {exact} ({error:+.2e})", value(k));
+        eprintln!(
+            "conductivity c = {c}: {:.6} vs exact {exact:.6} ({error:+.2e})",
+            value(k)
+        );
+        assert!(
+            error.abs() < 5e-3,
+            "c = {c}: {} vs {exact} ({error:+.2e})",
+            value(k)
+        );
         let t = answers[k].tensor.as_ref().unwrap();
-        assert!(t[0][1].abs() < 5e-3 * t[1][1], "c = {c}: off-diagonal {t:?}");
+        assert!(
+            t[0][1].abs() < 5e-3 * t[1][1],
+            "c = {c}: off-diagonal {t:?}"
+        );
     }
     assert!((value(0) - value(1)).abs() < 1e-5, "c = 0 vs 1e-6");
     assert!((value(5) - value(4)).abs() < 1e-5, "c = inf vs 1e6");
-    assert_eq!(answers[0].info.extra.get("dropped_particles").is_some(), true);
+    assert_eq!(
+        answers[0].info.extra.get("dropped_particles").is_some(),
+        true
+    );
     assert_eq!(answers[5].info.extra["conducting_bodies"], 1.0);
 }
 
@@ -218,8 +235,14 @@ fn lattice_moduli_against_the_periodic_fe_and_the_limits() {
                 value(k)
             );
         }
-        assert!((value(0) / value(1) - 1.0).abs() < 1e-4, "{property:?}: c = 0");
-        assert!((value(5) / value(4) - 1.0).abs() < 1e-4, "{property:?}: c = inf");
+        assert!(
+            (value(0) / value(1) - 1.0).abs() < 1e-4,
+            "{property:?}: c = 0"
+        );
+        assert!(
+            (value(5) / value(4) - 1.0).abs() < 1e-4,
+            "{property:?}: c = inf"
+        );
     }
 }
 
@@ -248,4 +271,120 @@ fn a_percolating_perfect_phase_is_refused() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("wraps around"), "{err}");
+}
+
+/// The normalized tensor of the `dem` answer at one contrast.
+fn dem_tensor(config: &Config, problem: Problem, contrast: f64) -> Vec<Vec<f64>> {
+    let case = config.case(problem, contrast).unwrap();
+    let answer = find(config, "dem", &problem).unwrap().solve(&case).unwrap();
+    case.normalized_tensor(answer.tensor.as_ref().unwrap())
+}
+
+/// The ensemble over four packing seeds of `quantity` (of one seed's configuration).
+fn over_seeds(quantity: impl Fn(u64) -> f64) -> Ensemble {
+    let values: Vec<f64> = (1..=4).map(quantity).collect();
+    Ensemble::of(&values).unwrap()
+}
+
+/// The paper's cell is mirror-symmetric, so conduction between walls (flux faces, the
+/// DEM-style conditions) and in the periodic cell answer the same question: over four
+/// packing seeds of 2000 particles the two means differ by less than the combined 95 %
+/// half-width sqrt(h_walls^2 + h_periodic^2) (measured at c = 0.01: 0.67659 +- 0.00179
+/// against 0.67572 +- 0.00376; at c = 100: 1.47619 +- 0.00014 against 1.47616 +-
+/// 0.00011). The beam lattice does not share this: between walls its moduli carry the
+/// wall boundary layer (G 6 % lower at c = 0.01), which the periodic cell removes.
+#[test]
+fn walls_and_periodic_conduction_agree_on_the_mirror_symmetric_cell() {
+    for c in [0.01, 100.0] {
+        let run = |boundary: PackingBoundary| {
+            over_seeds(|seed| {
+                let mut config = config(2000, seed);
+                config.packing.boundary = boundary;
+                let case = config.case(Problem::Thermal, c).unwrap();
+                find(&config, "dem", &Problem::Thermal)
+                    .unwrap()
+                    .solve(&case)
+                    .unwrap()
+                    .get(Property::Conductivity)
+                    .unwrap()
+            })
+        };
+        let walls = run(PackingBoundary::Walls);
+        let periodic = run(PackingBoundary::Periodic);
+        let (hw, hp) = (walls.half_width.unwrap(), periodic.half_width.unwrap());
+        eprintln!(
+            "c = {c}: walls {:.5} +- {hw:.5}, periodic {:.5} +- {hp:.5}",
+            walls.mean, periodic.mean
+        );
+        assert!(
+            (walls.mean - periodic.mean).abs() < hw.hypot(hp),
+            "c = {c}: walls {walls:?} periodic {periodic:?}"
+        );
+    }
+}
+
+/// The hexagonal array is isotropic in the plane: over four packing seeds of 1500
+/// particles in its L x sqrt(3) L period (f = 0.3, c = 0.01 and 100), the mean of each
+/// anisotropy measure lies within twice its 95 % half-width of zero. Conduction:
+/// (k_xx - k_yy) / tr and k_xy / tr. Lattice (Voigt notation, engineering shear):
+/// (C11 - C22) / C11, C16 / C11, C26 / C11 and (C66 - (C11 - C12) / 2) / C66. Measured:
+/// every conduction measure below 2e-3 (c = 0.01) and 2e-4 (c = 100); the largest
+/// lattice measure (C11 - C22) / C11 = 1.9e-2 +- 1.8e-2 at c = 0.01.
+#[test]
+fn the_periodic_dem_tensor_of_the_hexagonal_array_is_isotropic() {
+    let hex = |seed: u64| {
+        let mut config = config(1500, seed);
+        config.cell.microstructure = demhom::core::microstructure::Microstructure::Hexagonal;
+        config.cell.fraction = Some(0.3);
+        config
+    };
+    for c in [0.01, 100.0] {
+        let thermal: Vec<Vec<Vec<f64>>> = (1..=4)
+            .map(|s| dem_tensor(&hex(s), Problem::Thermal, c))
+            .collect();
+        let elastic: Vec<Vec<Vec<f64>>> = (1..=4)
+            .map(|s| dem_tensor(&hex(s), Problem::Shear, c))
+            .collect();
+        let measures: [(&str, Box<dyn Fn(usize) -> f64>); 6] = [
+            (
+                "(k_xx - k_yy) / tr",
+                Box::new(|s| {
+                    let k = &thermal[s];
+                    (k[0][0] - k[1][1]) / (k[0][0] + k[1][1])
+                }),
+            ),
+            (
+                "k_xy / tr",
+                Box::new(|s| {
+                    let k = &thermal[s];
+                    k[0][1] / (k[0][0] + k[1][1])
+                }),
+            ),
+            (
+                "(C11 - C22) / C11",
+                Box::new(|s| (elastic[s][0][0] - elastic[s][1][1]) / elastic[s][0][0]),
+            ),
+            (
+                "C16 / C11",
+                Box::new(|s| elastic[s][0][2] / elastic[s][0][0]),
+            ),
+            (
+                "C26 / C11",
+                Box::new(|s| elastic[s][1][2] / elastic[s][0][0]),
+            ),
+            (
+                "(C66 - (C11 - C12) / 2) / C66",
+                Box::new(|s| {
+                    let m = &elastic[s];
+                    (m[2][2] - 0.5 * (m[0][0] - m[0][1])) / m[2][2]
+                }),
+            ),
+        ];
+        for (name, measure) in &measures {
+            let e = over_seeds(|seed| measure(seed as usize - 1));
+            let h = e.half_width.unwrap();
+            eprintln!("c = {c}: {name} = {:+.2e} +- {h:.2e}", e.mean);
+            assert!(e.mean.abs() < 2.0 * h, "c = {c}: {name} {e:?}");
+        }
+    }
 }
