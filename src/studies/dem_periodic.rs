@@ -3,8 +3,7 @@
 //! seeds each; the conductivity at c = 0.01 and 100 against the exact square-array value
 //! (Rayleigh multipole solution) and E and G against the periodic FE of the run's
 //! records, as mean and 95 % interval over the seeds, with the fitted rate
-//! |error| ~ N^-p. The walled DEM of the run's records is set beside the periodic one at
-//! the run's particle count.
+//! |error| ~ N^-p.
 
 use std::fmt::Write as _;
 
@@ -251,28 +250,6 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         }
     }
 
-    // The walled DEM of this run beside the periodic one at the run's particle count.
-    let run_n = setup.packing.particles;
-    if let Some(q_rows) = counts.iter().position(|&n| n == run_n) {
-        let _ = writeln!(
-            report,
-            "\nAt N = {run_n} (the run's packing), the plate between walls (the DEM rows of \
-             the tables) against the periodic cell:\n\n| quantity | walls | periodic |\n|---|---|---|"
-        );
-        for (q, (problem, property, c, label)) in quantities.iter().enumerate() {
-            let walled = crate::core::results::find(input.results, "dem", *problem, *c)
-                .and_then(|r| r.value(*property));
-            let periodic = table[q].get(q_rows).map(|(_, e)| e);
-            if let (Some(w), Some(p)) = (walled, periodic) {
-                let _ = writeln!(
-                    report,
-                    "| {label} | {w:.5} | {:.5} ± {:.5} |",
-                    p.mean,
-                    p.half_width.unwrap_or(0.0)
-                );
-            }
-        }
-    }
     if !layers.is_empty() {
         let lo = all_errors.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = all_errors.iter().cloned().fold(0.0, f64::max);

@@ -7,6 +7,7 @@
 
 pub mod dem_elastic;
 pub mod dem_periodic;
+pub mod dem_seeds;
 pub mod dem_thermal;
 pub mod fem;
 pub mod fft;
@@ -124,7 +125,7 @@ pub struct Study {
 }
 
 /// Every study, in report order.
-pub const STUDIES: [Study; 7] = [
+pub const STUDIES: [Study; 8] = [
     Study {
         name: "packing",
         settings: packing::settings,
@@ -159,5 +160,10 @@ pub const STUDIES: [Study; 7] = [
         name: "dem_periodic",
         settings: dem_periodic::settings,
         run: dem_periodic::run,
+    },
+    Study {
+        name: "dem_seeds",
+        settings: dem_seeds::settings,
+        run: dem_seeds::run,
     },
 ];
