@@ -204,6 +204,7 @@ fn bad_input_is_an_error_not_a_panic() {
         e_mu_matrix: 1e9,
         e_mu_inclusion: 1e9,
         interface: InterfaceRule::Series,
+        section: demhom::stages::dem::elastic::SectionRule::Radii,
     };
     for bad in [
         BeamParameters { r_mu: 0.0, ..ok },

@@ -39,7 +39,7 @@ fn conductivity(network: &Network, case: &Case) -> [[f64; 2]; 2] {
 }
 
 fn stiffness(network: &Network, case: &Case, contrast: f64) -> [[f64; 3]; 3] {
-    let mut p = params(0.5, 1e10);
+    let mut p = params(0.5, 1e10, demhom::stages::dem::elastic::SectionRule::Radii);
     p.e_mu_inclusion = 1e10 * contrast;
     p.interface = InterfaceRule::MatrixBound;
     let lattice = Lattice::new(network, &case.cell, &p).unwrap();

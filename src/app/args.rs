@@ -285,6 +285,10 @@ pub struct DemElasticArgs {
     /// Rule for bonds between phases.
     #[arg(long, value_parser = choice::<InterfaceRule>())]
     pub interface: Option<InterfaceRule>,
+    /// Height of the beam sections: `radii` (h = r_mu (R_i + R_j) / 2, the paper's) or
+    /// `face` (h = r_mu times the shared Voronoi face length).
+    #[arg(long, value_parser = choice::<crate::stages::dem::elastic::SectionRule>())]
+    pub section: Option<crate::stages::dem::elastic::SectionRule>,
     /// Imposed strain delta / L.
     #[arg(long)]
     pub strain: Option<f64>,
@@ -318,6 +322,9 @@ impl DemElasticArgs {
         }
         if let Some(v) = self.interface {
             c.interface = v;
+        }
+        if let Some(v) = self.section {
+            c.section = v;
         }
         if let Some(v) = self.strain {
             c.strain = v;

@@ -17,7 +17,7 @@ use crate::core::method::Method;
 use crate::core::microstructure::Microstructure;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use crate::stages::dem::elastic::DemElastic;
+use crate::stages::dem::elastic::{DemElastic, SectionRule};
 use crate::stages::dem::thermal::DemThermal;
 use crate::stages::packing::PackingBoundary;
 
@@ -29,10 +29,25 @@ fn seeds(quick: bool) -> Vec<u64> {
     }
 }
 
-const BOUNDARIES: [(PackingBoundary, &str); 2] = [
-    (PackingBoundary::Walls, "walls"),
-    (PackingBoundary::Periodic, "periodic"),
+/// The DEM variants: boundary, beam section rule, name. The section rule changes only
+/// the lattice: the face-section variants answer the elastic problems alone.
+const VARIANTS: [(PackingBoundary, SectionRule, &str); 4] = [
+    (PackingBoundary::Walls, SectionRule::Radii, "walls"),
+    (PackingBoundary::Periodic, SectionRule::Radii, "periodic"),
+    (
+        PackingBoundary::Walls,
+        SectionRule::Face,
+        "walls, face sections",
+    ),
+    (
+        PackingBoundary::Periodic,
+        SectionRule::Face,
+        "periodic, face sections",
+    ),
 ];
+
+/// The variants shown in the per-property tables (the others in the summary only).
+const TABLED: usize = 2;
 
 /// The answered quantities: (problem, property).
 fn quantities() -> [(Problem, Property); 4] {
@@ -72,30 +87,36 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         setup.cell.microstructure,
         Microstructure::Single | Microstructure::SquareArray
     ) && setup.cell.is_square();
-    let jobs: Vec<(usize, u64)> = (0..BOUNDARIES.len())
+    let jobs: Vec<(usize, u64)> = (0..VARIANTS.len())
         .flat_map(|b| seeds.iter().map(move |&s| (b, s)))
         .collect();
-    // values[job][quantity][contrast]
+    // values[job][quantity][contrast]; NaN where a variant does not answer (thermal with
+    // face sections: the same as with the radii).
     let values: Vec<Result<Vec<Vec<f64>>>> = jobs
         .par_iter()
         .map(|&(b, seed)| {
+            let (boundary, section, _) = VARIANTS[b];
             let mut packing = setup.packing.clone();
             packing.seed = seed;
-            packing.boundary = BOUNDARIES[b].0;
+            packing.boundary = boundary;
             let thermal = DemThermal::new(
                 setup.dem_thermal.clone(),
                 packing.clone(),
                 &setup.homogeneous_test,
             )
             .in_context(input.context);
-            let elastic =
-                DemElastic::new(packing, setup.dem_elastic.clone()).in_context(input.context);
+            let mut elastic_config = setup.dem_elastic.clone();
+            elastic_config.section = section;
+            let elastic = DemElastic::new(packing, elastic_config).in_context(input.context);
             quantities()
                 .iter()
                 .map(|&(problem, property)| {
                     contrasts
                         .iter()
                         .map(|&c| {
+                            if problem == Problem::Thermal && section != SectionRule::Radii {
+                                return Ok(f64::NAN);
+                            }
                             let case = setup.case(problem, c)?;
                             let answer = match problem {
                                 Problem::Thermal => thermal.solve(&case)?,
@@ -113,18 +134,21 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let mut per_job = Vec::with_capacity(jobs.len());
     for (&(b, seed), v) in jobs.iter().zip(values) {
         per_job.push(
-            v.map_err(|e| Error::numerical(format!("DEM {}, seed {seed}: {e}", BOUNDARIES[b].1)))?,
+            v.map_err(|e| Error::numerical(format!("DEM {}, seed {seed}: {e}", VARIANTS[b].2)))?,
         );
     }
 
-    let mut csv = String::from("boundary,seed,problem,property,contrast,value\n");
+    let mut csv = String::from("variant,seed,problem,property,contrast,value\n");
     for (&(b, seed), v) in jobs.iter().zip(&per_job) {
         for (q, (problem, property)) in quantities().iter().enumerate() {
             for (k, c) in contrasts.iter().enumerate() {
+                if v[q][k].is_nan() {
+                    continue;
+                }
                 let _ = writeln!(
                     csv,
                     "{},{seed},{},{},{c},{:.10e}",
-                    BOUNDARIES[b].1,
+                    VARIANTS[b].2,
                     problem.name(),
                     property.name(),
                     v[q][k]
@@ -136,7 +160,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
 
     // The reference of each boundary's question.
     let reference = |b: usize, problem: Problem, property: Property, c: f64| -> Option<f64> {
-        if BOUNDARIES[b].0 == PackingBoundary::Periodic {
+        if VARIANTS[b].0 == PackingBoundary::Periodic {
             if property == Property::Conductivity && square {
                 return rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)
                     .ok()
@@ -151,13 +175,14 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let mut report = String::from("## The DEM over packing seeds: walls and periodic cell\n\n");
     let _ = writeln!(
         report,
-        "{} packings of {} particles (seeds {:?}) for each boundary: between walls (the DEM \
+        "{} packings of {} particles (seeds {:?}) for each variant: between walls (the DEM \
          of the tables, DEM-style conditions) and in the periodic cell (no walls; the \
-         lattice calibrated on its own homogeneous periodic packing). Mean +- the 95 % \
-         half-width over the seeds, and the error of the mean against the reference of \
-         the same question: between walls the FE with the DEM-style conditions (`fem`), \
-         in the periodic cell {} and the periodic FE (`fem-periodic`) for the moduli. \
-         Data: `dem_seeds.csv`.\n",
+         lattice calibrated on its own homogeneous periodic packing), the beam sections \
+         from the particle radii (eq. 6, the default) or proportional to the shared \
+         Voronoi face (`face sections`, elastic only). Mean ± the 95 % half-width over the \
+         seeds, and the error of the mean against the reference of the same question: \
+         between walls the FE with the DEM-style conditions (`fem`), in the periodic cell \
+         {} and the periodic FE (`fem-periodic`) for the moduli. Data: `dem_seeds.csv`.",
         seeds.len(),
         setup.packing.particles,
         seeds,
@@ -167,10 +192,8 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             "the periodic FE for the conductivity"
         }
     );
-    let mut summary = String::from(
-        "\nLargest |error of the mean| over the sweep:\n\n| property | walls | periodic |\n\
-         |---|---|---|\n",
-    );
+    // worst[quantity][variant]: the largest |error of the mean| over the sweep.
+    let mut worst = vec![[None::<f64>; VARIANTS.len()]; quantities().len()];
     for (q, (problem, property)) in quantities().iter().enumerate() {
         let _ = writeln!(
             report,
@@ -179,47 +202,63 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             property.name(),
             problem.name()
         );
-        let mut largest = [None::<f64>; 2];
         for (k, &c) in contrasts.iter().enumerate() {
-            let _ = write!(report, "| {c} |");
-            for (b, worst) in largest.iter_mut().enumerate() {
+            let mut row = format!("| {c} |");
+            for (b, worst) in worst[q].iter_mut().enumerate() {
                 let sample: Vec<f64> = jobs
                     .iter()
                     .zip(&per_job)
-                    .filter(|((jb, _), _)| *jb == b)
+                    .filter(|((jb, _), v)| *jb == b && !v[q][k].is_nan())
                     .map(|(_, v)| v[q][k])
                     .collect();
-                let Some(e) = Ensemble::of(&sample) else {
-                    report.push_str(" - | - | - |");
+                let ensemble = Ensemble::of(&sample);
+                let reference = reference(b, *problem, *property, c);
+                if let (Some(e), Some(r)) = (ensemble, reference) {
+                    let error = (e.mean / r - 1.0).abs();
+                    *worst = Some(worst.map_or(error, |w: f64| w.max(error)));
+                }
+                if b >= TABLED {
                     continue;
-                };
-                let _ = write!(
-                    report,
-                    " {:.5} ± {:.5} |",
-                    e.mean,
-                    e.half_width.unwrap_or(0.0)
-                );
-                match reference(b, *problem, *property, c) {
-                    Some(r) => {
-                        let error = e.mean / r - 1.0;
-                        *worst = Some(worst.map_or(error.abs(), |w: f64| w.max(error.abs())));
-                        let _ = write!(report, " {r:.5} | {:+.2} % |", 100.0 * error);
+                }
+                match (ensemble, reference) {
+                    (None, _) => row.push_str(" - | - | - |"),
+                    (Some(e), r) => {
+                        let _ =
+                            write!(row, " {:.5} ± {:.5} |", e.mean, e.half_width.unwrap_or(0.0));
+                        match r {
+                            Some(r) => {
+                                let _ =
+                                    write!(row, " {r:.5} | {:+.2} % |", 100.0 * (e.mean / r - 1.0));
+                            }
+                            None => row.push_str(" not in this run | - |"),
+                        }
                     }
-                    None => report.push_str(" not in this run | - |"),
                 }
             }
-            report.push('\n');
+            let _ = writeln!(report, "{row}");
         }
-        let cell = |w: Option<f64>| w.map_or("-".to_string(), |w| format!("{:.2} %", 100.0 * w));
-        let _ = writeln!(
-            summary,
-            "| {} | {} | {} |",
-            property.name(),
-            cell(largest[0]),
-            cell(largest[1])
-        );
     }
-    report.push_str(&summary);
+    report.push_str("\nLargest |error of the mean| over the sweep:\n\n| property |");
+    for (_, _, name) in VARIANTS {
+        let _ = write!(report, " {name} |");
+    }
+    report.push_str("\n|---|");
+    for _ in VARIANTS {
+        report.push_str("---|");
+    }
+    report.push('\n');
+    for (q, (_, property)) in quantities().iter().enumerate() {
+        let _ = write!(report, "| {} |", property.name());
+        for w in &worst[q] {
+            match w {
+                Some(w) => {
+                    let _ = write!(report, " {:.2} % |", 100.0 * w);
+                }
+                None => report.push_str(" - |"),
+            }
+        }
+        report.push('\n');
+    }
     out.report = report;
     Ok(out)
 }

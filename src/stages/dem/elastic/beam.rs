@@ -12,7 +12,29 @@ use nalgebra::{Matrix3, SMatrix};
 /// A 6 x 6 element matrix, row-major.
 pub type Mat6 = [[f64; 6]; 6];
 
-/// Cross-section of a bond's beam (eq. 6): rectangle e x h with h = r_mu (R_i + R_j) / 2.
+/// How the height h of a bond's beam section is set.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum SectionRule {
+    /// The paper's eq. 6: h = r_mu (R_i + R_j) / 2 from the two particle radii.
+    #[default]
+    Radii,
+    /// h = r_mu s_ij, proportional to the shared Voronoi face length s_ij, as in
+    /// rigid-body-spring networks: the axial stiffness E e s_ij / d_ij of every bond is
+    /// then that of the Voronoi tessellation, whose normal springs carry a uniform strain
+    /// as a uniform stress.
+    Face,
+}
+
+impl crate::core::choice::Choice for SectionRule {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(SectionRule::Radii, "radii"), (SectionRule::Face, "face")];
+}
+
+/// Cross-section of a bond's beam (eq. 6): rectangle e x h with h = r_mu (R_i + R_j) / 2
+/// (or h = r_mu s_ij, [`SectionRule::Face`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeamSection {
     /// Area A = e h (m^2).
@@ -25,7 +47,11 @@ impl BeamSection {
     /// The section of eq. 6 for dimensionless radius `r_mu`, end radii `ri`, `rj` (m) and
     /// thickness `e` (m).
     pub fn new(r_mu: f64, ri: f64, rj: f64, e: f64) -> BeamSection {
-        let h = r_mu * 0.5 * (ri + rj);
+        BeamSection::of_height(r_mu * 0.5 * (ri + rj), e)
+    }
+
+    /// The rectangle e x h (m).
+    pub fn of_height(h: f64, e: f64) -> BeamSection {
         BeamSection {
             area: e * h,
             inertia: e * h * h * h / 12.0,

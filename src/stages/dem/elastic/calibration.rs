@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::beam::SectionRule;
 use super::lattice::{BeamParameters, InterfaceRule, Lattice};
 use super::loading::{measure, Constraints, Edges};
 use super::static_solver::StaticSolver;
@@ -35,6 +36,9 @@ pub struct Calibration {
     pub r_mu: f64,
     /// Calibrated E_mu (Pa).
     pub e_mu: f64,
+    /// The height rule of the beam sections the parameters are for.
+    #[serde(default)]
+    pub section: SectionRule,
     /// E_M reached with them (Pa).
     pub young: f64,
     /// nu_M reached with them.
@@ -62,6 +66,8 @@ pub struct CalibrationTarget {
     pub e_grid: Vec<f64>,
     /// Imposed strain delta / L of the test.
     pub strain: f64,
+    /// Height rule of the beam sections.
+    pub section: SectionRule,
 }
 
 /// The homogeneous tension test on one network, with its reusable factorization.
@@ -70,30 +76,37 @@ pub struct HomogeneousTest<'a> {
     cell: Cell,
     constraints: Constraints,
     solver: StaticSolver,
+    section: SectionRule,
 }
 
 impl<'a> HomogeneousTest<'a> {
     /// Prepares the `plane` tension test of `network` in `cell` at strain `strain`.
-    pub fn new(network: &'a Network, cell: Cell, strain: f64) -> Result<HomogeneousTest<'a>> {
+    pub fn new(
+        network: &'a Network,
+        cell: Cell,
+        strain: f64,
+        section: SectionRule,
+    ) -> Result<HomogeneousTest<'a>> {
         let edges = Edges::new(network)?;
         let problem = Problem::Tension {
             top: TopEdge::Plane,
         };
         let constraints =
             Constraints::new(problem, strain * cell.lx(), network.centres.len(), edges)?;
-        let lattice = Lattice::new(network, &cell, &params(0.5, 1e9))?;
+        let lattice = Lattice::new(network, &cell, &params(0.5, 1e9, section))?;
         let solver = StaticSolver::new(&lattice, &constraints)?;
         Ok(HomogeneousTest {
             network,
             cell,
             constraints,
             solver,
+            section,
         })
     }
 
     /// (E_M, nu_M) of the homogeneous lattice with parameters (r_mu, E_mu).
     pub fn measure(&self, r_mu: f64, e_mu: f64) -> Result<CalibrationPoint> {
-        let lattice = Lattice::new(self.network, &self.cell, &params(r_mu, e_mu))?;
+        let lattice = Lattice::new(self.network, &self.cell, &params(r_mu, e_mu, self.section))?;
         let u = self.solver.solve(&lattice, &self.constraints)?;
         let mut g = vec![0.0; u.len()];
         lattice.apply(&u, &mut g);
@@ -107,20 +120,22 @@ impl<'a> HomogeneousTest<'a> {
     }
 }
 
-/// The homogeneous beam parameters (r_mu, E_mu) of the calibration.
-pub fn params(r_mu: f64, e_mu: f64) -> BeamParameters {
+/// The homogeneous beam parameters (r_mu, E_mu) of the calibration, sections by
+/// `section`.
+pub fn params(r_mu: f64, e_mu: f64, section: SectionRule) -> BeamParameters {
     BeamParameters {
         r_mu,
         e_mu_matrix: e_mu,
         e_mu_inclusion: e_mu,
         interface: InterfaceRule::Series,
+        section,
     }
 }
 
 /// Sweeps the grid and inverts the map for `target` on the homogeneous `network` (the
 /// tension test of the plate between walls).
 pub fn calibrate(network: &Network, cell: Cell, target: &CalibrationTarget) -> Result<Calibration> {
-    let test = HomogeneousTest::new(network, cell, target.strain)?;
+    let test = HomogeneousTest::new(network, cell, target.strain, target.section)?;
     calibrate_with(|r, e| test.measure(r, e), target)
 }
 
@@ -218,6 +233,7 @@ pub fn calibrate_with(
     Ok(Calibration {
         r_mu,
         e_mu,
+        section: target.section,
         young: reached.young,
         poisson: reached.poisson,
         grid,

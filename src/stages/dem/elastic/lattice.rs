@@ -6,6 +6,7 @@
 
 use super::beam::{
     local_stiffness, mul6, rigid_end_stiffness, series_stiffness, to_global, BeamSection, Mat6,
+    SectionRule,
 };
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
@@ -25,6 +26,8 @@ pub struct BeamParameters {
     /// Beam modulus of the fibre bonds (Pa): E_mu of the matrix times the contrast.
     pub e_mu_inclusion: f64,
     pub interface: InterfaceRule,
+    /// Height of the beam sections: from the radii (eq. 6) or the Voronoi face.
+    pub section: SectionRule,
 }
 
 impl BeamParameters {
@@ -200,12 +203,15 @@ impl Lattice {
                 )));
             }
             let normal = [branch[0] / length, branch[1] / length];
-            let section = BeamSection::new(
-                p.r_mu,
-                network.radii[b.i],
-                network.radii[b.j],
-                cell.thickness,
-            );
+            let section = match p.section {
+                SectionRule::Radii => BeamSection::new(
+                    p.r_mu,
+                    network.radii[b.i],
+                    network.radii[b.j],
+                    cell.thickness,
+                ),
+                SectionRule::Face => BeamSection::of_height(p.r_mu * b.face_length, cell.thickness),
+            };
             let e_of = |fibre: bool| {
                 if fibre {
                     p.e_mu_inclusion

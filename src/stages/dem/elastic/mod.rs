@@ -36,6 +36,7 @@ use crate::stages::packing::PackingConfig;
 use crate::stages::tessellation::Network;
 use crate::stages::tessellation::{packed_network, PackedNetwork};
 
+pub use beam::SectionRule;
 pub use calibration::{calibrate, Calibration, CalibrationPoint, CalibrationTarget};
 pub use explicit::{solve_explicit, ExplicitResult, ExplicitSettings};
 pub use lattice::{BeamParameters, InterfaceRule, Lattice};
@@ -119,6 +120,9 @@ pub struct DemElasticConfig {
     /// stiffer fibre, the Voigt mean of the segment for a softer one), `series` (two
     /// half-beams split at the fibre circle) or `harmonic`.
     pub interface: InterfaceRule,
+    /// Height of the beam sections: `radii` (eq. 6, h = r_mu (R_i + R_j) / 2; the
+    /// default) or `face` (h = r_mu s_ij, the shared Voronoi face length).
+    pub section: SectionRule,
     /// Top edge of the tension test in the sweeps of the report's artifacts (the command
     /// line's `--top` sets the problem of `demhom elastic` itself).
     pub top: TopEdge,
@@ -150,6 +154,7 @@ impl Default for DemElasticConfig {
             r_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
             e_mu: MicroParameter::Calibrate(Calibrate::Calibrate),
             interface: InterfaceRule::MatrixBound,
+            section: SectionRule::Radii,
             top: TopEdge::Plane,
             strain: 1e-3,
             damping_ratio: 1.0,
@@ -247,6 +252,7 @@ pub fn calibration_target(
         r_grid: config.calibration_r_mu.clone(),
         e_grid: config.calibration_e_mu.clone(),
         strain: config.strain,
+        section: config.section,
     }
 }
 
@@ -282,6 +288,7 @@ pub fn case_parameters(
         e_mu_matrix: cal.e_mu,
         e_mu_inclusion: cal.e_mu * case.inclusion.young / case.matrix.young,
         interface,
+        section: cal.section,
     };
     p.validate()?;
     Ok(p)
@@ -557,7 +564,13 @@ impl DemElastic {
                     let p = match known {
                         Some(p) => p,
                         None => {
-                            let p = periodic::periodic_calibration_point(network, cell, r, 1.0)?;
+                            let p = periodic::periodic_calibration_point(
+                                network,
+                                cell,
+                                r,
+                                1.0,
+                                target.section,
+                            )?;
                             unit.borrow_mut().push(p);
                             p
                         }

@@ -256,13 +256,18 @@ pub fn periodic_calibration_point(
     cell: &crate::core::case::Cell,
     r_mu: f64,
     e_mu: f64,
+    section: super::beam::SectionRule,
 ) -> Result<super::CalibrationPoint> {
     let Some(period) = network.period else {
         return Err(Error::invalid(
             "the periodic calibration needs a periodic network",
         ));
     };
-    let lattice = Lattice::new(network, cell, &super::calibration::params(r_mu, e_mu))?;
+    let lattice = Lattice::new(
+        network,
+        cell,
+        &super::calibration::params(r_mu, e_mu, section),
+    )?;
     let c = periodic_stiffness(&lattice, period)?.tensor;
     let s = nalgebra::Matrix3::from_fn(|i, j| c[i][j])
         .try_inverse()

@@ -25,6 +25,7 @@ fn params(r_mu: f64, e: f64, c: f64) -> BeamParameters {
         e_mu_matrix: e,
         e_mu_inclusion: e * c,
         interface: InterfaceRule::Series,
+        section: SectionRule::Radii,
     }
 }
 
@@ -339,7 +340,8 @@ fn calibration_is_linear_in_e_mu_and_inverts_exactly() {
         strain: 1e-3,
     };
     // Aim inside the range this lattice reaches.
-    let test = calibration::HomogeneousTest::new(&net, cell(1.0), 1e-3).unwrap();
+    let test =
+        calibration::HomogeneousTest::new(&net, cell(1.0), 1e-3, SectionRule::Radii).unwrap();
     let (lo, hi) = (
         test.measure(0.9, 1e9).unwrap().poisson,
         test.measure(0.1, 1e9).unwrap().poisson,
