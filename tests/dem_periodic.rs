@@ -388,3 +388,31 @@ fn the_periodic_dem_tensor_of_the_hexagonal_array_is_isotropic() {
         }
     }
 }
+
+/// The homogeneous periodic lattice, calibrated on itself, has the matrix's E and nu in
+/// the isotropic reading of its compliance S = C^-1 (E = 2 / (S11 + S22), nu = -2 S12 /
+/// (S11 + S22)), for the beam sections from the radii and from the Voronoi faces
+/// (measured: E to 1e-15, nu to 7e-10; the band 1e-6 covers the calibration's inversion
+/// tolerance).
+#[test]
+fn the_calibrated_periodic_lattice_has_the_matrix_moduli() {
+    use demhom::stages::dem::elastic::SectionRule;
+    for section in [SectionRule::Radii, SectionRule::Face] {
+        let mut config = config(1500, 4);
+        config.dem_elastic.section = section;
+        let c = dem_tensor(&config, Problem::Shear, 1.0);
+        let s = nalgebra::Matrix3::from_fn(|i, j| c[i][j])
+            .try_inverse()
+            .unwrap();
+        let young = 2.0 / (s[(0, 0)] + s[(1, 1)]);
+        let poisson = -2.0 * s[(0, 1)] / (s[(0, 0)] + s[(1, 1)]);
+        let nu_m = config.matrix.poisson;
+        eprintln!(
+            "{section:?}: E / E_m - 1 = {:.1e}, nu - nu_m = {:.1e}",
+            young - 1.0,
+            poisson - nu_m
+        );
+        assert!((young - 1.0).abs() < 1e-6, "{section:?}: E {young}");
+        assert!((poisson - nu_m).abs() < 1e-6, "{section:?}: nu {poisson}");
+    }
+}
