@@ -19,7 +19,8 @@ use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::dem::elastic::{DemElastic, SectionRule};
 use crate::stages::dem::thermal::DemThermal;
-use crate::stages::packing::PackingBoundary;
+use crate::stages::packing::{Compaction, PackingBoundary, PackingStats};
+use crate::stages::tessellation::{packed_network, periodic_network};
 
 fn seeds(quick: bool) -> Vec<u64> {
     if quick {
@@ -29,21 +30,49 @@ fn seeds(quick: bool) -> Vec<u64> {
     }
 }
 
-/// The DEM variants: boundary, beam section rule, name. The section rule changes only
-/// the lattice: the face-section variants answer the elastic problems alone.
-const VARIANTS: [(PackingBoundary, SectionRule, &str); 4] = [
-    (PackingBoundary::Walls, SectionRule::Radii, "walls"),
-    (PackingBoundary::Periodic, SectionRule::Radii, "periodic"),
-    (
-        PackingBoundary::Walls,
-        SectionRule::Face,
-        "walls, face sections",
-    ),
-    (
-        PackingBoundary::Periodic,
-        SectionRule::Face,
-        "periodic, face sections",
-    ),
+/// One DEM variant of the study.
+struct Variant {
+    boundary: PackingBoundary,
+    section: SectionRule,
+    compaction: Compaction,
+    name: &'static str,
+}
+
+/// The variants: walls and periodic cell (the first two, tabled per contrast), beam
+/// sections from the faces, and the packing compressed past jamming to the target
+/// compacity. The section rule changes only the lattice: the face-section variants
+/// answer the elastic problems alone.
+const VARIANTS: [Variant; 5] = [
+    Variant {
+        boundary: PackingBoundary::Walls,
+        section: SectionRule::Radii,
+        compaction: Compaction::OverlapFree,
+        name: "walls",
+    },
+    Variant {
+        boundary: PackingBoundary::Periodic,
+        section: SectionRule::Radii,
+        compaction: Compaction::OverlapFree,
+        name: "periodic",
+    },
+    Variant {
+        boundary: PackingBoundary::Walls,
+        section: SectionRule::Face,
+        compaction: Compaction::OverlapFree,
+        name: "walls, face sections",
+    },
+    Variant {
+        boundary: PackingBoundary::Periodic,
+        section: SectionRule::Face,
+        compaction: Compaction::OverlapFree,
+        name: "periodic, face sections",
+    },
+    Variant {
+        boundary: PackingBoundary::Walls,
+        section: SectionRule::Radii,
+        compaction: Compaction::Jammed,
+        name: "walls, jammed packing",
+    },
 ];
 
 /// The variants shown in the per-property tables (the others in the summary only).
@@ -74,6 +103,7 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "dem_elastic": setup.dem_elastic,
         "homogeneous_test": setup.homogeneous_test,
         "seeds": seeds(quick),
+        "variants": VARIANTS.iter().map(|v| v.name).collect::<Vec<_>>(),
     })
 }
 
@@ -92,13 +122,19 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         .collect();
     // values[job][quantity][contrast]; NaN where a variant does not answer (thermal with
     // face sections: the same as with the radii).
-    let values: Vec<Result<Vec<Vec<f64>>>> = jobs
+    let values: Vec<Result<(PackingStats, Vec<Vec<f64>>)>> = jobs
         .par_iter()
         .map(|&(b, seed)| {
-            let (boundary, section, _) = VARIANTS[b];
+            let Variant {
+                boundary,
+                section,
+                compaction,
+                ..
+            } = VARIANTS[b];
             let mut packing = setup.packing.clone();
             packing.seed = seed;
             packing.boundary = boundary;
+            packing.compaction = compaction;
             let thermal = DemThermal::new(
                 setup.dem_thermal.clone(),
                 packing.clone(),
@@ -107,8 +143,24 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             .in_context(input.context);
             let mut elastic_config = setup.dem_elastic.clone();
             elastic_config.section = section;
+            let stats = match boundary {
+                PackingBoundary::Walls => {
+                    let side = setup.cell.square_side("dem")?;
+                    packed_network(input.context, &packing, side)?
+                        .0
+                        .stats
+                        .clone()
+                }
+                PackingBoundary::Periodic => {
+                    let lengths = [setup.cell.lx(), setup.cell.ly()];
+                    periodic_network(input.context, &packing, lengths)?
+                        .0
+                        .stats
+                        .clone()
+                }
+            };
             let elastic = DemElastic::new(packing, elastic_config).in_context(input.context);
-            quantities()
+            let values = quantities()
                 .iter()
                 .map(|&(problem, property)| {
                     contrasts
@@ -128,14 +180,17 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                         })
                         .collect()
                 })
-                .collect()
+                .collect::<Result<Vec<Vec<f64>>>>()?;
+            Ok((stats, values))
         })
         .collect();
     let mut per_job = Vec::with_capacity(jobs.len());
+    let mut packing_stats = Vec::with_capacity(jobs.len());
     for (&(b, seed), v) in jobs.iter().zip(values) {
-        per_job.push(
-            v.map_err(|e| Error::numerical(format!("DEM {}, seed {seed}: {e}", VARIANTS[b].2)))?,
-        );
+        let (stats, v) =
+            v.map_err(|e| Error::numerical(format!("DEM {}, seed {seed}: {e}", VARIANTS[b].name)))?;
+        per_job.push(v);
+        packing_stats.push(stats);
     }
 
     let mut csv = String::from("variant,seed,problem,property,contrast,value\n");
@@ -148,7 +203,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                 let _ = writeln!(
                     csv,
                     "{},{seed},{},{},{c},{:.10e}",
-                    VARIANTS[b].2,
+                    VARIANTS[b].name,
                     problem.name(),
                     property.name(),
                     v[q][k]
@@ -160,7 +215,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
 
     // The reference of each boundary's question.
     let reference = |b: usize, problem: Problem, property: Property, c: f64| -> Option<f64> {
-        if VARIANTS[b].0 == PackingBoundary::Periodic {
+        if VARIANTS[b].boundary == PackingBoundary::Periodic {
             if property == Property::Conductivity && square {
                 return rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)
                     .ok()
@@ -239,8 +294,8 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         }
     }
     report.push_str("\nLargest |error of the mean| over the sweep:\n\n| property |");
-    for (_, _, name) in VARIANTS {
-        let _ = write!(report, " {name} |");
+    for v in &VARIANTS {
+        let _ = write!(report, " {} |", v.name);
     }
     report.push_str("\n|---|");
     for _ in VARIANTS {
@@ -258,6 +313,42 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             }
         }
         report.push('\n');
+    }
+    // The packings of the variants (the face-section variants share the radii's).
+    report.push_str(
+        "\nThe packings (means over the seeds; overlaps relative to the smaller radius of \
+         the pair; coordination without rattlers):\n\n\
+         | packing | compacity | coordination | rattlers | largest overlap | mean overlap |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    for (b, v) in VARIANTS.iter().enumerate() {
+        if v.section != SectionRule::Radii {
+            continue;
+        }
+        let of = |f: &dyn Fn(&PackingStats) -> f64| {
+            let xs: Vec<f64> = jobs
+                .iter()
+                .zip(&packing_stats)
+                .filter(|((jb, _), _)| *jb == b)
+                .map(|(_, st)| f(st))
+                .collect();
+            xs.iter().sum::<f64>() / xs.len().max(1) as f64
+        };
+        let largest = jobs
+            .iter()
+            .zip(&packing_stats)
+            .filter(|((jb, _), _)| *jb == b)
+            .map(|(_, st)| st.max_overlap)
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            report,
+            "| {} | {:.4} | {:.3} | {:.1} | {largest:.2e} | {:.2e} |",
+            v.name,
+            of(&|st| st.compacity),
+            of(&|st| st.coordination_contacts),
+            of(&|st| st.rattlers as f64),
+            of(&|st| st.mean_overlap)
+        );
     }
     out.report = report;
     Ok(out)
