@@ -216,7 +216,8 @@ fn calibration_grid_and_calibrated_point_reproduce_the_matrix() {
         demhom::stages::tessellation::output::read_packing_json(&run().join("case_packing.json"))
             .unwrap();
     let network = demhom::stages::tessellation::tessellate(&packing).unwrap();
-    let test = HomogeneousTest::new(&network, config.cell().unwrap(), cfg.strain).unwrap();
+    let test =
+        HomogeneousTest::new(&network, config.cell().unwrap(), cfg.strain, cfg.section).unwrap();
     for row in [&csv.rows[0], csv.rows.last().unwrap()] {
         let p = test
             .measure(csv.num(row, "r_mu"), csv.num(row, "e_mu_gpa") * 1e9)

@@ -185,10 +185,7 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
     }
     assert!((value(0) - value(1)).abs() < 1e-5, "c = 0 vs 1e-6");
     assert!((value(5) - value(4)).abs() < 1e-5, "c = inf vs 1e6");
-    assert_eq!(
-        answers[0].info.extra.get("dropped_particles").is_some(),
-        true
-    );
+    assert!(answers[0].info.extra.contains_key("dropped_particles"));
     assert_eq!(answers[5].info.extra["conducting_bodies"], 1.0);
 }
 
@@ -345,7 +342,8 @@ fn the_periodic_dem_tensor_of_the_hexagonal_array_is_isotropic() {
         let elastic: Vec<Vec<Vec<f64>>> = (1..=4)
             .map(|s| dem_tensor(&hex(s), Problem::Shear, c))
             .collect();
-        let measures: [(&str, Box<dyn Fn(usize) -> f64>); 6] = [
+        type Measure<'a> = Box<dyn Fn(usize) -> f64 + 'a>;
+        let measures: [(&str, Measure); 6] = [
             (
                 "(k_xx - k_yy) / tr",
                 Box::new(|s| {

@@ -338,6 +338,7 @@ fn calibration_is_linear_in_e_mu_and_inverts_exactly() {
         r_grid: vec![0.1, 0.3, 0.5, 0.7, 0.9],
         e_grid: vec![2e9, 30e9, 1000e9],
         strain: 1e-3,
+        section: SectionRule::Radii,
     };
     // Aim inside the range this lattice reaches.
     let test =
