@@ -1,5 +1,5 @@
 //! The periodic DEM and its convergence in the particle count N: periodic packings of
-//! the run's cell (no walls) at N = 1000 ... 20000 (quick: 300, 600), several packing
+//! the run's cell (no walls) at N = 1000 ... 50000 (quick: 300, 600), several packing
 //! seeds each; the conductivity at c = 0.01 and 100 against the exact square-array value
 //! (Rayleigh multipole solution) and E and G against the periodic FE of the run's
 //! records, as mean and 95 % interval over the seeds, with the fitted rate
@@ -28,7 +28,7 @@ fn particle_counts(quick: bool) -> Vec<usize> {
     if quick {
         vec![300, 600]
     } else {
-        vec![1000, 2000, 5000, 10000, 20000]
+        vec![1000, 2000, 5000, 10000, 20000, 50000]
     }
 }
 
