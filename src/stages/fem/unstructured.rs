@@ -153,7 +153,7 @@ impl UnstructuredProblem {
         let dofs = dof_map(&mesh, bvp, temperatures)?;
         let nc = dofs.ncomp;
         let m = mesh.nodes_per_element();
-        let mut keys: Vec<u64> = mesh
+        let keys: Vec<u64> = mesh
             .elements
             .par_chunks(CHUNK)
             .flat_map_iter(|chunk| {
@@ -167,30 +167,13 @@ impl UnstructuredProblem {
                             }
                         }
                     }
-                    for &p in &free {
-                        for &q in &free {
-                            if p >= q {
-                                out.push(q << 32 | p);
-                            }
-                        }
-                    }
+                    push_lower_pairs(&free, &mut out);
                 }
                 out
             })
             .collect();
-        keys.par_sort_unstable();
-        keys.dedup();
         let n = dofs.n_free;
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::with_capacity(keys.len());
-        for &k in &keys {
-            col_ptr[(k >> 32) as usize + 1] += 1;
-            row_idx.push((k & 0xffff_ffff) as usize);
-        }
-        drop(keys);
-        for q in 0..n {
-            col_ptr[q + 1] += col_ptr[q];
-        }
+        let (col_ptr, row_idx) = lower_pattern(keys, n);
         let structure = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let symbolic = SpdSymbolic::analyse(structure, None, SupernodalThreshold::AUTO)?;
         Ok(UnstructuredProblem {
@@ -235,7 +218,7 @@ impl UnstructuredProblem {
         )?;
         let nc = coupling.ncomp;
         let m = mesh.nodes_per_element();
-        let mut keys: Vec<u64> = (0..mesh.elements.len())
+        let keys: Vec<u64> = (0..mesh.elements.len())
             .into_par_iter()
             .with_min_len(CHUNK)
             .filter(|&e| mesh.phase[e] != FIBRE)
@@ -251,29 +234,12 @@ impl UnstructuredProblem {
                 unknowns.sort_unstable();
                 unknowns.dedup();
                 let mut out = Vec::with_capacity(unknowns.len() * unknowns.len());
-                for &p in &unknowns {
-                    for &q in &unknowns {
-                        if p >= q {
-                            out.push(q << 32 | p);
-                        }
-                    }
-                }
+                push_lower_pairs(&unknowns, &mut out);
                 out
             })
             .collect();
-        keys.par_sort_unstable();
-        keys.dedup();
         let n = coupling.n_free;
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::with_capacity(keys.len());
-        for &k in &keys {
-            col_ptr[(k >> 32) as usize + 1] += 1;
-            row_idx.push((k & 0xffff_ffff) as usize);
-        }
-        drop(keys);
-        for q in 0..n {
-            col_ptr[q + 1] += col_ptr[q];
-        }
+        let (col_ptr, row_idx) = lower_pattern(keys, n);
         // Every unknown must reach a matrix element, else the system is singular.
         if let Some(q) = (0..n).find(|&q| {
             row_idx[col_ptr[q]..col_ptr[q + 1]]
@@ -797,4 +763,34 @@ impl UnstructuredProblem {
             nodal,
         })
     }
+}
+
+/// Pushes the key `q << 32 | p` of every pair p >= q of `unknowns` (one element's
+/// lower-triangle entries, column q, row p).
+fn push_lower_pairs(unknowns: &[u64], out: &mut Vec<u64>) {
+    for &p in unknowns {
+        for &q in unknowns {
+            if p >= q {
+                out.push(q << 32 | p);
+            }
+        }
+    }
+}
+
+/// The compressed-column pattern (column pointers, row indices) of the lower triangle
+/// of an `n` x `n` matrix from its entry keys `column << 32 | row` (any order, repeats
+/// allowed).
+fn lower_pattern(mut keys: Vec<u64>, n: usize) -> (Vec<usize>, Vec<usize>) {
+    keys.par_sort_unstable();
+    keys.dedup();
+    let mut col_ptr = vec![0usize; n + 1];
+    let mut row_idx = Vec::with_capacity(keys.len());
+    for &k in &keys {
+        col_ptr[(k >> 32) as usize + 1] += 1;
+        row_idx.push((k & 0xffff_ffff) as usize);
+    }
+    for q in 0..n {
+        col_ptr[q + 1] += col_ptr[q];
+    }
+    (col_ptr, row_idx)
 }

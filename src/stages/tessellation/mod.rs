@@ -393,13 +393,20 @@ pub fn validate_packing(packing: &Packing) -> Result<()> {
                 p[0], p[1]
             )));
         }
-        if !(r.is_finite() && r > 0.0) {
-            return Err(Error::invalid(format!(
-                "particle {k}: radius must be finite and > 0, got {r}"
-            )));
-        }
+        check_radius(k, r)?;
     }
     Ok(())
+}
+
+/// Particle `k`'s radius `r` (m) must be finite and > 0.
+pub(crate) fn check_radius(k: usize, r: f64) -> Result<()> {
+    if r.is_finite() && r > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(format!(
+            "particle {k}: radius must be finite and > 0, got {r}"
+        )))
+    }
 }
 
 /// The densified network and clipped Voronoi cells of `packing` (see the module doc),

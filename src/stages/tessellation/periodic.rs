@@ -31,6 +31,7 @@ use std::collections::HashMap;
 
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 
+use super::check_radius;
 use super::clip::LabelledPolygon;
 use super::{
     densify, find_contacts, finish_stats, length, BondKey, Network, Side, TessellationStats,
@@ -65,11 +66,7 @@ pub fn validate_periodic_packing(packing: &PeriodicPacking) -> Result<()> {
                 p[0], p[1]
             )));
         }
-        if !(r.is_finite() && r > 0.0) {
-            return Err(Error::invalid(format!(
-                "particle {k}: radius must be finite and > 0, got {r}"
-            )));
-        }
+        check_radius(k, r)?;
     }
     Ok(())
 }
