@@ -8,7 +8,8 @@
 //! `RAYON_NUM_THREADS=1` for single-core figures (the packing itself is sequential).
 //! Columns: CPU and wall-clock seconds of the packing, the wall-clock seconds of its
 //! growth and DEM stages, events per particle, the share of stale events, pair tests per
-//! prediction, DEM steps, compacity, coordination, radius CV, rattlers, tessellation.
+//! prediction, the share of predictions answered from the neighbour lists, DEM steps,
+//! compacity, coordination, radius CV, rattlers, tessellation.
 
 use std::time::Instant;
 
@@ -32,7 +33,7 @@ fn main() {
         .filter(|&n| n <= max_n)
         .collect();
     println!(
-        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
+        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
         "boundary",
         "N",
         "cpu_s",
@@ -42,6 +43,7 @@ fn main() {
         "ev/N",
         "stale%",
         "tests/p",
+        "list%",
         "steps",
         "phi",
         "z",
@@ -92,7 +94,7 @@ fn main() {
             let cpu = (cpu_seconds() - cpu_start - tess_total).max(0.0);
             let pr = &stats.profile.growth;
             println!(
-                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
+                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>6.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
                 format!("{boundary:?}").to_lowercase(),
                 n,
                 cpu,
@@ -102,6 +104,7 @@ fn main() {
                 stats.events as f64 / n as f64,
                 100.0 * pr.stale_events as f64 / stats.events.max(1) as f64,
                 pr.pair_tests as f64 / pr.predictions.max(1) as f64,
+                100.0 * pr.list_predictions as f64 / pr.predictions.max(1) as f64,
                 stats.dem_steps,
                 stats.compacity,
                 stats.coordination_contacts,

@@ -374,9 +374,63 @@ fn batched_pair_search_gives_the_reference_growth_bit_for_bit() {
         let (pb, sb, ob) = grow_once(n, boundary, cells, stop_phi, PairSearch::Reference);
         assert!(oa.events > 1000, "{boundary:?} {oa:?}");
         assert_eq!(pa, pb, "{boundary:?} {n}: positions differ");
-        assert_eq!(sa.to_bits(), sb.to_bits(), "{boundary:?} {n}: scale differs");
+        assert_eq!(
+            sa.to_bits(),
+            sb.to_bits(),
+            "{boundary:?} {n}: scale differs"
+        );
         assert_eq!(oa, ob, "{boundary:?} {n}: counters differ");
         assert_eq!(oa.reached, stop_phi < 0.9, "{boundary:?} {n}: {oa:?}");
+    }
+}
+
+#[test]
+fn neighbour_lists_give_the_reference_growth_bit_for_bit() {
+    // The neighbour lists time only the listed disks and fall back to the full scan when
+    // their displacement bound does not prove the event: every event, position and the
+    // final scale equal to the last bit, walls and periodic (with the periodic shift of
+    // the listed copies, and cells of 2 x 1 where the lists are not used), to jamming and
+    // to a reached scale; and the lists must answer most predictions of a jamming run.
+    let cases = [
+        (2000, Boundary::Walls, None, 0.95),
+        (2000, Boundary::Periodic, None, 0.95),
+        (400, Boundary::Periodic, Some([3, 3]), 0.95),
+        (60, Boundary::Periodic, Some([2, 1]), 0.80),
+        (500, Boundary::Walls, None, 0.75),
+    ];
+    for (n, boundary, cells, stop_phi) in cases {
+        let (pa, sa, oa) = grow_once(n, boundary, cells, stop_phi, PairSearch::Listed);
+        let (pb, sb, ob) = grow_once(n, boundary, cells, stop_phi, PairSearch::Reference);
+        assert!(oa.events > 1000, "{boundary:?} {oa:?}");
+        assert_eq!(pa, pb, "{boundary:?} {n}: positions differ");
+        assert_eq!(
+            sa.to_bits(),
+            sb.to_bits(),
+            "{boundary:?} {n}: scale differs"
+        );
+        assert_eq!(
+            oa.dynamics(),
+            ob.dynamics(),
+            "{boundary:?} {n}: counters differ"
+        );
+        assert_eq!(ob.list_predictions, 0);
+        let share = oa.list_predictions as f64 / oa.predictions as f64;
+        println!(
+            "{boundary:?} {n}: {:.1} % of the predictions from the lists, {} builds, \
+             {:.1} pair tests per prediction (reference {:.1})",
+            100.0 * share,
+            oa.list_builds,
+            oa.pair_tests as f64 / oa.predictions as f64,
+            ob.pair_tests as f64 / ob.predictions as f64,
+        );
+        if cells == Some([2, 1]) {
+            assert_eq!(
+                oa.list_predictions, 0,
+                "lists need 3 cells per periodic axis"
+            );
+        } else if stop_phi > 0.9 {
+            assert!(share > 0.5, "{boundary:?} {n}: lists answered {share}");
+        }
     }
 }
 
@@ -390,13 +444,25 @@ fn batched_and_reference_packings_are_equal_bit_for_bit() {
             lsa_batched_search: false,
             ..fast.clone()
         };
-        let (a, b) = (pack(&fast, 0.035).unwrap(), pack(&reference, 0.035).unwrap());
+        let unlisted = PackingConfig {
+            lsa_neighbour_lists: false,
+            ..fast.clone()
+        };
+        let (a, b) = (
+            pack(&fast, 0.035).unwrap(),
+            pack(&reference, 0.035).unwrap(),
+        );
+        let c = pack(&unlisted, 0.035).unwrap();
         assert_eq!(a.centres, b.centres);
         assert_eq!(a.radii, b.radii);
+        assert_eq!(c.centres, b.centres);
+        assert_eq!(c.radii, b.radii);
         let (mut sa, mut sb) = (a.stats.clone(), b.stats.clone());
         sa.seconds = 0.0;
         sb.seconds = 0.0;
         assert_eq!(sa, sb);
+        assert_eq!(sa.profile.growth.dynamics(), sb.profile.growth.dynamics());
+        assert!(sa.profile.growth.list_predictions > 0);
         println!(
             "seed {seed}: growth {:.2} s batched, {:.2} s reference ({} events)",
             a.stats.profile.lsa_seconds, b.stats.profile.lsa_seconds, a.stats.events

@@ -20,7 +20,10 @@
 //! as the largest contact distance of the run limits each prediction to the 3 x 3 cells
 //! around the disk (with the periodic shift of each neighbouring cell; with fewer than 3
 //! cells along an axis a cell appears more than once in the stencil, each time with
-//! another shift, so every copy within reach is seen once). Each event costs O(log N).
+//! another shift, so every copy within reach is seen once); a prediction first tries the
+//! disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it and
+//! is used only when a displacement bound proves that the full scan would find the same
+//! event. Each event costs O(log N).
 //!
 //! Growth pumps kinetic energy in; every [`WINDOW_COLLISIONS_PER_DISK`] N disk-disk
 //! collisions all velocities are rescaled to the temperature T = 1 (kinetic energy per
@@ -103,6 +106,26 @@ pub struct GrowthOutcome {
     pub max_cell_occupancy: usize,
     /// Last measured reduced pressure Z (1 before the first window closes).
     pub pressure: f64,
+    /// Predictions answered from the neighbour lists ([`PairSearch::Listed`]; the others
+    /// scanned the 3 x 3 cells).
+    #[serde(default)]
+    pub list_predictions: u64,
+    /// Builds of the neighbour lists.
+    #[serde(default)]
+    pub list_builds: u64,
+}
+
+impl GrowthOutcome {
+    /// The outcome without the counters of the pair search's own cost (pair tests, list
+    /// use), which depend on the search: equal for two runs of the same dynamics.
+    pub fn dynamics(&self) -> GrowthOutcome {
+        GrowthOutcome {
+            pair_tests: 0,
+            list_predictions: 0,
+            list_builds: 0,
+            ..*self
+        }
+    }
 }
 
 /// A predicted event of one disk.
@@ -217,15 +240,82 @@ impl EventQueue {
 }
 
 /// How a prediction searches the disks of the 3 x 3 cells for the earliest collision.
-/// Both give the same events, the same times and so the same packing, bit for bit.
+/// All give the same events, the same times and so the same packing, bit for bit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PairSearch {
-    /// Candidates copied into contiguous arrays and timed in one vectorized loop.
+    /// Neighbour lists ([`Neighbours`]) when they prove the event, else [`Self::Batched`].
     #[default]
+    Listed,
+    /// Candidates copied into contiguous arrays and timed in one vectorized loop.
     Batched,
     /// One disk at a time, straight from the cell lists (the reference).
     Reference,
 }
+
+/// Neighbour lists that let most predictions time only the disks near the mover and
+/// still find the event of the full 3 x 3 scan, bit for bit.
+///
+/// Disk i's list is made at time b_i by a full scan (its prediction then scans the
+/// stencil anyway): every disk j of the stencil whose gap d_ij - (a_i + a_j) sigma(b_i)
+/// is below G_i = min(S, w - (a_i + a_max) sigma(b_i)), with w the narrower cell side and
+/// S = [`LIST_SKIN`] sigma(b_i). An unlisted copy of j, inside the stencil or outside it
+/// (then at least w away), thus had a gap of at least G_i at b_i. Since then every disk
+/// has moved at most v_max (t - b_i), v_max the largest speed any disk has had since the
+/// last velocity rescaling (lists are dropped at each rescaling), disk i has moved D_i
+/// (its exact displacement), and the contact distances grow at (a_i + a_j) gamma. So over
+/// the next T the gap of every unlisted copy stays above
+///   G_i - D_i - |v_i| T - (v_max + (a_i + a_max) gamma) (now + T - b_i).
+/// When that is positive (less a margin for the rounding of the positions) at T =
+/// [`LIST_TIME_FACTOR`] times the earliest event found among the listed disks (those in
+/// the stencil, with the stencil's shift) and the boundary, no unlisted disk comes
+/// earlier: that event, unless two listed disks tie for it, is the event of the full
+/// scan. Otherwise the prediction scans the full stencil and makes a new list.
+struct Neighbours {
+    /// Disks listed by disk i: `ids[i * LIST_ROOM ..][.. len[i]]`.
+    ids: Vec<u32>,
+    /// Length of each list ([`NO_LIST`]: none, or it overflowed).
+    len: Vec<u8>,
+    /// Position of each disk when its list was made (moved with it by a period when it
+    /// wraps).
+    at: Vec<[f64; 2]>,
+    /// Time b_i each list was made.
+    built: Vec<f64>,
+    /// Gap bound G_i of the disks each list leaves out (box units).
+    gap: Vec<f64>,
+    /// Square of the largest speed any disk has had since the last velocity rescaling.
+    speed2: f64,
+    /// Predictions answered from the lists.
+    hits: u64,
+    /// Lists made.
+    builds: u64,
+    /// Predictions that tried the lists and those answered, since the last rescaling.
+    window_tries: u64,
+    window_hits: u64,
+    /// Lists left unused until the next rescaling: they answered too few predictions.
+    idle: bool,
+}
+
+/// The neighbour lists are left unused for the rest of a velocity-rescaling window when,
+/// after N tries, they answered less than this share of them (the full scans are then
+/// cheaper without the tries and the lists they make).
+const LIST_MIN_HIT_RATE: f64 = 0.4;
+
+/// Room of a neighbour list (a list that would be longer is not kept).
+const LIST_ROOM: usize = 16;
+
+/// Length of a missing neighbour list.
+const NO_LIST: u8 = u8::MAX;
+
+/// Skin S of the neighbour lists, in units of the radius scale sigma.
+const LIST_SKIN: f64 = 1.5;
+
+/// The displacement bound of the neighbour lists is checked at this multiple of the
+/// earliest listed event (room for the rounding of the timed roots).
+const LIST_TIME_FACTOR: f64 = 1.01;
+
+/// Gap margin of the neighbour-list bound, relative to the cell width (rounding of the
+/// positions).
+const LIST_GAP_MARGIN: f64 = 1e-7;
 
 /// The disk whose next event is predicted, at the prediction time `now`.
 struct Mover {
@@ -292,7 +382,7 @@ impl Candidates {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, j: u32, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
         let k = self.n;
         if k == self.j.len() {
@@ -624,6 +714,11 @@ struct State {
     /// The cell-ordered copy of the disk states read by the batched search (`None` for
     /// the reference search).
     store: Option<CellStore>,
+    /// Neighbour lists ([`PairSearch::Listed`] with at least 3 cells along each periodic
+    /// axis; `None` otherwise).
+    neighbours: Option<Neighbours>,
+    /// Largest relative radius a_max.
+    a_max: f64,
     /// 256-bit vector build of the batched timing (AVX2 reported by the processor).
     wide: bool,
 }
@@ -646,6 +741,10 @@ impl State {
     fn sync(&mut self, i: usize) {
         if let Some(store) = self.store.as_mut() {
             store.update(i, &self.disk[i]);
+        }
+        if let Some(lists) = self.neighbours.as_mut() {
+            let v = self.disk[i].v;
+            lists.speed2 = lists.speed2.max(v[0] * v[0] + v[1] * v[1]);
         }
     }
 
@@ -785,6 +884,12 @@ impl State {
         match self.search {
             PairSearch::Reference => self.scan_pairs(i, now, p, v, &mut best, &mut kind),
             PairSearch::Batched => self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind),
+            PairSearch::Listed => {
+                if !self.listed_pairs(i, now, p, v, &mut best, &mut kind) {
+                    self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind);
+                    self.make_list(i, now, p);
+                }
+            }
         }
         (now + best, kind)
     }
@@ -863,7 +968,10 @@ impl State {
             gamma: self.gamma,
         };
         let batch = &mut self.batch;
-        let store = self.store.as_ref().expect("the batched search keeps a cell store");
+        let store = self
+            .store
+            .as_ref()
+            .expect("the batched search keeps a cell store");
         batch.clear();
         let own = store.slot_of[i] as usize;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
@@ -881,10 +989,7 @@ impl State {
                 }
                 let (wx, sx) = (ux.rem_euclid(mx), ux.div_euclid(mx) as i8);
                 let shift = [sx, sy];
-                let offset = [
-                    sx as f64 * self.lengths[0],
-                    sy as f64 * self.lengths[1],
-                ];
+                let offset = [sx as f64 * self.lengths[0], sy as f64 * self.lengths[1]];
                 let cell = store.cell((wy * mx + wx) as usize);
                 self.pair_tests += cell.len() as u64;
                 for s in cell {
@@ -918,6 +1023,157 @@ impl State {
                 count: self.count[j as usize],
                 shift: batch.shift[k],
             };
+        }
+    }
+
+    /// Makes disk i's neighbour list at `now` from the candidates of its full scan in
+    /// `self.batch` (see [`Neighbours`]); `p` is its position at `now`.
+    fn make_list(&mut self, i: usize, now: f64, p: [f64; 2]) {
+        let Some(lists) = self.neighbours.as_mut() else {
+            return;
+        };
+        if lists.idle {
+            return;
+        }
+        let sigma = self.sigma0 + self.gamma * now;
+        let width = self.width[0].min(self.width[1]);
+        let ai = self.disk[i].a;
+        let g = (LIST_SKIN * sigma).min(width - (ai + self.a_max) * sigma);
+        let batch = &self.batch;
+        let room = &mut lists.ids[i * LIST_ROOM..(i + 1) * LIST_ROOM];
+        let mut len = 0;
+        for k in 0..batch.n {
+            let dt = now - batch.t[k];
+            let dx = batch.px[k] + batch.vx[k] * dt + batch.off_x[k] - p[0];
+            let dy = batch.py[k] + batch.vy[k] * dt + batch.off_y[k] - p[1];
+            let reach = (ai + batch.a[k]) * sigma + g;
+            // Written in any case (without a branch), kept when near.
+            room[len.min(LIST_ROOM - 1)] = batch.j[k];
+            len += (dx * dx + dy * dy < reach * reach) as usize;
+        }
+        lists.len[i] = if len > LIST_ROOM { NO_LIST } else { len as u8 };
+        lists.at[i] = p;
+        lists.built[i] = now;
+        lists.gap[i] = g;
+        lists.builds += 1;
+    }
+
+    /// The pair search from the neighbour lists (see [`Neighbours`]): true when it found
+    /// the event of the full scan (`best` and `kind` then set as the full scan sets
+    /// them), false when the full stencil must be scanned (nothing changed).
+    fn listed_pairs(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) -> bool {
+        let Some(lists) = self.neighbours.as_ref() else {
+            return false;
+        };
+        if lists.idle || lists.len[i] == NO_LIST {
+            return false;
+        }
+        let ai = self.disk[i].a;
+        // The bound of the unlisted gaps (see `Neighbours`): `free` now, less `rate` T.
+        let v_max = lists.speed2.sqrt() * (1.0 + 1e-12);
+        let d_i = {
+            let d = [p[0] - lists.at[i][0], p[1] - lists.at[i][1]];
+            (d[0] * d[0] + d[1] * d[1]).sqrt()
+        };
+        let speed_i = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let drift = v_max + (ai + self.a_max) * self.gamma;
+        let margin = LIST_GAP_MARGIN * self.width[0].min(self.width[1]);
+        let free = lists.gap[i] - d_i - drift * (now - lists.built[i]) - margin;
+        let rate = speed_i + drift;
+        if free <= 0.0 {
+            self.list_tried(false);
+            return false;
+        }
+        let me = Mover {
+            p,
+            v,
+            a: ai,
+            now,
+            sigma: self.sigma(now),
+            gamma: self.gamma,
+        };
+        let batch = &mut self.batch;
+        batch.clear();
+        let from = i * LIST_ROOM;
+        for &j in &lists.ids[from..from + lists.len[i] as usize] {
+            let d = &self.disk[j as usize];
+            // The nearest copy (the one in the stencil when it is near; a far one cannot
+            // come first, see `Neighbours`).
+            let shift = if self.periodic {
+                [
+                    ((p[0] - d.p[0]) / self.lengths[0]).round() as i8,
+                    ((p[1] - d.p[1]) / self.lengths[1]).round() as i8,
+                ]
+            } else {
+                [0, 0]
+            };
+            let offset = [
+                shift[0] as f64 * self.lengths[0],
+                shift[1] as f64 * self.lengths[1],
+            ];
+            batch.push(j, shift, offset, &Slot::of(d));
+        }
+        batch.time_all(&me, self.periodic, self.wide);
+        let tests = batch.n as u64;
+        let mut t_best = *best;
+        let mut found = None;
+        let mut tied = false;
+        for k in 0..batch.n {
+            let mut t = batch.time[k];
+            if t.is_nan() {
+                let partner = batch.partner(k);
+                t = if self.periodic {
+                    contact_time::<true>(&me, &partner)
+                } else {
+                    contact_time::<false>(&me, &partner)
+                };
+            }
+            if t < t_best {
+                t_best = t;
+                found = Some(k);
+                tied = false;
+            } else if t == t_best && found.is_some() {
+                tied = true;
+            }
+        }
+        let found = found.map(|k| (batch.j[k], batch.shift[k]));
+        let decided = !tied && rate * LIST_TIME_FACTOR * t_best < free;
+        self.pair_tests += tests;
+        if decided {
+            *best = t_best;
+            if let Some((j, shift)) = found {
+                *kind = Kind::Disk {
+                    j,
+                    count: self.count[j as usize],
+                    shift,
+                };
+            }
+        }
+        self.list_tried(decided);
+        decided
+    }
+
+    /// Counts a try of the neighbour lists (`hit`: it answered the prediction) and idles
+    /// the lists for the rest of the window when N tries answered too few.
+    fn list_tried(&mut self, hit: bool) {
+        let n = self.disk.len() as u64;
+        if let Some(lists) = self.neighbours.as_mut() {
+            lists.hits += hit as u64;
+            lists.window_hits += hit as u64;
+            lists.window_tries += 1;
+            if lists.window_tries == n
+                && (lists.window_hits as f64) < LIST_MIN_HIT_RATE * lists.window_tries as f64
+            {
+                lists.idle = true;
+            }
         }
     }
 
@@ -955,6 +1211,17 @@ impl State {
         if let Some(store) = self.store.as_mut() {
             store.fill(&self.cells, &self.disk);
         }
+        if let Some(lists) = self.neighbours.as_mut() {
+            lists.len.fill(NO_LIST);
+            lists.idle = false;
+            lists.window_tries = 0;
+            lists.window_hits = 0;
+            lists.speed2 = self
+                .disk
+                .iter()
+                .map(|d| d.v[0] * d.v[0] + d.v[1] * d.v[1])
+                .fold(0.0, f64::max);
+        }
         for i in 0..n {
             let (t, kind) = self.next_event(i, now);
             self.kind[i] = kind;
@@ -977,6 +1244,9 @@ impl State {
                     new[axis] = 0;
                     self.disk[i].p[axis] -= self.lengths[axis];
                     self.count[i] += 1;
+                    if let Some(lists) = self.neighbours.as_mut() {
+                        lists.at[i][axis] -= self.lengths[axis];
+                    }
                 } else {
                     new[axis] = old[axis] + 1;
                 }
@@ -984,6 +1254,9 @@ impl State {
                 new[axis] = m - 1;
                 self.disk[i].p[axis] += self.lengths[axis];
                 self.count[i] += 1;
+                if let Some(lists) = self.neighbours.as_mut() {
+                    lists.at[i][axis] += self.lengths[axis];
+                }
             } else {
                 new[axis] = old[axis] - 1;
             }
@@ -1146,10 +1419,27 @@ pub fn grow_with(
         search,
         batch: Candidates::default(),
         store: None,
+        neighbours: None,
+        a_max: a.iter().cloned().fold(0.0, f64::max),
         wide: avx2_available(),
     };
-    if search == PairSearch::Batched {
+    if search != PairSearch::Reference {
         st.store = Some(CellStore::new(&st.cells, &st.disk));
+    }
+    if search == PairSearch::Listed && (!st.periodic || n_cells.iter().all(|&m| m >= 3)) {
+        st.neighbours = Some(Neighbours {
+            ids: vec![0; n * LIST_ROOM],
+            len: vec![NO_LIST; n],
+            at: vec![[0.0; 2]; n],
+            built: vec![0.0; n],
+            gap: vec![0.0; n],
+            speed2: 0.0,
+            hits: 0,
+            builds: 0,
+            window_tries: 0,
+            window_hits: 0,
+            idle: false,
+        });
     }
     let t_stop = (params.stop_scale - st.sigma0) / st.gamma;
     let budget = params.max_events_per_disk.saturating_mul(n as u64);
@@ -1240,6 +1530,10 @@ pub fn grow_with(
     out.scale = *scale;
     out.predictions = st.predictions;
     out.pair_tests = st.pair_tests;
+    if let Some(lists) = &st.neighbours {
+        out.list_predictions = lists.hits;
+        out.list_builds = lists.builds;
+    }
     out.max_cell_occupancy = out
         .max_cell_occupancy
         .max(st.cells.iter().map(Vec::len).max().unwrap_or(0));

@@ -27,8 +27,8 @@
 //! from 1 to 1e5, so half of them are spent above Z = 1e3 (the last 0.15 % of
 //! compacity), which the contact statistics need: stopped at Z = 1e3 the DEM finishes
 //! at the same compacity but with twice the rattlers. Within the stage, the predictions
-//! (27 pair tests each over the 3 x 3 cells) take about three quarters of the time and
-//! the event queue most of the rest.
+//! (27 pair tests each over the 3 x 3 cells, fewer when the neighbour lists answer) take
+//! most of the time and the event queue most of the rest.
 
 use std::time::Instant;
 
@@ -119,6 +119,12 @@ pub struct PackingConfig {
     /// of the serialized settings when true, so the keys of earlier runs stay valid.
     #[serde(skip_serializing_if = "is_true")]
     pub lsa_batched_search: bool,
+    /// Lubachevsky-Stillinger stage, batched search only: answer the predictions from
+    /// neighbour lists when a displacement bound proves that no other disk comes earlier
+    /// (true, default), or always scan the 3 x 3 cells (false). The packing is the same
+    /// bit for bit. Left out of the serialized settings when true.
+    #[serde(skip_serializing_if = "is_true")]
+    pub lsa_neighbour_lists: bool,
     /// DEM stage: target summed relative overlap per particle P* (pressure control).
     pub dem_target_overlap: f64,
     /// DEM stage: jamming threshold on the mean kinetic energy per particle, relative to
@@ -145,6 +151,7 @@ impl Default for PackingConfig {
             lsa_stop_pressure: 1e5,
             lsa_max_events_per_particle: 5000,
             lsa_batched_search: true,
+            lsa_neighbour_lists: true,
             dem_target_overlap: 1e-5,
             dem_kinetic_tolerance: 1.0,
             dem_growth_rate: 1e-3,
@@ -297,8 +304,9 @@ pub struct PackingStats {
 }
 
 /// Cost of a packing: the counters of the event-driven growth and the stage times.
-/// Equality compares the counters, not the times (which vary between runs of the same
-/// packing).
+/// Equality compares the counters of the dynamics, not the times (which vary between runs
+/// of the same packing) nor the pair search's own cost counters
+/// ([`events::GrowthOutcome::dynamics`]), which depend on the search.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct PackingProfile {
     /// Wall-clock time of the event-driven growth (s).
@@ -311,7 +319,7 @@ pub struct PackingProfile {
 
 impl PartialEq for PackingProfile {
     fn eq(&self, other: &Self) -> bool {
-        self.growth == other.growth
+        self.growth.dynamics() == other.growth.dynamics()
     }
 }
 
@@ -456,7 +464,9 @@ fn pack_in(
         max_events_per_disk: config.lsa_max_events_per_particle,
     };
     let lsa_start = Instant::now();
-    let search = if config.lsa_batched_search {
+    let search = if config.lsa_batched_search && config.lsa_neighbour_lists {
+        events::PairSearch::Listed
+    } else if config.lsa_batched_search {
         events::PairSearch::Batched
     } else {
         events::PairSearch::Reference
