@@ -2,8 +2,9 @@
 //! event-driven growth versus N, walls and periodic, then (walls) the tessellation time
 //! (best of 3) of the same packing, with growth exponents.
 //!
-//! `cargo bench --bench packing [-- MAX_N] [walls|periodic]` (default MAX_N = 20000,
-//! both boundaries; sizes 1000, 5000, 20000, 100000 up to MAX_N). One run per size, seed
+//! `cargo bench --bench packing [-- MAX_N] [walls|periodic] [nolists]` (default MAX_N =
+//! 20000, both boundaries; sizes 1000, 5000, 20000, 100000 up to MAX_N; `nolists`: the
+//! growth without its neighbour lists, the same packing). One run per size, seed
 //! 1, CV 0.3, the default settings (periodic: the square cell of the same side). Run with
 //! `RAYON_NUM_THREADS=1` for single-core figures (the packing itself is sequential).
 //! Columns: CPU and wall-clock seconds of the packing, the wall-clock seconds of its
@@ -28,6 +29,7 @@ fn main() {
     } else {
         vec![PackingBoundary::Walls, PackingBoundary::Periodic]
     };
+    let lists = !args.iter().any(|a| a == "nolists");
     let sizes: Vec<usize> = [1000, 5000, 20_000, 100_000]
         .into_iter()
         .filter(|&n| n <= max_n)
@@ -60,6 +62,7 @@ fn main() {
                 particles: n,
                 seed: 1,
                 boundary,
+                lsa_neighbour_lists: lists,
                 ..Default::default()
             };
             let start = Instant::now();

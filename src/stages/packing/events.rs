@@ -1103,8 +1103,13 @@ impl State {
         let batch = &mut self.batch;
         batch.clear();
         let from = i * LIST_ROOM;
+        // The states from the cell store, which the full scans keep in the caches.
+        let store = self
+            .store
+            .as_ref()
+            .expect("the listed search keeps a cell store");
         for &j in &lists.ids[from..from + lists.len[i] as usize] {
-            let d = &self.disk[j as usize];
+            let d = &store.slots[store.slot_of[j as usize] as usize];
             // The nearest copy (the one in the stencil when it is near; a far one cannot
             // come first, see `Neighbours`).
             let shift = if self.periodic {
@@ -1119,7 +1124,7 @@ impl State {
                 shift[0] as f64 * self.lengths[0],
                 shift[1] as f64 * self.lengths[1],
             ];
-            batch.push(j, shift, offset, &Slot::of(d));
+            batch.push(j, shift, offset, d);
         }
         batch.time_all(&me, self.periodic, self.wide);
         let tests = batch.n as u64;
