@@ -2,13 +2,15 @@
 //! event-driven growth versus N, walls and periodic, then (walls) the tessellation time
 //! (best of 3) of the same packing, with growth exponents.
 //!
-//! `cargo bench --bench packing [-- MAX_N] [walls|periodic]` (default MAX_N = 20000,
-//! both boundaries; sizes 1000, 5000, 20000, 100000 up to MAX_N). One run per size, seed
+//! `cargo bench --bench packing [-- MAX_N] [walls|periodic] [nolists]` (default MAX_N =
+//! 20000, both boundaries; sizes 1000, 5000, 20000, 100000 up to MAX_N; `nolists`: the
+//! growth without its neighbour lists, the same packing). One run per size, seed
 //! 1, CV 0.3, the default settings (periodic: the square cell of the same side). Run with
 //! `RAYON_NUM_THREADS=1` for single-core figures (the packing itself is sequential).
 //! Columns: CPU and wall-clock seconds of the packing, the wall-clock seconds of its
 //! growth and DEM stages, events per particle, the share of stale events, pair tests per
-//! prediction, DEM steps, compacity, coordination, radius CV, rattlers, tessellation.
+//! prediction, the share of predictions answered from the neighbour lists, DEM steps,
+//! compacity, coordination, radius CV, rattlers, tessellation.
 
 use std::time::Instant;
 
@@ -27,12 +29,13 @@ fn main() {
     } else {
         vec![PackingBoundary::Walls, PackingBoundary::Periodic]
     };
+    let lists = !args.iter().any(|a| a == "nolists");
     let sizes: Vec<usize> = [1000, 5000, 20_000, 100_000]
         .into_iter()
         .filter(|&n| n <= max_n)
         .collect();
     println!(
-        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
+        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
         "boundary",
         "N",
         "cpu_s",
@@ -42,6 +45,7 @@ fn main() {
         "ev/N",
         "stale%",
         "tests/p",
+        "list%",
         "steps",
         "phi",
         "z",
@@ -58,6 +62,7 @@ fn main() {
                 particles: n,
                 seed: 1,
                 boundary,
+                lsa_neighbour_lists: lists,
                 ..Default::default()
             };
             let start = Instant::now();
@@ -92,7 +97,7 @@ fn main() {
             let cpu = (cpu_seconds() - cpu_start - tess_total).max(0.0);
             let pr = &stats.profile.growth;
             println!(
-                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
+                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>6.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
                 format!("{boundary:?}").to_lowercase(),
                 n,
                 cpu,
@@ -102,6 +107,7 @@ fn main() {
                 stats.events as f64 / n as f64,
                 100.0 * pr.stale_events as f64 / stats.events.max(1) as f64,
                 pr.pair_tests as f64 / pr.predictions.max(1) as f64,
+                100.0 * pr.list_predictions as f64 / pr.predictions.max(1) as f64,
                 stats.dem_steps,
                 stats.compacity,
                 stats.coordination_contacts,
