@@ -1,5 +1,6 @@
-//! The FE study: the fields of one case (VTK) and the mesh-convergence table of the
-//! normalized values.
+//! The FE study: the fields of one case (VTK), the mesh-convergence table of the
+//! normalized values, and the convergence of the conforming P1 and P2 elements on the
+//! single-fibre cell against the exact square-array conductivity.
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -8,11 +9,18 @@ use rayon::prelude::*;
 
 use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, TopEdge};
+use crate::core::choice::Choice;
 use crate::core::context::RunContext;
 use crate::core::error::Result;
 use crate::core::method::Method;
 use crate::core::results::CaseRecord;
+use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
+use crate::stages::fem::assembly::Physics;
+use crate::stages::fem::conforming::conforming_mesh;
 use crate::stages::fem::output::write_vtk;
+use crate::stages::fem::p2::{ElementKind, LagrangeMesh};
+use crate::stages::fem::problems::{Bvp, Outcome, Temperatures};
+use crate::stages::fem::unstructured::UnstructuredProblem;
 use crate::stages::fem::{physics_of, Diagonal, FemMethod, MeshKind};
 
 /// One row of the mesh-convergence study.
@@ -160,9 +168,96 @@ fn ladder(setup: &Setup, quick: bool) -> Vec<usize> {
     }
 }
 
+/// Element sizes of the conforming-mesh convergence table, as fractions of the cell side.
+fn conforming_sizes(quick: bool) -> Vec<f64> {
+    if quick {
+        vec![0.1, 0.05]
+    } else {
+        vec![0.1, 0.05, 0.025, 0.0125]
+    }
+}
+
+/// The contrasts of the convergence tables.
+const CONTRASTS: [f64; 2] = [0.01, 100.0];
+
+/// One level of the conforming-mesh convergence: element, contrast, element size
+/// (fraction of the cell side), unknowns and the periodic lambda_yy / lambda_m.
+struct ConformingRow {
+    element: ElementKind,
+    contrast: f64,
+    h: f64,
+    dofs: usize,
+    value: f64,
+}
+
+/// The periodic conductivity of the single-fibre cell on the conforming mesh (the
+/// fibre boundary as mesh edges, P2 elements curved onto it) at each element size, P1
+/// and P2, c = 0.01 and 100. One mesh and factorization per element and size.
+fn conforming_convergence(setup: &Setup, sizes: &[f64]) -> Result<Vec<ConformingRow>> {
+    let geometry = setup.cell.geometry.clone();
+    let side = setup.cell.lx();
+    let temperatures = Temperatures {
+        bottom: setup.homogeneous_test.t_bottom,
+        top: setup.homogeneous_test.t_top,
+    };
+    let mut jobs = Vec::new();
+    for element in [ElementKind::P1, ElementKind::P2] {
+        for &h in sizes {
+            jobs.push((element, h));
+        }
+    }
+    let levels: Vec<Vec<ConformingRow>> = jobs
+        .par_iter()
+        .map(|&(element, h)| {
+            let (tri, _) = conforming_mesh(&geometry, h * side)?;
+            let mesh = Arc::new(LagrangeMesh::new(&tri, element)?);
+            let problem = UnstructuredProblem::new(mesh, Bvp::PeriodicThermal, temperatures, 1.0)?;
+            CONTRASTS
+                .iter()
+                .map(|&c| {
+                    let s = problem.solve(&Physics::Conduction(vec![1.0, c]))?;
+                    match s.outcome {
+                        Outcome::ConductivityTensor(k) => Ok(ConformingRow {
+                            element,
+                            contrast: c,
+                            h,
+                            dofs: s.dofs,
+                            value: k[1][1],
+                        }),
+                        other => Err(crate::core::error::Error::numerical(format!(
+                            "FE conforming convergence: unexpected answer {other:?}"
+                        ))),
+                    }
+                })
+                .collect()
+        })
+        .collect::<Result<_>>()?;
+    Ok(levels.into_iter().flatten().collect())
+}
+
+/// Least-squares slope of log(error) against log(h) over the points with an error
+/// above `floor`; `None` with fewer than two such points.
+fn fitted_rate(points: &[(f64, f64)], floor: f64) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(_, e)| *e > floor)
+        .map(|(h, e)| (h.ln(), e.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    Some(sxy / sxx)
+}
+
 /// What the study depends on: the cell, the phases, the FE settings and the profile.
 pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
     serde_json::json!({
+        "conforming_sizes": conforming_sizes(quick),
         "cell": setup.cell,
         "matrix": setup.matrix,
         "inclusion_poisson": setup.inclusion_poisson,
@@ -293,6 +388,103 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         crate::stages::analytic::perrins_conductivity(0.01, f),
         crate::stages::analytic::perrins_conductivity(100.0, f)
     );
+    conforming_section(input, &mut output, &mut report)?;
     output.report = report;
     Ok(output)
+}
+
+/// The conforming P1 / P2 convergence table (square array and single fibre only, whose
+/// exact conductivity is the Rayleigh multipole solution): `fem_conforming_convergence.csv`
+/// and a Markdown table with unknowns, relative error and the fitted rate in h.
+fn conforming_section(
+    input: &StudyInput<'_>,
+    output: &mut StudyOutput,
+    report: &mut String,
+) -> Result<()> {
+    use crate::core::microstructure::Microstructure;
+    let setup = input.setup;
+    if !matches!(
+        setup.cell.microstructure,
+        Microstructure::Single | Microstructure::SquareArray
+    ) || !setup.cell.is_square()
+    {
+        return Ok(());
+    }
+    let f = setup.cell.fraction();
+    let sizes = conforming_sizes(input.quick);
+    let rows = conforming_convergence(setup, &sizes)?;
+    let exact = |c: f64| -> Result<f64> {
+        Ok(rayleigh_conductivity(Lattice::Square, f, c)?.conductivity())
+    };
+    let mut csv =
+        String::from("element,contrast,h_over_l,dofs,conductivity,exact,relative_error\n");
+    for r in &rows {
+        let e = exact(r.contrast)?;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{:.12},{:.12},{:.4e}",
+            r.element.choice_name(),
+            r.contrast,
+            r.h,
+            r.dofs,
+            r.value,
+            e,
+            r.value / e - 1.0
+        );
+    }
+    output.write(input, "fem_conforming_convergence.csv", csv.as_bytes())?;
+    let _ = writeln!(
+        report,
+        "### Conforming mesh, P1 and P2: convergence to the exact conductivity\n\n\
+         Periodic conductivity lambda_yy / lambda_m of the cell on the conforming mesh (the \
+         fibre boundary as mesh edges; P2 elements curved onto it) at element sizes h = \
+         {} L, against the exact square-array value (Rayleigh multipole solution): \
+         unknowns, relative error, and the least-squares rate of log|error| in log h over \
+         the levels with |error| > 1e-10. Data: `fem_conforming_convergence.csv`.\n",
+        sizes
+            .iter()
+            .map(|h| h.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        report,
+        "| element | c | exact | {} | rate |",
+        sizes
+            .iter()
+            .map(|h| format!("h = {h} L (unknowns, error)"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(report, "|---|---|---|{}---|", "---|".repeat(sizes.len()));
+    for element in [ElementKind::P1, ElementKind::P2] {
+        for c in CONTRASTS {
+            let e = exact(c)?;
+            let mine: Vec<&ConformingRow> = rows
+                .iter()
+                .filter(|r| r.element == element && r.contrast == c)
+                .collect();
+            let cells: Vec<String> = sizes
+                .iter()
+                .map(|&h| {
+                    mine.iter().find(|r| r.h == h).map_or("-".to_string(), |r| {
+                        format!("{}, {:+.2e}", r.dofs, r.value / e - 1.0)
+                    })
+                })
+                .collect();
+            let points: Vec<(f64, f64)> = mine
+                .iter()
+                .map(|r| (r.h, (r.value / e - 1.0).abs()))
+                .collect();
+            let _ = writeln!(
+                report,
+                "| {} | {c} | {e:.8} | {} | {} |",
+                element.choice_name(),
+                cells.join(" | "),
+                fitted_rate(&points, 1e-10).map_or("-".to_string(), |r| format!("{r:.2}"))
+            );
+        }
+    }
+    report.push('\n');
+    Ok(())
 }
