@@ -151,6 +151,23 @@ fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
         assert!(img.width() > 200 && img.height() > 200);
     }
     assert!(report.contains("## Microstructure `square-0.7`"));
+    // A contrast a method does not take carries its reason instead of `missing`: the
+    // Hashin-Shtrikman bounds that are trivial (lower at c = 0, upper at c = inf; the
+    // quick contrasts are 0, 0.1, 10, inf), the Fourier FFT at the limits.
+    let row = |prefix: &str| {
+        report
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no row {prefix}"))
+            .to_string()
+    };
+    let upper = row("| hs-upper (HS+) |");
+    assert!(upper.trim_end().ends_with("trivial (inf) |"), "{upper}");
+    let lower = row("| hs-lower (HS-) |");
+    assert!(lower.starts_with("| hs-lower (HS-) | trivial (0) |"), "{lower}");
+    let fourier = row("| fft (FFT) |");
+    assert!(fourier.starts_with("| fft (FFT) | not taken |"), "{fourier}");
+    assert!(!report.contains(" missing |"), "no planned value is missing");
     // The ladder: FFT at N = 32, 64 on square-0.3, each rung its own run folder.
     for rung in [
         "square-0.3--fft-r1",

@@ -20,6 +20,7 @@ use crate::harness::external::{ExternalMethod, ExternalSpec, DEFAULT_TIMEOUT};
 use crate::harness::store::{self, CaseSpec};
 use crate::harness::suite::{self as aggregate, Sample, SuiteBand, SuiteCheck};
 use crate::harness::{run_cases, write_run_info, Shard, PROBLEMS};
+use crate::report::suite::Declined;
 use crate::stages::microstructure::CellSpec;
 
 /// The suites shipped with demhom: (name, TOML text).
@@ -560,6 +561,9 @@ impl Method for SuiteMethod {
     fn takes_contrast(&self, problem: &Problem, contrast: f64) -> bool {
         self.inner.takes_contrast(problem, contrast)
     }
+    fn declined(&self, problem: &Problem, contrast: f64) -> String {
+        self.inner.declined(problem, contrast)
+    }
     fn settings(&self) -> serde_json::Value {
         self.inner.settings()
     }
@@ -584,6 +588,9 @@ pub struct Instance {
     pub methods: Vec<Box<dyn Method>>,
     /// Every planned case.
     pub specs: Vec<CaseSpec>,
+    /// The suite's contrasts a method of this instance does not take, with its reason:
+    /// never planned, they reach the report as a note instead of `missing`.
+    pub declined: Vec<Declined>,
 }
 
 /// The methods of `entry` for the cell `cell_spec`, packing seed `packing_seed` and
@@ -783,6 +790,7 @@ fn instances(
                         rung.as_ref().map(|(m, k)| (m.as_str(), *k)),
                     );
                     let mut specs = Vec::new();
+                    let mut declined = Vec::new();
                     for (index, method) in methods.iter().enumerate() {
                         for problem in &problems {
                             if !method.supports(problem) {
@@ -790,6 +798,13 @@ fn instances(
                             }
                             for &c in &file.contrasts {
                                 if !method.takes_contrast(problem, c) {
+                                    declined.push(Declined {
+                                        microstructure: micro.id.clone(),
+                                        method: method.id().to_string(),
+                                        problem: problem.name().to_string(),
+                                        contrast: c,
+                                        note: method.declined(problem, c),
+                                    });
                                     continue;
                                 }
                                 let case = base.case_on(&cell, *problem, c)?;
@@ -806,6 +821,7 @@ fn instances(
                         cell: cell.clone(),
                         methods,
                         specs,
+                        declined,
                     });
                 }
             }
@@ -1086,6 +1102,10 @@ fn write_suite_outputs(
         figures.push(fig);
     }
     crate::report::render::render_all(&figures, out)?;
+    let declined: Vec<Declined> = instances
+        .iter()
+        .flat_map(|i| i.declined.iter().cloned())
+        .collect();
     let input = crate::report::suite::SuiteReportInput {
         name: &file.name,
         description: &file.description,
@@ -1102,6 +1122,7 @@ fn write_suite_outputs(
         reused: log.reused,
         has_cost_figure: !cost.is_empty(),
         rung_label: &|m, r| rung_label(file, m, r),
+        declined: &declined,
     };
     write_atomic(
         &out.join("suite_values.csv"),

@@ -36,6 +36,13 @@ pub trait Method: Send + Sync {
         let _ = problem;
         contrast.is_finite() && contrast > 0.0
     }
+    /// Why the method does not take `contrast` for `problem` ([`Method::takes_contrast`]
+    /// false), in a few words for a table cell: `not taken` by default; a bound that is
+    /// trivial there says `trivial (0)` or `trivial (inf)`.
+    fn declined(&self, problem: &Problem, contrast: f64) -> String {
+        let _ = (problem, contrast);
+        "not taken".to_string()
+    }
     /// The settings that determine the answer (hashed for resume, printed in the report).
     fn settings(&self) -> serde_json::Value {
         serde_json::Value::Null

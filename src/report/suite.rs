@@ -50,6 +50,21 @@ pub struct SuiteReportInput<'a> {
     pub reused: usize,
     pub has_cost_figure: bool,
     pub rung_label: RungLabel<'a>,
+    /// The contrasts a method does not take, with its reason (shown in the cell).
+    pub declined: &'a [Declined],
+}
+
+/// A contrast a method of a suite does not take for a problem on a microstructure
+/// (never planned), with the method's reason in a few words (`trivial (inf)`,
+/// `not taken`, see [`crate::core::method::Method::declined`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Declined {
+    pub microstructure: String,
+    pub method: String,
+    /// Problem name (`thermal`, `tension-plane`, ...).
+    pub problem: String,
+    pub contrast: f64,
+    pub note: String,
 }
 
 fn opt(v: Option<f64>, format: impl Fn(f64) -> String) -> String {
@@ -425,7 +440,15 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
                             };
                             let _ = write!(s, " {}, {err} |", value_text(e));
                         }
-                        None => s.push_str(" missing |"),
+                        None => {
+                            let note = input.declined.iter().find(|d| {
+                                d.microstructure == m.id
+                                    && d.method == method
+                                    && d.problem == problem
+                                    && d.contrast == c
+                            });
+                            let _ = write!(s, " {} |", note.map_or("missing", |d| d.note.as_str()));
+                        }
                     }
                 }
                 s.push('\n');

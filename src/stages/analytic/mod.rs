@@ -215,6 +215,17 @@ impl Method for Analytic {
             _ => contrast >= 0.0,
         }
     }
+    /// `trivial (0)`: the lower bound at c = 0; `trivial (inf)`: the upper bound at
+    /// c = inf (the bounds the solve refuses as trivial).
+    fn declined(&self, _problem: &Problem, contrast: f64) -> String {
+        match self {
+            Analytic::HashinShtrikman(Bound::Lower) if contrast == 0.0 => "trivial (0)".into(),
+            Analytic::HashinShtrikman(Bound::Upper) if contrast == f64::INFINITY => {
+                "trivial (inf)".into()
+            }
+            _ => "not taken".into(),
+        }
+    }
     fn supports(&self, problem: &Problem) -> bool {
         match self {
             Analytic::Hashin | Analytic::Perrins | Analytic::Rayleigh => !problem.is_elastic(),
