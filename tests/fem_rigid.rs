@@ -19,7 +19,7 @@ use demhom::stages::fem::p2::{ElementKind, LagrangeMesh};
 use demhom::stages::fem::problems::{Bvp, Temperatures};
 use demhom::stages::fem::unstructured::UnstructuredProblem;
 use demhom::stages::fem::{Diagonal, FemConfig, FemMethod, MeshKind};
-use demhom::stages::microstructure::square_array;
+use demhom::stages::microstructure::{hexagonal, square_array};
 
 const TEMPS: Temperatures = Temperatures {
     bottom: 25.0,
@@ -316,6 +316,42 @@ fn conforming_p2_limits_match_rayleigh_and_keller() {
     }
     println!("P2 sigma(0) sigma(inf) = {product}");
     assert!((product - 1.0).abs() < 1e-6, "{product}");
+}
+
+/// Conforming P2 (h = 0.03 L) on the hexagonal array, whose fibres cross the cell
+/// boundary (the cell meshed whole, not as a reflected quarter), at f = 0.5 and 0.7: the
+/// periodic conductivity at c = 0 (insulating fibres) and c = inf (perfect conductors)
+/// against the exact hexagonal-array value (Rayleigh multipoles), both diagonal entries
+/// (the array is isotropic). Measured relative errors (xx, yy): f = 0.5, c = 0: 9.1e-7,
+/// 9.0e-7; c = inf: 7.0e-7, 7.0e-7; f = 0.7, c = 0: 1.7e-6, 1.7e-6; c = inf: 1.5e-6,
+/// 1.5e-6 (all above the exact value: the conforming solve in the temperature bounds the
+/// conductivity from above); sigma(0) sigma(inf) - 1: 1.6e-6 and 3.2e-6. Asserted: within 1e-5 of
+/// Rayleigh, and Keller's sigma(0) sigma(inf) = 1 within 2e-5.
+#[test]
+fn conforming_p2_limits_match_rayleigh_on_the_hexagonal_array() {
+    let config = p2_config(0.03);
+    for f in [0.5, 0.7] {
+        let cell = Cell::new(Microstructure::Hexagonal, hexagonal(1.0, f).unwrap(), 1.0);
+        let mut product = 1.0;
+        for c in [0.0, INF] {
+            let exact = rayleigh_conductivity(Lattice::Hexagonal, f, c)
+                .unwrap()
+                .conductivity();
+            let k = periodic(&config, &cell, Problem::Thermal, c);
+            let errors = [(k[0][0] - exact) / exact, (k[1][1] - exact) / exact];
+            println!(
+                "hexagonal f = {f}, c = {c}: xx {:.10} yy {:.10} Rayleigh {exact:.10}, \
+                 relative errors {:.2e} {:.2e}",
+                k[0][0], k[1][1], errors[0], errors[1]
+            );
+            for e in errors {
+                assert!(e.abs() < 1e-5, "f = {f}, c = {c}: {e:.2e}");
+            }
+            product *= k[1][1];
+        }
+        println!("hexagonal f = {f}: sigma(0) sigma(inf) = {product}");
+        assert!((product - 1.0).abs() < 2e-5, "f = {f}: {product}");
+    }
 }
 
 /// Conforming P2 elasticity (h = 0.04 L) at c = 0 and c = inf against the fitted P1 mesh
