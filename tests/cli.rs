@@ -38,19 +38,6 @@ fn bad_contrasts_are_rejected() {
         &["thermal", "--method", "fft", "--contrast", "0"],
         "contrast 0",
     );
-    assert_clean_error(
-        &[
-            "elastic",
-            "--method",
-            "fem",
-            "--test",
-            "shear",
-            "--contrast",
-            "inf",
-            "--refine-check",
-        ],
-        "rigid fibres",
-    );
 }
 
 #[test]

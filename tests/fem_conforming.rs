@@ -570,6 +570,39 @@ fn refine_check_estimates_the_error() {
     assert!(estimate > 0.5 * (v - exact).abs() && estimate < 3.0 * (v - exact).abs());
 }
 
+/// h'. The two-level check at the limits c = 0 and inf (both levels solve the limit:
+/// pores, perfectly conducting fibres): the same cell and mesh, the estimate against the
+/// true error of the coarse value (Rayleigh). Measured (P2, h = 0.1): c = 0 true error
+/// 3.99e-5, estimate 3.95e-5; c = inf 1.56e-4 and 1.55e-4. Asserted: the estimate within
+/// a factor 0.5 ... 3 of the true error, as at c = 10.
+#[test]
+fn refine_check_estimates_the_error_at_the_limits() {
+    let mut config = config(MeshKind::Conforming, ElementKind::P2, 0.1);
+    config.fem.refine_check = true;
+    let cell = Cell::single(1.0, 0.35, 1.0);
+    let f = std::f64::consts::PI * 0.35 * 0.35;
+    for contrast in [0.0, f64::INFINITY] {
+        let c = case(&config, &cell, Problem::Thermal, contrast);
+        let m = method(&config, true);
+        assert!(m.takes_contrast(&Problem::Thermal, contrast));
+        let eff = m.solve(&c).unwrap();
+        let v = eff.get(Property::Conductivity).unwrap();
+        let exact = rayleigh_conductivity(Lattice::Square, f, contrast)
+            .unwrap()
+            .conductivity();
+        let estimate = eff.info.error_estimate.unwrap();
+        println!(
+            "c = {contrast}: value {v:.10}, exact {exact:.10}, true error {:.3e}, \
+             estimate {estimate:.3e}",
+            (v - exact).abs()
+        );
+        assert!(
+            estimate > 0.5 * (v - exact).abs() && estimate < 3.0 * (v - exact).abs(),
+            "c = {contrast}"
+        );
+    }
+}
+
 /// Accuracy bar: single fibre (the paper's f = pi 0.3^2), conductivity at c = 0.01 and
 /// 100, P2 conforming within 1e-6 of exact with <= 2e5 unknowns; square array f = 0.6 and
 /// hexagonal f = 0.8 at c = 100 within 1e-5 (normalized values). Measured at h = 0.02

@@ -712,10 +712,10 @@ impl Answer {
 
 impl Method for FemMethod {
     /// Every mesh and element takes pores (c = 0) and perfectly conducting or rigid
-    /// fibres (c = inf) in every problem ([`limits`]); the refinement check finite
-    /// contrasts only.
+    /// fibres (c = inf) in every problem ([`limits`]), with or without the refinement
+    /// check (both levels solve the limit).
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
-        (contrast.is_finite() && contrast > 0.0) || !self.config.refine_check
+        contrast >= 0.0
     }
     fn id(&self) -> &'static str {
         if self.periodic {
@@ -757,7 +757,6 @@ impl Method for FemMethod {
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
         if self.config.refine_check {
-            case.validate_finite("fem takes the limits without --refine-check")?;
             return self.solve_refine_check(case);
         }
         if self.is_unstructured() || on_general_path(case) {
