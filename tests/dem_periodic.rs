@@ -63,7 +63,10 @@ fn assert_spd<const N: usize>(t: &[[f64; N]; N], what: &str) {
         }
     }
     let m = nalgebra::DMatrix::from_fn(N, N, |r, c| t[r][c]);
-    assert!(m.cholesky().is_some(), "{what}: not positive definite {t:?}");
+    assert!(
+        m.cholesky().is_some(),
+        "{what}: not positive definite {t:?}"
+    );
 }
 
 /// On the homogeneous periodic network the fluctuations vanish and the conductivity is
@@ -158,13 +161,23 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
     for (k, &c) in contrasts.iter().enumerate() {
         let exact = rayleigh_conductivity(Array::Square, f, c).unwrap().tensor[0][0];
         let error = value(k) / exact - 1.0;
-        assert!(error.abs() < 5e-3, "c = {c}: {} vs {exact} ({error:+.2e})", value(k));
+        assert!(
+            error.abs() < 5e-3,
+            "c = {c}: {} vs {exact} ({error:+.2e})",
+            value(k)
+        );
         let t = answers[k].tensor.as_ref().unwrap();
-        assert!(t[0][1].abs() < 5e-3 * t[1][1], "c = {c}: off-diagonal {t:?}");
+        assert!(
+            t[0][1].abs() < 5e-3 * t[1][1],
+            "c = {c}: off-diagonal {t:?}"
+        );
     }
     assert!((value(0) - value(1)).abs() < 1e-5, "c = 0 vs 1e-6");
     assert!((value(5) - value(4)).abs() < 1e-5, "c = inf vs 1e6");
-    assert_eq!(answers[0].info.extra.get("dropped_particles").is_some(), true);
+    assert_eq!(
+        answers[0].info.extra.get("dropped_particles").is_some(),
+        true
+    );
     assert_eq!(answers[5].info.extra["conducting_bodies"], 1.0);
 }
 
@@ -206,8 +219,14 @@ fn lattice_moduli_against_the_periodic_fe_and_the_limits() {
                 value(k)
             );
         }
-        assert!((value(0) / value(1) - 1.0).abs() < 1e-4, "{property:?}: c = 0");
-        assert!((value(5) / value(4) - 1.0).abs() < 1e-4, "{property:?}: c = inf");
+        assert!(
+            (value(0) / value(1) - 1.0).abs() < 1e-4,
+            "{property:?}: c = 0"
+        );
+        assert!(
+            (value(5) / value(4) - 1.0).abs() < 1e-4,
+            "{property:?}: c = inf"
+        );
     }
 }
 

@@ -374,7 +374,11 @@ fn batched_pair_search_gives_the_reference_growth_bit_for_bit() {
         let (pb, sb, ob) = grow_once(n, boundary, cells, stop_phi, PairSearch::Reference);
         assert!(oa.events > 1000, "{boundary:?} {oa:?}");
         assert_eq!(pa, pb, "{boundary:?} {n}: positions differ");
-        assert_eq!(sa.to_bits(), sb.to_bits(), "{boundary:?} {n}: scale differs");
+        assert_eq!(
+            sa.to_bits(),
+            sb.to_bits(),
+            "{boundary:?} {n}: scale differs"
+        );
         assert_eq!(oa, ob, "{boundary:?} {n}: counters differ");
         assert_eq!(oa.reached, stop_phi < 0.9, "{boundary:?} {n}: {oa:?}");
     }
@@ -390,7 +394,10 @@ fn batched_and_reference_packings_are_equal_bit_for_bit() {
             lsa_batched_search: false,
             ..fast.clone()
         };
-        let (a, b) = (pack(&fast, 0.035).unwrap(), pack(&reference, 0.035).unwrap());
+        let (a, b) = (
+            pack(&fast, 0.035).unwrap(),
+            pack(&reference, 0.035).unwrap(),
+        );
         assert_eq!(a.centres, b.centres);
         assert_eq!(a.radii, b.radii);
         let (mut sa, mut sb) = (a.stats.clone(), b.stats.clone());

@@ -115,7 +115,6 @@ impl Accuracy {
     }
 }
 
-
 /// One aggregated value: one method (at one rung) on one microstructure, one problem,
 /// property and contrast, over the seeds of the suite.
 #[derive(Debug, Clone, PartialEq)]

@@ -85,9 +85,7 @@ fn fitted_rate(points: &[(f64, f64)]) -> Option<f64> {
         return None;
     }
     let m = pts.len() as f64;
-    let (sx, sy) = pts
-        .iter()
-        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
     let (mx, my) = (sx / m, sy / m);
     let sxx: f64 = pts.iter().map(|(x, _)| (x - mx).powi(2)).sum();
     let sxy: f64 = pts.iter().map(|(x, y)| (x - mx) * (y - my)).sum();

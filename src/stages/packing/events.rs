@@ -863,7 +863,10 @@ impl State {
             gamma: self.gamma,
         };
         let batch = &mut self.batch;
-        let store = self.store.as_ref().expect("the batched search keeps a cell store");
+        let store = self
+            .store
+            .as_ref()
+            .expect("the batched search keeps a cell store");
         batch.clear();
         let own = store.slot_of[i] as usize;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
@@ -881,10 +884,7 @@ impl State {
                 }
                 let (wx, sx) = (ux.rem_euclid(mx), ux.div_euclid(mx) as i8);
                 let shift = [sx, sy];
-                let offset = [
-                    sx as f64 * self.lengths[0],
-                    sy as f64 * self.lengths[1],
-                ];
+                let offset = [sx as f64 * self.lengths[0], sy as f64 * self.lengths[1]];
                 let cell = store.cell((wy * mx + wx) as usize);
                 self.pair_tests += cell.len() as u64;
                 for s in cell {

@@ -603,10 +603,19 @@ impl DemElastic {
         info.dofs = Some(k.dofs);
         info.solver = Some("periodic-static".into());
         let x = &mut info.extra;
-        x.insert("young_x".into(), case.normalize(Property::Young, moduli.young_x));
-        x.insert("young_y".into(), case.normalize(Property::Young, moduli.young_y));
+        x.insert(
+            "young_x".into(),
+            case.normalize(Property::Young, moduli.young_x),
+        );
+        x.insert(
+            "young_y".into(),
+            case.normalize(Property::Young, moduli.young_y),
+        );
         x.insert("poisson_xy".into(), moduli.poisson_xy);
-        x.insert("shear_xy".into(), case.normalize(Property::Shear, moduli.shear));
+        x.insert(
+            "shear_xy".into(),
+            case.normalize(Property::Shear, moduli.shear),
+        );
         x.insert("r_mu".into(), cal.r_mu);
         x.insert("e_mu_pa".into(), cal.e_mu);
         if k.dropped > 0 {

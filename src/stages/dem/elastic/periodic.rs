@@ -65,7 +65,9 @@ struct DofExpression {
 pub fn periodic_stiffness(lattice: &Lattice, period: [f64; 2]) -> Result<PeriodicElasticity> {
     let n = lattice.len();
     if n < 2 {
-        return Err(Error::invalid("the periodic lattice needs at least 2 particles"));
+        return Err(Error::invalid(
+            "the periodic lattice needs at least 2 particles",
+        ));
     }
     let [lx, ly] = period;
     let dropped_flags = lattice.floating_particles();
@@ -233,7 +235,9 @@ pub fn periodic_stiffness(lattice: &Lattice, period: [f64; 2]) -> Result<Periodi
         }
     }
     if tensor.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(Error::numerical("non-finite periodic stiffness of the DEM lattice"));
+        return Err(Error::numerical(
+            "non-finite periodic stiffness of the DEM lattice",
+        ));
     }
     Ok(PeriodicElasticity {
         tensor,
@@ -254,13 +258,17 @@ pub fn periodic_calibration_point(
     e_mu: f64,
 ) -> Result<super::CalibrationPoint> {
     let Some(period) = network.period else {
-        return Err(Error::invalid("the periodic calibration needs a periodic network"));
+        return Err(Error::invalid(
+            "the periodic calibration needs a periodic network",
+        ));
     };
     let lattice = Lattice::new(network, cell, &super::calibration::params(r_mu, e_mu))?;
     let c = periodic_stiffness(&lattice, period)?.tensor;
     let s = nalgebra::Matrix3::from_fn(|i, j| c[i][j])
         .try_inverse()
-        .ok_or_else(|| Error::numerical("singular periodic stiffness of the homogeneous lattice"))?;
+        .ok_or_else(|| {
+            Error::numerical("singular periodic stiffness of the homogeneous lattice")
+        })?;
     let mean = 0.5 * (s[(0, 0)] + s[(1, 1)]);
     Ok(super::CalibrationPoint {
         r_mu,
