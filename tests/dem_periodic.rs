@@ -174,10 +174,7 @@ fn conductivity_against_the_exact_square_array_and_the_limits() {
     }
     assert!((value(0) - value(1)).abs() < 1e-5, "c = 0 vs 1e-6");
     assert!((value(5) - value(4)).abs() < 1e-5, "c = inf vs 1e6");
-    assert_eq!(
-        answers[0].info.extra.get("dropped_particles").is_some(),
-        true
-    );
+    assert!(answers[0].info.extra.contains_key("dropped_particles"));
     assert_eq!(answers[5].info.extra["conducting_bodies"], 1.0);
 }
 

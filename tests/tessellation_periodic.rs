@@ -45,9 +45,9 @@ fn cells_tile_the_torus_and_are_closed() {
         // the bonds with the normal pointing away from the particle.
         let mut closure = vec![[0.0f64; 2]; net.len()];
         for b in &net.bonds {
-            for k in 0..2 {
-                closure[b.i][k] += b.face_length * b.normal[k];
-                closure[b.j][k] -= b.face_length * b.normal[k];
+            for (k, n) in b.normal.iter().enumerate() {
+                closure[b.i][k] += b.face_length * n;
+                closure[b.j][k] -= b.face_length * n;
             }
             // The branch vector reaches the image of j.
             let image = net.image_of_j(b);

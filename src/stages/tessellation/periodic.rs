@@ -58,10 +58,11 @@ pub fn validate_periodic_packing(packing: &PeriodicPacking) -> Result<()> {
         )));
     }
     for (k, (p, &r)) in packing.centres.iter().zip(&packing.radii).enumerate() {
-        if !(p[0].is_finite() && p[1].is_finite())
-            || !(0.0..lx).contains(&p[0])
-            || !(0.0..ly).contains(&p[1])
-        {
+        let inside = p[0].is_finite()
+            && p[1].is_finite()
+            && (0.0..lx).contains(&p[0])
+            && (0.0..ly).contains(&p[1]);
+        if !inside {
             return Err(Error::invalid(format!(
                 "particle {k}: centre ({}, {}) is not in the periodic cell [0, {lx}) x [0, {ly})",
                 p[0], p[1]
@@ -254,7 +255,7 @@ fn attempt(packing: &PeriodicPacking, margin: f64, tolerance: f64) -> Result<Opt
         .filter(|&(i, g)| images[g].particle != i || images[g].shift != [0, 0])
         .map(|(i, g)| (canonical(i, g), false))
         .collect();
-    edges.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    edges.sort_unstable_by_key(|e| e.0);
     edges.dedup_by(|a, b| a.0 == b.0);
     let span = lx.max(ly) + 2.0 * margin;
     let shifted: Vec<[f64; 2]> = points
