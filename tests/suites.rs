@@ -110,7 +110,8 @@ fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
     // The hexagonal array (rectangular period, fibres crossing its boundary): perrins and
     // the fitted mesh are excluded; the FFT and the stepped-mesh FE within 2e-3 and 1e-2
     // of the Rayleigh conductivity (measured 3.2e-4 and 5.1e-3), the FFT moduli within
-    // 2e-3 of the finer FFT reference (measured 3.7e-4).
+    // 2e-3 of the conforming P2 FE reference (h = 0.06 L with its refinement check;
+    // measured 7.5e-4), which also answers the limits.
     let hex = "hex-0.5";
     assert!(base_rows(&rows, hex, "perrins", "thermal").is_empty());
     assert!(base_rows(&rows, hex, "fem-periodic", "thermal").is_empty());
@@ -125,8 +126,14 @@ fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
         }
     }
     for problem in ["tension-plane", "shear"] {
+        assert_eq!(
+            base_rows(&rows, hex, "fem-p2", problem).len(),
+            // 4 contrasts, two properties (E, nu) in tension
+            if problem == "shear" { 4 } else { 8 },
+            "fem-p2 {problem}: every contrast, the limits included"
+        );
         for r in base_rows(&rows, hex, "fft", problem) {
-            assert_eq!(r["reference"], "fft-fine");
+            assert_eq!(r["reference"], "fem-p2");
             assert!(
                 num(r, "rel_error").abs() < 2e-3,
                 "{hex} fft {problem}: {r:?}"
@@ -164,10 +171,19 @@ fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
     let upper = row("| hs-upper (HS+) |");
     assert!(upper.trim_end().ends_with("trivial (inf) |"), "{upper}");
     let lower = row("| hs-lower (HS-) |");
-    assert!(lower.starts_with("| hs-lower (HS-) | trivial (0) |"), "{lower}");
+    assert!(
+        lower.starts_with("| hs-lower (HS-) | trivial (0) |"),
+        "{lower}"
+    );
     let fourier = row("| fft (FFT) |");
-    assert!(fourier.starts_with("| fft (FFT) | not taken |"), "{fourier}");
-    assert!(!report.contains(" missing |"), "no planned value is missing");
+    assert!(
+        fourier.starts_with("| fft (FFT) | not taken |"),
+        "{fourier}"
+    );
+    assert!(
+        !report.contains(" missing |"),
+        "no planned value is missing"
+    );
     // The ladder: FFT at N = 32, 64 on square-0.3, each rung its own run folder.
     for rung in [
         "square-0.3--fft-r1",
