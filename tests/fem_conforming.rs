@@ -754,3 +754,50 @@ fn command_line_options() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("mesh_size") && !err.contains("panicked"));
 }
+
+/// The periodic tensor does not depend on where the cell's edges cut the fibres: a cell
+/// the conforming mesher refuses (a fibre within 1e-9 of tangent to an edge, another
+/// crossing an edge next to a corner) is meshed shifted, the shift is reported, and the
+/// tensor equals that of the same fibres placed to mesh directly (measured 5e-8; band
+/// 1e-5, the discretization error of two different P2 meshes at h = 0.02 L). The
+/// DEM-style problem, whose edges are part of the question, still refuses it.
+#[test]
+fn a_cell_refused_by_the_mesher_is_meshed_shifted_for_the_periodic_problem() {
+    let config = config(MeshKind::Conforming, ElementKind::P2, 0.02);
+    let base = config.cell().unwrap();
+    let side = base.lx();
+    let circles = |d: [f64; 2]| {
+        Cell::new(
+            Microstructure::File,
+            PeriodicCell::with_circles(
+                side,
+                side,
+                [([0.5, 0.2 + 1e-9], 0.2), ([0.08, 0.93], 0.1)]
+                    .iter()
+                    .map(|&(c, r)| Circle {
+                        centre: [(c[0] + d[0]) * side, (c[1] + d[1]) * side],
+                        radius: r * side,
+                    })
+                    .collect(),
+            ),
+            base.thickness,
+        )
+    };
+    let refused = circles([0.0, 0.0]);
+    let direct = circles([0.13, 0.31]);
+    assert!(conforming_mesh(&refused.geometry, 0.02 * side).is_err());
+    let shifted = solve(&config, true, &refused, Problem::Thermal, 10.0);
+    let reference = solve(&config, true, &direct, Problem::Thermal, 10.0);
+    assert!(shifted.info.extra.contains_key("cell_shift_x_m"));
+    assert!(!reference.info.extra.contains_key("cell_shift_x_m"));
+    let (a, b) = (shifted.tensor.unwrap(), reference.tensor.unwrap());
+    let scale = a[0][0].max(a[1][1]);
+    let worst = (0..2)
+        .flat_map(|i| (0..2).map(move |j| (i, j)))
+        .map(|(i, j)| (a[i][j] - b[i][j]).abs() / scale)
+        .fold(0.0, f64::max);
+    println!("shifted against direct: {worst:.1e}");
+    assert!(worst < 1e-5, "{a:?} vs {b:?}");
+    let dem_style = method(&config, false).solve(&case(&config, &refused, Problem::Thermal, 10.0));
+    assert!(dem_style.is_err());
+}

@@ -86,6 +86,36 @@ fn draw_panel(panel: &Panel, area: &Area<'_>) -> Result<()> {
     }
 }
 
+/// The label of a tick on a log axis: only the ticks at 1, 2 and 5 times a power of ten
+/// are labelled (a log axis spanning less than two decades gets a tick at every integer
+/// multiple, whose labels would overlap), in the shortest of plain and exponent form.
+fn log_tick_label(v: &f64) -> String {
+    if !(v.is_finite() && *v > 0.0) {
+        return String::new();
+    }
+    let exponent = v.log10().floor();
+    let mantissa = v / 10f64.powf(exponent);
+    let lead = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .find(|m| (mantissa / m - 1.0).abs() < 1e-6);
+    let Some(lead) = lead else {
+        return String::new();
+    };
+    let value = lead * 10f64.powf(exponent);
+    let plain = if (1e-3..1e6).contains(&value) {
+        let text = format!("{value:.3}");
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        String::new()
+    };
+    let exp = format!("{value:e}");
+    if plain.is_empty() || plain.len() > exp.len() {
+        exp
+    } else {
+        plain
+    }
+}
+
 fn position(corner: Corner) -> SeriesLabelPosition {
     match corner {
         Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
@@ -131,15 +161,19 @@ where
             .map_err(&err)?
     };
     if panel.axes {
-        chart
-            .configure_mesh()
-            .disable_mesh()
+        let mut mesh = chart.configure_mesh();
+        mesh.disable_mesh()
             .x_desc(&panel.x.label)
             .y_desc(&panel.y.label)
             .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .draw()
-            .map_err(&err)?;
+            .axis_desc_style(("sans-serif", 15));
+        if panel.x.log {
+            mesh.x_label_formatter(&log_tick_label);
+        }
+        if panel.y.log {
+            mesh.y_label_formatter(&log_tick_label);
+        }
+        mesh.draw().map_err(&err)?;
     }
     let mut labelled = false;
     for layer in &panel.layers {
@@ -290,4 +324,26 @@ fn draw_colour_bar(bar: &ColourBar, area: &Area<'_>) -> Result<()> {
         }))
         .map_err(&err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod log_label_tests {
+    use super::log_tick_label;
+
+    #[test]
+    fn only_one_two_five_times_a_power_of_ten_are_labelled() {
+        for (v, label) in [
+            (1000.0, "1000"),
+            (2000.0, "2000"),
+            (3000.0, ""),
+            (50000.0, "50000"),
+            (1e6, "1e6"),
+            (0.01, "0.01"),
+            (2e-5, "2e-5"),
+            (7e-5, ""),
+            (0.0, ""),
+        ] {
+            assert_eq!(log_tick_label(&v), label, "{v}");
+        }
+    }
 }

@@ -428,8 +428,30 @@ impl FemMethod {
             self.config.mesh_n,
             self.config.diagonal
         );
+        // The periodic tensor does not depend on where the cell's edges cut the
+        // microstructure: a cell the conforming mesher refuses (a fibre nearly tangent
+        // to an edge, or crossing it next to a corner) is meshed shifted so that its
+        // edges lie as far as possible from every circle, and the shift is reported.
+        let shift_allowed = bvp.is_periodic() && self.config.mesh == MeshKind::Conforming;
+        let mesh_key = format!("{mesh_key}|shift={shift_allowed}");
         let meshed = self.context.get_or_compute(&mesh_key, || {
-            let (tri, mut extra) = self.tri_mesh(&case.cell)?;
+            let (tri, mut extra) = match self.tri_mesh(&case.cell) {
+                Ok(meshed) => meshed,
+                Err(refused) if shift_allowed => {
+                    let [dx, dy] =
+                        clearest_shift(&case.cell.geometry).ok_or(refused.duplicate())?;
+                    let shifted = Cell::new(
+                        case.cell.microstructure,
+                        case.cell.geometry.shifted(dx, dy),
+                        case.cell.thickness,
+                    );
+                    let (tri, mut extra) = self.tri_mesh(&shifted).map_err(|_| refused)?;
+                    extra.push(("cell_shift_x_m".into(), dx));
+                    extra.push(("cell_shift_y_m".into(), dy));
+                    (tri, extra)
+                }
+                Err(refused) => return Err(refused),
+            };
             let mesh = Arc::new(p2::LagrangeMesh::new(&tri, self.config.element)?);
             let area: f64 = (0..mesh.elements.len())
                 .filter(|&e| mesh.phase[e] == 1)
@@ -890,3 +912,36 @@ pub fn memory_estimate(nodes: usize, components: usize, solves: usize) -> u64 {
 const PER_DOF_BYTES: f64 = 1200.0;
 /// Bytes per d log2 d of the Cholesky factor and its workspace (see [`memory_estimate`]).
 const FACTOR_BYTES: f64 = 60.0;
+
+/// The translation (dx, dy) (m) of the circles that puts each cell edge in the middle of
+/// the widest interval, along its axis, free of every circle's extreme coordinates
+/// x_c +- r (y_c +- r) modulo the period: the edges then pass as far as they can from
+/// being tangent to a fibre. `None` for an image or a cell without circles.
+pub fn clearest_shift(geometry: &crate::core::microstructure::PeriodicCell) -> Option<[f64; 2]> {
+    let circles = geometry.circles()?;
+    if circles.is_empty() {
+        return None;
+    }
+    let along = |axis: usize, period: f64| -> f64 {
+        let mut points: Vec<f64> = circles
+            .iter()
+            .flat_map(|c| [c.centre[axis] - c.radius, c.centre[axis] + c.radius])
+            .map(|x| x.rem_euclid(period))
+            .collect();
+        points.sort_by(f64::total_cmp);
+        // The widest gap between consecutive points, the wrap-around one included.
+        let mut best = (
+            points[0] + period - points[points.len() - 1],
+            points[points.len() - 1],
+        );
+        for w in points.windows(2) {
+            if w[1] - w[0] > best.0 {
+                best = (w[1] - w[0], w[0]);
+            }
+        }
+        let edge = (best.1 + 0.5 * best.0).rem_euclid(period);
+        // Moving the circles by -edge puts the old coordinate `edge` on the cell edge.
+        -edge
+    };
+    Some([along(0, geometry.lx), along(1, geometry.ly)])
+}
