@@ -101,7 +101,12 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "packing": setup.packing,
         "dem_thermal": setup.dem_thermal,
         "dem_elastic": setup.dem_elastic,
-        "homogeneous_test": setup.homogeneous_test,
+        // The walled conduction test reads only the imposed temperatures.
+        "temperatures": [
+            setup.homogeneous_test.t_bottom,
+            setup.homogeneous_test.t_top,
+            setup.homogeneous_test.t_initial
+        ],
         "seeds": seeds(quick),
         "variants": VARIANTS.iter().map(|v| v.name).collect::<Vec<_>>(),
     })
