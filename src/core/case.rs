@@ -70,6 +70,15 @@ impl Cell {
         self.geometry.ly
     }
 
+    /// True for a square cell of kind `single` or `square-array`: one period of the
+    /// square array, whose exact (Rayleigh) solution is known.
+    pub fn is_square_array(&self) -> bool {
+        matches!(
+            self.microstructure,
+            Microstructure::Single | Microstructure::SquareArray
+        ) && self.is_square()
+    }
+
     /// True for a square cell (Lx = Ly to 1e-12 relative).
     pub fn is_square(&self) -> bool {
         (self.lx() - self.ly()).abs() <= 1e-12 * self.lx().max(self.ly())
@@ -118,11 +127,7 @@ impl Cell {
     /// (x -> L - x, y -> L - y, x <-> y) make the test along x the test along y, and map
     /// every pixel grid and structured mesh of it onto itself.
     pub fn is_centred_fibre(&self) -> bool {
-        if !matches!(
-            self.microstructure,
-            Microstructure::Single | Microstructure::SquareArray
-        ) || !self.is_square()
-        {
+        if !self.is_square_array() {
             return false;
         }
         let side = self.lx();

@@ -14,7 +14,6 @@ use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel};
 use crate::core::method::Method;
-use crate::core::microstructure::Microstructure;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::dem::elastic::DemElastic;
@@ -96,11 +95,7 @@ fn fitted_rate(points: &[(f64, f64)]) -> Option<f64> {
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let setup = input.setup;
     let mut out = StudyOutput::default();
-    if !matches!(
-        setup.cell.microstructure,
-        Microstructure::Single | Microstructure::SquareArray
-    ) || !setup.cell.is_square()
-    {
+    if !setup.cell.is_square_array() {
         out.report = "## Periodic DEM\n\nThe convergence study of the periodic DEM runs on \
                       the square array only.\n"
             .into();

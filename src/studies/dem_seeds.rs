@@ -14,7 +14,6 @@ use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
-use crate::core::microstructure::Microstructure;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::dem::elastic::{DemElastic, SectionRule};
@@ -118,10 +117,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let mut out = StudyOutput::default();
     let seeds = seeds(input.quick);
     let contrasts = &setup.contrasts;
-    let square = matches!(
-        setup.cell.microstructure,
-        Microstructure::Single | Microstructure::SquareArray
-    ) && setup.cell.is_square();
+    let square = setup.cell.is_square_array();
     let jobs: Vec<(usize, u64)> = (0..VARIANTS.len())
         .flat_map(|b| seeds.iter().map(move |&s| (b, s)))
         .collect();

@@ -401,13 +401,8 @@ fn conforming_section(
     output: &mut StudyOutput,
     report: &mut String,
 ) -> Result<()> {
-    use crate::core::microstructure::Microstructure;
     let setup = input.setup;
-    if !matches!(
-        setup.cell.microstructure,
-        Microstructure::Single | Microstructure::SquareArray
-    ) || !setup.cell.is_square()
-    {
+    if !setup.cell.is_square_array() {
         return Ok(());
     }
     let f = setup.cell.fraction();

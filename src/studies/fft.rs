@@ -19,7 +19,6 @@ use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::method::Method;
-use crate::core::microstructure::Microstructure;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::fft::{Discretization, FftConfig, FftMethod, Scheme};
 
@@ -175,11 +174,7 @@ fn iterations(r: &Row) -> String {
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     let setup = input.setup;
     let mut out = StudyOutput::default();
-    if !matches!(
-        setup.cell.microstructure,
-        Microstructure::Single | Microstructure::SquareArray
-    ) || !setup.cell.is_square()
-    {
+    if !setup.cell.is_square_array() {
         out.report = "## FFT discretizations\n\nThe discretization comparison runs on the \
                       square array only.\n"
             .into();

@@ -368,18 +368,7 @@ impl Network {
 pub fn validate_packing(packing: &Packing) -> Result<()> {
     let side = packing.side;
     crate::core::error::require_positive("packing side L", side)?;
-    let n = packing.centres.len();
-    if n == 0 {
-        return Err(Error::invalid(
-            "cannot tessellate a packing with no particle",
-        ));
-    }
-    if packing.radii.len() != n {
-        return Err(Error::invalid(format!(
-            "packing has {n} centres but {} radii",
-            packing.radii.len()
-        )));
-    }
+    check_sizes(packing.centres.len(), packing.radii.len())?;
     for (k, (p, &r)) in packing.centres.iter().zip(&packing.radii).enumerate() {
         if !(p[0].is_finite()
             && p[1].is_finite()
@@ -394,6 +383,21 @@ pub fn validate_packing(packing: &Packing) -> Result<()> {
             )));
         }
         check_radius(k, r)?;
+    }
+    Ok(())
+}
+
+/// A packing to tessellate has at least one particle and one radius per centre.
+pub(crate) fn check_sizes(centres: usize, radii: usize) -> Result<()> {
+    if centres == 0 {
+        return Err(Error::invalid(
+            "cannot tessellate a packing with no particle",
+        ));
+    }
+    if radii != centres {
+        return Err(Error::invalid(format!(
+            "packing has {centres} centres but {radii} radii"
+        )));
     }
     Ok(())
 }

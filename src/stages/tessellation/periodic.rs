@@ -31,8 +31,8 @@ use std::collections::HashMap;
 
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 
-use super::check_radius;
 use super::clip::LabelledPolygon;
+use super::{check_radius, check_sizes};
 use super::{
     densify, find_contacts, finish_stats, length, BondKey, Network, Side, TessellationStats,
     VoronoiCell, DEFAULT_CONTACT_TOLERANCE, FACE_TOLERANCE, MERGE_TOLERANCE,
@@ -46,18 +46,7 @@ pub fn validate_periodic_packing(packing: &PeriodicPacking) -> Result<()> {
     let [lx, ly] = packing.lengths;
     crate::core::error::require_positive("period Lx", lx)?;
     crate::core::error::require_positive("period Ly", ly)?;
-    let n = packing.centres.len();
-    if n == 0 {
-        return Err(Error::invalid(
-            "cannot tessellate a packing with no particle",
-        ));
-    }
-    if packing.radii.len() != n {
-        return Err(Error::invalid(format!(
-            "packing has {n} centres but {} radii",
-            packing.radii.len()
-        )));
-    }
+    check_sizes(packing.centres.len(), packing.radii.len())?;
     for (k, (p, &r)) in packing.centres.iter().zip(&packing.radii).enumerate() {
         let inside = (0.0..lx).contains(&p[0]) && (0.0..ly).contains(&p[1]);
         if !inside {
