@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use crate::app::args::choice;
 
 use crate::app::config::Config;
-use crate::core::case::{Case, Effective, Problem, TopEdge};
+use crate::core::case::{Problem, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::harness;
 
@@ -216,283 +216,75 @@ impl CaseArgs {
     }
 }
 
-/// The answers of one sweep: per case index, the answer and its wall time (s).
-type Answers = Vec<(usize, Result<Effective>, f64)>;
-
-/// Solves the cases of one subcommand and prints one line per property; with `--seeds`,
-/// one line per property over the packing seeds (mean, standard deviation, 95 %
-/// interval).
+/// Solves the cases of one subcommand and prints one line per property (with
+/// `--seeds`, one line per property over the packing seeds: mean, standard deviation,
+/// 95 % interval); the failed cases are printed on stderr and the first one returned.
 fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
-    config.validate()?;
-    let seeds = &args.packing.seeds;
-    if seeds.is_empty() {
-        let (method, cases, answers) = solve_cases(config, args, problem)?;
-        return print_answers(&*method, &cases, problem, answers, args.format);
-    }
-    if args.packing.seed.is_some() {
+    if !args.packing.seeds.is_empty() && args.packing.seed.is_some() {
         return Err(Error::invalid("give --seed or --seeds, not both"));
     }
-    let mut runs = Vec::with_capacity(seeds.len());
-    for &seed in seeds {
-        let mut config = config.clone();
-        config.packing.seed = seed;
-        runs.push(solve_cases(&config, args, problem)?);
-    }
-    print_over_seeds(&runs, seeds, problem, args.format)
-}
-
-/// The method, the cases and the answers of the subcommand's sweep under `config`.
-fn solve_cases(
-    config: &Config,
-    args: &CaseArgs,
-    problem: Problem,
-) -> Result<(Box<dyn crate::core::method::Method>, Vec<Case>, Answers)> {
-    let method = crate::app::registry::find(config, &args.method, &problem)?;
-    let contrasts = if args.contrast.is_empty() {
-        config.sweep.contrasts.clone()
-    } else {
-        args.contrast.clone()
-    };
+    config.validate()?;
     let cell = config.cell()?;
-    let cases = contrasts
-        .iter()
-        .map(|&c| config.case_on(&cell, problem, c))
-        .collect::<Result<Vec<_>>>()?;
-    for case in &cases {
-        case.validate_general()?;
+    let request = crate::app::solve::Request {
+        config,
+        cell: &cell,
+        method: &args.method,
+        problem,
+        contrasts: &args.contrast,
+        seeds: &args.packing.seeds,
+        context: &crate::core::context::RunContext::shared(),
+    };
+    let outcome = crate::app::solve::solve(&request, &mut crate::app::solve::sweep_runner)?;
+    print_lines(&outcome.lines, !request.seeds.is_empty(), args.format);
+    for (at, e) in &outcome.errors {
+        eprintln!("error: {at}: {e}");
     }
-    let answers = std::sync::Mutex::new(Vec::new());
-    let last = std::sync::Mutex::new(Instant::now());
-    method.solve_sweep(&cases, &|k, answer| {
-        let mut t = last.lock().unwrap_or_else(|p| p.into_inner());
-        let seconds = t.elapsed().as_secs_f64();
-        *t = Instant::now();
-        answers
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .push((k, answer, seconds));
-    });
-    let mut answers = answers.into_inner().unwrap_or_default();
-    answers.sort_by_key(|a| a.0);
-    Ok((method, cases, answers))
+    outcome.into_result().map(|_| ())
 }
 
-/// JSON has no inf: a perfect conductor's contrast is the string "inf".
-fn contrast_json(contrast: f64) -> serde_json::Value {
-    if contrast.is_finite() {
-        serde_json::json!(contrast)
-    } else {
-        serde_json::json!("inf")
-    }
-}
-
-/// The keys every JSON result line starts with.
-fn json_line(
-    method: &dyn crate::core::method::Method,
-    problem: Problem,
-    property: crate::core::case::Property,
-    contrast: f64,
-    value: f64,
-    seconds: f64,
-) -> serde_json::Value {
-    serde_json::json!({
-        "method": method.id(),
-        "row": method.row(),
-        "problem": problem.name(),
-        "property": property.name(),
-        "contrast": contrast_json(contrast),
-        "value": value,
-        "seconds": seconds,
-    })
-}
-
-fn print_table_header() {
-    println!(
-        "{:<14} {:<14} {:>10} {:>14} {:>10}",
-        "method", "property", "contrast", "value", "seconds"
-    );
-}
-
-/// Prints the answers of one sweep; returns the first error after printing the rest.
-fn print_answers(
-    method: &dyn crate::core::method::Method,
-    cases: &[Case],
-    problem: Problem,
-    answers: Answers,
-    format: Format,
-) -> Result<()> {
-    if format == Format::Table {
-        print_table_header();
-    }
-    let mut first_error = None;
-    for (k, answer, seconds) in answers {
-        let effective = match answer {
-            Ok(e) => e,
-            Err(e) => {
-                eprintln!(
-                    "error: {} at contrast {}: {e}",
-                    method.id(),
-                    cases[k].contrast
-                );
-                first_error.get_or_insert(e);
-                continue;
-            }
-        };
-        for (property, value) in &effective.values {
-            match format {
-                Format::Table => println!(
-                    "{:<14} {:<14} {:>10} {:>14.6} {:>10.3}",
-                    method.id(),
-                    property.name(),
-                    cases[k].contrast,
-                    value,
-                    seconds
-                ),
-                Format::Json => {
-                    let mut line = json_line(
-                        method,
-                        problem,
-                        *property,
-                        cases[k].contrast,
-                        *value,
-                        seconds,
-                    );
-                    if let (Some(obj), Ok(serde_json::Value::Object(info))) =
-                        (line.as_object_mut(), serde_json::to_value(&effective.info))
-                    {
-                        for (key, v) in info {
-                            if key == "extra" {
-                                if let serde_json::Value::Object(extra) = v {
-                                    obj.extend(extra);
-                                }
-                            } else {
-                                obj.insert(key, v);
-                            }
-                        }
-                        if let Some(t) = &effective.tensor {
-                            obj.insert(
-                                "tensor".into(),
-                                serde_json::json!(cases[k].normalized_tensor(t)),
-                            );
-                        }
-                    }
-                    println!("{line}");
-                }
-            }
+/// Prints result lines as JSON lines or as a table (with the seed columns `std` and
+/// `ci95` when `over_seeds`).
+fn print_lines(lines: &[serde_json::Value], over_seeds: bool, format: Format) {
+    if format == Format::Json {
+        for line in lines {
+            println!("{line}");
         }
+        return;
     }
-    match first_error {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
-}
-
-/// Prints, per case and property, the mean over the seeds' sweeps (`value`, and the
-/// elementwise mean `tensor`), the sample standard deviation `std`, the 95 % Student t
-/// half-width `ci95` (the interval is value +- ci95) and the `seeds`; a case that fails
-/// for any seed is an error (printed, and returned after the rest).
-fn print_over_seeds(
-    runs: &[(Box<dyn crate::core::method::Method>, Vec<Case>, Answers)],
-    seeds: &[u64],
-    problem: Problem,
-    format: Format,
-) -> Result<()> {
-    use crate::harness::suite::Ensemble;
-    let (method, cases, _) = &runs[0];
-    if format == Format::Table {
+    let text = |line: &serde_json::Value, key: &str| match &line[key] {
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    };
+    let number = |line: &serde_json::Value, key: &str| line[key].as_f64().unwrap_or(f64::NAN);
+    if over_seeds {
         println!(
             "{:<14} {:<14} {:>10} {:>14} {:>12} {:>12}",
             "method", "property", "contrast", "mean", "std", "ci95"
         );
+    } else {
+        println!(
+            "{:<14} {:<14} {:>10} {:>14} {:>10}",
+            "method", "property", "contrast", "value", "seconds"
+        );
     }
-    let mut first_error = None;
-    for (k, case) in cases.iter().enumerate() {
-        let mut answers = Vec::with_capacity(runs.len());
-        let mut seconds = 0.0;
-        for (run, &seed) in runs.iter().zip(seeds) {
-            match run.2.iter().find(|a| a.0 == k) {
-                Some((_, Ok(e), s)) => {
-                    answers.push(e);
-                    seconds += s;
-                }
-                Some((_, Err(e), _)) => {
-                    eprintln!(
-                        "error: {} at contrast {} (seed {seed}): {e}",
-                        method.id(),
-                        case.contrast
-                    );
-                    first_error.get_or_insert(e.duplicate());
-                }
-                None => {
-                    first_error.get_or_insert(Error::numerical(format!(
-                        "{}: no answer at contrast {} (seed {seed})",
-                        method.id(),
-                        case.contrast
-                    )));
-                }
-            }
-        }
-        if answers.len() != runs.len() {
-            continue;
-        }
-        for (property, _) in &answers[0].values {
-            let values: Vec<f64> = answers.iter().filter_map(|e| e.get(*property)).collect();
-            let Some(ensemble) = Ensemble::of(&values).filter(|e| e.n == runs.len()) else {
-                continue;
-            };
-            let (sd, ci95) = (
-                ensemble.sd.unwrap_or(0.0),
-                ensemble.half_width.unwrap_or(0.0),
+    for line in lines {
+        let (method, property) = (text(line, "method"), text(line, "property"));
+        // A number, or "inf".
+        let contrast = line["contrast"].as_f64().unwrap_or(f64::INFINITY);
+        if over_seeds {
+            println!(
+                "{method:<14} {property:<14} {contrast:>10} {:>14.6} {:>12.3e} {:>12.3e}",
+                number(line, "value"),
+                line["std"].as_f64().unwrap_or(0.0),
+                line["ci95"].as_f64().unwrap_or(0.0)
             );
-            match format {
-                Format::Table => println!(
-                    "{:<14} {:<14} {:>10} {:>14.6} {:>12.3e} {:>12.3e}",
-                    method.id(),
-                    property.name(),
-                    case.contrast,
-                    ensemble.mean,
-                    sd,
-                    ci95
-                ),
-                Format::Json => {
-                    let mut line = json_line(
-                        &**method,
-                        problem,
-                        *property,
-                        case.contrast,
-                        ensemble.mean,
-                        seconds,
-                    );
-                    if let Some(obj) = line.as_object_mut() {
-                        obj.insert("std".into(), serde_json::json!(ensemble.sd));
-                        obj.insert("ci95".into(), serde_json::json!(ensemble.half_width));
-                        obj.insert("seeds".into(), serde_json::json!(seeds));
-                    }
-                    let tensors: Vec<Vec<Vec<f64>>> = answers
-                        .iter()
-                        .filter_map(|e| e.tensor.as_ref().map(|t| case.normalized_tensor(t)))
-                        .collect();
-                    if tensors.len() == answers.len() {
-                        let n = tensors.len() as f64;
-                        let mean: Vec<Vec<f64>> = (0..tensors[0].len())
-                            .map(|r| {
-                                (0..tensors[0][r].len())
-                                    .map(|c| tensors.iter().map(|t| t[r][c]).sum::<f64>() / n)
-                                    .collect()
-                            })
-                            .collect();
-                        if let Some(obj) = line.as_object_mut() {
-                            obj.insert("tensor".into(), serde_json::json!(mean));
-                        }
-                    }
-                    println!("{line}");
-                }
-            }
+        } else {
+            println!(
+                "{method:<14} {property:<14} {contrast:>10} {:>14.6} {:>10.3}",
+                number(line, "value"),
+                number(line, "seconds")
+            );
         }
-    }
-    match first_error {
-        Some(e) => Err(e),
-        None => Ok(()),
     }
 }
 

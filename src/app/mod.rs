@@ -5,4 +5,5 @@ pub mod cli;
 pub mod config;
 pub mod registry;
 pub mod run;
+pub mod solve;
 pub mod suite;

@@ -43,7 +43,17 @@ pub fn registry(config: &Config, context: &Arc<RunContext>) -> Vec<Box<dyn Metho
 /// Finds the method with command-line name `id` that answers `problem` (two methods may
 /// share an id when they answer different problems, e.g. the thermal and elastic DEM).
 pub fn find(config: &Config, id: &str, problem: &Problem) -> Result<Box<dyn Method>> {
-    let all = registry(config, &RunContext::shared());
+    find_in(config, id, problem, &RunContext::shared())
+}
+
+/// As [`find`], the method sharing the intermediate results of `context`.
+pub fn find_in(
+    config: &Config,
+    id: &str,
+    problem: &Problem,
+    context: &Arc<RunContext>,
+) -> Result<Box<dyn Method>> {
+    let all = registry(config, context);
     let mut ids: Vec<&str> = all
         .iter()
         .filter(|m| m.supports(problem))
