@@ -207,12 +207,12 @@ fn load_config(path: &Option<PathBuf>) -> Result<Config> {
 }
 
 impl CaseArgs {
-    fn apply(&self, config: &mut Config) -> Result<()> {
+    /// Writes the given options into `config`.
+    pub fn apply(&self, config: &mut Config) {
         self.cell.apply(config);
         self.packing.apply(config);
         self.fft.apply(config);
         self.fem.apply(config);
-        Ok(())
     }
 }
 
@@ -361,14 +361,17 @@ fn run_suite(
     Ok(code)
 }
 
-/// Runs the command line; returns the process exit code.
-pub fn run(cli: Cli) -> Result<i32> {
-    let mut config = load_config(&cli.config)?;
-    match cli.command {
+/// For `thermal` and `elastic`: writes the command's options into `config` and returns
+/// its case options and problem; `None` for the other commands.
+pub fn case_command<'a>(
+    command: &'a Command,
+    config: &mut Config,
+) -> Option<(&'a CaseArgs, Problem)> {
+    let (case, problem) = match command {
         Command::Thermal { case, dem } => {
-            case.apply(&mut config)?;
-            dem.apply(&mut config);
-            run_cases(&config, &case, Problem::Thermal)?;
+            case.apply(config);
+            dem.apply(config);
+            (case, Problem::Thermal)
         }
         Command::Elastic {
             case,
@@ -376,13 +379,27 @@ pub fn run(cli: Cli) -> Result<i32> {
             top,
             dem,
         } => {
-            case.apply(&mut config)?;
-            dem.apply(&mut config);
+            case.apply(config);
+            dem.apply(config);
             let problem = match test {
-                TestKind::Tension => Problem::Tension { top },
+                TestKind::Tension => Problem::Tension { top: *top },
                 TestKind::Shear => Problem::Shear,
             };
-            run_cases(&config, &case, problem)?;
+            (case, problem)
+        }
+        _ => return None,
+    };
+    Some((case, problem))
+}
+
+/// Runs the command line; returns the process exit code.
+pub fn run(cli: Cli) -> Result<i32> {
+    let mut config = load_config(&cli.config)?;
+    match cli.command {
+        Command::Thermal { .. } | Command::Elastic { .. } => {
+            if let Some((case, problem)) = case_command(&cli.command, &mut config) {
+                run_cases(&config, case, problem)?;
+            }
         }
         Command::Pack {
             packing,
