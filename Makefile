@@ -7,7 +7,11 @@ OUT ?= reports
 
 SUITES ?= paper arrays random
 
-.PHONY: reproduce-tables reproduce-quick benchmark test test-full snapshot bench lint clean-reports
+PYTHON ?= python3
+# The virtual environment of the Python tests (made afresh by every `make test-python`).
+PYENV ?= target/pyenv
+
+.PHONY: reproduce-tables reproduce-quick benchmark test test-rust test-python test-full snapshot bench lint clean-reports
 
 ## The full reproduction (the paper's resolutions) into reports/, then the band check.
 reproduce-tables:
@@ -31,9 +35,21 @@ benchmark:
 		fi; \
 	done; exit $$status
 
-## The test suite (the README's test command; CI runs it).
-test:
+## The test suite (the README's test command; CI runs it): the cargo tests, then the
+## Python package built into a fresh virtual environment and its pytest tests.
+test: test-rust test-python
+
+test-rust:
 	$(CARGO) test --release
+
+## Builds and installs the Python package (pip runs maturin; numpy and pytest come from
+## PyPI) into a fresh $(PYENV), then runs python/tests against target/release/demhom.
+test-python:
+	rm -rf $(PYENV)
+	$(PYTHON) -m venv $(PYENV)
+	$(PYENV)/bin/python -m pip install --quiet --disable-pip-version-check "./python[test]"
+	$(CARGO) build --release --bin demhom
+	$(PYENV)/bin/python -m pytest -q python/tests
 
 ## The ignored tests: the paper's resolutions and seed studies (many minutes; not part of
 ## reproduce-tables or test).

@@ -1,0 +1,355 @@
+"""demhom from Python: effective thermoelastic properties of 2D fibre composites.
+
+Every method of the command line (DEM, FFT, FE, the multipole references and the
+analytical models) answers the same question: a cell, a problem and a contrast in,
+normalized effective properties out.
+
+Conventions (the command line's):
+
+* Lengths are in m. The paper's cell is a square of side 0.035 m with one centred fibre.
+* ``contrast`` c is the fibre-to-matrix ratio of the conductivity (``"thermal"``) or the
+  Young modulus (``"tension"``, ``"shear"``); 0 is a pore, ``math.inf`` a perfectly
+  conducting or rigid fibre.
+* ``value`` is normalized by the matrix: lambda*/lambda_m, E*/E_m, nu* (not normalized)
+  and G*/G_m; ``tensor`` is the normalized 2x2 conductivity or 3x3 Voigt stiffness
+  (plane stress) when the method gives it.
+
+Settings take the command line's names with underscores (``particles=2000``,
+``boundary="periodic"``, ``resolution=256``) or whole configuration sections as dicts
+(``packing={"particles": 2000}``, ``fft={"scheme": "cg"}``); ``config="file.toml"``
+reads a configuration file first. ``demhom config --print-default`` lists every key.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _demhom
+from ._demhom import Microstructure, NotConvergedError, NumericalError, clear_cache
+
+__version__ = _demhom.__version__
+
+__all__ = [
+    "Microstructure",
+    "NotConvergedError",
+    "NumericalError",
+    "PROBLEMS",
+    "circles",
+    "clear_cache",
+    "hexagonal_array",
+    "image",
+    "methods",
+    "paper_cell",
+    "random_cell",
+    "read_results",
+    "run_suite",
+    "solve",
+    "square_array",
+    "suites",
+]
+
+PROBLEMS = ("thermal", "tension", "shear")
+"""The problems: conduction, the tensile test (E*, nu*) and the shear test (G*)."""
+
+# The configuration's sections: a setting with one of these names is a section (a dict).
+_SECTIONS = (
+    "cell",
+    "matrix",
+    "inclusion",
+    "sweep",
+    "homogeneous_test",
+    "packing",
+    "dem_thermal",
+    "dem_elastic",
+    "fft",
+    "fem",
+    "quick",
+)
+
+_PAPER_SIDE = 0.035
+
+
+def _cell(**spec: Any) -> Microstructure:
+    spec = {k: v for k, v in spec.items() if v is not None}
+    return _demhom.microstructure_from_spec(json.dumps(spec))
+
+
+def paper_cell(
+    side: float = _PAPER_SIDE,
+    fibre_radius: Optional[float] = None,
+    fraction: Optional[float] = None,
+    thickness: float = 1.0,
+) -> Microstructure:
+    """The paper's cell: a square of side ``side`` (m) with one centred fibre of radius
+    ``fibre_radius`` (m; default 0.25 side) or area ``fraction``."""
+    if fibre_radius is None and fraction is None:
+        fibre_radius = 0.25 * side
+    return _cell(
+        microstructure="single",
+        side=side,
+        fibre_radius=fibre_radius,
+        fraction=fraction,
+        thickness=thickness,
+    )
+
+
+def square_array(fraction: float, side: float = _PAPER_SIDE, thickness: float = 1.0) -> Microstructure:
+    """The square array of period ``side`` (m) at fibre area ``fraction`` (< pi/4)."""
+    return _cell(microstructure="square-array", side=side, fraction=fraction, thickness=thickness)
+
+
+def hexagonal_array(
+    fraction: float, spacing: float = _PAPER_SIDE, thickness: float = 1.0
+) -> Microstructure:
+    """The hexagonal array of fibre spacing ``spacing`` (m) in its rectangular period
+    spacing x sqrt(3) spacing (two fibres), at fibre area ``fraction`` (< 0.9069)."""
+    return _cell(microstructure="hexagonal", side=spacing, fraction=fraction, thickness=thickness)
+
+
+def random_cell(
+    fraction: float,
+    fibres: int = 30,
+    min_gap: float = 0.0,
+    seed: int = 1,
+    side: float = _PAPER_SIDE,
+    thickness: float = 1.0,
+) -> Microstructure:
+    """A square periodic cell of side ``side`` (m) with ``fibres`` equal fibres at area
+    ``fraction``, placed at random (seed ``seed``) at least ``min_gap`` fibre radii apart."""
+    return _cell(
+        microstructure="random",
+        side=side,
+        fraction=fraction,
+        fibres=fibres,
+        min_gap=min_gap,
+        geometry_seed=seed,
+        thickness=thickness,
+    )
+
+
+def circles(
+    centres: Any, radii: Any, lx: float, ly: Optional[float] = None, thickness: float = 1.0
+) -> Microstructure:
+    """A periodic cell ``lx`` x ``ly`` (m; ``ly`` defaults to ``lx``) with circular fibres:
+    ``centres`` of shape (n, 2) and ``radii`` of shape (n,) or a scalar, in m. Fibres
+    may cross the cell boundary (periodic wrap) but must not overlap."""
+    centres = np.ascontiguousarray(centres, dtype=np.float64)
+    if centres.ndim == 1 and centres.size == 2:
+        centres = centres.reshape(1, 2)
+    radii = np.broadcast_to(np.asarray(radii, dtype=np.float64), (centres.shape[0],))
+    return _demhom.microstructure_from_circles(
+        float(lx), float(lx if ly is None else ly), centres, np.ascontiguousarray(radii), thickness
+    )
+
+
+def image(
+    phases: Any,
+    lx: Optional[float] = None,
+    ly: Optional[float] = None,
+    *,
+    pixel_size: Optional[float] = None,
+    threshold: float = 0.5,
+    thickness: float = 1.0,
+) -> Microstructure:
+    """A periodic cell from a segmented image: ``phases`` of shape (ny, nx), the top row
+    first (as ``matplotlib.pyplot.imshow`` shows it). Booleans and integers: non-zero is
+    fibre; floats (grey levels in [0, 1]): fibre where >= ``threshold``. The cell is
+    ``lx`` x ``ly`` (m; ``ly`` defaults to square pixels, lx ny / nx), or give the side
+    ``pixel_size`` (m) of square pixels instead."""
+    phases = np.asarray(phases)
+    if phases.ndim != 2:
+        raise ValueError(f"invalid input: a phase image is 2D (ny, nx), got shape {phases.shape}")
+    if np.issubdtype(phases.dtype, np.floating):
+        labels = phases >= threshold
+    else:
+        labels = phases != 0
+    ny, nx = labels.shape
+    if (pixel_size is None) == (lx is None):
+        raise ValueError("invalid input: give the cell width lx or the pixel_size (m), not both")
+    if pixel_size is not None:
+        if ly is not None:
+            raise ValueError("invalid input: pixel_size sets ly; do not give both")
+        lx, ly = nx * pixel_size, ny * pixel_size
+    elif ly is None:
+        ly = lx * ny / nx
+    return _demhom.microstructure_from_image(
+        np.ascontiguousarray(labels, dtype=np.uint8), float(lx), float(ly), thickness
+    )
+
+
+def _option_words(settings: Dict[str, Any]) -> List[str]:
+    """Command-line words of the settings: ``particles=2000`` -> ``--particles=2000``;
+    True -> the bare flag; False and None -> nothing; a sequence -> comma-separated."""
+    words: List[str] = []
+    for key, value in settings.items():
+        flag = "--" + key.replace("_", "-")
+        if value is None or value is False:
+            continue
+        if value is True:
+            words.append(flag)
+        elif isinstance(value, (list, tuple, range, np.ndarray)):
+            words.append(flag + "=" + ",".join(_word(v) for v in value))
+        else:
+            words.append(flag + "=" + _word(value))
+    return words
+
+
+def _word(value: Any) -> str:
+    if isinstance(value, float):
+        return "inf" if value == math.inf else repr(value)
+    return str(value)
+
+
+def _split(config: Any, settings: Dict[str, Any]):
+    sections = {k: settings.pop(k) for k in list(settings) if k in _SECTIONS}
+    for name, section in sections.items():
+        if not isinstance(section, dict):
+            raise ValueError(
+                f"invalid input: setting '{name}' is a configuration section: give a dict"
+            )
+    config_file = None if config is None else os.fspath(config)
+    overrides = json.dumps(sections, allow_nan=False) if sections else None
+    return config_file, overrides, _option_words(settings)
+
+
+def _contrasts(contrast: Union[None, float, Iterable[float]]) -> List[float]:
+    if contrast is None:
+        return []
+    if isinstance(contrast, (int, float, np.floating, np.integer)):
+        return [float(contrast)]
+    return [float(c) for c in contrast]
+
+
+def _line(text: str) -> Dict[str, Any]:
+    line = json.loads(text)
+    if line.get("contrast") == "inf":
+        line["contrast"] = math.inf
+    return line
+
+
+def solve(
+    problem: str,
+    method: str,
+    contrast: Union[None, float, Sequence[float]] = None,
+    microstructure: Union[None, Microstructure, str, os.PathLike] = None,
+    *,
+    config: Union[None, str, os.PathLike] = None,
+    **settings: Any,
+) -> List[Dict[str, Any]]:
+    """Solves ``problem`` (``"thermal"``, ``"tension"`` or ``"shear"``) with ``method``
+    (``methods()`` lists them) at ``contrast`` (a number or a sequence; None: the paper's
+    13 contrasts) on ``microstructure``: a :class:`Microstructure`, or the command
+    line's ``--microstructure`` (``"square-array"``, ``"hexagonal"``, ``"random"`` or a
+    file) completed by settings such as ``fraction=0.5``; None: the paper's cell.
+
+    Returns one dict per result line, with the keys of ``demhom thermal|elastic --format
+    json``: ``method``, ``row``, ``problem``, ``property``, ``contrast`` (a float,
+    ``math.inf`` for a perfect conductor or rigid fibre), ``value``, ``seconds``, the
+    method's diagnostics and, when given, ``tensor``; with ``seeds=[1, 2, 3, 4]`` the
+    mean over the packing seeds with ``std``, ``ci95`` and ``seeds``.
+    ``pandas.DataFrame(solve(...))`` is a table.
+
+    Raises ``ValueError`` for invalid input (the command line's message),
+    ``NotConvergedError`` when a solver does not converge and ``NumericalError`` for a
+    numerical failure (both ``RuntimeError``). The solve releases the GIL; Ctrl-C stops
+    it between cases.
+    """
+    if isinstance(microstructure, (str, os.PathLike)):
+        settings = {"microstructure": os.fspath(microstructure), **settings}
+        microstructure = None
+    config_file, overrides, words = _split(config, settings)
+    lines = _demhom.solve(
+        problem,
+        method,
+        _contrasts(contrast),
+        microstructure,
+        config_file,
+        overrides,
+        words,
+    )
+    return [_line(t) for t in lines]
+
+
+def methods() -> List[Dict[str, Any]]:
+    """The registered methods: ``id``, ``row`` (table label), ``description`` and the
+    ``problems`` they answer."""
+    return [
+        {"id": i, "row": r, "description": d, "problems": p}
+        for (i, r, d, p) in _demhom.methods()
+    ]
+
+
+def suites() -> Dict[str, str]:
+    """The bundled benchmark suites: name -> description."""
+    return dict(_demhom.suites())
+
+
+def run_suite(
+    suite: str,
+    out: Union[str, os.PathLike],
+    *,
+    quick: bool = False,
+    force: bool = False,
+    references: Union[None, str, os.PathLike] = None,
+    config: Union[None, str, os.PathLike] = None,
+    **sections: Any,
+) -> Dict[str, Any]:
+    """Runs a benchmark suite (a bundled name, ``suites()``, or a TOML file; ``"paper"``
+    is the paper's reproduction, checked against ``references``) into the folder
+    ``out``, as ``demhom reproduce --suite SUITE --out OUT`` does: cases already stored
+    there are reused. Returns the run's summary (cases computed, reused, failed, and the
+    band check). ``read_results(out)`` reads the values back."""
+    config_file, overrides, words = _split(config, sections)
+    if words:
+        raise ValueError(
+            f"invalid input: a suite takes configuration sections only, not {' '.join(words)}"
+        )
+    summary = _demhom.run_suite(
+        suite,
+        os.fspath(out),
+        quick,
+        force,
+        None if references is None else os.fspath(references),
+        config_file,
+        overrides,
+    )
+    return json.loads(summary)
+
+
+def _number(text: str) -> Any:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def read_results(folder: Union[str, os.PathLike]) -> List[Dict[str, Any]]:
+    """The values of a run or suite folder: the rows of ``results.csv`` (a run) or of
+    every instance's ``results.csv`` (a suite, with an ``instance`` key), numbers as
+    floats."""
+    folder = os.fspath(folder)
+    found = []
+    if os.path.isfile(os.path.join(folder, "results.csv")):
+        found.append((None, os.path.join(folder, "results.csv")))
+    else:
+        for name in sorted(os.listdir(folder)):
+            path = os.path.join(folder, name, "results.csv")
+            if os.path.isfile(path):
+                found.append((name, path))
+    if not found:
+        raise ValueError(f"invalid input: {folder}: no results.csv (not a demhom run folder)")
+    rows: List[Dict[str, Any]] = []
+    for instance, path in found:
+        with open(path, newline="") as handle:
+            for row in csv.DictReader(handle):
+                record = {k: _number(v) for k, v in row.items()}
+                if instance is not None:
+                    record["instance"] = instance
+                rows.append(record)
+    return rows

@@ -1,0 +1,245 @@
+"""The Python package against the command line and against exact facts.
+
+Run from the repository: ``make test-python`` (builds the package into a virtual
+environment and runs these tests); the command line is ``target/release/demhom``.
+"""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import demhom
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+CLI = os.environ.get("DEMHOM_CLI", os.path.join(REPO, "target", "release", "demhom"))
+
+
+@pytest.fixture(scope="session")
+def cli():
+    if not os.path.isfile(CLI):
+        subprocess.run(["cargo", "build", "--release", "--bin", "demhom"], cwd=REPO, check=True)
+
+    def run(*args):
+        done = subprocess.run([CLI, *args, "--format", "json"], capture_output=True, text=True)
+        return done.returncode, [json.loads(l) for l in done.stdout.splitlines()], done.stderr
+
+    return run
+
+
+def without_time(line):
+    line = dict(line)
+    line.pop("seconds")
+    if line.get("contrast") == "inf":
+        line["contrast"] = math.inf
+    return line
+
+
+# (problem, method, contrasts, microstructure, python settings, CLI options)
+SAME_CASES = [
+    ("thermal", "hashin", [0.01, 10, math.inf], None, {}, []),
+    ("thermal", "rayleigh", [0.1, 10], ("hexagonal", 0.5), {}, []),
+    ("thermal", "fft", [10], ("square-array", 0.3), {"resolution": 64}, ["--resolution", "64"]),
+    ("shear", "fft", [0.1], ("hexagonal", 0.4), {"resolution": 32}, ["--resolution", "32"]),
+    ("tension", "fem-periodic", [5], None, {"mesh_n": 20}, ["--mesh-n", "20"]),
+    (
+        "thermal",
+        "dem",
+        [0.01, 100],
+        None,
+        {"particles": 300, "seed": 3},
+        ["--particles", "300", "--seed", "3"],
+    ),
+    (
+        "shear",
+        "dem",
+        [10],
+        None,
+        {"particles": 300, "boundary": "periodic"},
+        ["--particles", "300", "--boundary", "periodic"],
+    ),
+    ("thermal", "dem", [0.1], None, {"particles": 200, "seeds": [1, 2]}, ["--particles", "200", "--seeds", "1,2"]),
+]
+
+
+def cell_of(spec):
+    if spec is None:
+        return None, []
+    kind, fraction = spec
+    make = {"hexagonal": demhom.hexagonal_array, "square-array": demhom.square_array}[kind]
+    return make(fraction), ["--microstructure", kind, "--fraction", str(fraction)]
+
+
+@pytest.mark.parametrize("problem,method,contrasts,spec,settings,options", SAME_CASES)
+def test_values_equal_the_cli_json_bit_for_bit(cli, problem, method, contrasts, spec, settings, options):
+    cell, cell_options = cell_of(spec)
+    lines = demhom.solve(problem, method, contrasts, cell, **settings)
+    command = ["thermal"] if problem == "thermal" else ["elastic", "--test", problem]
+    contrast = ",".join("inf" if c == math.inf else repr(c) for c in contrasts)
+    code, expected, err = cli(*command, "--method", method, "--contrast", contrast, *cell_options, *options)
+    assert code == 0, err
+    assert len(lines) == len(expected) > 0
+    for got, want in zip(lines, expected):
+        # Every key, every float exactly (== on floats is bit equality here: no NaN).
+        assert without_time(got) == without_time(want)
+
+
+def test_image_round_trips_into_the_fft_value_of_the_built_in_geometry():
+    n = 64
+    for cell in (demhom.square_array(0.4), demhom.hexagonal_array(0.5)):
+        pixels = cell.pixelate(n)
+        assert pixels.shape[1] == n and abs(pixels.shape[0] - n * cell.ly / cell.lx) < 2
+        from_image = demhom.image(pixels, cell.lx, cell.ly)
+        assert abs(from_image.fraction - np.mean(pixels)) < 1e-15
+        for problem in ("thermal", "shear"):
+            built_in = demhom.solve(problem, "fft", 10, cell, resolution=n, fft={"full_tensor": True})[0]
+            imaged = demhom.solve(problem, "fft", 10, from_image, resolution=n, fft={"full_tensor": True})[0]
+            # Centre pixels of the circles are the image's pixels: the same pixel map.
+            assert imaged["value"] == pytest.approx(built_in["value"], rel=1e-12, abs=0)
+            assert np.allclose(imaged["tensor"], built_in["tensor"], rtol=0, atol=1e-12)
+
+
+def test_image_rows_run_top_down():
+    # Two unequal fibres on a diagonal: flipping the image upside down flips the sign of
+    # the off-diagonal conductivity, so a wrong row order cannot pass.
+    side, n = 1.0, 64
+    centres = np.array([[0.25, 0.25], [0.68, 0.62]])
+    radii = np.array([0.15, 0.22])
+    fibres = demhom.circles(centres, radii, side)
+    x = (np.arange(n) + 0.5) / n * side
+    y_top_down = (n - 1 - np.arange(n) + 0.5) / n * side
+    X, Y = np.meshgrid(x, y_top_down)
+    inside = np.zeros((n, n), dtype=bool)
+    for (cx, cy), r in zip(centres, radii):
+        inside |= (X - cx) ** 2 + (Y - cy) ** 2 <= r * r
+    assert np.array_equal(inside, fibres.pixelate(n) == 1)
+    a = demhom.solve("thermal", "fft", 10, fibres, resolution=n)[0]["tensor"]
+    b = demhom.solve("thermal", "fft", 10, demhom.image(inside, pixel_size=side / n), resolution=n)[0]["tensor"]
+    assert abs(a[0][1]) > 1e-3
+    assert np.allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_bad_input_raises_value_error_with_the_cli_message(cli):
+    cases = [
+        (dict(problem="thermal", method="bogus"), ["thermal", "--method", "bogus"]),
+        (dict(problem="thermal", method="fft", microstructure="square-array", fraction=0.9),
+         ["thermal", "--method", "fft", "--microstructure", "square-array", "--fraction", "0.9"]),
+        (dict(problem="thermal", method="dem", particles=2), ["thermal", "--method", "dem", "--particles", "2"]),
+    ]
+    for kwargs, argv in cases:
+        with pytest.raises(ValueError) as raised:
+            demhom.solve(contrast=10, **kwargs)
+        code, _, err = cli(*argv, "--contrast", "10")
+        assert code != 0
+        message = err.strip().splitlines()[-1]
+        assert message == "error: " + str(raised.value)
+
+
+def test_invalid_settings_and_microstructures_raise_value_error():
+    with pytest.raises(ValueError, match="unexpected argument '--partcles'"):
+        demhom.solve("thermal", "dem", 1, partcles=200)
+    with pytest.raises(ValueError, match="unknown field `partcles`"):
+        demhom.solve("thermal", "dem", 1, packing={"partcles": 200})
+    with pytest.raises(ValueError, match="problem 'heat'"):
+        demhom.solve("heat", "hashin", 1)
+    with pytest.raises(ValueError, match="overlap"):
+        demhom.circles([[0.5, 0.5], [0.55, 0.5]], 0.1, 1.0)
+    with pytest.raises(ValueError):
+        demhom.square_array(0.9)
+    with pytest.raises(ValueError):
+        demhom.solve("thermal", "hashin", -1)
+
+
+def test_a_solver_that_does_not_converge_raises_a_runtime_error():
+    with pytest.raises(demhom.NotConvergedError) as raised:
+        demhom.solve("thermal", "fft", 100, resolution=32, fft={"max_iterations": 2})
+    assert isinstance(raised.value, RuntimeError)
+    assert "did not converge" in str(raised.value)
+
+
+def test_contrast_limits_and_the_default_sweep():
+    lines = demhom.solve("thermal", "rayleigh", [0, math.inf], demhom.square_array(0.5))
+    assert [l["contrast"] for l in lines] == [0.0, math.inf]
+    # Keller's reciprocity of the square array: lambda(0) lambda(inf) = 1.
+    assert lines[0]["value"] * lines[1]["value"] == pytest.approx(1.0, abs=1e-10)
+    assert len(demhom.solve("thermal", "hashin")) == 13
+
+
+def test_a_solve_releases_the_gil_and_stops_between_cases_on_interrupt():
+    contrasts = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 2, 5, 10, 20, 50, 100] * 4
+    one = time.perf_counter()
+    demhom.solve("thermal", "fft", contrasts[0], resolution=256)
+    one = time.perf_counter() - one
+    ticks = []
+    stop = threading.Event()
+
+    def count():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    timer = threading.Timer(max(3 * one, 0.2), lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            demhom.solve("thermal", "fft", contrasts, resolution=256)
+    finally:
+        stop.set()
+        counter.join()
+        timer.cancel()
+    elapsed = time.perf_counter() - started
+    # Python ran beside the solve (the GIL was released) ...
+    assert len([t for t in ticks if t > started]) > 10
+    # ... and the interrupt stopped it well before its 48 cases were done.
+    assert elapsed < 0.5 * len(contrasts) * one
+
+
+def test_a_suite_runs_into_a_folder_and_reads_back(tmp_path):
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(
+        "\n".join(
+            [
+                'name = "tiny"',
+                'description = "two arrays, the multipole reference and Hashin"',
+                "contrasts = [0.1, 10]",
+                'problems = ["thermal"]',
+                'reference = "rayleigh"',
+                "[[microstructures]]",
+                'id = "square-0.3"',
+                'cell = { microstructure = "square-array", fraction = 0.3 }',
+                "[[microstructures]]",
+                'id = "hex-0.5"',
+                'cell = { microstructure = "hexagonal", fraction = 0.5 }',
+                "[[methods]]",
+                'id = "rayleigh"',
+                "[[methods]]",
+                'id = "hashin"',
+            ]
+        )
+    )
+    summary = demhom.run_suite(str(suite), tmp_path / "out")
+    assert summary["failed"] == []
+    assert summary["computed"] == 8
+    again = demhom.run_suite(str(suite), tmp_path / "out")
+    assert again["computed"] == 0 and again["reused"] == 8
+    rows = demhom.read_results(tmp_path / "out")
+    assert {r["instance"] for r in rows} == {"square-0.3", "hex-0.5"}
+    for row in rows:
+        cell = demhom.square_array(0.3) if row["instance"] == "square-0.3" else demhom.hexagonal_array(0.5)
+        (line,) = demhom.solve("thermal", row["method"], row["contrast"], cell)
+        assert row["value"] == line["value"]
+
+
+def test_methods_and_suites_are_listed():
+    ids = {m["id"] for m in demhom.methods()}
+    assert {"dem", "fft", "fem", "fem-periodic", "rayleigh", "hashin", "mori-tanaka"} <= ids
+    assert {"paper", "arrays", "random"} <= set(demhom.suites())
