@@ -69,6 +69,7 @@ bench:
 lint:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) clippy --release -p demhom-python -- -D warnings
 
 clean-reports:
 	rm -rf $(OUT)/cases
