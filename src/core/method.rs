@@ -4,7 +4,8 @@
 //! a method: a new method implements [`Method`] and is added to that registry.
 
 use crate::core::case::{Case, Effective, Problem};
-use crate::core::error::Result;
+use crate::core::error::{Error, Result};
+use crate::core::fields::Fields;
 
 /// A homogenization method: a case in, effective properties out.
 pub trait Method: Send + Sync {
@@ -57,5 +58,17 @@ pub trait Method: Send + Sync {
         for (k, case) in cases.iter().enumerate() {
             done(k, self.solve(case));
         }
+    }
+    /// The solution fields of one solve of `case` (e.g. the FFT's pixel gradient and flux,
+    /// the DEM's particle temperatures or displacements), computed by the same code path
+    /// as [`Method::solve`], so that the values the fields belong to are the ones `solve`
+    /// returns. A method without fields (the default) returns a clear error.
+    fn fields(&self, case: &Case) -> Result<Vec<Fields>> {
+        let _ = case;
+        Err(Error::invalid(format!(
+            "method `{}` gives no fields (only its effective properties); fields come from \
+             `fft` and `dem`",
+            self.id()
+        )))
     }
 }

@@ -6,6 +6,7 @@ pub mod case;
 pub mod choice;
 pub mod context;
 pub mod error;
+pub mod fields;
 pub mod figure;
 pub mod geometry;
 pub mod graph;

@@ -37,11 +37,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
+use crate::core::fields::{names, FieldKind, Fields};
 use crate::core::method::Method;
 
 pub use discrete::{DiscreteSolver, Discretization, Formulation, GridLaws};
 pub use pixels::{FibreGeometry, Iso, PixelMap};
-pub use solver::{mandel_to_voigt, LoadSolution, SolveOptions, Solver, TensorSolution};
+pub use solver::{mandel_to_voigt, LoadField, LoadSolution, SolveOptions, Solver, TensorSolution};
 
 /// Pixel map of the cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -339,6 +340,17 @@ impl FftMethod {
         if !self.config.discretization.is_fourier() {
             return self.solve_discrete(case, ws);
         }
+        Ok(self.solve_fourier(case, ws, false)?.0)
+    }
+
+    /// The Fourier-discretization solve of `case`; with `want_field`, also the pixel
+    /// fields of the load the answer reads ([`FIELD_LOADS`]), in the solver's form.
+    fn solve_fourier(
+        &self,
+        case: &Case,
+        ws: &mut Workspace,
+        want_field: bool,
+    ) -> Result<(Effective, Option<LoadField>)> {
         if case.contrast == 0.0 || case.contrast == f64::INFINITY {
             case.validate_general()?;
             return Err(Error::invalid(format!(
@@ -355,10 +367,15 @@ impl FftMethod {
         let cfg = &self.config;
         let options = cfg.options();
         let n = cfg.resolution;
-        let shape = self.checked_grid(case, cfg.scheme, |_, _, _| 0)?;
+        // The fields: the gradient and the flux, 8 bytes per component each.
+        let field_bytes = |nx: usize, ny: usize, components: usize| {
+            u64::from(want_field) * 16 * (nx as u64 * ny as u64 * components as u64)
+        };
+        let shape = self.checked_grid(case, cfg.scheme, field_bytes)?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
         let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
+        let mut field = None;
         let (mut eff, iterations, residual, mixed) = match case.problem {
             Problem::Thermal => {
                 let map = PixelMap::<2>::from_geometry(
@@ -368,11 +385,17 @@ impl FftMethod {
                     cfg.pixels,
                 )?;
                 let s = solver(&mut ws.thermal, cfg, shape)?;
+                let load = [0.0, 1.0];
                 let (k, it, res) = if full_tensor {
-                    let t = s.effective_tensor(&map, &options)?;
+                    let (t, kept) =
+                        s.effective_tensor_keeping(&map, &options, want_field.then_some(1))?;
+                    field = kept;
                     (t.tensor, t.iterations, t.residual)
                 } else {
-                    let sol = s.solve(&map, [0.0, 1.0], &options)?;
+                    let sol = s.solve(&map, load, &options)?;
+                    if want_field {
+                        field = Some(s.field(&map, load)?);
+                    }
                     let (kxy, kyy) = (sol.mean[0], sol.mean[1]);
                     ([[kyy, kxy], [kxy, kyy]], sol.iterations, sol.residual())
                 };
@@ -391,16 +414,28 @@ impl FftMethod {
                     cfg.pixels,
                 )?;
                 let s = solver(&mut ws.elastic, cfg, shape)?;
+                let stiffness = |t: TensorSolution<3>| StiffnessSolve {
+                    tensor: t.tensor,
+                    iterations: t.iterations,
+                    residual: t.residual,
+                };
                 if full_tensor {
-                    let key = stiffness_key(cfg, case);
-                    let t = self.context.get_or_compute(&key, || {
-                        let t = s.effective_tensor(&map, &options)?;
-                        Ok(StiffnessSolve {
-                            tensor: t.tensor,
-                            iterations: t.iterations,
-                            residual: t.residual,
-                        })
-                    })?;
+                    let t = if want_field {
+                        // The same solve as the cached one, keeping the answer's load.
+                        let j = if matches!(case.problem, Problem::Shear) {
+                            2
+                        } else {
+                            0
+                        };
+                        let (t, kept) = s.effective_tensor_keeping(&map, &options, Some(j))?;
+                        field = kept;
+                        std::sync::Arc::new(stiffness(t))
+                    } else {
+                        let key = stiffness_key(cfg, case);
+                        self.context.get_or_compute(&key, || {
+                            Ok(stiffness(s.effective_tensor(&map, &options)?))
+                        })?
+                    };
                     let c = mandel_to_voigt(&t.tensor);
                     (
                         Effective::from_stiffness(case, c)?,
@@ -410,7 +445,11 @@ impl FftMethod {
                     )
                 } else if matches!(case.problem, Problem::Shear) {
                     // Mandel shear load 1: gamma_xy = sqrt 2; C66 (Voigt) = s_m / 2.
-                    let sol = s.solve(&map, [0.0, 0.0, 1.0], &options)?;
+                    let load = [0.0, 0.0, 1.0];
+                    let sol = s.solve(&map, load, &options)?;
+                    if want_field {
+                        field = Some(s.field(&map, load)?);
+                    }
                     let c66 = 0.5 * sol.mean[2];
                     let mut eff = Effective::new(vec![(
                         Property::Shear,
@@ -425,7 +464,11 @@ impl FftMethod {
                     // Unit e_xx: the first column (C11, C21, C31). With C22 = C11 and
                     // C13 = C23 = 0 (square symmetry), S11 = C11 / (C11^2 - C12^2) and
                     // -S12 / S11 = C12 / C11, whatever C66.
-                    let sol = s.solve(&map, [1.0, 0.0, 0.0], &options)?;
+                    let load = [1.0, 0.0, 0.0];
+                    let sol = s.solve(&map, load, &options)?;
+                    if want_field {
+                        field = Some(s.field(&map, load)?);
+                    }
                     let (c11, c12) = (sol.mean[0], sol.mean[1]);
                     let young = (c11 * c11 - c12 * c12) / c11;
                     let mut eff = Effective::new(vec![
@@ -460,7 +503,128 @@ impl FftMethod {
         eff.info
             .extra
             .insert("seconds".into(), started.elapsed().as_secs_f64());
-        Ok(eff)
+        Ok((eff, field))
+    }
+
+    /// The answer to `case` and its solution fields, by the code path of
+    /// [`Method::solve`] (the answer is the one `solve` returns): see [`FftMethod::fields`].
+    pub fn solve_with_fields(&self, case: &Case) -> Result<(Effective, Vec<Fields>)> {
+        if !self.config.discretization.is_fourier() {
+            return Err(Error::invalid(format!(
+                "fft: fields are given for the fourier discretization only, not {} \
+                 (use --discretization fourier)",
+                self.config.discretization.choice_name()
+            )));
+        }
+        let (eff, field) = self.solve_fourier(case, &mut Workspace::default(), true)?;
+        let field = field.ok_or_else(|| Error::numerical("fft: the solve kept no field"))?;
+        let (nx, ny) = pixels::grid_shape(&case.cell, self.config.resolution)?;
+        let fields = pixel_fields(case, (nx, ny), field);
+        for f in &fields {
+            f.validate()?;
+        }
+        Ok((eff, fields))
+    }
+}
+
+/// The unit macroscopic load of each problem's fields: the gradient (0, 1) K/m (heat
+/// along y, the direction of the DEM and FE tests and of the reported lambda_yy), the
+/// Voigt strain (1, 0, 0) (tension) and (0, 0, 1) (shear, gamma_xy = 1).
+pub const FIELD_LOADS: [(&str, &[f64]); 3] = [
+    ("thermal", &[0.0, 1.0]),
+    ("tension", &[1.0, 0.0, 0.0]),
+    ("shear", &[0.0, 0.0, 1.0]),
+];
+
+/// The [`Fields`] of one solved load of `case` on the `nx` x `ny` grid (see
+/// [`FftMethod::fields`]); Mandel components become Voigt (engineering shear), and the
+/// shear load, solved as the Mandel strain (0, 0, 1) (gamma_xy = sqrt 2), is scaled to
+/// gamma_xy = 1 (the problem is linear).
+fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Vec<Fields> {
+    let kind = FieldKind::Grid {
+        nx,
+        ny,
+        lx: case.cell.lx(),
+        ly: case.cell.ly(),
+    };
+    let LoadField {
+        mut gradient,
+        mut flux,
+    } = field;
+    let make = |name: &str, components: &[&str], units: &str, data, load: &[f64], meaning| Fields {
+        kind: kind.clone(),
+        name: name.into(),
+        components: names(components),
+        units: units.into(),
+        data,
+        load: load.to_vec(),
+        load_meaning: meaning,
+    };
+    match case.problem {
+        Problem::Thermal => {
+            let load = FIELD_LOADS[0].1;
+            for q in &mut flux {
+                *q = -*q;
+            }
+            let meaning = "the macroscopic temperature gradient G (K/m): the field is \
+                           periodic with mean G, heat flowing along -y"
+                .to_string();
+            vec![
+                make(
+                    "temperature_gradient",
+                    &["dT/dx", "dT/dy"],
+                    "K/m",
+                    gradient,
+                    load,
+                    meaning.clone(),
+                ),
+                make(
+                    "heat_flux",
+                    &["qx", "qy"],
+                    "W/m^2",
+                    flux,
+                    load,
+                    format!("{meaning}; q = -lambda grad T, so mean(q) = -Lambda G"),
+                ),
+            ]
+        }
+        _ => {
+            let shear = matches!(case.problem, Problem::Shear);
+            let load = FIELD_LOADS[if shear { 2 } else { 1 }].1;
+            let scale = if shear {
+                std::f64::consts::FRAC_1_SQRT_2
+            } else {
+                1.0
+            };
+            let sqrt2 = std::f64::consts::SQRT_2;
+            for (k, v) in gradient.iter_mut().enumerate() {
+                *v *= if k % 3 == 2 { scale * sqrt2 } else { scale };
+            }
+            for (k, v) in flux.iter_mut().enumerate() {
+                *v *= if k % 3 == 2 { scale / sqrt2 } else { scale };
+            }
+            let meaning = "the macroscopic Voigt strain E (exx, eyy, gxy), strain-controlled: \
+                           the strain is periodic with mean E"
+                .to_string();
+            vec![
+                make(
+                    "strain",
+                    &["exx", "eyy", "gxy"],
+                    "1",
+                    gradient,
+                    load,
+                    meaning.clone(),
+                ),
+                make(
+                    "stress",
+                    &["sxx", "syy", "sxy"],
+                    "Pa",
+                    flux,
+                    load,
+                    format!("{meaning}; mean(stress) = C E (plane stress)"),
+                ),
+            ]
+        }
     }
 }
 
@@ -493,6 +657,22 @@ impl Method for FftMethod {
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
         self.solve_in(case, &mut Workspace::default())
+    }
+    /// The pixel fields of the load the answer reads ([`FIELD_LOADS`]), on the
+    /// `(ny, nx, components)` grid of the solve (Fourier discretization, every scheme and
+    /// pixel rule):
+    /// - thermal, macroscopic gradient G = (0, 1) K/m: `temperature_gradient`
+    ///   (dT/dx, dT/dy; K/m, mean G) and `heat_flux` (qx, qy = -lambda grad T; W/m^2,
+    ///   mean -Lambda G, so qy < 0 and -mean(qy) = lambda_yy);
+    /// - tension, macroscopic strain E = (1, 0, 0), and shear, E = (0, 0, 1) (Voigt,
+    ///   engineering shear, strain-controlled: periodic strain of mean E):
+    ///   `strain` (exx, eyy, gxy; dimensionless) and `stress` (sxx, syy, sxy; Pa, mean C E).
+    ///
+    /// The gradient or strain of the basic and CG schemes is that of the returned
+    /// iterate; Eyre-Milton's is recovered from its state w = s + C0 e and has its mean
+    /// set to E ([`Solver::field`]).
+    fn fields(&self, case: &Case) -> Result<Vec<Fields>> {
+        Ok(self.solve_with_fields(case)?.1)
     }
     /// Solves the cases one after the other with one set of plans and buffers and one
     /// pixel geometry (each solve already uses every core).

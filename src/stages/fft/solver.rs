@@ -770,6 +770,92 @@ impl<const D: usize> Solver<D> {
     }
 }
 
+/// The pixel fields of one solved load, each `(ny, nx, D)` row-major (y the slow index):
+/// the gradient (K/m per unit load) or Mandel strain, and the flux lambda grad T
+/// (W/m^2, the solver's sign: its mean is the mean of [`LoadSolution`]) or Mandel stress
+/// (Pa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadField {
+    pub gradient: Vec<f64>,
+    pub flux: Vec<f64>,
+}
+
+impl<const D: usize> Solver<D> {
+    /// As [`Solver::solve`], with the pixel fields of the returned iterate
+    /// ([`Solver::field`]).
+    pub fn solve_with_field(
+        &mut self,
+        map: &PixelMap<D>,
+        load: [f64; D],
+        options: &SolveOptions,
+    ) -> Result<(LoadSolution<D>, LoadField)> {
+        let solution = self.solve(map, load, options)?;
+        Ok((solution, self.field(map, load)?))
+    }
+
+    /// The pixel fields of the iterate the last [`Solver::solve`] of `load` on `map`
+    /// returned, read from the scheme's state:
+    /// - basic: the state is the gradient e itself (mean E to round-off);
+    /// - CG: the state holds the zero-mean fluctuation x, e = E + x;
+    /// - Eyre-Milton: the state is w = s + C0 e with s = C e, so e = (C + C0)^-1 w. The
+    ///   iterate is only approximately compatible, and its mean is off E by
+    ///   C0^-1 (v_prev - v)^(0) / 2 (v = (C - C0)(C + C0)^-1 w; a convergence error that
+    ///   vanishes with the tolerance): the returned gradient is shifted by the uniform
+    ///   E - mean(e), so that its mean is E exactly.
+    ///
+    /// The flux is C e of the iterate before that shift, so that its mean is the mean
+    /// flux or stress of the solution (to the round-off of the pixel sum).
+    pub fn field(&self, map: &PixelMap<D>, load: [f64; D]) -> Result<LoadField> {
+        let g = &self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let pixels = nx * ny;
+        let mut gradient = vec![0.0; pixels * D];
+        let mut flux = vec![0.0; pixels * D];
+        // (C + C0)^-1 per law (Eyre-Milton only).
+        let inverse_plus: Vec<Mat<D>> = if self.scheme == Scheme::EyreMilton {
+            let c0 = to_dmatrix(&reference_medium(self.scheme, &map.phases).tensor::<D>());
+            map.tensors
+                .iter()
+                .map(|t| {
+                    (to_dmatrix(t) + &c0)
+                        .try_inverse()
+                        .map(|m| from_dmatrix(&m))
+                        .ok_or_else(|| Error::numerical("fft: singular C + C0"))
+                })
+                .collect::<Result<_>>()?
+        } else {
+            Vec::new()
+        };
+        for y in 0..ny {
+            for x in 0..nx {
+                let id = map.ids[y * nx + x] as usize;
+                let state = |c: usize| match self.scheme {
+                    Scheme::Basic | Scheme::EyreMilton => g.state[(y * D + c) * nx + x],
+                    Scheme::Cg => load[c] + g.state[((y * 3) * D + c) * nx + x],
+                };
+                let mut e: [f64; D] = std::array::from_fn(state);
+                if self.scheme == Scheme::EyreMilton {
+                    e = mat_vec(&inverse_plus[id], &e);
+                }
+                let s = mat_vec(&map.tensors[id], &e);
+                let at = (y * nx + x) * D;
+                gradient[at..at + D].copy_from_slice(&e);
+                flux[at..at + D].copy_from_slice(&s);
+            }
+        }
+        if self.scheme == Scheme::EyreMilton {
+            let mut mean = [0.0; D];
+            for (k, v) in gradient.iter().enumerate() {
+                mean[k % D] += v;
+            }
+            for (k, v) in gradient.iter_mut().enumerate() {
+                *v += load[k % D] - mean[k % D] / pixels as f64;
+            }
+        }
+        Ok(LoadField { gradient, flux })
+    }
+}
+
 /// Effective tensor columns: `mean` of the solution of each unit load `loads[j]`
 /// (conductivity W/(m K); Mandel stiffness Pa), with the worst residual and the total
 /// iterations.
@@ -789,23 +875,39 @@ impl<const D: usize> Solver<D> {
         map: &PixelMap<D>,
         options: &SolveOptions,
     ) -> Result<TensorSolution<D>> {
+        Ok(self.effective_tensor_keeping(map, options, None)?.0)
+    }
+
+    /// As [`Solver::effective_tensor`], also returning the pixel fields
+    /// ([`Solver::field`]) of the unit load `keep` (component index), if given.
+    pub fn effective_tensor_keeping(
+        &mut self,
+        map: &PixelMap<D>,
+        options: &SolveOptions,
+        keep: Option<usize>,
+    ) -> Result<(TensorSolution<D>, Option<LoadField>)> {
         let mut tensor = [[0.0; D]; D];
         let mut solutions = Vec::with_capacity(D);
+        let mut kept = None;
         for j in 0..D {
             let mut load = [0.0; D];
             load[j] = 1.0;
             let s = self.solve(map, load, options)?;
+            if keep == Some(j) {
+                kept = Some(self.field(map, load)?);
+            }
             for (i, row) in tensor.iter_mut().enumerate() {
                 row[j] = s.mean[i];
             }
             solutions.push(s);
         }
-        Ok(TensorSolution {
+        let solution = TensorSolution {
             tensor,
             iterations: solutions.iter().map(|s| s.iterations).sum(),
             residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
             solutions,
-        })
+        };
+        Ok((solution, kept))
     }
 }
 

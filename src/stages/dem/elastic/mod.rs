@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::core::case::{Case, Effective, Problem, Property, TopEdge};
 use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
+use crate::core::fields::{names, FieldKind, Fields};
 use crate::core::method::Method;
 use crate::stages::packing::PackingConfig;
 use crate::stages::tessellation::Network;
@@ -487,6 +488,17 @@ impl DemElastic {
         case: &Case,
         prepared: Option<&(Constraints, StaticSolver)>,
     ) -> Result<Effective> {
+        Ok(self.solve_one_with_state(network, cal, case, prepared)?.0)
+    }
+
+    /// [`DemElastic::solve_one`] with the solved test (the test along x).
+    fn solve_one_with_state(
+        &self,
+        network: &Network,
+        cal: &Calibration,
+        case: &Case,
+        prepared: Option<&(Constraints, StaticSolver)>,
+    ) -> Result<(Effective, ElasticSolution)> {
         case.validate_general()?;
         let cfg = &self.config;
         let params = case_parameters(case, cal, cfg.interface)?;
@@ -520,7 +532,7 @@ impl DemElastic {
         }
         eff.info.extra.insert("r_mu".into(), cal.r_mu);
         eff.info.extra.insert("e_mu_pa".into(), cal.e_mu);
-        Ok(eff)
+        Ok((eff, sol))
     }
 }
 
@@ -590,6 +602,14 @@ impl DemElastic {
     /// The periodic problem: the full stiffness tensor of the periodic lattice of the
     /// cell, read as E_x and nu_xy (tension) or G (shear) like the other periodic methods.
     fn solve_periodic(&self, case: &Case) -> Result<Effective> {
+        Ok(self.solve_periodic_with_state(case)?.0)
+    }
+
+    /// [`DemElastic::solve_periodic`] with the lattice and the solution it read.
+    fn solve_periodic_with_state(
+        &self,
+        case: &Case,
+    ) -> Result<(Effective, Lattice, PeriodicElasticity)> {
         case.validate_general()?;
         if !self.supports(&case.problem) {
             return Err(Error::invalid(format!(
@@ -637,7 +657,74 @@ impl DemElastic {
         if k.bodies > 0 {
             x.insert("rigid_bodies".into(), k.bodies as f64);
         }
-        Ok(eff)
+        Ok((eff, lattice, k))
+    }
+
+    /// The answer to `case` and its particle fields, by the code path of
+    /// [`Method::solve`] (the answer is the one `solve` returns): see
+    /// [`DemElastic::fields`].
+    pub fn solve_with_fields(&self, case: &Case) -> Result<(Effective, Vec<Fields>)> {
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(format!(
+                "the elastic DEM (dem) does not solve the {} problem",
+                case.problem.name()
+            )));
+        }
+        let displacement = |lattice: &Lattice, data, load, meaning: &str| Fields {
+            kind: FieldKind::Particles {
+                centres: lattice.centres.clone(),
+                radii: lattice.radii.clone(),
+            },
+            name: "displacement".into(),
+            components: names(&["ux", "uy", "rotation"]),
+            units: "m, m, rad".into(),
+            data,
+            load,
+            load_meaning: meaning.into(),
+        };
+        let (eff, fields) = if self.is_periodic() {
+            let (eff, lattice, k) = self.solve_periodic_with_state(case)?;
+            let (column, load) = match case.problem {
+                Problem::Shear => (2, vec![0.0, 0.0, 1.0]),
+                _ => (0, vec![1.0, 0.0, 0.0]),
+            };
+            let field = displacement(
+                &lattice,
+                k.displacements[column].clone(),
+                load,
+                "the macroscopic Voigt strain E (exx, eyy, gxy): u = E x + u~, u~ periodic \
+                 and 0 at the pinned particle, rotations periodic",
+            );
+            (eff, vec![field])
+        } else {
+            let (network, cal) = self.prepare(&case.cell, &case.matrix)?;
+            let (eff, sol) = self.solve_one_with_state(&network.1, &cal, case, None)?;
+            let meaning = match case.problem {
+                Problem::Shear => {
+                    "the imposed displacement delta (m): u_x = 0 on the bottom edge, u_y = 0 \
+                     on the left, u_x = delta on the top, u_y = delta on the right"
+                }
+                _ => {
+                    "the imposed displacement delta (m): u_x = 0 on the left edge, u_y = 0 \
+                     on the bottom, u_x = delta on the right"
+                }
+            };
+            let load = vec![sol.constraints.delta];
+            let stress = Fields {
+                name: "stress".into(),
+                components: names(&["sxx", "syy", "sxy"]),
+                units: "Pa".into(),
+                data: sol.stress().into_iter().flatten().collect(),
+                load_meaning: format!("{meaning}; the Love-Weber stress of each particle"),
+                ..displacement(&sol.lattice, Vec::new(), load.clone(), "")
+            };
+            let field = displacement(&sol.lattice, sol.u, load, meaning);
+            (eff, vec![field, stress])
+        };
+        for f in &fields {
+            f.validate()?;
+        }
+        Ok((eff, fields))
     }
 }
 
@@ -669,6 +756,19 @@ impl Method for DemElastic {
         })
     }
 
+    /// The particle displacements of the test (the one along x for tension), with the
+    /// packing's centres and radii: `displacement` (ux, uy in m, rotation in rad,
+    /// counter-clockwise).
+    /// - Between walls: the solved test under the imposed edge displacement delta =
+    ///   `strain` L (m, the `load`), and `stress` (sxx, syy, sxy; Pa), the Love-Weber
+    ///   stress of each particle. Particles cut off at c = 0 are held at 0.
+    /// - Periodic: under the macroscopic Voigt strain E = (1, 0, 0) (tension) or
+    ///   (0, 0, 1) (shear, gamma_xy = 1) (the `load`), the full u = E x + u~ (x the centre
+    ///   in the cell) with the periodic fluctuation u~ pinned to 0 at one particle, and
+    ///   the (periodic) rotations. Particles cut off at c = 0 have u~ = 0 and rotation 0.
+    fn fields(&self, case: &Case) -> Result<Vec<Fields>> {
+        Ok(self.solve_with_fields(case)?.1)
+    }
     fn solve(&self, case: &Case) -> Result<Effective> {
         if self.is_periodic() {
             return self.solve_periodic(case);

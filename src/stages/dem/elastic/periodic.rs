@@ -39,6 +39,12 @@ pub struct PeriodicElasticity {
     pub dropped: usize,
     /// Rigid bodies at c = inf.
     pub bodies: usize,
+    /// Per unit strain column (eps_xx, eps_yy, gamma_xy = 1), the particle displacements
+    /// `[ux, uy, theta]` of particle k at `[3 k..3 k + 3]` (m, m, rad): the full
+    /// u = E x_k + u~_k (x_k the centre in the cell) with u~ pinned to 0 at the first free
+    /// particle, and the periodic rotation theta; u~ = 0 and theta = 0 for the particles
+    /// left out at c = 0.
+    pub displacements: [Vec<f64>; 3],
 }
 
 /// E y for the unit strain `column` (0: eps_xx, 1: eps_yy, 2: gamma_xy = 1) (m per unit
@@ -239,11 +245,29 @@ pub fn periodic_stiffness(lattice: &Lattice, period: [f64; 2]) -> Result<Periodi
             "non-finite periodic stiffness of the DEM lattice",
         ));
     }
+    let displacements = std::array::from_fn(|s| {
+        (0..3 * n)
+            .map(|g| {
+                let e = &map[g];
+                let fluctuation = e.terms[..e.count]
+                    .iter()
+                    .map(|&(p, a)| a * rhs[s][p])
+                    .sum::<f64>()
+                    + e.affine[s];
+                let k = g / 3;
+                match g % 3 {
+                    2 => fluctuation,
+                    r => strained(s, lattice.centres[k])[r] + fluctuation,
+                }
+            })
+            .collect()
+    });
     Ok(PeriodicElasticity {
         tensor,
         dofs,
         dropped,
         bodies,
+        displacements,
     })
 }
 

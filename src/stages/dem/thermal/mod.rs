@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::core::case::{Case, Effective, Problem, Property};
 use crate::core::context::RunContext;
 use crate::core::error::{require_positive, Error, Result};
+use crate::core::fields::{names, FieldKind, Fields};
 use crate::core::method::Method;
 use crate::stages::tessellation::Network;
 
@@ -284,14 +285,26 @@ impl DemThermal {
         case: &Case,
         steady: Option<&SteadySolver>,
     ) -> Result<Effective> {
-        let mut along_y = self.solve_along_y(network, case, steady)?;
+        Ok(self.solve_on_with_state(network, case, steady)?.0)
+    }
+
+    /// [`DemThermal::solve_on`] with the network and particle temperatures of the test
+    /// along y.
+    fn solve_on_with_state(
+        &self,
+        network: &Network,
+        case: &Case,
+        steady: Option<&SteadySolver>,
+    ) -> Result<(Effective, ThermalNetwork, Vec<f64>)> {
+        let (mut along_y, net, temperatures) = self.solve_along_y(network, case, steady)?;
         if !case.cell.is_centred_fibre() {
-            let along_x = self.solve_along_y(&network.transposed(), &case.transposed(), None)?;
+            let (along_x, _, _) =
+                self.solve_along_y(&network.transposed(), &case.transposed(), None)?;
             let extra = &mut along_y.info.extra;
             extra.insert("conductivity_x".into(), along_x.values[0].1);
             extra.insert("conductivity_y".into(), along_y.values[0].1);
         }
-        Ok(along_y)
+        Ok((along_y, net, temperatures))
     }
 
     fn solve_along_y(
@@ -299,7 +312,7 @@ impl DemThermal {
         network: &Network,
         case: &Case,
         steady: Option<&SteadySolver>,
-    ) -> Result<Effective> {
+    ) -> Result<(Effective, ThermalNetwork, Vec<f64>)> {
         let net = self.thermal_network(network, case)?;
         let mut info = crate::core::case::SolveInfo::default();
         let temperatures = match self.config.solver {
@@ -326,7 +339,8 @@ impl DemThermal {
                 run.temperatures
             }
         };
-        self.answer(case, &net, &temperatures, network.bonds.len(), info)
+        let eff = self.answer(case, &net, &temperatures, network.bonds.len(), info)?;
+        Ok((eff, net, temperatures))
     }
 }
 
@@ -352,6 +366,19 @@ impl DemThermal {
     /// The periodic problem: the full conductivity tensor of the periodic network of the
     /// cell (value lambda_yy / lambda_m, as the other periodic methods).
     fn solve_periodic(&self, case: &Case) -> Result<Effective> {
+        Ok(self.solve_periodic_with_state(case)?.0)
+    }
+
+    /// [`DemThermal::solve_periodic`] with the network and the solution it read.
+    #[allow(clippy::type_complexity)]
+    fn solve_periodic_with_state(
+        &self,
+        case: &Case,
+    ) -> Result<(
+        Effective,
+        Arc<(crate::stages::packing::PeriodicPacking, Network)>,
+        PeriodicConduction,
+    )> {
         if self.config.solver != ThermalSolver::Steady {
             return Err(Error::invalid(
                 "the periodic DEM solves the steady problem only: use --solver steady",
@@ -382,7 +409,72 @@ impl DemThermal {
         if k.bodies > 0 {
             x.insert("conducting_bodies".into(), k.bodies as f64);
         }
-        Ok(eff)
+        Ok((eff, packed, k))
+    }
+
+    /// The answer to `case` and its particle fields, by the code path of
+    /// [`Method::solve`] (the answer is the one `solve` returns): see
+    /// [`DemThermal::fields`].
+    pub fn solve_with_fields(&self, case: &Case) -> Result<(Effective, Vec<Fields>)> {
+        if !self.supports(&case.problem) {
+            return Err(Error::invalid(
+                "the DEM thermal method answers the thermal problem only",
+            ));
+        }
+        case.validate_general()?;
+        let particles = |network: &Network| FieldKind::Particles {
+            centres: network.centres.clone(),
+            radii: network.radii.clone(),
+        };
+        let (eff, fields) = if self.is_periodic() {
+            let (eff, packed, k) = self.solve_periodic_with_state(case)?;
+            let field = Fields {
+                kind: particles(&packed.1),
+                name: "temperature".into(),
+                components: names(&["T"]),
+                units: "K".into(),
+                data: k.temperatures[1].clone(),
+                load: vec![0.0, 1.0],
+                load_meaning: "the macroscopic temperature gradient G (K/m): T = G.x + w, \
+                               w periodic and 0 at the pinned first particle"
+                    .into(),
+            };
+            (eff, vec![field])
+        } else {
+            let network = self.network(case.cell.square_side(self.id())?)?;
+            let (eff, net, temperatures) = self.solve_on_with_state(&network.1, case, None)?;
+            let flux = flux_summary(&net, &temperatures).particle_flux;
+            let load = vec![self.t_bottom, self.t_top];
+            let meaning = "the imposed temperatures (deg C) on the bottom (y = 0) and top \
+                           (y = L) walls, lateral walls adiabatic";
+            let fields = vec![
+                Fields {
+                    kind: particles(&network.1),
+                    name: "temperature".into(),
+                    components: names(&["T"]),
+                    units: "deg C".into(),
+                    data: temperatures,
+                    load: load.clone(),
+                    load_meaning: meaning.into(),
+                },
+                Fields {
+                    kind: particles(&network.1),
+                    name: "heat_flux".into(),
+                    components: names(&["qx", "qy"]),
+                    units: "W/m^2".into(),
+                    data: flux.into_iter().flatten().collect(),
+                    load,
+                    load_meaning: format!(
+                        "{meaning}; the particle flux density of eq. 12, q = -lambda grad T"
+                    ),
+                },
+            ];
+            (eff, fields)
+        };
+        for f in &fields {
+            f.validate()?;
+        }
+        Ok((eff, fields))
     }
 }
 
@@ -412,6 +504,17 @@ impl Method for DemThermal {
             "t_top": self.t_top,
             "t_initial": self.t_initial,
         })
+    }
+    /// The particle temperatures of the solve, with the packing's centres and radii:
+    /// - between walls (`boundary = walls`), the test along y: `temperature` (deg C, the
+    ///   imposed temperatures' unit; particles cut off at c = 0 are held at the mean wall
+    ///   temperature) and `heat_flux` (qx, qy, W/m^2, the particle flux density of eq. 12);
+    ///   `load` is [t_bottom, t_top];
+    /// - periodic: `temperature` (K) under the macroscopic gradient G = (0, 1) K/m, the
+    ///   full T = G.x + w with the periodic fluctuation w pinned to 0 at the first
+    ///   particle (particles cut off at c = 0 have w = 0); `load` is G.
+    fn fields(&self, case: &Case) -> Result<Vec<Fields>> {
+        Ok(self.solve_with_fields(case)?.1)
     }
     fn solve(&self, case: &Case) -> Result<Effective> {
         if !self.supports(&case.problem) {

@@ -46,6 +46,10 @@ pub struct PeriodicConduction {
     /// max |mean-flux tensor - energy tensor| / trace of the energy tensor: round-off
     /// at equilibrium (without bodies, whose inner flows are not resolved).
     pub flux_difference: Option<f64>,
+    /// Particle temperatures T_k = G.x_k + w_k (K) for the unit gradients G = (1, 0) and
+    /// (0, 1) K/m (x_k the centre in the cell, m; w pinned to 0 at the first kept
+    /// particle; w = 0 for the particles left out at c = 0).
+    pub temperatures: [Vec<f64>; 2],
 }
 
 /// The periodic effective conductivity of `case` on the periodic `network` (see the
@@ -239,6 +243,18 @@ pub fn periodic_conductivity(
             "non-finite periodic conductivity of the DEM network",
         ));
     }
+    let temperatures = std::array::from_fn(|c| {
+        (0..n)
+            .map(|k| {
+                let w = if kept[k] {
+                    value(&rhs[c], unknown[k]) + affine(k)[c]
+                } else {
+                    0.0
+                };
+                network.centres[k][c] + w
+            })
+            .collect()
+    });
     let trace = tensor[0][0] + tensor[1][1];
     let flux_difference = (bodies == 0).then(|| {
         (0..4)
@@ -252,5 +268,6 @@ pub fn periodic_conductivity(
         dropped,
         bodies,
         flux_difference,
+        temperatures,
     })
 }
