@@ -42,6 +42,7 @@ __all__ = [
     "PROBLEMS",
     "circles",
     "clear_cache",
+    "fields",
     "hexagonal_array",
     "image",
     "methods",
@@ -274,6 +275,37 @@ def solve(
         words,
     )
     return [_line(t) for t in lines]
+
+
+def fields(
+    problem: str,
+    method: str,
+    contrast: float,
+    microstructure: Union[None, Microstructure, str, os.PathLike] = None,
+    *,
+    config: Union[None, str, os.PathLike] = None,
+    **settings: Any,
+) -> List[Dict[str, Any]]:
+    """The solution fields of one solve (same arguments as :func:`solve`, one contrast):
+    the FFT's pixel fields (``temperature_gradient`` K/m and ``heat_flux`` W/m^2, or
+    ``strain`` and ``stress`` Pa, Voigt order xx, yy, xy with the engineering shear
+    strain) and the DEM's particle fields (``temperature`` K, or ``displacement`` m with
+    the rotation rad).
+
+    Each field is a dict: ``name``, ``components`` (names in storage order), ``units``,
+    ``data`` (numpy, float64: shape (ny, nx, components) on the pixel grid, row 0 at
+    y = 0, i.e. bottom-up unlike an image; shape (particles, components) on particles),
+    ``load`` and ``load_meaning`` (the macroscopic gradient or strain the field answers,
+    or the imposed boundary values of a test between walls), and ``lx``, ``ly``, ``nx``,
+    ``ny`` (grid) or ``centres`` (particles, 2) and ``radii`` (particles,) in m. The
+    arrays own the library's buffers: nothing is copied. Methods without fields (the
+    FE and the analytical models) raise ``ValueError``.
+    """
+    if isinstance(microstructure, (str, os.PathLike)):
+        settings = {"microstructure": os.fspath(microstructure), **settings}
+        microstructure = None
+    config_file, overrides, words = _split(config, settings)
+    return _demhom.fields(problem, method, float(contrast), microstructure, config_file, overrides, words)
 
 
 def methods() -> List[Dict[str, Any]]:

@@ -1,7 +1,7 @@
 """Type stubs of the compiled module ``demhom._demhom`` (wrapped by ``demhom``)."""
 
 from os import PathLike
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -57,6 +57,16 @@ def solve(
     options: Sequence[str] = ...,
 ) -> List[str]:
     """The command line's JSON result lines."""
+def fields(
+    problem: str,
+    method: str,
+    contrast: float,
+    microstructure: Optional[Microstructure] = None,
+    config_file: Optional[Union[str, PathLike]] = None,
+    overrides: Optional[str] = None,
+    options: Sequence[str] = ...,
+) -> List[Dict[str, Any]]:
+    """The solution fields of one solve (see ``demhom.fields``)."""
 def methods() -> List[Tuple[str, str, str, List[str]]]: ...
 def suites() -> List[Tuple[str, str]]: ...
 def run_suite(

@@ -129,10 +129,7 @@ impl Microstructure {
         self.cell.microstructure.name()
     }
     /// The circles as (centres (n, 2) m, radii (n,) m), or None for an image.
-    fn circles<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Option<CircleArrays<'py>> {
+    fn circles<'py>(&self, py: Python<'py>) -> Option<CircleArrays<'py>> {
         let circles = self.cell.geometry.circles()?;
         let centres: Vec<[f64; 2]> = circles.iter().map(|c| c.centre).collect();
         let radii: Vec<f64> = circles.iter().map(|c| c.radius).collect();
@@ -423,6 +420,95 @@ fn solve(
     Ok(lines.iter().map(|l| l.to_string()).collect())
 }
 
+/// The solution fields of `method` for `problem` at one `contrast` (same arguments as
+/// [`solve`]): per field a dict with `name`, `components`, `units`, `data` (a numpy
+/// array that owns the library's buffer: (ny, nx, components) on a pixel grid, y the
+/// slow index and row 0 at y = 0; (particles, components) on particles), `load`,
+/// `load_meaning`, and `lx`, `ly`, `nx`, `ny` (grid) or `centres`, `radii` (particles).
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (problem, method, contrast, microstructure=None, config_file=None, overrides=None, options=Vec::new()))]
+fn fields<'py>(
+    py: Python<'py>,
+    problem: &str,
+    method: &str,
+    contrast: f64,
+    microstructure: Option<PyRef<'_, Microstructure>>,
+    config_file: Option<PathBuf>,
+    overrides: Option<String>,
+    options: Vec<String>,
+) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+    use demhom::core::fields::FieldKind;
+    use pyo3::types::PyDict;
+    let mut config = configuration(config_file, overrides.as_deref()).map_err(to_py)?;
+    let file_cell = config.cell.clone();
+    let (problem, seeds) = apply_options(problem, method, &options, &mut config).map_err(to_py)?;
+    if !seeds.is_empty() {
+        return Err(PyValueError::new_err(
+            "invalid input: fields belong to one packing: give seed, not seeds",
+        ));
+    }
+    let cell =
+        match &microstructure {
+            Some(_) if config.cell != file_cell => return Err(PyValueError::new_err(
+                "invalid input: the cell is given twice: as a Microstructure and by cell settings",
+            )),
+            Some(m) => m.cell.clone(),
+            None => guarded(|| config.cell()).map_err(to_py)?,
+        };
+    let context = context();
+    let contrasts = [contrast];
+    let request = Request {
+        config: &config,
+        cell: &cell,
+        method,
+        problem,
+        contrasts: &contrasts,
+        seeds: &[],
+        context: &context,
+    };
+    let all = py
+        .detach(|| {
+            guarded(|| {
+                config.validate()?;
+                let (method, cases) = demhom::app::solve::prepare(&request, &config)?;
+                method.fields(&cases[0])
+            })
+        })
+        .map_err(to_py)?;
+    let mut out = Vec::with_capacity(all.len());
+    for field in all {
+        let dict = PyDict::new(py);
+        let shape = field.shape();
+        dict.set_item("name", &field.name)?;
+        dict.set_item("components", &field.components)?;
+        dict.set_item("units", &field.units)?;
+        dict.set_item("load", &field.load)?;
+        dict.set_item("load_meaning", &field.load_meaning)?;
+        match &field.kind {
+            FieldKind::Grid { nx, ny, lx, ly } => {
+                dict.set_item("nx", nx)?;
+                dict.set_item("ny", ny)?;
+                dict.set_item("lx", lx)?;
+                dict.set_item("ly", ly)?;
+            }
+            FieldKind::Particles { centres, radii } => {
+                let flat: Vec<f64> = centres.iter().flatten().copied().collect();
+                let centres = numpy::ndarray::Array2::from_shape_vec((centres.len(), 2), flat)
+                    .map_err(|e| NumericalError::new_err(e.to_string()))?;
+                dict.set_item("centres", centres.into_pyarray(py))?;
+                dict.set_item("radii", radii.clone().into_pyarray(py))?;
+            }
+        }
+        // The Vec moves into the array: no copy.
+        let data = numpy::ndarray::ArrayD::from_shape_vec(shape, field.data)
+            .map_err(|e| NumericalError::new_err(e.to_string()))?;
+        dict.set_item("data", data.into_pyarray(py))?;
+        out.push(dict);
+    }
+    Ok(out)
+}
+
 /// The registered methods: (id, row, description, problems).
 #[pyfunction]
 fn methods() -> Vec<(String, String, String, Vec<String>)> {
@@ -547,6 +633,7 @@ fn _demhom(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(microstructure_from_circles, m)?)?;
     m.add_function(wrap_pyfunction!(microstructure_from_image, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(fields, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(suites, m)?)?;
     m.add_function(wrap_pyfunction!(run_suite, m)?)?;

@@ -243,3 +243,37 @@ def test_methods_and_suites_are_listed():
     ids = {m["id"] for m in demhom.methods()}
     assert {"dem", "fft", "fem", "fem-periodic", "rayleigh", "hashin", "mori-tanaka"} <= ids
     assert {"paper", "arrays", "random"} <= set(demhom.suites())
+
+
+def test_fft_fields_have_the_documented_shapes_and_the_applied_means():
+    hexagonal = demhom.hexagonal_array(0.5)
+    (line,) = demhom.solve("thermal", "fft", 10, hexagonal, resolution=64)
+    gradient, flux = demhom.fields("thermal", "fft", 10, hexagonal, resolution=64)
+    assert gradient["name"] == "temperature_gradient" and flux["name"] == "heat_flux"
+    ny, nx = gradient["ny"], gradient["nx"]
+    assert nx == 64 and gradient["data"].shape == (ny, nx, 2) and gradient["data"].dtype == np.float64
+    # The mean gradient is the applied macroscopic gradient (the fluctuation is periodic).
+    mean = gradient["data"].reshape(-1, 2).mean(axis=0)
+    assert np.allclose(mean, gradient["load"], rtol=0, atol=1e-10)
+    # The mean flux is -Lambda G: its y component is the answer's lambda_yy (normalized).
+    conductivity = 30.0  # the matrix conductivity, W/(m K)
+    mean_flux = flux["data"].reshape(-1, 2).mean(axis=0)
+    assert -mean_flux[1] / conductivity == pytest.approx(line["tensor"][1][1], rel=1e-6)
+    # The arrays own the library's buffers (no copy on the way to numpy).
+    assert not gradient["data"].flags["OWNDATA"] and not isinstance(gradient["data"].base, np.ndarray)
+    strain, _stress = demhom.fields("shear", "fft", 10, hexagonal, resolution=64)
+    assert strain["data"].shape == (ny, nx, 3)
+    assert np.allclose(strain["data"].reshape(-1, 3).mean(axis=0), strain["load"], rtol=0, atol=1e-10)
+
+
+def test_dem_fields_are_particle_arrays_within_the_imposed_values():
+    (temperature,) = [f for f in demhom.fields("thermal", "dem", 10, particles=300) if f["name"] == "temperature"]
+    n = temperature["centres"].shape[0]
+    assert temperature["data"].shape == (n, 1) and temperature["radii"].shape == (n,)
+    low, high = min(temperature["load"]), max(temperature["load"])
+    # A steady conduction solution obeys the maximum principle.
+    assert low - 1e-9 <= temperature["data"].min() and temperature["data"].max() <= high + 1e-9
+    (displacement,) = [f for f in demhom.fields("tension", "dem", 10, particles=300) if f["name"] == "displacement"]
+    assert displacement["data"].shape == (displacement["centres"].shape[0], 3)
+    with pytest.raises(ValueError, match="gives no fields"):
+        demhom.fields("thermal", "hashin", 10)

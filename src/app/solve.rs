@@ -100,8 +100,9 @@ pub fn solve(request: &Request<'_>, runner: &mut Runner<'_>) -> Result<Outcome> 
     Ok(seed_lines(&runs, request.seeds, request.problem))
 }
 
-/// The method of `request` built from `config`, and its validated cases.
-fn prepare(request: &Request<'_>, config: &Config) -> Result<(Box<dyn Method>, Vec<Case>)> {
+/// The method of `request` built from `config` (the request's seeds aside), and its
+/// validated cases.
+pub fn prepare(request: &Request<'_>, config: &Config) -> Result<(Box<dyn Method>, Vec<Case>)> {
     let method =
         crate::app::registry::find_in(config, request.method, &request.problem, request.context)?;
     let contrasts = if request.contrasts.is_empty() {
