@@ -102,13 +102,14 @@ fn answer_column(case: &Case, eff: &Effective) -> Vec<f64> {
 /// Every scheme, the centred fibre and an asymmetric rectangle, every problem at
 /// contrast 10 (N = 32): the gradient or strain field is (ny, nx, components), its mean
 /// is the applied load to 1e-10 (the fluctuation has zero mean; Eyre-Milton's recovered
-/// strain is shifted by its compatibility defect, the others are exact: measured below
-/// 3e-15), and the flux or stress field's mean is the column of the answer's tensor to
-/// 1e-12 relative (heat flux q = -lambda grad T: minus the column).
+/// strain is shifted by its compatibility defect, the others are exact: measured 2e-15),
+/// and the flux or stress field's mean is the column of the answer's tensor to 1e-12
+/// relative (heat flux q = -lambda grad T: minus the column; measured 2e-15).
 #[test]
 fn fft_fields_have_the_grid_shape_the_mean_of_the_load_and_the_answer() {
     let config = Config::default();
     let side = config.cell().unwrap().lx();
+    let (mut worst_mean, mut worst_flux) = (0.0f64, 0.0f64);
     for scheme in [Scheme::EyreMilton, Scheme::Basic, Scheme::Cg] {
         for cell in [config.cell().unwrap(), rectangle_cell(side)] {
             for problem in PROBLEMS {
@@ -151,6 +152,48 @@ fn fft_fields_have_the_grid_shape_the_mean_of_the_load_and_the_answer() {
                 }
                 let flux_error = rel(&flux.mean(), &column);
                 assert!(flux_error < 1e-12, "{scheme:?} {problem:?}: {flux_error:e}");
+                worst_mean = worst_mean.max(mean_error);
+                worst_flux = worst_flux.max(flux_error);
+            }
+        }
+    }
+    eprintln!("fft fields: mean - load {worst_mean:.1e}, mean flux - answer {worst_flux:.1e}");
+}
+
+/// The three schemes solve one problem, so at a tight tolerance (1e-10) their pixel
+/// fields agree pixel by pixel: Eyre-Milton's strain, recovered from its variable
+/// w = s + C0 e, against the basic scheme's and CG's strain iterate, to 1e-9 of the
+/// largest value, and likewise the stress (measured 6e-12).
+#[test]
+fn fft_fields_of_the_three_schemes_agree() {
+    let config = Config::default();
+    let cell = rectangle_cell(config.cell().unwrap().lx());
+    for problem in [Problem::Thermal, Problem::Shear] {
+        let case = config.case_on(&cell, problem, 10.0).unwrap();
+        let solve = |scheme| {
+            FftMethod::new(FftConfig {
+                resolution: 32,
+                scheme,
+                tolerance: 1e-10,
+                ..FftConfig::default()
+            })
+            .fields(&case)
+            .unwrap()
+        };
+        let em = solve(Scheme::EyreMilton);
+        for other in [Scheme::Basic, Scheme::Cg] {
+            let f = solve(other);
+            for k in 0..2 {
+                let error = rel(&em[k].data, &f[k].data);
+                eprintln!(
+                    "{problem:?} {} eyre-milton - {other:?}: {error:.1e}",
+                    f[k].name
+                );
+                assert!(
+                    error < 1e-9,
+                    "{problem:?} {other:?} {}: {error:e}",
+                    f[k].name
+                );
             }
         }
     }
@@ -236,7 +279,7 @@ fn dem_thermal(config: &Config) -> DemThermal {
 /// Between walls (300 particles): the temperatures lie between the imposed ones
 /// (a network of positive conductances has no inner extremum) at contrast 10; on the
 /// homogeneous packing they are the linear profile t_bottom + Delta T y / L, which the
-/// wall faces reproduce exactly, to 1e-9 Delta T (measured 1e-13).
+/// wall faces reproduce exactly, to 1e-9 Delta T (measured 1.5e-15).
 #[test]
 fn dem_wall_temperatures_lie_between_the_walls_and_are_linear_when_homogeneous() {
     let config = dem_config(300, PackingBoundary::Walls);
@@ -273,8 +316,8 @@ fn dem_wall_temperatures_lie_between_the_walls_and_are_linear_when_homogeneous()
 }
 
 /// Periodic (300 particles): on the homogeneous network the fluctuation vanishes and
-/// T = G.x for G = (0, 1) K/m to 1e-12 G L (measured 1e-16); at contrast 10 the answer
-/// is that of `solve`.
+/// T = G.x for G = (0, 1) K/m to 1e-12 G L (measured 4e-16); at contrast 10 the answer
+/// is that of `solve` and the fibres perturb the field.
 #[test]
 fn dem_periodic_temperatures_are_the_gradient_times_the_position_when_homogeneous() {
     let config = dem_config(300, PackingBoundary::Periodic);
@@ -305,8 +348,7 @@ fn dem_periodic_temperatures_are_the_gradient_times_the_position_when_homogeneou
 
 /// The homogeneous periodic beam lattice of a hexagonal array of equal particles: every
 /// particle is a centre of symmetry of the lattice, so u = E x with zero rotations is
-/// the exact solution for every macroscopic strain; measured to 1e-10 |E| L (the
-/// round-off of the solve is below 1e-14).
+/// the exact solution for every macroscopic strain, to 1e-10 |E| L (measured 1e-16).
 #[test]
 fn dem_periodic_displacement_of_the_homogeneous_hexagonal_lattice_is_the_strain_times_the_position()
 {
