@@ -706,7 +706,8 @@ impl DemElastic {
                 }
                 _ => {
                     "the imposed displacement delta (m): u_x = 0 on the left edge, u_y = 0 \
-                     on the bottom, u_x = delta on the right"
+                     on the bottom, u_x = delta on the right, the top edge plane (one common \
+                     u_y) or free as the problem says"
                 }
             };
             let load = vec![sol.constraints.delta];
