@@ -597,6 +597,13 @@ pub fn run(cli: Cli) -> Result<i32> {
                 Some(arg) => Some(crate::app::suite::Suite::load(&arg)?),
                 None => None,
             };
+            // A paper reproduction suite's packing seeds for the DEM rows (the
+            // configuration's own `packing.seeds` first).
+            if let Some(paper) = suite.as_ref().filter(|s| s.is_paper()) {
+                if config.packing.seeds.is_empty() {
+                    config.packing.seeds = paper.file.packing_seeds.clone();
+                }
+            }
             if let Some(suite) = suite.filter(|s| !s.is_paper()) {
                 if !methods.is_empty() {
                     return Err(Error::invalid(

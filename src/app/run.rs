@@ -30,13 +30,21 @@ pub struct Options {
     pub references: PathBuf,
 }
 
-/// The effective configuration of a run (quick overrides applied for the CI profile).
+/// The effective configuration of the paper's reproduction: the quick overrides for
+/// the CI profile, and the bundled paper suite's packing seeds for the DEM rows unless
+/// the configuration sets `packing.seeds`.
 pub fn effective_config(config: &Config, quick: bool) -> Config {
-    if quick {
+    let mut config = if quick {
         config.clone().quick()
     } else {
         config.clone()
+    };
+    if config.packing.seeds.is_empty() {
+        config.packing.seeds = crate::app::suite::Suite::load("paper")
+            .map(|s| s.file.packing_seeds)
+            .unwrap_or_default();
     }
+    config
 }
 
 /// What `run.json` records: the profile, the cell's fraction, the sweep, the Poisson
@@ -291,6 +299,12 @@ pub fn write_outputs(
             &out.join(format!("{}.csv", spec.stem)),
             table.to_csv().as_bytes(),
         )?;
+        if let Some(half_widths) = table.half_width_csv() {
+            write_atomic(
+                &out.join(format!("{}_ci95.csv", spec.stem)),
+                half_widths.as_bytes(),
+            )?;
+        }
         if let Some(rel) = table.reldiff_csv() {
             write_atomic(
                 &out.join(format!("{}_reldiff.csv", spec.stem)),

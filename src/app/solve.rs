@@ -6,7 +6,8 @@
 //! the string `"inf"`: JSON has no infinity), `value` (the normalized effective property),
 //! `seconds`, the method's diagnostics and, when the method gives it, `tensor` (the
 //! normalized 2x2 conductivity or 3x3 Voigt stiffness). Over packing seeds, `value` and
-//! `tensor` are the means and the line adds `std`, `ci95` and `seeds`.
+//! `tensor` are the means and the line adds `std`, `ci95` (null for one seed) and
+//! `seeds`.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -16,7 +17,6 @@ use crate::core::case::{Case, Cell, Effective, Problem, Property};
 use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
-use crate::core::statistics::Ensemble;
 
 /// What to solve.
 pub struct Request<'a> {
@@ -29,8 +29,8 @@ pub struct Request<'a> {
     pub problem: Problem,
     /// Contrasts; empty means the configuration's sweep.
     pub contrasts: &'a [f64],
-    /// Packing seeds: empty for one run with `config.packing.seed`; otherwise one run
-    /// per seed and the lines over the seeds.
+    /// Packing seeds (replacing `config.packing.seeds` when not empty): the DEM answers
+    /// the mean over one packing per seed.
     pub seeds: &'a [u64],
     /// Where packings, calibrations and solves are shared between cases and calls.
     pub context: &'a Arc<RunContext>,
@@ -80,24 +80,17 @@ pub fn sweep_runner(method: &dyn Method, cases: &[Case]) -> Result<Answers> {
     Ok(answers)
 }
 
-/// Validates the request, builds the method and the cases, runs them with `runner`
-/// (once per seed when seeds are given) and returns the lines.
+/// Validates the request, builds the method and the cases, runs them with `runner` and
+/// returns the lines; with seeds, the method is the mean over one packing per seed.
 pub fn solve(request: &Request<'_>, runner: &mut Runner<'_>) -> Result<Outcome> {
-    request.config.validate()?;
-    if request.seeds.is_empty() {
-        let (method, cases) = prepare(request, request.config)?;
-        let answers = runner(&*method, &cases)?;
-        return Ok(answer_lines(&*method, &cases, request.problem, answers));
+    let mut config = request.config.clone();
+    if !request.seeds.is_empty() {
+        config.packing.seeds = request.seeds.to_vec();
     }
-    let mut runs = Vec::with_capacity(request.seeds.len());
-    for &seed in request.seeds {
-        let mut config = request.config.clone();
-        config.packing.seed = seed;
-        let (method, cases) = prepare(request, &config)?;
-        let answers = runner(&*method, &cases)?;
-        runs.push((method, cases, answers));
-    }
-    Ok(seed_lines(&runs, request.seeds, request.problem))
+    config.validate()?;
+    let (method, cases) = prepare(request, &config)?;
+    let answers = runner(&*method, &cases)?;
+    Ok(answer_lines(&*method, &cases, request.problem, answers))
 }
 
 /// The method of `request` built from `config` (the request's seeds aside), and its
@@ -190,85 +183,17 @@ pub fn answer_lines(
                     serde_json::json!(case.normalized_tensor(t)),
                 );
             }
-            outcome.lines.push(serde_json::Value::Object(line));
-        }
-    }
-    outcome
-}
-
-/// Per case and property, the mean over the seeds' runs (`value`, and the elementwise
-/// mean `tensor`), the sample standard deviation `std`, the 95 % Student t half-width
-/// `ci95` (the interval is value +- ci95; both null for one seed) and the `seeds`; the
-/// summed `seconds`. A case that fails for any seed is an error and has no line.
-pub fn seed_lines(
-    runs: &[(Box<dyn Method>, Vec<Case>, Answers)],
-    seeds: &[u64],
-    problem: Problem,
-) -> Outcome {
-    let mut outcome = Outcome::default();
-    let Some((method, cases, _)) = runs.first() else {
-        return outcome;
-    };
-    for (k, case) in cases.iter().enumerate() {
-        let mut answers = Vec::with_capacity(runs.len());
-        let mut seconds = 0.0;
-        for ((_, _, run), &seed) in runs.iter().zip(seeds) {
-            let at = format!(
-                "{} at contrast {} (seed {seed})",
-                method.id(),
-                case.contrast
-            );
-            match run.iter().find(|a| a.0 == k) {
-                Some((_, Ok(e), s)) => {
-                    answers.push(e);
-                    seconds += s;
-                }
-                Some((_, Err(e), _)) => outcome.errors.push((at, e.duplicate())),
-                None => outcome
-                    .errors
-                    .push((at.clone(), Error::numerical(format!("{at}: no answer")))),
-            }
-        }
-        if answers.len() != runs.len() {
-            continue;
-        }
-        for (property, _) in &answers[0].values {
-            let values: Vec<f64> = answers.iter().filter_map(|e| e.get(*property)).collect();
-            let Some(ensemble) = Ensemble::of(&values).filter(|e| e.n == runs.len()) else {
-                continue;
-            };
-            let mut line = base_line(
-                &**method,
-                problem,
-                *property,
-                case.contrast,
-                ensemble.mean,
-                seconds,
-            );
-            line.insert("std".into(), serde_json::json!(ensemble.sd));
-            line.insert("ci95".into(), serde_json::json!(ensemble.half_width));
-            line.insert("seeds".into(), serde_json::json!(seeds));
-            let tensors: Vec<Vec<Vec<f64>>> = answers
-                .iter()
-                .filter_map(|e| e.tensor.as_ref().map(|t| case.normalized_tensor(t)))
-                .collect();
-            if tensors.len() == answers.len() {
-                line.insert("tensor".into(), serde_json::json!(mean_tensor(&tensors)));
+            if effective.info.seeds.is_some() {
+                // A mean over packings: this property's spread as `std` and `ci95`.
+                let name = property.name();
+                let std = line.remove(&format!("std_{name}"));
+                let ci95 = line.remove(&format!("ci95_{name}"));
+                line.retain(|k, _| !(k.starts_with("std_") || k.starts_with("ci95_")));
+                line.insert("std".into(), std.unwrap_or(serde_json::Value::Null));
+                line.insert("ci95".into(), ci95.unwrap_or(serde_json::Value::Null));
             }
             outcome.lines.push(serde_json::Value::Object(line));
         }
     }
     outcome
-}
-
-/// The elementwise mean of equally shaped tensors (at least one).
-fn mean_tensor(tensors: &[Vec<Vec<f64>>]) -> Vec<Vec<f64>> {
-    let n = tensors.len() as f64;
-    (0..tensors[0].len())
-        .map(|r| {
-            (0..tensors[0][r].len())
-                .map(|c| tensors.iter().map(|t| t[r][c]).sum::<f64>() / n)
-                .collect()
-        })
-        .collect()
 }

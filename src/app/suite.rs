@@ -255,11 +255,10 @@ pub fn parse(text: &str, what: &str) -> Result<SuiteFile> {
                 && file.microstructures.is_empty()
                 && file.methods.is_empty()
                 && file.bands.is_empty()
-                && file.packing_seeds.is_empty()
                 && file.reference.is_none())
             {
                 return Err(Error::invalid(format!(
-                    "{what}: a `reproduction = \"paper\"` suite takes its cases from the configuration; it lists nothing else"
+                    "{what}: a `reproduction = \"paper\"` suite takes its cases from the configuration; it lists nothing but `packing_seeds`"
                 )));
             }
             return Ok(file);

@@ -502,6 +502,10 @@ pub struct SolveInfo {
     /// when the method estimates it (e.g. the FE's two-level refinement check).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error_estimate: Option<f64>,
+    /// The packing seeds of an answer that is a mean over packings
+    /// ([`crate::core::method::OverSeeds`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
     /// Further named scalar diagnostics (e.g. `boundary_flux`, `eq12_flux`).
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub extra: std::collections::BTreeMap<String, f64>,

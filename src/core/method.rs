@@ -72,3 +72,162 @@ pub trait Method: Send + Sync {
         )))
     }
 }
+
+/// A method whose answer depends on a packing seed, answered over several seeds: one
+/// member per seed (built by the caller with that seed), and per case the mean of the
+/// members' values and tensors, with, in `info.extra`, `std_<property>` (the sample
+/// standard deviation) and `ci95_<property>` (the 95 % Student t half-width, the interval
+/// being mean +- ci95; neither for one seed), and the seeds in `info.seeds`. The other
+/// diagnostics are the first member's. A case that fails for any seed fails.
+pub struct OverSeeds {
+    seeds: Vec<u64>,
+    members: Vec<Box<dyn Method>>,
+}
+
+impl OverSeeds {
+    /// The ensemble of `members[k]`, each built with packing seed `seeds[k]`; they must
+    /// be the same method (id, row, settings but for the seed).
+    pub fn new(seeds: Vec<u64>, members: Vec<Box<dyn Method>>) -> OverSeeds {
+        assert!(
+            !members.is_empty() && members.len() == seeds.len(),
+            "one member per seed, at least one"
+        );
+        OverSeeds { seeds, members }
+    }
+
+    fn first(&self) -> &dyn Method {
+        &*self.members[0]
+    }
+
+    /// The mean answer of the members' `answers` to one case.
+    fn combine(&self, answers: Vec<Result<Effective>>) -> Result<Effective> {
+        let mut answers = answers
+            .into_iter()
+            .zip(&self.seeds)
+            .map(|(a, seed)| {
+                a.map_err(|e| match e {
+                    crate::core::error::Error::InvalidInput(m) => {
+                        crate::core::error::Error::InvalidInput(format!(
+                            "{m} (packing seed {seed})"
+                        ))
+                    }
+                    crate::core::error::Error::Numerical(m) => {
+                        crate::core::error::Error::Numerical(format!("{m} (packing seed {seed})"))
+                    }
+                    other => other,
+                })
+            })
+            .collect::<Result<Vec<Effective>>>()?;
+        let mut mean = answers.swap_remove(0);
+        answers.insert(0, mean.clone());
+        let n = answers.len() as f64;
+        for (property, value) in mean.values.iter_mut() {
+            let values: Vec<f64> = answers.iter().filter_map(|a| a.get(*property)).collect();
+            let ensemble = crate::core::statistics::Ensemble::of(&values)
+                .filter(|e| e.n == answers.len())
+                .ok_or_else(|| {
+                    crate::core::error::Error::numerical(format!(
+                        "{}: not every packing seed gave the {}",
+                        self.id(),
+                        property.name()
+                    ))
+                })?;
+            *value = ensemble.mean;
+            let name = property.name();
+            let extra = &mut mean.info.extra;
+            if let (Some(sd), Some(half_width)) = (ensemble.sd, ensemble.half_width) {
+                extra.insert(format!("std_{name}"), sd);
+                extra.insert(format!("ci95_{name}"), half_width);
+            }
+        }
+        if let Some(tensor) = mean.tensor.as_mut() {
+            for (r, row) in tensor.iter_mut().enumerate() {
+                for (c, entry) in row.iter_mut().enumerate() {
+                    let sum: Option<f64> = answers
+                        .iter()
+                        .map(|a| a.tensor.as_ref().map(|t| t[r][c]))
+                        .sum();
+                    *entry = sum.ok_or_else(|| {
+                        crate::core::error::Error::numerical("a packing seed gave no tensor")
+                    })? / n;
+                }
+            }
+        }
+        mean.info.seeds = Some(self.seeds.clone());
+        Ok(mean)
+    }
+}
+
+impl Method for OverSeeds {
+    fn id(&self) -> &'static str {
+        self.first().id()
+    }
+    fn row(&self) -> &'static str {
+        self.first().row()
+    }
+    fn description(&self) -> &'static str {
+        self.first().description()
+    }
+    fn is_bound(&self) -> bool {
+        self.first().is_bound()
+    }
+    fn is_exact(&self) -> bool {
+        self.first().is_exact()
+    }
+    fn supports(&self, problem: &Problem) -> bool {
+        self.first().supports(problem)
+    }
+    fn takes_contrast(&self, problem: &Problem, contrast: f64) -> bool {
+        self.first().takes_contrast(problem, contrast)
+    }
+    fn declined(&self, problem: &Problem, contrast: f64) -> String {
+        self.first().declined(problem, contrast)
+    }
+    /// The members' settings (each with its own seed) and the seeds.
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({
+            "over_packing_seeds": self.seeds,
+            "members": self.members.iter().map(|m| m.settings()).collect::<Vec<_>>(),
+        })
+    }
+    fn solve(&self, case: &Case) -> Result<Effective> {
+        self.combine(self.members.iter().map(|m| m.solve(case)).collect())
+    }
+    /// Each member's own sweep in turn (sharing its packing across the contrasts), then
+    /// the combined answers, in case order.
+    fn solve_sweep(&self, cases: &[Case], done: &(dyn Fn(usize, Result<Effective>) + Sync)) {
+        let mut per_case: Vec<Vec<Option<Result<Effective>>>> =
+            (0..cases.len()).map(|_| Vec::new()).collect();
+        for member in &self.members {
+            let answers: std::sync::Mutex<Vec<Option<Result<Effective>>>> =
+                std::sync::Mutex::new((0..cases.len()).map(|_| None).collect());
+            member.solve_sweep(cases, &|k, a| {
+                answers.lock().unwrap_or_else(|p| p.into_inner())[k] = Some(a);
+            });
+            let answers = answers.into_inner().unwrap_or_else(|p| p.into_inner());
+            for (k, a) in answers.into_iter().enumerate() {
+                per_case[k].push(a);
+            }
+        }
+        for (k, answers) in per_case.into_iter().enumerate() {
+            let answers = answers
+                .into_iter()
+                .map(|a| {
+                    a.unwrap_or_else(|| {
+                        Err(crate::core::error::Error::numerical(
+                            "a packing seed gave no answer",
+                        ))
+                    })
+                })
+                .collect();
+            done(k, self.combine(answers));
+        }
+    }
+    fn fields(&self, case: &Case) -> Result<Vec<crate::core::fields::Fields>> {
+        let _ = case;
+        Err(crate::core::error::Error::invalid(format!(
+            "{}: fields belong to one packing: give one packing seed, not several",
+            self.id()
+        )))
+    }
+}

@@ -66,6 +66,9 @@ pub struct TableRow {
     pub label: String,
     /// One value per contrast column; `None` where the case is missing or failed.
     pub values: Vec<Option<f64>>,
+    /// The 95 % half-width of each value that is a mean over packing seeds
+    /// (`info.extra["ci95_<property>"]`); `None` for a single answer.
+    pub half_widths: Vec<Option<f64>>,
 }
 
 /// A filled table.
@@ -114,20 +117,25 @@ impl Table {
                     .find(|r| r.method == method)
                     .map(|r| r.row.clone())
                     .unwrap_or_default();
+                let record = |c: f64| {
+                    relevant
+                        .iter()
+                        .find(|r| r.method == method && r.contrast == c)
+                };
                 let values = contrasts
                     .iter()
-                    .map(|&c| {
-                        relevant
-                            .iter()
-                            .find(|r| r.method == method && r.contrast == c)
-                            .and_then(|r| r.values.iter().find(|(p, _)| *p == spec.property))
-                            .map(|(_, v)| *v)
-                    })
+                    .map(|&c| record(c).and_then(|r| r.value(spec.property)))
+                    .collect();
+                let half_width = format!("ci95_{}", spec.property.name());
+                let half_widths = contrasts
+                    .iter()
+                    .map(|&c| record(c).and_then(|r| r.info.extra.get(&half_width).copied()))
                     .collect();
                 TableRow {
                     method,
                     label,
                     values,
+                    half_widths,
                 }
             })
             .collect();
@@ -146,6 +154,38 @@ impl Table {
     /// CSV text: `method,<c1>,...`, values with 6 decimals, empty where missing.
     pub fn to_csv(&self) -> String {
         self.csv_with(|_, v| v.map(|x| format!("{x:.6}")))
+    }
+
+    /// CSV of the 95 % half-widths of the rows that are means over packing seeds (same
+    /// layout as [`Table::to_csv`]), if any row is.
+    pub fn half_width_csv(&self) -> Option<String> {
+        if !self
+            .rows
+            .iter()
+            .any(|r| r.half_widths.iter().any(Option::is_some))
+        {
+            return None;
+        }
+        let mut s = String::from("method");
+        for c in &self.contrasts {
+            let _ = write!(s, ",{c}");
+        }
+        s.push('\n');
+        for row in self
+            .rows
+            .iter()
+            .filter(|r| r.half_widths.iter().any(Option::is_some))
+        {
+            s.push_str(&row.label);
+            for h in &row.half_widths {
+                s.push(',');
+                if let Some(h) = h {
+                    let _ = write!(s, "{h:.6}");
+                }
+            }
+            s.push('\n');
+        }
+        Some(s)
     }
 
     /// Relative differences (percent, 4 decimals) of every row to the FEM row, if any.
@@ -176,17 +216,21 @@ impl Table {
         s
     }
 
-    /// Markdown table with `decimals` decimals.
+    /// Markdown table with `decimals` decimals; a mean over packing seeds is written
+    /// `mean ± ci95`.
     pub fn to_markdown(&self, decimals: usize) -> String {
         let mut s = markdown_header("method", &self.contrasts);
         for row in &self.rows {
             let _ = write!(s, "| {} |", row.label);
-            for v in &row.values {
-                match v {
-                    Some(x) => {
+            for (v, h) in row.values.iter().zip(&row.half_widths) {
+                match (v, h) {
+                    (Some(x), Some(h)) => {
+                        let _ = write!(s, " {x:.decimals$} ± {h:.decimals$} |");
+                    }
+                    (Some(x), None) => {
                         let _ = write!(s, " {x:.decimals$} |");
                     }
-                    None => s.push_str(" - |"),
+                    (None, _) => s.push_str(" - |"),
                 }
             }
             s.push('\n');
@@ -235,4 +279,49 @@ pub fn results_csv(records: &[CaseRecord]) -> String {
         s.push('\n');
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::case::SolveInfo;
+
+    fn record(method: &str, contrast: f64, value: f64, half_width: Option<f64>) -> CaseRecord {
+        let mut info = SolveInfo::default();
+        if let Some(h) = half_width {
+            info.extra.insert("ci95_conductivity".into(), h);
+            info.seeds = Some(vec![1, 2, 3, 4]);
+        }
+        CaseRecord {
+            method: method.into(),
+            row: method.to_uppercase(),
+            problem: Problem::Thermal,
+            contrast,
+            key: String::new(),
+            values: vec![(Property::Conductivity, value)],
+            tensor: None,
+            info,
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn means_over_seeds_carry_their_interval_into_the_tables() {
+        let records = [
+            record("dem", 0.1, 0.7242, Some(0.0035)),
+            record("dem", 10.0, 1.3804, Some(0.0007)),
+            record("fem", 0.1, 0.7227, None),
+            record("fem", 10.0, 1.3893, None),
+        ];
+        let table = Table::build(TABLES[0], &[0.1, 10.0], &["dem", "fem"], &records);
+        let markdown = table.to_markdown(4);
+        assert!(markdown.contains("| DEM | 0.7242 ± 0.0035 | 1.3804 ± 0.0007 |"));
+        assert!(markdown.contains("| FEM | 0.7227 | 1.3893 |"));
+        assert_eq!(
+            table.half_width_csv().as_deref(),
+            Some("method,0.1,10\nDEM,0.003500,0.000700\n")
+        );
+        let single = Table::build(TABLES[0], &[0.1], &["fem"], &records[2..]);
+        assert_eq!(single.half_width_csv(), None);
+    }
 }

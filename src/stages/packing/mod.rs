@@ -92,6 +92,11 @@ pub struct PackingConfig {
     pub cv: f64,
     /// Seed of the random generator.
     pub seed: u64,
+    /// Packing seeds of the DEM methods of a run: when not empty, every DEM case is
+    /// solved once per seed (replacing `seed`) and answered by the mean, with its
+    /// standard deviation and 95 % interval. Empty (the default): one packing, `seed`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seeds: Vec<u64>,
     /// Target compacity (disk area / box area) of the ECD criteria. Paper: 0.85. Imposed
     /// by the jammed compaction only; the overlap-free packing is grown to jamming and its
     /// compacity measured against this target.
@@ -142,6 +147,7 @@ impl Default for PackingConfig {
             particles: 5000,
             cv: 0.3,
             seed: 1,
+            seeds: Vec::new(),
             target_compacity: 0.85,
             boundary: PackingBoundary::Walls,
             compaction: Compaction::OverlapFree,
@@ -167,6 +173,13 @@ fn is_true(value: &bool) -> bool {
 impl PackingConfig {
     /// Checks N >= 2, 0 <= CV <= [`MAX_CV`] and the numerical controls.
     pub fn validate(&self) -> Result<()> {
+        for (k, seed) in self.seeds.iter().enumerate() {
+            if self.seeds[..k].contains(seed) {
+                return Err(Error::invalid(format!(
+                    "packing.seeds: seed {seed} is given twice"
+                )));
+            }
+        }
         if self.particles < 2 {
             return Err(Error::invalid(format!(
                 "a packing needs at least 2 particles, got {}",
