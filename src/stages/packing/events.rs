@@ -246,7 +246,7 @@ pub enum PairSearch {
     /// Neighbour lists ([`Neighbours`]) when they prove the event, else [`Self::Batched`].
     #[default]
     Listed,
-    /// Candidates copied into contiguous arrays and timed in one vectorized loop.
+    /// The disks of the 3 x 3 cells timed in place in the cell store, a vector at a time.
     Batched,
     /// One disk at a time, straight from the cell lists (the reference).
     Reference,
@@ -328,80 +328,45 @@ struct Mover {
     gamma: f64,
 }
 
-/// The candidate partners of one prediction, structure of arrays: state of disk j at its
-/// last update, the periodic offset (shift times the sides) of its copy, and the
-/// computed time from `now` to contact. The first `n` entries are the candidates; the
-/// arrays are longer (a whole number of 256-bit vectors, whatever is left there from
-/// earlier predictions is timed too and ignored).
-#[derive(Default)]
-struct Candidates {
-    n: usize,
-    j: Vec<u32>,
-    shift: Vec<[i8; 2]>,
-    px: Vec<f64>,
-    py: Vec<f64>,
-    vx: Vec<f64>,
-    vy: Vec<f64>,
-    t: Vec<f64>,
-    a: Vec<f64>,
-    off_x: Vec<f64>,
-    off_y: Vec<f64>,
-    time: Vec<f64>,
+/// The listed partners of one prediction gathered from the [`CellStore`], structure of
+/// arrays: state of disk j at its last update and the periodic offset (shift times the
+/// sides) of its copy. Entries past the list are whatever earlier predictions left there
+/// (timed in the last vector and ignored).
+struct Gathered {
+    j: [u32; LIST_ROOM],
+    shift: [[i8; 2]; LIST_ROOM],
+    px: [f64; LIST_ROOM],
+    py: [f64; LIST_ROOM],
+    vx: [f64; LIST_ROOM],
+    vy: [f64; LIST_ROOM],
+    t: [f64; LIST_ROOM],
+    a: [f64; LIST_ROOM],
+    off_x: [f64; LIST_ROOM],
+    off_y: [f64; LIST_ROOM],
 }
 
-/// Lanes of the batched timing loop (a 256-bit vector of f64).
+/// Lanes of the vectorized timing loops (a 256-bit vector of f64).
 const LANES: usize = 4;
 
-impl Candidates {
-    /// Empties the batch.
-    #[inline]
-    fn clear(&mut self) {
-        self.n = 0;
-    }
-
-    /// Room for `capacity` candidates (a whole number of vectors).
-    #[cold]
-    fn reserve(&mut self, capacity: usize) {
-        let room = capacity.next_multiple_of(LANES);
-        if self.j.len() < room {
-            self.j.resize(room, 0);
-            self.shift.resize(room, [0, 0]);
-            for x in [
-                &mut self.px,
-                &mut self.py,
-                &mut self.vx,
-                &mut self.vy,
-                &mut self.t,
-                &mut self.a,
-                &mut self.off_x,
-                &mut self.off_y,
-                &mut self.time,
-            ] {
-                x.resize(room, 0.0);
-            }
+impl Default for Gathered {
+    fn default() -> Self {
+        Gathered {
+            j: [0; LIST_ROOM],
+            shift: [[0; 2]; LIST_ROOM],
+            px: [0.0; LIST_ROOM],
+            py: [0.0; LIST_ROOM],
+            vx: [0.0; LIST_ROOM],
+            vy: [0.0; LIST_ROOM],
+            t: [0.0; LIST_ROOM],
+            a: [0.0; LIST_ROOM],
+            off_x: [0.0; LIST_ROOM],
+            off_y: [0.0; LIST_ROOM],
         }
     }
+}
 
-    #[inline(always)]
-    fn push(&mut self, j: u32, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
-        let k = self.n;
-        if k == self.j.len() {
-            self.reserve(2 * k + LANES);
-        }
-        self.j[k] = j;
-        self.shift[k] = shift;
-        self.px[k] = d.p[0];
-        self.py[k] = d.p[1];
-        self.vx[k] = d.v[0];
-        self.vy[k] = d.v[1];
-        self.t[k] = d.t;
-        self.a[k] = d.a;
-        self.off_x[k] = offset[0];
-        self.off_y[k] = offset[1];
-        self.n = k + 1;
-    }
-
-    /// The state of candidate k as [`contact_time`] reads it.
+impl Gathered {
+    /// The state of entry k as [`contact_time`] reads it.
     #[inline]
     fn partner(&self, k: usize) -> Partner {
         Partner {
@@ -413,56 +378,59 @@ impl Candidates {
         }
     }
 
-    /// Fills `time[..n]` with the time from `me.now` to contact of every candidate
-    /// that does not touch the mover now ([`apart_time`]), NaN for one that does (to be
-    /// timed by [`contact_time`]); `wide` selects the build for 256-bit vectors
-    /// (detected at run time; the results are the same).
-    fn time_all(&mut self, me: &Mover, periodic: bool, wide: bool) {
-        #[cfg(target_arch = "x86_64")]
-        if wide {
-            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
-            unsafe {
-                if periodic {
-                    self.time_all_avx2::<true>(me);
-                } else {
-                    self.time_all_avx2::<false>(me);
-                }
-            }
-            return;
-        }
-        let _ = wide;
-        if periodic {
-            self.time_all_generic::<true>(me);
-        } else {
-            self.time_all_generic::<false>(me);
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn time_all_avx2<const PERIODIC: bool>(&mut self, me: &Mover) {
-        self.time_all_generic::<PERIODIC>(me);
-    }
-
+    /// [`apart_root`] of the [`LANES`] entries from c ([`apart_lanes`]).
     #[inline(always)]
-    fn time_all_generic<const PERIODIC: bool>(&mut self, me: &Mover) {
-        let n = self.n.next_multiple_of(LANES);
-        let (px, py) = (&self.px[..n], &self.py[..n]);
-        let (vx, vy) = (&self.vx[..n], &self.vy[..n]);
-        let (t, a) = (&self.t[..n], &self.a[..n]);
-        let (off_x, off_y) = (&self.off_x[..n], &self.off_y[..n]);
-        let time = &mut self.time[..n];
-        for k in 0..n {
-            let partner = Partner {
-                p: [px[k], py[k]],
-                v: [vx[k], vy[k]],
-                t: t[k],
-                a: a[k],
-                off: [off_x[k], off_y[k]],
-            };
-            time[k] = apart_time::<PERIODIC>(me, &partner);
-        }
+    fn apart_lanes<const PERIODIC: bool>(&self, c: usize, me: &Mover) -> [f64; LANES] {
+        let lane = |x: &[f64; LIST_ROOM]| -> [f64; LANES] {
+            x[c..c + LANES].try_into().expect("a whole vector")
+        };
+        apart_lanes::<PERIODIC>(
+            me,
+            [lane(&self.px), lane(&self.py)],
+            [lane(&self.vx), lane(&self.vy)],
+            lane(&self.t),
+            lane(&self.a),
+            [lane(&self.off_x), lane(&self.off_y)],
+            0.0,
+        )
+        .0
     }
+}
+
+/// [`apart_root`] of one vector of partners (positions, velocities, update times,
+/// relative radii and periodic offsets by lane), in a loop the compiler vectorizes, and
+/// the mask (bit l for lane l) of the partners nearer than their contact distance plus
+/// `skin` (box units).
+#[inline(always)]
+fn apart_lanes<const PERIODIC: bool>(
+    me: &Mover,
+    p: [[f64; LANES]; 2],
+    v: [[f64; LANES]; 2],
+    t: [f64; LANES],
+    a: [f64; LANES],
+    off: [[f64; LANES]; 2],
+    skin: f64,
+) -> ([f64; LANES], u32) {
+    let mut out = [0.0; LANES];
+    let mut near = [false; LANES];
+    for l in 0..LANES {
+        let partner = Partner {
+            p: [p[0][l], p[1][l]],
+            v: [v[0][l], v[1][l]],
+            t: t[l],
+            a: a[l],
+            off: [off[0][l], off[1][l]],
+        };
+        let [qa, qb, qc, disc, d2, reach] = contact_equation::<PERIODIC>(me, &partner);
+        out[l] = apart_root(qa, qb, qc, disc);
+        let r = reach + skin;
+        near[l] = d2 < r * r;
+    }
+    let mut mask = 0;
+    for (l, &x) in near.iter().enumerate() {
+        mask |= (x as u32) << l;
+    }
+    (out, mask)
 }
 
 /// A candidate partner: position `p` at time `t`, velocity `v`, relative radius `a`,
@@ -477,9 +445,9 @@ struct Partner {
 
 /// The coefficients of the contact equation of [`State::pair_time`], with the same
 /// operations in the same order: |dx + dv s|^2 = (reach + g s)^2 as
-/// qa s^2 + 2 qb s + qc = 0, and the discriminant qb^2 - qa qc.
+/// qa s^2 + 2 qb s + qc = 0, the discriminant qb^2 - qa qc, then |dx|^2 and reach.
 #[inline(always)]
-fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 4] {
+fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 6] {
     let dt = me.now - q.t;
     let pj = [q.p[0] + q.v[0] * dt, q.p[1] + q.v[1] * dt];
     let dx = if PERIODIC {
@@ -493,15 +461,16 @@ fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 4] {
     let g = sum * me.gamma;
     let qa = dv[0] * dv[0] + dv[1] * dv[1] - g * g;
     let qb = dx[0] * dv[0] + dx[1] * dv[1] - reach * g;
-    let qc = dx[0] * dx[0] + dx[1] * dx[1] - reach * reach;
-    [qa, qb, qc, qb * qb - qa * qc]
+    let d2 = dx[0] * dx[0] + dx[1] * dx[1];
+    let qc = d2 - reach * reach;
+    [qa, qb, qc, qb * qb - qa * qc, d2, reach]
 }
 
-/// [`State::pair_time`] for a partner that does not touch the mover (qc > 0), written
-/// without branches so that a loop of it vectorizes; NaN when they touch (qc <= 0).
+/// [`State::pair_time`] for a partner that does not touch the mover (qc > 0), from the
+/// coefficients of [`contact_equation`], written without branches so that a loop of it
+/// vectorizes; NaN when they touch (qc <= 0).
 #[inline(always)]
-fn apart_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
-    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+fn apart_root(qa: f64, qb: f64, qc: f64, disc: f64) -> f64 {
     let t = qc / (disc.max(0.0).sqrt() - qb);
     let meets = (qb < 0.0) | (qa < 0.0);
     let apart = if meets & (disc >= 0.0) {
@@ -519,7 +488,7 @@ fn apart_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
 /// [`State::pair_time`] in full (touching or apart), for the candidates that touch.
 #[inline]
 fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
-    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+    let [qa, qb, qc, disc, ..] = contact_equation::<PERIODIC>(me, q);
     if qc <= 0.0 {
         if qb < 0.0 {
             return 0.0;
@@ -537,39 +506,41 @@ fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
     }
 }
 
-/// A copy of the disk states stored cell by cell, each cell's disks in the order of its
-/// list in `State::cells`, so that the batched pair search reads the 3 x 3 cells around
-/// a disk from a few short runs of memory instead of one scattered record per
-/// candidate. Cell c owns the slots `start[c] .. start[c] + room[c]`, of which the first
-/// `len[c]` hold its disks; a disk leaving a cell is replaced by the cell's last disk, as
-/// `Vec::swap_remove` does in the lists. The cells are laid out in row order with
-/// [`CELL_SLACK`] spare slots each; a cell that fills up moves to the end of the store
-/// with fresh room, and the store is laid out anew when the slots so abandoned exceed a
-/// quarter of it (and at every velocity rescaling).
+/// A copy of the disk states stored cell by cell, structure of arrays, each cell's disks
+/// in the order of its list in `State::cells`, so that the batched pair search times the
+/// disks of each of the 3 x 3 cells around a disk in place, from short contiguous runs,
+/// a vector at a time. Cell c owns the slots `start[c] .. start[c] + room[c]`, of which
+/// the first `len[c]` hold its disks; a disk leaving a cell is replaced by the cell's
+/// last disk, as `Vec::swap_remove` does in the lists. The cells are laid out in row
+/// order with [`CELL_SLACK`] spare slots each; a cell that fills up moves to the end of
+/// the store with fresh room, and the store is laid out anew when the slots so abandoned
+/// exceed a quarter of it (and at every velocity rescaling). [`LANES`] empty slots
+/// (NaN positions) follow the last one, so that a vector read from any cell stays
+/// inside the arrays.
 struct CellStore {
     start: Vec<u32>,
     room: Vec<u32>,
     len: Vec<u32>,
-    slots: Vec<Slot>,
-    /// Disk in each slot.
+    /// State of the disk in each slot at its last update: position, velocity, time,
+    /// relative radius.
+    px: Vec<f64>,
+    py: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    t: Vec<f64>,
+    a: Vec<f64>,
+    /// Disk in each slot (`u32::MAX`: empty).
     ids: Vec<u32>,
     /// Slot of each disk.
     slot_of: Vec<u32>,
+    /// Slots laid out (the arrays hold [`LANES`] more, empty).
+    used: usize,
     /// Slots left behind by cells moved to the end.
     abandoned: usize,
 }
 
 /// Spare slots per cell when the [`CellStore`] is laid out.
 const CELL_SLACK: usize = 2;
-
-/// One disk in the [`CellStore`]: its state at its last update.
-#[derive(Debug, Clone, Copy, Default)]
-struct Slot {
-    p: [f64; 2],
-    v: [f64; 2],
-    t: f64,
-    a: f64,
-}
 
 impl CellStore {
     /// The store of `cells` (disk lists by cell) and the disk states.
@@ -578,13 +549,62 @@ impl CellStore {
             start: Vec::new(),
             room: Vec::new(),
             len: Vec::new(),
-            slots: Vec::new(),
+            px: Vec::new(),
+            py: Vec::new(),
+            vx: Vec::new(),
+            vy: Vec::new(),
+            t: Vec::new(),
+            a: Vec::new(),
             ids: Vec::new(),
             slot_of: vec![0; disk.len()],
+            used: 0,
             abandoned: 0,
         };
         store.fill(cells, disk);
         store
+    }
+
+    /// Appends an empty slot at the end of the arrays.
+    fn push_empty(&mut self) {
+        self.px.push(f64::NAN);
+        self.py.push(f64::NAN);
+        self.vx.push(0.0);
+        self.vy.push(0.0);
+        self.t.push(0.0);
+        self.a.push(0.0);
+        self.ids.push(u32::MAX);
+    }
+
+    /// Takes the next slot at the end of the layout (keeping the empty ones after it).
+    fn take_slot(&mut self) -> usize {
+        let s = self.used;
+        self.used += 1;
+        self.push_empty();
+        s
+    }
+
+    /// Writes the state `d` of disk `j` into slot s.
+    #[inline]
+    fn write(&mut self, s: usize, j: u32, d: &Disk) {
+        self.px[s] = d.p[0];
+        self.py[s] = d.p[1];
+        self.vx[s] = d.v[0];
+        self.vy[s] = d.v[1];
+        self.t[s] = d.t;
+        self.a[s] = d.a;
+        self.ids[s] = j;
+    }
+
+    /// Copies slot `from` into slot `to`.
+    #[inline]
+    fn copy(&mut self, from: usize, to: usize) {
+        self.px[to] = self.px[from];
+        self.py[to] = self.py[from];
+        self.vx[to] = self.vx[from];
+        self.vy[to] = self.vy[from];
+        self.t[to] = self.t[from];
+        self.a[to] = self.a[from];
+        self.ids[to] = self.ids[from];
     }
 
     /// Lays the store out anew from the lists and the disk states.
@@ -592,21 +612,33 @@ impl CellStore {
         self.start.clear();
         self.room.clear();
         self.len.clear();
-        self.slots.clear();
+        for x in [
+            &mut self.px,
+            &mut self.py,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.t,
+            &mut self.a,
+        ] {
+            x.clear();
+        }
         self.ids.clear();
+        self.used = 0;
         self.abandoned = 0;
+        for _ in 0..LANES {
+            self.push_empty();
+        }
         for list in cells {
-            self.start.push(self.slots.len() as u32);
+            self.start.push(self.used as u32);
             self.room.push((list.len() + CELL_SLACK) as u32);
             self.len.push(list.len() as u32);
             for &j in list {
-                self.slot_of[j as usize] = self.slots.len() as u32;
-                self.slots.push(Slot::of(&disk[j as usize]));
-                self.ids.push(j);
+                let s = self.take_slot();
+                self.slot_of[j as usize] = s as u32;
+                self.write(s, j, &disk[j as usize]);
             }
             for _ in 0..CELL_SLACK {
-                self.slots.push(Slot::default());
-                self.ids.push(u32::MAX);
+                self.take_slot();
             }
         }
     }
@@ -614,14 +646,43 @@ impl CellStore {
     /// Copies the state of disk i.
     #[inline]
     fn update(&mut self, i: usize, d: &Disk) {
-        self.slots[self.slot_of[i] as usize] = Slot::of(d);
+        let s = self.slot_of[i] as usize;
+        self.write(s, i as u32, d);
     }
 
-    /// The slots of the disks of cell c, in list order.
+    /// The state of slot s, with the periodic offset `off` of its copy, as
+    /// [`contact_time`] reads it.
     #[inline]
-    fn cell(&self, c: usize) -> std::ops::Range<usize> {
-        let start = self.start[c] as usize;
-        start..start + self.len[c] as usize
+    fn partner(&self, s: usize, off: [f64; 2]) -> Partner {
+        Partner {
+            p: [self.px[s], self.py[s]],
+            v: [self.vx[s], self.vy[s]],
+            t: self.t[s],
+            a: self.a[s],
+            off,
+        }
+    }
+
+    /// [`apart_lanes`] of the [`LANES`] slots from s, all with the offset `off`.
+    #[inline(always)]
+    fn apart_lanes<const PERIODIC: bool>(
+        &self,
+        s: usize,
+        me: &Mover,
+        off: [f64; 2],
+        skin: f64,
+    ) -> ([f64; LANES], u32) {
+        let lane =
+            |x: &Vec<f64>| -> [f64; LANES] { x[s..s + LANES].try_into().expect("a whole vector") };
+        apart_lanes::<PERIODIC>(
+            me,
+            [lane(&self.px), lane(&self.py)],
+            [lane(&self.vx), lane(&self.vy)],
+            lane(&self.t),
+            lane(&self.a),
+            [[off[0]; LANES], [off[1]; LANES]],
+            skin,
+        )
     }
 
     /// Moves disk i from cell `from` to the end of cell `to` (after `cells`, the lists,
@@ -630,13 +691,12 @@ impl CellStore {
         let s = self.slot_of[i] as usize;
         let last = self.start[from] as usize + self.len[from] as usize - 1;
         if s != last {
-            self.slots[s] = self.slots[last];
-            self.ids[s] = self.ids[last];
+            self.copy(last, s);
             self.slot_of[self.ids[s] as usize] = s as u32;
         }
         self.len[from] -= 1;
         if self.len[to] == self.room[to] {
-            if 4 * (self.abandoned + self.room[to] as usize) > self.slots.len() {
+            if 4 * (self.abandoned + self.room[to] as usize) > self.used {
                 // `cells` already holds the move.
                 self.fill(cells, disk);
                 return;
@@ -644,18 +704,15 @@ impl CellStore {
             // Move cell `to` to the end with fresh room.
             let old = self.start[to] as usize;
             let n = self.len[to] as usize;
-            let new = self.slots.len();
             self.abandoned += self.room[to] as usize;
+            let new = self.used;
             for k in 0..n {
-                let slot = self.slots[old + k];
-                let j = self.ids[old + k];
-                self.slots.push(slot);
-                self.ids.push(j);
-                self.slot_of[j as usize] = (new + k) as u32;
+                let s = self.take_slot();
+                self.copy(old + k, s);
+                self.slot_of[self.ids[s] as usize] = s as u32;
             }
             for _ in 0..CELL_SLACK + 1 {
-                self.slots.push(Slot::default());
-                self.ids.push(u32::MAX);
+                self.take_slot();
             }
             self.start[to] = new as u32;
             self.room[to] = (n + CELL_SLACK + 1) as u32;
@@ -663,23 +720,9 @@ impl CellStore {
         let s = self.start[to] as usize + self.len[to] as usize;
         self.len[to] += 1;
         self.slot_of[i] = s as u32;
-        self.slots[s] = Slot::of(&disk[i]);
-        self.ids[s] = i as u32;
+        self.write(s, i as u32, &disk[i]);
     }
 }
-
-impl Slot {
-    #[inline]
-    fn of(d: &Disk) -> Slot {
-        Slot {
-            p: d.p,
-            v: d.v,
-            t: d.t,
-            a: d.a,
-        }
-    }
-}
-
 /// Per-disk state kept together (one cache line per neighbour in predictions).
 #[derive(Debug, Clone, Copy)]
 struct Disk {
@@ -710,7 +753,8 @@ struct State {
     predictions: u64,
     pair_tests: u64,
     search: PairSearch,
-    batch: Candidates,
+    /// The listed partners of the prediction being made.
+    gather: Box<Gathered>,
     /// The cell-ordered copy of the disk states read by the batched search (`None` for
     /// the reference search).
     store: Option<CellStore>,
@@ -883,11 +927,12 @@ impl State {
         }
         match self.search {
             PairSearch::Reference => self.scan_pairs(i, now, p, v, &mut best, &mut kind),
-            PairSearch::Batched => self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind),
+            PairSearch::Batched => {
+                self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind, false)
+            }
             PairSearch::Listed => {
                 if !self.listed_pairs(i, now, p, v, &mut best, &mut kind) {
-                    self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind);
-                    self.make_list(i, now, p);
+                    self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind, true);
                 }
             }
         }
@@ -945,11 +990,12 @@ impl State {
     }
 
     /// The batched pair search, equal to [`State::scan_pairs`] bit for bit: the disks of
-    /// the 3 x 3 cells are first copied, in the same stencil order, into contiguous
-    /// arrays ([`Candidates`]), then timed in one branch-free loop the compiler
-    /// vectorizes (the same floating-point operations in the same order as
-    /// [`State::pair_time`], so the same times), and the first strictly earliest one
-    /// is kept as in the reference scan.
+    /// the 3 x 3 cells are timed in place in the [`CellStore`], a vector of slots at a
+    /// time, by the branch-free [`apart_root`] (the same floating-point operations in
+    /// the same order as [`State::pair_time`], so the same times), and the first strictly
+    /// earliest one in stencil order is kept as in the reference scan. With `list`, and
+    /// neighbour lists in use, the scan also makes disk i's list (see [`Neighbours`]).
+    #[allow(clippy::too_many_arguments)]
     fn scan_pairs_batched(
         &mut self,
         i: usize,
@@ -958,110 +1004,212 @@ impl State {
         v: [f64; 2],
         best: &mut f64,
         kind: &mut Kind,
+        list: bool,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
+            unsafe {
+                if self.periodic {
+                    self.scan_store_avx2::<true>(i, now, p, v, best, kind, list);
+                } else {
+                    self.scan_store_avx2::<false>(i, now, p, v, best, kind, list);
+                }
+            }
+            return;
+        }
+        if self.periodic {
+            self.scan_store::<true>(i, now, p, v, best, kind, list);
+        } else {
+            self.scan_store::<false>(i, now, p, v, best, kind, list);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn scan_store_avx2<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+        list: bool,
+    ) {
+        self.scan_store::<PERIODIC>(i, now, p, v, best, kind, list);
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn scan_store<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+        list: bool,
+    ) {
+        let ai = self.disk[i].a;
+        let sigma = self.sigma(now);
         let me = Mover {
             p,
             v,
-            a: self.disk[i].a,
+            a: ai,
             now,
-            sigma: self.sigma(now),
+            sigma,
             gamma: self.gamma,
         };
-        let batch = &mut self.batch;
+        // The list's gap bound G_i (see `Neighbours`), when a list is to be made.
+        let width = self.width[0].min(self.width[1]);
+        let list_gap = match &self.neighbours {
+            Some(lists) if list && !lists.idle => {
+                Some((LIST_SKIN * sigma).min(width - (ai + self.a_max) * sigma))
+            }
+            _ => None,
+        };
+        let skin = list_gap.unwrap_or(0.0);
         let store = self
             .store
             .as_ref()
             .expect("the batched search keeps a cell store");
-        batch.clear();
         let own = store.slot_of[i] as usize;
+        let mut room = [0u32; LIST_ROOM];
+        let mut listed = 0usize;
+        let mut found = None;
+        let mut tests = 0u64;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
         let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
         for oy in -1..=1isize {
             let uy = cy + oy;
-            if !self.periodic && (uy < 0 || uy >= my) {
+            if !PERIODIC && (uy < 0 || uy >= my) {
                 continue;
             }
             let (wy, sy) = (uy.rem_euclid(my), uy.div_euclid(my) as i8);
             for ox in -1..=1isize {
                 let ux = cx + ox;
-                if !self.periodic && (ux < 0 || ux >= mx) {
+                if !PERIODIC && (ux < 0 || ux >= mx) {
                     continue;
                 }
                 let (wx, sx) = (ux.rem_euclid(mx), ux.div_euclid(mx) as i8);
                 let shift = [sx, sy];
                 let offset = [sx as f64 * self.lengths[0], sy as f64 * self.lengths[1]];
-                let cell = store.cell((wy * mx + wx) as usize);
-                self.pair_tests += cell.len() as u64;
-                for s in cell {
-                    if s != own {
-                        batch.push(store.ids[s], shift, offset, &store.slots[s]);
+                let c = (wy * mx + wx) as usize;
+                let (first, len) = (store.start[c] as usize, store.len[c] as usize);
+                tests += len as u64;
+                let mut k = 0;
+                while k < len {
+                    let (times, near) = store.apart_lanes::<PERIODIC>(first + k, &me, offset, skin);
+                    // Lanes of the cell's disks, less disk i itself.
+                    let mut valid = (1u32 << (len - k).min(LANES)) - 1;
+                    if own.wrapping_sub(first + k) < LANES {
+                        valid &= !(1 << (own - first - k));
                     }
+                    // Only a lane earlier than `best` (or touching: NaN) may lower it.
+                    let mut early = 0u32;
+                    for (l, &t) in times.iter().enumerate() {
+                        early |= (!(t >= *best) as u32) << l;
+                    }
+                    early &= valid;
+                    while early != 0 {
+                        let l = early.trailing_zeros() as usize;
+                        early &= early - 1;
+                        let s = first + k + l;
+                        let t = if times[l].is_nan() {
+                            contact_time::<PERIODIC>(&me, &store.partner(s, offset))
+                        } else {
+                            times[l]
+                        };
+                        if t < *best {
+                            *best = t;
+                            found = Some((s, shift));
+                        }
+                    }
+                    if list_gap.is_some() {
+                        let mut near = near & valid;
+                        while near != 0 {
+                            let l = near.trailing_zeros() as usize;
+                            near &= near - 1;
+                            room[listed.min(LIST_ROOM - 1)] = store.ids[first + k + l];
+                            listed += 1;
+                        }
+                    }
+                    k += LANES;
                 }
             }
         }
-        batch.time_all(&me, self.periodic, self.wide);
-        let mut found = None;
-        for k in 0..batch.n {
-            let mut t = batch.time[k];
-            if t.is_nan() {
-                let partner = batch.partner(k);
-                t = if self.periodic {
-                    contact_time::<true>(&me, &partner)
-                } else {
-                    contact_time::<false>(&me, &partner)
-                };
-            }
-            if t < *best {
-                *best = t;
-                found = Some(k);
-            }
-        }
-        if let Some(k) = found {
-            let j = batch.j[k];
+        self.pair_tests += tests;
+        if let Some((s, shift)) = found {
+            let j = store.ids[s];
             *kind = Kind::Disk {
                 j,
                 count: self.count[j as usize],
-                shift: batch.shift[k],
+                shift,
             };
         }
-    }
-
-    /// Makes disk i's neighbour list at `now` from the candidates of its full scan in
-    /// `self.batch` (see [`Neighbours`]); `p` is its position at `now`.
-    fn make_list(&mut self, i: usize, now: f64, p: [f64; 2]) {
-        let Some(lists) = self.neighbours.as_mut() else {
-            return;
-        };
-        if lists.idle {
-            return;
+        if let (Some(g), Some(lists)) = (list_gap, self.neighbours.as_mut()) {
+            if listed <= LIST_ROOM {
+                lists.ids[i * LIST_ROOM..i * LIST_ROOM + listed].copy_from_slice(&room[..listed]);
+                lists.len[i] = listed as u8;
+            } else {
+                lists.len[i] = NO_LIST;
+            }
+            lists.at[i] = p;
+            lists.built[i] = now;
+            lists.gap[i] = g;
+            lists.builds += 1;
         }
-        let sigma = self.sigma0 + self.gamma * now;
-        let width = self.width[0].min(self.width[1]);
-        let ai = self.disk[i].a;
-        let g = (LIST_SKIN * sigma).min(width - (ai + self.a_max) * sigma);
-        let batch = &self.batch;
-        let room = &mut lists.ids[i * LIST_ROOM..(i + 1) * LIST_ROOM];
-        let mut len = 0;
-        for k in 0..batch.n {
-            let dt = now - batch.t[k];
-            let dx = batch.px[k] + batch.vx[k] * dt + batch.off_x[k] - p[0];
-            let dy = batch.py[k] + batch.vy[k] * dt + batch.off_y[k] - p[1];
-            let reach = (ai + batch.a[k]) * sigma + g;
-            // Written in any case (without a branch), kept when near.
-            room[len.min(LIST_ROOM - 1)] = batch.j[k];
-            len += (dx * dx + dy * dy < reach * reach) as usize;
-        }
-        lists.len[i] = if len > LIST_ROOM { NO_LIST } else { len as u8 };
-        lists.at[i] = p;
-        lists.built[i] = now;
-        lists.gap[i] = g;
-        lists.builds += 1;
     }
 
     /// The pair search from the neighbour lists (see [`Neighbours`]): true when it found
     /// the event of the full scan (`best` and `kind` then set as the full scan sets
     /// them), false when the full stencil must be scanned (nothing changed).
     fn listed_pairs(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
+            unsafe {
+                return if self.periodic {
+                    self.listed_pairs_avx2::<true>(i, now, p, v, best, kind)
+                } else {
+                    self.listed_pairs_avx2::<false>(i, now, p, v, best, kind)
+                };
+            }
+        }
+        if self.periodic {
+            self.listed_pairs_generic::<true>(i, now, p, v, best, kind)
+        } else {
+            self.listed_pairs_generic::<false>(i, now, p, v, best, kind)
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn listed_pairs_avx2<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) -> bool {
+        self.listed_pairs_generic::<PERIODIC>(i, now, p, v, best, kind)
+    }
+
+    #[inline(always)]
+    fn listed_pairs_generic<const PERIODIC: bool>(
         &mut self,
         i: usize,
         now: f64,
@@ -1100,58 +1248,69 @@ impl State {
             sigma: self.sigma(now),
             gamma: self.gamma,
         };
-        let batch = &mut self.batch;
-        batch.clear();
+        let gather = &mut self.gather;
         let from = i * LIST_ROOM;
+        let n = lists.len[i] as usize;
         // The states from the cell store, which the full scans keep in the caches.
         let store = self
             .store
             .as_ref()
             .expect("the listed search keeps a cell store");
-        for &j in &lists.ids[from..from + lists.len[i] as usize] {
-            let d = &store.slots[store.slot_of[j as usize] as usize];
+        for (k, &j) in lists.ids[from..from + n].iter().enumerate() {
+            let s = store.slot_of[j as usize] as usize;
+            let q = [store.px[s], store.py[s]];
             // The nearest copy (the one in the stencil when it is near; a far one cannot
             // come first, see `Neighbours`).
-            let shift = if self.periodic {
+            let shift = if PERIODIC {
                 [
-                    ((p[0] - d.p[0]) / self.lengths[0]).round() as i8,
-                    ((p[1] - d.p[1]) / self.lengths[1]).round() as i8,
+                    ((p[0] - q[0]) / self.lengths[0]).round() as i8,
+                    ((p[1] - q[1]) / self.lengths[1]).round() as i8,
                 ]
             } else {
                 [0, 0]
             };
-            let offset = [
-                shift[0] as f64 * self.lengths[0],
-                shift[1] as f64 * self.lengths[1],
-            ];
-            batch.push(j, shift, offset, d);
+            gather.j[k] = j;
+            gather.shift[k] = shift;
+            gather.px[k] = q[0];
+            gather.py[k] = q[1];
+            gather.vx[k] = store.vx[s];
+            gather.vy[k] = store.vy[s];
+            gather.t[k] = store.t[s];
+            gather.a[k] = store.a[s];
+            gather.off_x[k] = shift[0] as f64 * self.lengths[0];
+            gather.off_y[k] = shift[1] as f64 * self.lengths[1];
         }
-        batch.time_all(&me, self.periodic, self.wide);
-        let tests = batch.n as u64;
         let mut t_best = *best;
         let mut found = None;
         let mut tied = false;
-        for k in 0..batch.n {
-            let mut t = batch.time[k];
-            if t.is_nan() {
-                let partner = batch.partner(k);
-                t = if self.periodic {
-                    contact_time::<true>(&me, &partner)
-                } else {
-                    contact_time::<false>(&me, &partner)
-                };
+        for c in (0..n).step_by(LANES) {
+            let times = gather.apart_lanes::<PERIODIC>(c, &me);
+            // Only a lane not later than `t_best` (or touching: NaN) may lower or tie it.
+            let mut early = 0u32;
+            for (l, &t) in times.iter().enumerate() {
+                early |= (!(t > t_best) as u32) << l;
             }
-            if t < t_best {
-                t_best = t;
-                found = Some(k);
-                tied = false;
-            } else if t == t_best && found.is_some() {
-                tied = true;
+            early &= (1u32 << (n - c).min(LANES)) - 1;
+            while early != 0 {
+                let l = early.trailing_zeros() as usize;
+                early &= early - 1;
+                let k = c + l;
+                let mut t = times[l];
+                if t.is_nan() {
+                    t = contact_time::<PERIODIC>(&me, &gather.partner(k));
+                }
+                if t < t_best {
+                    t_best = t;
+                    found = Some(k);
+                    tied = false;
+                } else if t == t_best && found.is_some() {
+                    tied = true;
+                }
             }
         }
-        let found = found.map(|k| (batch.j[k], batch.shift[k]));
+        let found = found.map(|k| (gather.j[k], gather.shift[k]));
         let decided = !tied && rate * LIST_TIME_FACTOR * t_best < free;
-        self.pair_tests += tests;
+        self.pair_tests += n as u64;
         if decided {
             *best = t_best;
             if let Some((j, shift)) = found {
@@ -1422,7 +1581,7 @@ pub fn grow_with(
         predictions: 0,
         pair_tests: 0,
         search,
-        batch: Candidates::default(),
+        gather: Box::default(),
         store: None,
         neighbours: None,
         a_max: a.iter().cloned().fold(0.0, f64::max),
