@@ -140,41 +140,66 @@ enum Kind {
     Cell { axis: usize, step: i8 },
 }
 
-/// Indexed binary min-heap of one event time per disk, ordered by (time, disk index):
-/// the earliest event first, ties to the lowest index, so runs are deterministic. Each
-/// heap entry holds its time and its disk, so that a sift compares entries in place.
+/// Indexed 4-ary min-heap of one event time per disk, ordered by (time, key): the
+/// earliest event first, ties to the lowest key (the disk's index in the caller's order,
+/// whatever the engine's internal numbering), so runs are deterministic. Each heap entry
+/// holds its time, key and disk, so that a sift compares entries in place; the four
+/// children of an entry share a cache line.
 struct EventQueue {
-    /// Heap of (event time, disk index).
-    heap: Vec<(f64, u32)>,
+    /// Heap of entries; the children of entry k are 4 k + 1 ..= 4 k + 4.
+    heap: Vec<Entry>,
     /// Position of each disk in `heap`.
     slot: Vec<u32>,
 }
 
+/// One entry of the [`EventQueue`].
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    /// Event time.
+    time: f64,
+    /// Tie-break key.
+    key: u32,
+    /// Disk (internal index).
+    disk: u32,
+}
+
+/// Children per entry of the [`EventQueue`].
+const HEAP_ARITY: usize = 4;
+
 impl EventQueue {
-    fn new(n: usize) -> Self {
+    /// The queue of disks 0 .. keys.len() with no event, disk i breaking ties by keys[i].
+    fn new(keys: &[u32]) -> Self {
         EventQueue {
-            heap: (0..n as u32).map(|i| (f64::INFINITY, i)).collect(),
-            slot: (0..n as u32).collect(),
+            heap: keys
+                .iter()
+                .enumerate()
+                .map(|(i, &key)| Entry {
+                    time: f64::INFINITY,
+                    key,
+                    disk: i as u32,
+                })
+                .collect(),
+            slot: (0..keys.len() as u32).collect(),
         }
     }
 
     #[inline]
-    fn before(a: (f64, u32), b: (f64, u32)) -> bool {
-        a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+    fn before(a: &Entry, b: &Entry) -> bool {
+        a.time < b.time || (a.time == b.time && a.key < b.key)
     }
 
     /// The disk of the earliest event and its time.
     #[inline]
     fn first(&self) -> (usize, f64) {
-        let (t, i) = self.heap[0];
-        (i as usize, t)
+        let e = &self.heap[0];
+        (e.disk as usize, e.time)
     }
 
     /// Sets the event time of disk `i` (infinite: no event) and restores the heap.
     fn set(&mut self, i: usize, t: f64) {
         let k = self.slot[i] as usize;
-        let old = self.heap[k].0;
-        self.heap[k].0 = t;
+        let old = self.heap[k].time;
+        self.heap[k].time = t;
         if t < old {
             self.sift_up(k);
         } else {
@@ -185,13 +210,16 @@ impl EventQueue {
     /// Sets the event time of disk `i` without restoring the heap (then [`Self::rebuild`]).
     #[inline]
     fn set_unordered(&mut self, i: usize, t: f64) {
-        self.heap[self.slot[i] as usize].0 = t;
+        self.heap[self.slot[i] as usize].time = t;
     }
 
     /// Restores the heap after [`Self::set_unordered`] (a linear-time heap build).
     fn rebuild(&mut self) {
         let n = self.heap.len();
-        for k in (0..n / 2).rev() {
+        if n < 2 {
+            return;
+        }
+        for k in (0..=(n - 2) / HEAP_ARITY).rev() {
             self.sift_down(k);
         }
     }
@@ -199,43 +227,44 @@ impl EventQueue {
     fn sift_up(&mut self, mut k: usize) {
         let item = self.heap[k];
         while k > 0 {
-            let parent = (k - 1) / 2;
+            let parent = (k - 1) / HEAP_ARITY;
             let p = self.heap[parent];
-            if !Self::before(item, p) {
+            if !Self::before(&item, &p) {
                 break;
             }
             self.heap[k] = p;
-            self.slot[p.1 as usize] = k as u32;
+            self.slot[p.disk as usize] = k as u32;
             k = parent;
         }
         self.heap[k] = item;
-        self.slot[item.1 as usize] = k as u32;
+        self.slot[item.disk as usize] = k as u32;
     }
 
     fn sift_down(&mut self, mut k: usize) {
         let n = self.heap.len();
         let item = self.heap[k];
         loop {
-            let left = 2 * k + 1;
-            if left >= n {
+            let first = HEAP_ARITY * k + 1;
+            if first >= n {
                 break;
             }
-            let right = left + 1;
-            let child = if right < n && Self::before(self.heap[right], self.heap[left]) {
-                right
-            } else {
-                left
-            };
+            let last = (first + HEAP_ARITY).min(n);
+            let mut child = first;
+            for c in first + 1..last {
+                if Self::before(&self.heap[c], &self.heap[child]) {
+                    child = c;
+                }
+            }
             let c = self.heap[child];
-            if !Self::before(c, item) {
+            if !Self::before(&c, &item) {
                 break;
             }
             self.heap[k] = c;
-            self.slot[c.1 as usize] = k as u32;
+            self.slot[c.disk as usize] = k as u32;
             k = child;
         }
         self.heap[k] = item;
-        self.slot[item.1 as usize] = k as u32;
+        self.slot[item.disk as usize] = k as u32;
     }
 }
 
@@ -723,8 +752,10 @@ impl CellStore {
         self.write(s, i as u32, &disk[i]);
     }
 }
-/// Per-disk state kept together (one cache line per neighbour in predictions).
+
+/// Per-disk state kept together, one cache line per disk.
 #[derive(Debug, Clone, Copy)]
+#[repr(align(64))]
 struct Disk {
     /// Position at time `t`.
     p: [f64; 2],
@@ -745,6 +776,9 @@ struct State {
     disk: Vec<Disk>,
     count: Vec<u64>,
     cell_xy: Vec<[usize; 2]>,
+    /// Internal index of each disk of the caller (the per-disk arrays here are in the
+    /// internal order: by cell at the start).
+    internal: Vec<u32>,
     cells: Vec<Vec<u32>>,
     n_cells: [usize; 2],
     width: [f64; 2],
@@ -1251,14 +1285,11 @@ impl State {
         let gather = &mut self.gather;
         let from = i * LIST_ROOM;
         let n = lists.len[i] as usize;
-        // The states from the cell store, which the full scans keep in the caches.
-        let store = self
-            .store
-            .as_ref()
-            .expect("the listed search keeps a cell store");
+        // The states from the disk records (equal to the cell store's; one cache line
+        // per disk, neighbours near in the internal order).
         for (k, &j) in lists.ids[from..from + n].iter().enumerate() {
-            let s = store.slot_of[j as usize] as usize;
-            let q = [store.px[s], store.py[s]];
+            let d = &self.disk[j as usize];
+            let q = d.p;
             // The nearest copy (the one in the stencil when it is near; a far one cannot
             // come first, see `Neighbours`).
             let shift = if PERIODIC {
@@ -1273,10 +1304,10 @@ impl State {
             gather.shift[k] = shift;
             gather.px[k] = q[0];
             gather.py[k] = q[1];
-            gather.vx[k] = store.vx[s];
-            gather.vy[k] = store.vy[s];
-            gather.t[k] = store.t[s];
-            gather.a[k] = store.a[s];
+            gather.vx[k] = d.v[0];
+            gather.vy[k] = d.v[1];
+            gather.t[k] = d.t;
+            gather.a[k] = d.a;
             gather.off_x[k] = shift[0] as f64 * self.lengths[0];
             gather.off_y[k] = shift[1] as f64 * self.lengths[1];
         }
@@ -1348,11 +1379,14 @@ impl State {
         self.queue.set(i, t);
     }
 
+    /// Total kinetic energy, summed in the caller's disk order.
     fn kinetic_energy(&self) -> f64 {
-        self.disk
+        self.internal
             .iter()
-            .zip(&self.mass)
-            .map(|(d, &m)| 0.5 * m * (d.v[0] * d.v[0] + d.v[1] * d.v[1]))
+            .map(|&k| {
+                let (d, m) = (&self.disk[k as usize], self.mass[k as usize]);
+                0.5 * m * (d.v[0] * d.v[0] + d.v[1] * d.v[1])
+            })
             .sum()
     }
 
@@ -1553,30 +1587,42 @@ pub fn grow_with(
         .iter()
         .map(|p| [coord(p[0], 0), coord(p[1], 1)])
         .collect();
+    let cell_index = |c: [usize; 2]| c[1] * n_cells[0] + c[0];
+    // Internal numbering: the disks by cell in row order (by index within a cell), so
+    // that neighbours' states lie near in memory. The cell lists keep the disks in index
+    // order and the queue breaks ties by index, so the run does not depend on it.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_unstable_by_key(|&i| (cell_index(cell_xy[i as usize]), i));
+    let mut internal = vec![0u32; n];
+    for (k, &i) in order.iter().enumerate() {
+        internal[i as usize] = k as u32;
+    }
     let mut cells = vec![Vec::new(); n_cells[0] * n_cells[1]];
-    for (i, c) in cell_xy.iter().enumerate() {
-        cells[c[1] * n_cells[0] + c[0]].push(i as u32);
+    for (i, &c) in cell_xy.iter().enumerate() {
+        cells[cell_index(c)].push(internal[i]);
     }
     let mut st = State {
         lengths: params.lengths,
         periodic: params.boundary == Boundary::Periodic,
-        mass,
+        mass: order.iter().map(|&i| mass[i as usize]).collect(),
         sigma0: *scale,
         gamma: params.growth_rate,
-        disk: (0..n)
-            .map(|i| Disk {
-                p: positions[i],
-                v: vel[i],
+        disk: order
+            .iter()
+            .map(|&i| Disk {
+                p: positions[i as usize],
+                v: vel[i as usize],
                 t: 0.0,
-                a: a[i],
+                a: a[i as usize],
             })
             .collect(),
         count: vec![0; n],
-        cell_xy,
+        cell_xy: order.iter().map(|&i| cell_xy[i as usize]).collect(),
+        internal,
         cells,
         n_cells,
         width,
-        queue: EventQueue::new(n),
+        queue: EventQueue::new(&order),
         kind: vec![Kind::Cell { axis: 0, step: 1 }; n],
         predictions: 0,
         pair_tests: 0,
@@ -1679,7 +1725,8 @@ pub fn grow_with(
     for i in 0..n {
         st.advance(i, now);
     }
-    for (p, d) in positions.iter_mut().zip(&st.disk) {
+    for (p, &k) in positions.iter_mut().zip(&st.internal) {
+        let d = &st.disk[k as usize];
         *p = if st.periodic {
             [
                 crate::core::microstructure::wrap_coordinate(d.p[0], params.lengths[0]),
