@@ -7,8 +7,9 @@
 //! growth without its neighbour lists, the same packing). One run per size, seed
 //! 1, CV 0.3, the default settings (periodic: the square cell of the same side). Run with
 //! `RAYON_NUM_THREADS=1` for single-core figures (the packing itself is sequential).
-//! Columns: CPU and wall-clock seconds of the packing, the wall-clock seconds of its
-//! growth and DEM stages, events per particle, the share of stale events, pair tests per
+//! Columns: CPU and wall-clock seconds of the packing, CPU microseconds per particle and
+//! per event (flat in N for a linear cost), the wall-clock seconds of its growth and DEM
+//! stages, events per particle, the share of stale events, pair tests per
 //! prediction, the share of predictions answered from the neighbour lists, DEM steps,
 //! compacity, coordination, radius CV, rattlers, tessellation.
 
@@ -35,11 +36,13 @@ fn main() {
         .filter(|&n| n <= max_n)
         .collect();
     println!(
-        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
+        "{:>8} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8} {:>7} {:>7} {:>7} {:>6} {:>8}",
         "boundary",
         "N",
         "cpu_s",
         "seconds",
+        "us/N",
+        "us/ev",
         "lsa_s",
         "dem_s",
         "ev/N",
@@ -97,11 +100,13 @@ fn main() {
             let cpu = (cpu_seconds() - cpu_start - tess_total).max(0.0);
             let pr = &stats.profile.growth;
             println!(
-                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>6.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
+                "{:>8} {:>7} {:>8.2} {:>8.2} {:>8.1} {:>8.3} {:>8.2} {:>8.2} {:>7.0} {:>7.1} {:>7.1} {:>6.1} {:>8} {:>7.4} {:>7.3} {:>7.4} {:>6.1} {:>8.1}",
                 format!("{boundary:?}").to_lowercase(),
                 n,
                 cpu,
                 t,
+                1e6 * cpu / n as f64,
+                1e6 * cpu / stats.events.max(1) as f64,
                 stats.profile.lsa_seconds,
                 stats.profile.dem_seconds,
                 stats.events as f64 / n as f64,

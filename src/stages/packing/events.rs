@@ -11,18 +11,20 @@
 //! becomes g - u (impulse J = 2 m_red (g - u) along n); a wall collision does the same
 //! with the wall. Disks are advanced lazily (each keeps the time of its last update).
 //!
-//! Event queue: every disk holds exactly one predicted event (its earliest collision,
-//! wall contact or cell crossing) in an indexed binary heap of N entries keyed by
-//! (time, disk), updated in place when the disk is re-predicted. Per-disk counters, bumped
-//! whenever a trajectory changes (or a periodic disk's stored position jumps by a period),
-//! detect a prediction made against a partner that has moved on since: that event is not
-//! a collision, and the disk is re-predicted at its time. A grid of cells at least as wide
-//! as the largest contact distance of the run limits each prediction to the 3 x 3 cells
-//! around the disk (with the periodic shift of each neighbouring cell; with fewer than 3
-//! cells along an axis a cell appears more than once in the stencil, each time with
-//! another shift, so every copy within reach is seen once); a prediction first tries the
-//! disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it and
-//! is used only when a displacement bound proves that the full scan would find the same
+//! Event queue: every disk holds exactly one predicted event (its earliest collision, wall
+//! contact or cell crossing) in an indexed 4-ary heap of N entries keyed by (time, disk
+//! index), updated in place when the disk is re-predicted. Internally the disks are
+//! numbered by cell (memory locality); the cell lists start in the caller's index order and
+//! ties go to the lower caller's index, so the run does not depend on it. Per-disk
+//! counters, bumped whenever a trajectory changes (or a periodic disk's stored position
+//! jumps by a period), detect a prediction made against a partner that has moved on since:
+//! that event is not a collision, and the disk is re-predicted at its time. A grid of cells
+//! at least as wide as the largest contact distance of the run limits each prediction to
+//! the 3 x 3 cells around the disk (with the periodic shift of each neighbouring cell; with
+//! fewer than 3 cells along an axis a cell appears more than once in the stencil, each time
+//! with another shift, so every copy within reach is seen once); a prediction first tries
+//! the disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it
+//! and is used only when a displacement bound proves that the full scan would find the same
 //! event. Each event costs O(log N).
 //!
 //! Growth pumps kinetic energy in; every [`WINDOW_COLLISIONS_PER_DISK`] N disk-disk
