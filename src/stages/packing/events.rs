@@ -1147,7 +1147,7 @@ impl State {
                     // Only a lane earlier than `best` (or touching: NaN) may lower it.
                     let mut early = 0u32;
                     for (l, &t) in times.iter().enumerate() {
-                        early |= (!(t >= *best) as u32) << l;
+                        early |= (((t < *best) | t.is_nan()) as u32) << l;
                     }
                     early &= valid;
                     while early != 0 {
@@ -1321,7 +1321,7 @@ impl State {
             // Only a lane not later than `t_best` (or touching: NaN) may lower or tie it.
             let mut early = 0u32;
             for (l, &t) in times.iter().enumerate() {
-                early |= (!(t > t_best) as u32) << l;
+                early |= (((t <= t_best) | t.is_nan()) as u32) << l;
             }
             early &= (1u32 << (n - c).min(LANES)) - 1;
             while early != 0 {
