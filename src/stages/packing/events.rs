@@ -11,18 +11,20 @@
 //! becomes g - u (impulse J = 2 m_red (g - u) along n); a wall collision does the same
 //! with the wall. Disks are advanced lazily (each keeps the time of its last update).
 //!
-//! Event queue: every disk holds exactly one predicted event (its earliest collision,
-//! wall contact or cell crossing) in an indexed binary heap of N entries keyed by
-//! (time, disk), updated in place when the disk is re-predicted. Per-disk counters, bumped
-//! whenever a trajectory changes (or a periodic disk's stored position jumps by a period),
-//! detect a prediction made against a partner that has moved on since: that event is not
-//! a collision, and the disk is re-predicted at its time. A grid of cells at least as wide
-//! as the largest contact distance of the run limits each prediction to the 3 x 3 cells
-//! around the disk (with the periodic shift of each neighbouring cell; with fewer than 3
-//! cells along an axis a cell appears more than once in the stencil, each time with
-//! another shift, so every copy within reach is seen once); a prediction first tries the
-//! disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it and
-//! is used only when a displacement bound proves that the full scan would find the same
+//! Event queue: every disk holds exactly one predicted event (its earliest collision, wall
+//! contact or cell crossing) in an indexed 4-ary heap of N entries keyed by (time, disk
+//! index), updated in place when the disk is re-predicted. Internally the disks are
+//! numbered by cell (memory locality); the cell lists start in the caller's index order and
+//! ties go to the lower caller's index, so the run does not depend on it. Per-disk
+//! counters, bumped whenever a trajectory changes (or a periodic disk's stored position
+//! jumps by a period), detect a prediction made against a partner that has moved on since:
+//! that event is not a collision, and the disk is re-predicted at its time. A grid of cells
+//! at least as wide as the largest contact distance of the run limits each prediction to
+//! the 3 x 3 cells around the disk (with the periodic shift of each neighbouring cell; with
+//! fewer than 3 cells along an axis a cell appears more than once in the stencil, each time
+//! with another shift, so every copy within reach is seen once); a prediction first tries
+//! the disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it
+//! and is used only when a displacement bound proves that the full scan would find the same
 //! event. Each event costs O(log N).
 //!
 //! Growth pumps kinetic energy in; every [`WINDOW_COLLISIONS_PER_DISK`] N disk-disk
@@ -140,41 +142,66 @@ enum Kind {
     Cell { axis: usize, step: i8 },
 }
 
-/// Indexed binary min-heap of one event time per disk, ordered by (time, disk index):
-/// the earliest event first, ties to the lowest index, so runs are deterministic. Each
-/// heap entry holds its time and its disk, so that a sift compares entries in place.
+/// Indexed 4-ary min-heap of one event time per disk, ordered by (time, key): the
+/// earliest event first, ties to the lowest key (the disk's index in the caller's order,
+/// whatever the engine's internal numbering), so runs are deterministic. Each heap entry
+/// holds its time, key and disk, so that a sift compares entries in place; the four
+/// children of an entry share a cache line.
 struct EventQueue {
-    /// Heap of (event time, disk index).
-    heap: Vec<(f64, u32)>,
+    /// Heap of entries; the children of entry k are 4 k + 1 ..= 4 k + 4.
+    heap: Vec<Entry>,
     /// Position of each disk in `heap`.
     slot: Vec<u32>,
 }
 
+/// One entry of the [`EventQueue`].
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    /// Event time.
+    time: f64,
+    /// Tie-break key.
+    key: u32,
+    /// Disk (internal index).
+    disk: u32,
+}
+
+/// Children per entry of the [`EventQueue`].
+const HEAP_ARITY: usize = 4;
+
 impl EventQueue {
-    fn new(n: usize) -> Self {
+    /// The queue of disks 0 .. keys.len() with no event, disk i breaking ties by keys[i].
+    fn new(keys: &[u32]) -> Self {
         EventQueue {
-            heap: (0..n as u32).map(|i| (f64::INFINITY, i)).collect(),
-            slot: (0..n as u32).collect(),
+            heap: keys
+                .iter()
+                .enumerate()
+                .map(|(i, &key)| Entry {
+                    time: f64::INFINITY,
+                    key,
+                    disk: i as u32,
+                })
+                .collect(),
+            slot: (0..keys.len() as u32).collect(),
         }
     }
 
     #[inline]
-    fn before(a: (f64, u32), b: (f64, u32)) -> bool {
-        a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+    fn before(a: &Entry, b: &Entry) -> bool {
+        a.time < b.time || (a.time == b.time && a.key < b.key)
     }
 
     /// The disk of the earliest event and its time.
     #[inline]
     fn first(&self) -> (usize, f64) {
-        let (t, i) = self.heap[0];
-        (i as usize, t)
+        let e = &self.heap[0];
+        (e.disk as usize, e.time)
     }
 
     /// Sets the event time of disk `i` (infinite: no event) and restores the heap.
     fn set(&mut self, i: usize, t: f64) {
         let k = self.slot[i] as usize;
-        let old = self.heap[k].0;
-        self.heap[k].0 = t;
+        let old = self.heap[k].time;
+        self.heap[k].time = t;
         if t < old {
             self.sift_up(k);
         } else {
@@ -185,13 +212,16 @@ impl EventQueue {
     /// Sets the event time of disk `i` without restoring the heap (then [`Self::rebuild`]).
     #[inline]
     fn set_unordered(&mut self, i: usize, t: f64) {
-        self.heap[self.slot[i] as usize].0 = t;
+        self.heap[self.slot[i] as usize].time = t;
     }
 
     /// Restores the heap after [`Self::set_unordered`] (a linear-time heap build).
     fn rebuild(&mut self) {
         let n = self.heap.len();
-        for k in (0..n / 2).rev() {
+        if n < 2 {
+            return;
+        }
+        for k in (0..=(n - 2) / HEAP_ARITY).rev() {
             self.sift_down(k);
         }
     }
@@ -199,43 +229,44 @@ impl EventQueue {
     fn sift_up(&mut self, mut k: usize) {
         let item = self.heap[k];
         while k > 0 {
-            let parent = (k - 1) / 2;
+            let parent = (k - 1) / HEAP_ARITY;
             let p = self.heap[parent];
-            if !Self::before(item, p) {
+            if !Self::before(&item, &p) {
                 break;
             }
             self.heap[k] = p;
-            self.slot[p.1 as usize] = k as u32;
+            self.slot[p.disk as usize] = k as u32;
             k = parent;
         }
         self.heap[k] = item;
-        self.slot[item.1 as usize] = k as u32;
+        self.slot[item.disk as usize] = k as u32;
     }
 
     fn sift_down(&mut self, mut k: usize) {
         let n = self.heap.len();
         let item = self.heap[k];
         loop {
-            let left = 2 * k + 1;
-            if left >= n {
+            let first = HEAP_ARITY * k + 1;
+            if first >= n {
                 break;
             }
-            let right = left + 1;
-            let child = if right < n && Self::before(self.heap[right], self.heap[left]) {
-                right
-            } else {
-                left
-            };
+            let last = (first + HEAP_ARITY).min(n);
+            let mut child = first;
+            for c in first + 1..last {
+                if Self::before(&self.heap[c], &self.heap[child]) {
+                    child = c;
+                }
+            }
             let c = self.heap[child];
-            if !Self::before(c, item) {
+            if !Self::before(&c, &item) {
                 break;
             }
             self.heap[k] = c;
-            self.slot[c.1 as usize] = k as u32;
+            self.slot[c.disk as usize] = k as u32;
             k = child;
         }
         self.heap[k] = item;
-        self.slot[item.1 as usize] = k as u32;
+        self.slot[item.disk as usize] = k as u32;
     }
 }
 
@@ -246,7 +277,7 @@ pub enum PairSearch {
     /// Neighbour lists ([`Neighbours`]) when they prove the event, else [`Self::Batched`].
     #[default]
     Listed,
-    /// Candidates copied into contiguous arrays and timed in one vectorized loop.
+    /// The disks of the 3 x 3 cells timed in place in the cell store, a vector at a time.
     Batched,
     /// One disk at a time, straight from the cell lists (the reference).
     Reference,
@@ -328,80 +359,45 @@ struct Mover {
     gamma: f64,
 }
 
-/// The candidate partners of one prediction, structure of arrays: state of disk j at its
-/// last update, the periodic offset (shift times the sides) of its copy, and the
-/// computed time from `now` to contact. The first `n` entries are the candidates; the
-/// arrays are longer (a whole number of 256-bit vectors, whatever is left there from
-/// earlier predictions is timed too and ignored).
-#[derive(Default)]
-struct Candidates {
-    n: usize,
-    j: Vec<u32>,
-    shift: Vec<[i8; 2]>,
-    px: Vec<f64>,
-    py: Vec<f64>,
-    vx: Vec<f64>,
-    vy: Vec<f64>,
-    t: Vec<f64>,
-    a: Vec<f64>,
-    off_x: Vec<f64>,
-    off_y: Vec<f64>,
-    time: Vec<f64>,
+/// The listed partners of one prediction gathered from the [`CellStore`], structure of
+/// arrays: state of disk j at its last update and the periodic offset (shift times the
+/// sides) of its copy. Entries past the list are whatever earlier predictions left there
+/// (timed in the last vector and ignored).
+struct Gathered {
+    j: [u32; LIST_ROOM],
+    shift: [[i8; 2]; LIST_ROOM],
+    px: [f64; LIST_ROOM],
+    py: [f64; LIST_ROOM],
+    vx: [f64; LIST_ROOM],
+    vy: [f64; LIST_ROOM],
+    t: [f64; LIST_ROOM],
+    a: [f64; LIST_ROOM],
+    off_x: [f64; LIST_ROOM],
+    off_y: [f64; LIST_ROOM],
 }
 
-/// Lanes of the batched timing loop (a 256-bit vector of f64).
+/// Lanes of the vectorized timing loops (a 256-bit vector of f64).
 const LANES: usize = 4;
 
-impl Candidates {
-    /// Empties the batch.
-    #[inline]
-    fn clear(&mut self) {
-        self.n = 0;
-    }
-
-    /// Room for `capacity` candidates (a whole number of vectors).
-    #[cold]
-    fn reserve(&mut self, capacity: usize) {
-        let room = capacity.next_multiple_of(LANES);
-        if self.j.len() < room {
-            self.j.resize(room, 0);
-            self.shift.resize(room, [0, 0]);
-            for x in [
-                &mut self.px,
-                &mut self.py,
-                &mut self.vx,
-                &mut self.vy,
-                &mut self.t,
-                &mut self.a,
-                &mut self.off_x,
-                &mut self.off_y,
-                &mut self.time,
-            ] {
-                x.resize(room, 0.0);
-            }
+impl Default for Gathered {
+    fn default() -> Self {
+        Gathered {
+            j: [0; LIST_ROOM],
+            shift: [[0; 2]; LIST_ROOM],
+            px: [0.0; LIST_ROOM],
+            py: [0.0; LIST_ROOM],
+            vx: [0.0; LIST_ROOM],
+            vy: [0.0; LIST_ROOM],
+            t: [0.0; LIST_ROOM],
+            a: [0.0; LIST_ROOM],
+            off_x: [0.0; LIST_ROOM],
+            off_y: [0.0; LIST_ROOM],
         }
     }
+}
 
-    #[inline(always)]
-    fn push(&mut self, j: u32, shift: [i8; 2], offset: [f64; 2], d: &Slot) {
-        let k = self.n;
-        if k == self.j.len() {
-            self.reserve(2 * k + LANES);
-        }
-        self.j[k] = j;
-        self.shift[k] = shift;
-        self.px[k] = d.p[0];
-        self.py[k] = d.p[1];
-        self.vx[k] = d.v[0];
-        self.vy[k] = d.v[1];
-        self.t[k] = d.t;
-        self.a[k] = d.a;
-        self.off_x[k] = offset[0];
-        self.off_y[k] = offset[1];
-        self.n = k + 1;
-    }
-
-    /// The state of candidate k as [`contact_time`] reads it.
+impl Gathered {
+    /// The state of entry k as [`contact_time`] reads it.
     #[inline]
     fn partner(&self, k: usize) -> Partner {
         Partner {
@@ -413,56 +409,59 @@ impl Candidates {
         }
     }
 
-    /// Fills `time[..n]` with the time from `me.now` to contact of every candidate
-    /// that does not touch the mover now ([`apart_time`]), NaN for one that does (to be
-    /// timed by [`contact_time`]); `wide` selects the build for 256-bit vectors
-    /// (detected at run time; the results are the same).
-    fn time_all(&mut self, me: &Mover, periodic: bool, wide: bool) {
-        #[cfg(target_arch = "x86_64")]
-        if wide {
-            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
-            unsafe {
-                if periodic {
-                    self.time_all_avx2::<true>(me);
-                } else {
-                    self.time_all_avx2::<false>(me);
-                }
-            }
-            return;
-        }
-        let _ = wide;
-        if periodic {
-            self.time_all_generic::<true>(me);
-        } else {
-            self.time_all_generic::<false>(me);
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn time_all_avx2<const PERIODIC: bool>(&mut self, me: &Mover) {
-        self.time_all_generic::<PERIODIC>(me);
-    }
-
+    /// [`apart_root`] of the [`LANES`] entries from c ([`apart_lanes`]).
     #[inline(always)]
-    fn time_all_generic<const PERIODIC: bool>(&mut self, me: &Mover) {
-        let n = self.n.next_multiple_of(LANES);
-        let (px, py) = (&self.px[..n], &self.py[..n]);
-        let (vx, vy) = (&self.vx[..n], &self.vy[..n]);
-        let (t, a) = (&self.t[..n], &self.a[..n]);
-        let (off_x, off_y) = (&self.off_x[..n], &self.off_y[..n]);
-        let time = &mut self.time[..n];
-        for k in 0..n {
-            let partner = Partner {
-                p: [px[k], py[k]],
-                v: [vx[k], vy[k]],
-                t: t[k],
-                a: a[k],
-                off: [off_x[k], off_y[k]],
-            };
-            time[k] = apart_time::<PERIODIC>(me, &partner);
-        }
+    fn apart_lanes<const PERIODIC: bool>(&self, c: usize, me: &Mover) -> [f64; LANES] {
+        let lane = |x: &[f64; LIST_ROOM]| -> [f64; LANES] {
+            x[c..c + LANES].try_into().expect("a whole vector")
+        };
+        apart_lanes::<PERIODIC>(
+            me,
+            [lane(&self.px), lane(&self.py)],
+            [lane(&self.vx), lane(&self.vy)],
+            lane(&self.t),
+            lane(&self.a),
+            [lane(&self.off_x), lane(&self.off_y)],
+            0.0,
+        )
+        .0
     }
+}
+
+/// [`apart_root`] of one vector of partners (positions, velocities, update times,
+/// relative radii and periodic offsets by lane), in a loop the compiler vectorizes, and
+/// the mask (bit l for lane l) of the partners nearer than their contact distance plus
+/// `skin` (box units).
+#[inline(always)]
+fn apart_lanes<const PERIODIC: bool>(
+    me: &Mover,
+    p: [[f64; LANES]; 2],
+    v: [[f64; LANES]; 2],
+    t: [f64; LANES],
+    a: [f64; LANES],
+    off: [[f64; LANES]; 2],
+    skin: f64,
+) -> ([f64; LANES], u32) {
+    let mut out = [0.0; LANES];
+    let mut near = [false; LANES];
+    for l in 0..LANES {
+        let partner = Partner {
+            p: [p[0][l], p[1][l]],
+            v: [v[0][l], v[1][l]],
+            t: t[l],
+            a: a[l],
+            off: [off[0][l], off[1][l]],
+        };
+        let [qa, qb, qc, disc, d2, reach] = contact_equation::<PERIODIC>(me, &partner);
+        out[l] = apart_root(qa, qb, qc, disc);
+        let r = reach + skin;
+        near[l] = d2 < r * r;
+    }
+    let mut mask = 0;
+    for (l, &x) in near.iter().enumerate() {
+        mask |= (x as u32) << l;
+    }
+    (out, mask)
 }
 
 /// A candidate partner: position `p` at time `t`, velocity `v`, relative radius `a`,
@@ -477,9 +476,9 @@ struct Partner {
 
 /// The coefficients of the contact equation of [`State::pair_time`], with the same
 /// operations in the same order: |dx + dv s|^2 = (reach + g s)^2 as
-/// qa s^2 + 2 qb s + qc = 0, and the discriminant qb^2 - qa qc.
+/// qa s^2 + 2 qb s + qc = 0, the discriminant qb^2 - qa qc, then |dx|^2 and reach.
 #[inline(always)]
-fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 4] {
+fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 6] {
     let dt = me.now - q.t;
     let pj = [q.p[0] + q.v[0] * dt, q.p[1] + q.v[1] * dt];
     let dx = if PERIODIC {
@@ -493,15 +492,16 @@ fn contact_equation<const PERIODIC: bool>(me: &Mover, q: &Partner) -> [f64; 4] {
     let g = sum * me.gamma;
     let qa = dv[0] * dv[0] + dv[1] * dv[1] - g * g;
     let qb = dx[0] * dv[0] + dx[1] * dv[1] - reach * g;
-    let qc = dx[0] * dx[0] + dx[1] * dx[1] - reach * reach;
-    [qa, qb, qc, qb * qb - qa * qc]
+    let d2 = dx[0] * dx[0] + dx[1] * dx[1];
+    let qc = d2 - reach * reach;
+    [qa, qb, qc, qb * qb - qa * qc, d2, reach]
 }
 
-/// [`State::pair_time`] for a partner that does not touch the mover (qc > 0), written
-/// without branches so that a loop of it vectorizes; NaN when they touch (qc <= 0).
+/// [`State::pair_time`] for a partner that does not touch the mover (qc > 0), from the
+/// coefficients of [`contact_equation`], written without branches so that a loop of it
+/// vectorizes; NaN when they touch (qc <= 0).
 #[inline(always)]
-fn apart_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
-    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+fn apart_root(qa: f64, qb: f64, qc: f64, disc: f64) -> f64 {
     let t = qc / (disc.max(0.0).sqrt() - qb);
     let meets = (qb < 0.0) | (qa < 0.0);
     let apart = if meets & (disc >= 0.0) {
@@ -519,7 +519,7 @@ fn apart_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
 /// [`State::pair_time`] in full (touching or apart), for the candidates that touch.
 #[inline]
 fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
-    let [qa, qb, qc, disc] = contact_equation::<PERIODIC>(me, q);
+    let [qa, qb, qc, disc, ..] = contact_equation::<PERIODIC>(me, q);
     if qc <= 0.0 {
         if qb < 0.0 {
             return 0.0;
@@ -537,39 +537,41 @@ fn contact_time<const PERIODIC: bool>(me: &Mover, q: &Partner) -> f64 {
     }
 }
 
-/// A copy of the disk states stored cell by cell, each cell's disks in the order of its
-/// list in `State::cells`, so that the batched pair search reads the 3 x 3 cells around
-/// a disk from a few short runs of memory instead of one scattered record per
-/// candidate. Cell c owns the slots `start[c] .. start[c] + room[c]`, of which the first
-/// `len[c]` hold its disks; a disk leaving a cell is replaced by the cell's last disk, as
-/// `Vec::swap_remove` does in the lists. The cells are laid out in row order with
-/// [`CELL_SLACK`] spare slots each; a cell that fills up moves to the end of the store
-/// with fresh room, and the store is laid out anew when the slots so abandoned exceed a
-/// quarter of it (and at every velocity rescaling).
+/// A copy of the disk states stored cell by cell, structure of arrays, each cell's disks
+/// in the order of its list in `State::cells`, so that the batched pair search times the
+/// disks of each of the 3 x 3 cells around a disk in place, from short contiguous runs,
+/// a vector at a time. Cell c owns the slots `start[c] .. start[c] + room[c]`, of which
+/// the first `len[c]` hold its disks; a disk leaving a cell is replaced by the cell's
+/// last disk, as `Vec::swap_remove` does in the lists. The cells are laid out in row
+/// order with [`CELL_SLACK`] spare slots each; a cell that fills up moves to the end of
+/// the store with fresh room, and the store is laid out anew when the slots so abandoned
+/// exceed a quarter of it (and at every velocity rescaling). [`LANES`] empty slots
+/// (NaN positions) follow the last one, so that a vector read from any cell stays
+/// inside the arrays.
 struct CellStore {
     start: Vec<u32>,
     room: Vec<u32>,
     len: Vec<u32>,
-    slots: Vec<Slot>,
-    /// Disk in each slot.
+    /// State of the disk in each slot at its last update: position, velocity, time,
+    /// relative radius.
+    px: Vec<f64>,
+    py: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    t: Vec<f64>,
+    a: Vec<f64>,
+    /// Disk in each slot (`u32::MAX`: empty).
     ids: Vec<u32>,
     /// Slot of each disk.
     slot_of: Vec<u32>,
+    /// Slots laid out (the arrays hold [`LANES`] more, empty).
+    used: usize,
     /// Slots left behind by cells moved to the end.
     abandoned: usize,
 }
 
 /// Spare slots per cell when the [`CellStore`] is laid out.
 const CELL_SLACK: usize = 2;
-
-/// One disk in the [`CellStore`]: its state at its last update.
-#[derive(Debug, Clone, Copy, Default)]
-struct Slot {
-    p: [f64; 2],
-    v: [f64; 2],
-    t: f64,
-    a: f64,
-}
 
 impl CellStore {
     /// The store of `cells` (disk lists by cell) and the disk states.
@@ -578,13 +580,62 @@ impl CellStore {
             start: Vec::new(),
             room: Vec::new(),
             len: Vec::new(),
-            slots: Vec::new(),
+            px: Vec::new(),
+            py: Vec::new(),
+            vx: Vec::new(),
+            vy: Vec::new(),
+            t: Vec::new(),
+            a: Vec::new(),
             ids: Vec::new(),
             slot_of: vec![0; disk.len()],
+            used: 0,
             abandoned: 0,
         };
         store.fill(cells, disk);
         store
+    }
+
+    /// Appends an empty slot at the end of the arrays.
+    fn push_empty(&mut self) {
+        self.px.push(f64::NAN);
+        self.py.push(f64::NAN);
+        self.vx.push(0.0);
+        self.vy.push(0.0);
+        self.t.push(0.0);
+        self.a.push(0.0);
+        self.ids.push(u32::MAX);
+    }
+
+    /// Takes the next slot at the end of the layout (keeping the empty ones after it).
+    fn take_slot(&mut self) -> usize {
+        let s = self.used;
+        self.used += 1;
+        self.push_empty();
+        s
+    }
+
+    /// Writes the state `d` of disk `j` into slot s.
+    #[inline]
+    fn write(&mut self, s: usize, j: u32, d: &Disk) {
+        self.px[s] = d.p[0];
+        self.py[s] = d.p[1];
+        self.vx[s] = d.v[0];
+        self.vy[s] = d.v[1];
+        self.t[s] = d.t;
+        self.a[s] = d.a;
+        self.ids[s] = j;
+    }
+
+    /// Copies slot `from` into slot `to`.
+    #[inline]
+    fn copy(&mut self, from: usize, to: usize) {
+        self.px[to] = self.px[from];
+        self.py[to] = self.py[from];
+        self.vx[to] = self.vx[from];
+        self.vy[to] = self.vy[from];
+        self.t[to] = self.t[from];
+        self.a[to] = self.a[from];
+        self.ids[to] = self.ids[from];
     }
 
     /// Lays the store out anew from the lists and the disk states.
@@ -592,21 +643,33 @@ impl CellStore {
         self.start.clear();
         self.room.clear();
         self.len.clear();
-        self.slots.clear();
+        for x in [
+            &mut self.px,
+            &mut self.py,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.t,
+            &mut self.a,
+        ] {
+            x.clear();
+        }
         self.ids.clear();
+        self.used = 0;
         self.abandoned = 0;
+        for _ in 0..LANES {
+            self.push_empty();
+        }
         for list in cells {
-            self.start.push(self.slots.len() as u32);
+            self.start.push(self.used as u32);
             self.room.push((list.len() + CELL_SLACK) as u32);
             self.len.push(list.len() as u32);
             for &j in list {
-                self.slot_of[j as usize] = self.slots.len() as u32;
-                self.slots.push(Slot::of(&disk[j as usize]));
-                self.ids.push(j);
+                let s = self.take_slot();
+                self.slot_of[j as usize] = s as u32;
+                self.write(s, j, &disk[j as usize]);
             }
             for _ in 0..CELL_SLACK {
-                self.slots.push(Slot::default());
-                self.ids.push(u32::MAX);
+                self.take_slot();
             }
         }
     }
@@ -614,14 +677,43 @@ impl CellStore {
     /// Copies the state of disk i.
     #[inline]
     fn update(&mut self, i: usize, d: &Disk) {
-        self.slots[self.slot_of[i] as usize] = Slot::of(d);
+        let s = self.slot_of[i] as usize;
+        self.write(s, i as u32, d);
     }
 
-    /// The slots of the disks of cell c, in list order.
+    /// The state of slot s, with the periodic offset `off` of its copy, as
+    /// [`contact_time`] reads it.
     #[inline]
-    fn cell(&self, c: usize) -> std::ops::Range<usize> {
-        let start = self.start[c] as usize;
-        start..start + self.len[c] as usize
+    fn partner(&self, s: usize, off: [f64; 2]) -> Partner {
+        Partner {
+            p: [self.px[s], self.py[s]],
+            v: [self.vx[s], self.vy[s]],
+            t: self.t[s],
+            a: self.a[s],
+            off,
+        }
+    }
+
+    /// [`apart_lanes`] of the [`LANES`] slots from s, all with the offset `off`.
+    #[inline(always)]
+    fn apart_lanes<const PERIODIC: bool>(
+        &self,
+        s: usize,
+        me: &Mover,
+        off: [f64; 2],
+        skin: f64,
+    ) -> ([f64; LANES], u32) {
+        let lane =
+            |x: &Vec<f64>| -> [f64; LANES] { x[s..s + LANES].try_into().expect("a whole vector") };
+        apart_lanes::<PERIODIC>(
+            me,
+            [lane(&self.px), lane(&self.py)],
+            [lane(&self.vx), lane(&self.vy)],
+            lane(&self.t),
+            lane(&self.a),
+            [[off[0]; LANES], [off[1]; LANES]],
+            skin,
+        )
     }
 
     /// Moves disk i from cell `from` to the end of cell `to` (after `cells`, the lists,
@@ -630,13 +722,12 @@ impl CellStore {
         let s = self.slot_of[i] as usize;
         let last = self.start[from] as usize + self.len[from] as usize - 1;
         if s != last {
-            self.slots[s] = self.slots[last];
-            self.ids[s] = self.ids[last];
+            self.copy(last, s);
             self.slot_of[self.ids[s] as usize] = s as u32;
         }
         self.len[from] -= 1;
         if self.len[to] == self.room[to] {
-            if 4 * (self.abandoned + self.room[to] as usize) > self.slots.len() {
+            if 4 * (self.abandoned + self.room[to] as usize) > self.used {
                 // `cells` already holds the move.
                 self.fill(cells, disk);
                 return;
@@ -644,18 +735,15 @@ impl CellStore {
             // Move cell `to` to the end with fresh room.
             let old = self.start[to] as usize;
             let n = self.len[to] as usize;
-            let new = self.slots.len();
             self.abandoned += self.room[to] as usize;
+            let new = self.used;
             for k in 0..n {
-                let slot = self.slots[old + k];
-                let j = self.ids[old + k];
-                self.slots.push(slot);
-                self.ids.push(j);
-                self.slot_of[j as usize] = (new + k) as u32;
+                let s = self.take_slot();
+                self.copy(old + k, s);
+                self.slot_of[self.ids[s] as usize] = s as u32;
             }
             for _ in 0..CELL_SLACK + 1 {
-                self.slots.push(Slot::default());
-                self.ids.push(u32::MAX);
+                self.take_slot();
             }
             self.start[to] = new as u32;
             self.room[to] = (n + CELL_SLACK + 1) as u32;
@@ -663,25 +751,13 @@ impl CellStore {
         let s = self.start[to] as usize + self.len[to] as usize;
         self.len[to] += 1;
         self.slot_of[i] = s as u32;
-        self.slots[s] = Slot::of(&disk[i]);
-        self.ids[s] = i as u32;
+        self.write(s, i as u32, &disk[i]);
     }
 }
 
-impl Slot {
-    #[inline]
-    fn of(d: &Disk) -> Slot {
-        Slot {
-            p: d.p,
-            v: d.v,
-            t: d.t,
-            a: d.a,
-        }
-    }
-}
-
-/// Per-disk state kept together (one cache line per neighbour in predictions).
+/// Per-disk state kept together, one cache line per disk.
 #[derive(Debug, Clone, Copy)]
+#[repr(align(64))]
 struct Disk {
     /// Position at time `t`.
     p: [f64; 2],
@@ -702,6 +778,9 @@ struct State {
     disk: Vec<Disk>,
     count: Vec<u64>,
     cell_xy: Vec<[usize; 2]>,
+    /// Internal index of each disk of the caller (the per-disk arrays here are in the
+    /// internal order: by cell at the start).
+    internal: Vec<u32>,
     cells: Vec<Vec<u32>>,
     n_cells: [usize; 2],
     width: [f64; 2],
@@ -710,7 +789,8 @@ struct State {
     predictions: u64,
     pair_tests: u64,
     search: PairSearch,
-    batch: Candidates,
+    /// The listed partners of the prediction being made.
+    gather: Box<Gathered>,
     /// The cell-ordered copy of the disk states read by the batched search (`None` for
     /// the reference search).
     store: Option<CellStore>,
@@ -883,11 +963,12 @@ impl State {
         }
         match self.search {
             PairSearch::Reference => self.scan_pairs(i, now, p, v, &mut best, &mut kind),
-            PairSearch::Batched => self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind),
+            PairSearch::Batched => {
+                self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind, false)
+            }
             PairSearch::Listed => {
                 if !self.listed_pairs(i, now, p, v, &mut best, &mut kind) {
-                    self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind);
-                    self.make_list(i, now, p);
+                    self.scan_pairs_batched(i, now, p, v, &mut best, &mut kind, true);
                 }
             }
         }
@@ -945,11 +1026,12 @@ impl State {
     }
 
     /// The batched pair search, equal to [`State::scan_pairs`] bit for bit: the disks of
-    /// the 3 x 3 cells are first copied, in the same stencil order, into contiguous
-    /// arrays ([`Candidates`]), then timed in one branch-free loop the compiler
-    /// vectorizes (the same floating-point operations in the same order as
-    /// [`State::pair_time`], so the same times), and the first strictly earliest one
-    /// is kept as in the reference scan.
+    /// the 3 x 3 cells are timed in place in the [`CellStore`], a vector of slots at a
+    /// time, by the branch-free [`apart_root`] (the same floating-point operations in
+    /// the same order as [`State::pair_time`], so the same times), and the first strictly
+    /// earliest one in stencil order is kept as in the reference scan. With `list`, and
+    /// neighbour lists in use, the scan also makes disk i's list (see [`Neighbours`]).
+    #[allow(clippy::too_many_arguments)]
     fn scan_pairs_batched(
         &mut self,
         i: usize,
@@ -958,110 +1040,212 @@ impl State {
         v: [f64; 2],
         best: &mut f64,
         kind: &mut Kind,
+        list: bool,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
+            unsafe {
+                if self.periodic {
+                    self.scan_store_avx2::<true>(i, now, p, v, best, kind, list);
+                } else {
+                    self.scan_store_avx2::<false>(i, now, p, v, best, kind, list);
+                }
+            }
+            return;
+        }
+        if self.periodic {
+            self.scan_store::<true>(i, now, p, v, best, kind, list);
+        } else {
+            self.scan_store::<false>(i, now, p, v, best, kind, list);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn scan_store_avx2<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+        list: bool,
+    ) {
+        self.scan_store::<PERIODIC>(i, now, p, v, best, kind, list);
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn scan_store<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+        list: bool,
+    ) {
+        let ai = self.disk[i].a;
+        let sigma = self.sigma(now);
         let me = Mover {
             p,
             v,
-            a: self.disk[i].a,
+            a: ai,
             now,
-            sigma: self.sigma(now),
+            sigma,
             gamma: self.gamma,
         };
-        let batch = &mut self.batch;
+        // The list's gap bound G_i (see `Neighbours`), when a list is to be made.
+        let width = self.width[0].min(self.width[1]);
+        let list_gap = match &self.neighbours {
+            Some(lists) if list && !lists.idle => {
+                Some((LIST_SKIN * sigma).min(width - (ai + self.a_max) * sigma))
+            }
+            _ => None,
+        };
+        let skin = list_gap.unwrap_or(0.0);
         let store = self
             .store
             .as_ref()
             .expect("the batched search keeps a cell store");
-        batch.clear();
         let own = store.slot_of[i] as usize;
+        let mut room = [0u32; LIST_ROOM];
+        let mut listed = 0usize;
+        let mut found = None;
+        let mut tests = 0u64;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
         let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
         for oy in -1..=1isize {
             let uy = cy + oy;
-            if !self.periodic && (uy < 0 || uy >= my) {
+            if !PERIODIC && (uy < 0 || uy >= my) {
                 continue;
             }
             let (wy, sy) = (uy.rem_euclid(my), uy.div_euclid(my) as i8);
             for ox in -1..=1isize {
                 let ux = cx + ox;
-                if !self.periodic && (ux < 0 || ux >= mx) {
+                if !PERIODIC && (ux < 0 || ux >= mx) {
                     continue;
                 }
                 let (wx, sx) = (ux.rem_euclid(mx), ux.div_euclid(mx) as i8);
                 let shift = [sx, sy];
                 let offset = [sx as f64 * self.lengths[0], sy as f64 * self.lengths[1]];
-                let cell = store.cell((wy * mx + wx) as usize);
-                self.pair_tests += cell.len() as u64;
-                for s in cell {
-                    if s != own {
-                        batch.push(store.ids[s], shift, offset, &store.slots[s]);
+                let c = (wy * mx + wx) as usize;
+                let (first, len) = (store.start[c] as usize, store.len[c] as usize);
+                tests += len as u64;
+                let mut k = 0;
+                while k < len {
+                    let (times, near) = store.apart_lanes::<PERIODIC>(first + k, &me, offset, skin);
+                    // Lanes of the cell's disks, less disk i itself.
+                    let mut valid = (1u32 << (len - k).min(LANES)) - 1;
+                    if own.wrapping_sub(first + k) < LANES {
+                        valid &= !(1 << (own - first - k));
                     }
+                    // Only a lane earlier than `best` (or touching: NaN) may lower it.
+                    let mut early = 0u32;
+                    for (l, &t) in times.iter().enumerate() {
+                        early |= (((t < *best) | t.is_nan()) as u32) << l;
+                    }
+                    early &= valid;
+                    while early != 0 {
+                        let l = early.trailing_zeros() as usize;
+                        early &= early - 1;
+                        let s = first + k + l;
+                        let t = if times[l].is_nan() {
+                            contact_time::<PERIODIC>(&me, &store.partner(s, offset))
+                        } else {
+                            times[l]
+                        };
+                        if t < *best {
+                            *best = t;
+                            found = Some((s, shift));
+                        }
+                    }
+                    if list_gap.is_some() {
+                        let mut near = near & valid;
+                        while near != 0 {
+                            let l = near.trailing_zeros() as usize;
+                            near &= near - 1;
+                            room[listed.min(LIST_ROOM - 1)] = store.ids[first + k + l];
+                            listed += 1;
+                        }
+                    }
+                    k += LANES;
                 }
             }
         }
-        batch.time_all(&me, self.periodic, self.wide);
-        let mut found = None;
-        for k in 0..batch.n {
-            let mut t = batch.time[k];
-            if t.is_nan() {
-                let partner = batch.partner(k);
-                t = if self.periodic {
-                    contact_time::<true>(&me, &partner)
-                } else {
-                    contact_time::<false>(&me, &partner)
-                };
-            }
-            if t < *best {
-                *best = t;
-                found = Some(k);
-            }
-        }
-        if let Some(k) = found {
-            let j = batch.j[k];
+        self.pair_tests += tests;
+        if let Some((s, shift)) = found {
+            let j = store.ids[s];
             *kind = Kind::Disk {
                 j,
                 count: self.count[j as usize],
-                shift: batch.shift[k],
+                shift,
             };
         }
-    }
-
-    /// Makes disk i's neighbour list at `now` from the candidates of its full scan in
-    /// `self.batch` (see [`Neighbours`]); `p` is its position at `now`.
-    fn make_list(&mut self, i: usize, now: f64, p: [f64; 2]) {
-        let Some(lists) = self.neighbours.as_mut() else {
-            return;
-        };
-        if lists.idle {
-            return;
+        if let (Some(g), Some(lists)) = (list_gap, self.neighbours.as_mut()) {
+            if listed <= LIST_ROOM {
+                lists.ids[i * LIST_ROOM..i * LIST_ROOM + listed].copy_from_slice(&room[..listed]);
+                lists.len[i] = listed as u8;
+            } else {
+                lists.len[i] = NO_LIST;
+            }
+            lists.at[i] = p;
+            lists.built[i] = now;
+            lists.gap[i] = g;
+            lists.builds += 1;
         }
-        let sigma = self.sigma0 + self.gamma * now;
-        let width = self.width[0].min(self.width[1]);
-        let ai = self.disk[i].a;
-        let g = (LIST_SKIN * sigma).min(width - (ai + self.a_max) * sigma);
-        let batch = &self.batch;
-        let room = &mut lists.ids[i * LIST_ROOM..(i + 1) * LIST_ROOM];
-        let mut len = 0;
-        for k in 0..batch.n {
-            let dt = now - batch.t[k];
-            let dx = batch.px[k] + batch.vx[k] * dt + batch.off_x[k] - p[0];
-            let dy = batch.py[k] + batch.vy[k] * dt + batch.off_y[k] - p[1];
-            let reach = (ai + batch.a[k]) * sigma + g;
-            // Written in any case (without a branch), kept when near.
-            room[len.min(LIST_ROOM - 1)] = batch.j[k];
-            len += (dx * dx + dy * dy < reach * reach) as usize;
-        }
-        lists.len[i] = if len > LIST_ROOM { NO_LIST } else { len as u8 };
-        lists.at[i] = p;
-        lists.built[i] = now;
-        lists.gap[i] = g;
-        lists.builds += 1;
     }
 
     /// The pair search from the neighbour lists (see [`Neighbours`]): true when it found
     /// the event of the full scan (`best` and `kind` then set as the full scan sets
     /// them), false when the full stencil must be scanned (nothing changed).
     fn listed_pairs(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.wide {
+            // SAFETY: `wide` is set only when the processor reports AVX2 (see `grow_with`).
+            unsafe {
+                return if self.periodic {
+                    self.listed_pairs_avx2::<true>(i, now, p, v, best, kind)
+                } else {
+                    self.listed_pairs_avx2::<false>(i, now, p, v, best, kind)
+                };
+            }
+        }
+        if self.periodic {
+            self.listed_pairs_generic::<true>(i, now, p, v, best, kind)
+        } else {
+            self.listed_pairs_generic::<false>(i, now, p, v, best, kind)
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn listed_pairs_avx2<const PERIODIC: bool>(
+        &mut self,
+        i: usize,
+        now: f64,
+        p: [f64; 2],
+        v: [f64; 2],
+        best: &mut f64,
+        kind: &mut Kind,
+    ) -> bool {
+        self.listed_pairs_generic::<PERIODIC>(i, now, p, v, best, kind)
+    }
+
+    #[inline(always)]
+    fn listed_pairs_generic<const PERIODIC: bool>(
         &mut self,
         i: usize,
         now: f64,
@@ -1100,58 +1284,66 @@ impl State {
             sigma: self.sigma(now),
             gamma: self.gamma,
         };
-        let batch = &mut self.batch;
-        batch.clear();
+        let gather = &mut self.gather;
         let from = i * LIST_ROOM;
-        // The states from the cell store, which the full scans keep in the caches.
-        let store = self
-            .store
-            .as_ref()
-            .expect("the listed search keeps a cell store");
-        for &j in &lists.ids[from..from + lists.len[i] as usize] {
-            let d = &store.slots[store.slot_of[j as usize] as usize];
+        let n = lists.len[i] as usize;
+        // The states from the disk records (equal to the cell store's; one cache line
+        // per disk, neighbours near in the internal order).
+        for (k, &j) in lists.ids[from..from + n].iter().enumerate() {
+            let d = &self.disk[j as usize];
+            let q = d.p;
             // The nearest copy (the one in the stencil when it is near; a far one cannot
             // come first, see `Neighbours`).
-            let shift = if self.periodic {
+            let shift = if PERIODIC {
                 [
-                    ((p[0] - d.p[0]) / self.lengths[0]).round() as i8,
-                    ((p[1] - d.p[1]) / self.lengths[1]).round() as i8,
+                    ((p[0] - q[0]) / self.lengths[0]).round() as i8,
+                    ((p[1] - q[1]) / self.lengths[1]).round() as i8,
                 ]
             } else {
                 [0, 0]
             };
-            let offset = [
-                shift[0] as f64 * self.lengths[0],
-                shift[1] as f64 * self.lengths[1],
-            ];
-            batch.push(j, shift, offset, d);
+            gather.j[k] = j;
+            gather.shift[k] = shift;
+            gather.px[k] = q[0];
+            gather.py[k] = q[1];
+            gather.vx[k] = d.v[0];
+            gather.vy[k] = d.v[1];
+            gather.t[k] = d.t;
+            gather.a[k] = d.a;
+            gather.off_x[k] = shift[0] as f64 * self.lengths[0];
+            gather.off_y[k] = shift[1] as f64 * self.lengths[1];
         }
-        batch.time_all(&me, self.periodic, self.wide);
-        let tests = batch.n as u64;
         let mut t_best = *best;
         let mut found = None;
         let mut tied = false;
-        for k in 0..batch.n {
-            let mut t = batch.time[k];
-            if t.is_nan() {
-                let partner = batch.partner(k);
-                t = if self.periodic {
-                    contact_time::<true>(&me, &partner)
-                } else {
-                    contact_time::<false>(&me, &partner)
-                };
+        for c in (0..n).step_by(LANES) {
+            let times = gather.apart_lanes::<PERIODIC>(c, &me);
+            // Only a lane not later than `t_best` (or touching: NaN) may lower or tie it.
+            let mut early = 0u32;
+            for (l, &t) in times.iter().enumerate() {
+                early |= (((t <= t_best) | t.is_nan()) as u32) << l;
             }
-            if t < t_best {
-                t_best = t;
-                found = Some(k);
-                tied = false;
-            } else if t == t_best && found.is_some() {
-                tied = true;
+            early &= (1u32 << (n - c).min(LANES)) - 1;
+            while early != 0 {
+                let l = early.trailing_zeros() as usize;
+                early &= early - 1;
+                let k = c + l;
+                let mut t = times[l];
+                if t.is_nan() {
+                    t = contact_time::<PERIODIC>(&me, &gather.partner(k));
+                }
+                if t < t_best {
+                    t_best = t;
+                    found = Some(k);
+                    tied = false;
+                } else if t == t_best && found.is_some() {
+                    tied = true;
+                }
             }
         }
-        let found = found.map(|k| (batch.j[k], batch.shift[k]));
+        let found = found.map(|k| (gather.j[k], gather.shift[k]));
         let decided = !tied && rate * LIST_TIME_FACTOR * t_best < free;
-        self.pair_tests += tests;
+        self.pair_tests += n as u64;
         if decided {
             *best = t_best;
             if let Some((j, shift)) = found {
@@ -1189,11 +1381,14 @@ impl State {
         self.queue.set(i, t);
     }
 
+    /// Total kinetic energy, summed in the caller's disk order.
     fn kinetic_energy(&self) -> f64 {
-        self.disk
+        self.internal
             .iter()
-            .zip(&self.mass)
-            .map(|(d, &m)| 0.5 * m * (d.v[0] * d.v[0] + d.v[1] * d.v[1]))
+            .map(|&k| {
+                let (d, m) = (&self.disk[k as usize], self.mass[k as usize]);
+                0.5 * m * (d.v[0] * d.v[0] + d.v[1] * d.v[1])
+            })
             .sum()
     }
 
@@ -1394,35 +1589,47 @@ pub fn grow_with(
         .iter()
         .map(|p| [coord(p[0], 0), coord(p[1], 1)])
         .collect();
+    let cell_index = |c: [usize; 2]| c[1] * n_cells[0] + c[0];
+    // Internal numbering: the disks by cell in row order (by index within a cell), so
+    // that neighbours' states lie near in memory. The cell lists keep the disks in index
+    // order and the queue breaks ties by index, so the run does not depend on it.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_unstable_by_key(|&i| (cell_index(cell_xy[i as usize]), i));
+    let mut internal = vec![0u32; n];
+    for (k, &i) in order.iter().enumerate() {
+        internal[i as usize] = k as u32;
+    }
     let mut cells = vec![Vec::new(); n_cells[0] * n_cells[1]];
-    for (i, c) in cell_xy.iter().enumerate() {
-        cells[c[1] * n_cells[0] + c[0]].push(i as u32);
+    for (i, &c) in cell_xy.iter().enumerate() {
+        cells[cell_index(c)].push(internal[i]);
     }
     let mut st = State {
         lengths: params.lengths,
         periodic: params.boundary == Boundary::Periodic,
-        mass,
+        mass: order.iter().map(|&i| mass[i as usize]).collect(),
         sigma0: *scale,
         gamma: params.growth_rate,
-        disk: (0..n)
-            .map(|i| Disk {
-                p: positions[i],
-                v: vel[i],
+        disk: order
+            .iter()
+            .map(|&i| Disk {
+                p: positions[i as usize],
+                v: vel[i as usize],
                 t: 0.0,
-                a: a[i],
+                a: a[i as usize],
             })
             .collect(),
         count: vec![0; n],
-        cell_xy,
+        cell_xy: order.iter().map(|&i| cell_xy[i as usize]).collect(),
+        internal,
         cells,
         n_cells,
         width,
-        queue: EventQueue::new(n),
+        queue: EventQueue::new(&order),
         kind: vec![Kind::Cell { axis: 0, step: 1 }; n],
         predictions: 0,
         pair_tests: 0,
         search,
-        batch: Candidates::default(),
+        gather: Box::default(),
         store: None,
         neighbours: None,
         a_max: a.iter().cloned().fold(0.0, f64::max),
@@ -1520,7 +1727,8 @@ pub fn grow_with(
     for i in 0..n {
         st.advance(i, now);
     }
-    for (p, d) in positions.iter_mut().zip(&st.disk) {
+    for (p, &k) in positions.iter_mut().zip(&st.internal) {
+        let d = &st.disk[k as usize];
         *p = if st.periodic {
             [
                 crate::core::microstructure::wrap_coordinate(d.p[0], params.lengths[0]),
