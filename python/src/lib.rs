@@ -351,6 +351,32 @@ fn apply_options(
     Ok((problem, case.packing.seeds.clone()))
 }
 
+/// The configuration (file, overrides, options), the problem, the packing seeds and the
+/// cell (`microstructure`, or the configuration's) of a call; a cell given both as a
+/// microstructure and by cell settings is refused.
+fn setup(
+    problem: &str,
+    method: &str,
+    microstructure: Option<&Microstructure>,
+    config_file: Option<PathBuf>,
+    overrides: Option<String>,
+    options: &[String],
+) -> demhom::Result<(Config, demhom::core::case::Problem, Vec<u64>, Cell)> {
+    let mut config = configuration(config_file, overrides.as_deref())?;
+    let file_cell = config.cell.clone();
+    let (problem, seeds) = apply_options(problem, method, options, &mut config)?;
+    let cell = match microstructure {
+        Some(_) if config.cell != file_cell => {
+            return Err(Error::invalid(
+                "the cell is given twice: as a Microstructure and by cell settings",
+            ))
+        }
+        Some(m) => m.cell.clone(),
+        None => guarded(|| config.cell())?,
+    };
+    Ok((config, problem, seeds, cell))
+}
+
 /// Solves `problem` with `method` at `contrasts` (empty: the configuration's sweep) on
 /// `microstructure` (None: the configuration's cell); returns the CLI's JSON lines.
 // One argument per Python parameter.
@@ -367,17 +393,15 @@ fn solve(
     overrides: Option<String>,
     options: Vec<String>,
 ) -> PyResult<Vec<String>> {
-    let mut config = configuration(config_file, overrides.as_deref()).map_err(to_py)?;
-    let file_cell = config.cell.clone();
-    let (problem, seeds) = apply_options(problem, method, &options, &mut config).map_err(to_py)?;
-    let cell =
-        match &microstructure {
-            Some(_) if config.cell != file_cell => return Err(PyValueError::new_err(
-                "invalid input: the cell is given twice: as a Microstructure and by cell settings",
-            )),
-            Some(m) => m.cell.clone(),
-            None => guarded(|| config.cell()).map_err(to_py)?,
-        };
+    let (config, problem, seeds, cell) = setup(
+        problem,
+        method,
+        microstructure.as_deref(),
+        config_file,
+        overrides,
+        &options,
+    )
+    .map_err(to_py)?;
     let context = context();
     let request = Request {
         config: &config,
@@ -440,22 +464,20 @@ fn fields<'py>(
 ) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
     use demhom::core::fields::FieldKind;
     use pyo3::types::PyDict;
-    let mut config = configuration(config_file, overrides.as_deref()).map_err(to_py)?;
-    let file_cell = config.cell.clone();
-    let (problem, seeds) = apply_options(problem, method, &options, &mut config).map_err(to_py)?;
+    let (config, problem, seeds, cell) = setup(
+        problem,
+        method,
+        microstructure.as_deref(),
+        config_file,
+        overrides,
+        &options,
+    )
+    .map_err(to_py)?;
     if !seeds.is_empty() {
         return Err(PyValueError::new_err(
             "invalid input: fields belong to one packing: give seed, not seeds",
         ));
     }
-    let cell =
-        match &microstructure {
-            Some(_) if config.cell != file_cell => return Err(PyValueError::new_err(
-                "invalid input: the cell is given twice: as a Microstructure and by cell settings",
-            )),
-            Some(m) => m.cell.clone(),
-            None => guarded(|| config.cell()).map_err(to_py)?,
-        };
     let context = context();
     let contrasts = [contrast];
     let request = Request {
