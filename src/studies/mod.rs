@@ -1,11 +1,12 @@
 //! Studies: what the report shows beyond the contrast tables (packing statistics over
 //! seeds, the network, interface-rule comparisons, the calibration, FE mesh convergence,
-//! transient profiles, static against explicit). Each study reads a [`StudyInput`] (the
+//! transient profiles, static against explicit, the DEM across thin ligaments). Each study reads a [`StudyInput`] (the
 //! settings of the run by stage, the run context, the case results) and returns a
 //! [`StudyOutput`]: the data files it wrote, its figures as data and a Markdown section.
 //! Studies compute; the report renders.
 
 pub mod dem_elastic;
+pub mod dem_ligaments;
 pub mod dem_periodic;
 pub mod dem_seeds;
 pub mod dem_thermal;
@@ -125,7 +126,7 @@ pub struct Study {
 }
 
 /// Every study, in report order.
-pub const STUDIES: [Study; 8] = [
+pub const STUDIES: [Study; 9] = [
     Study {
         name: "packing",
         settings: packing::settings,
@@ -165,5 +166,10 @@ pub const STUDIES: [Study; 8] = [
         name: "dem_seeds",
         settings: dem_seeds::settings,
         run: dem_seeds::run,
+    },
+    Study {
+        name: "dem_ligaments",
+        settings: dem_ligaments::settings,
+        run: dem_ligaments::run,
     },
 ];
