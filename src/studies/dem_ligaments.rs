@@ -780,25 +780,27 @@ fn report(
         }
         r.push('\n');
     }
-    // Needed counts.
-    let wide: Vec<(f64, f64, f64)> = rows
-        .iter()
-        .map(|row| {
-            (
-                row.neck.width_in_diameters,
-                row.worst(&conductivity),
-                row.worst(&moduli),
-            )
-        })
-        .collect();
-    let k_lambda = needed_width(
-        &wide.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(),
-        CONDUCTIVITY_TARGET,
-    );
-    let k_moduli = needed_width(
-        &wide.iter().map(|p| (p.0, p.2)).collect::<Vec<_>>(),
-        MODULI_TARGET,
-    );
+    // Needed counts: the width k pooled over the cells of one family (the periodic
+    // arrays, or the walled cell, whose walls add errors of their own).
+    let family = |g: Geometry| g == Geometry::Walls;
+    let pooled = |walls: bool, group: &[usize], target: f64| -> Option<f64> {
+        let points: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|row| family(cells[row.entry].0.geometry) == walls)
+            .map(|row| (row.neck.width_in_diameters, row.worst(group)))
+            .collect();
+        if points.is_empty() {
+            return None;
+        }
+        needed_width(&points, target)
+    };
+    let k_of = |walls: bool| {
+        (
+            pooled(walls, &conductivity, CONDUCTIVITY_TARGET),
+            pooled(walls, &moduli, MODULI_TARGET),
+        )
+    };
+    let (k_periodic, k_walls) = (k_of(false), k_of(true));
     let fmt_k = |k: Option<f64>| {
         k.map_or("beyond the measured widths".to_string(), |k| {
             format!("{k:.2}")
@@ -809,14 +811,16 @@ fn report(
         "\n**Particle count each cell needs** for |error of the mean| <= {} % on lambda \
          (both contrasts) and <= {} % on E and G (both contrasts): the smallest measured N \
          from which on every measured N meets it, with w / d there; and the N at which the \
-         ligament holds the width k that every measured point of the study with w / d >= k \
-         meets (pooled over the cells: k = {} for lambda, {} for the moduli), N = N_i (k / \
-         (w / d)_i)^2 from the largest measured N_i (d scales as N^-1/2 at a fixed \
-         compacity).\n",
+         ligament holds the width k that every measured point of the family with w / d >= \
+         k meets, N = N_i (k / (w / d)_i)^2 from the largest measured N_i (d scales as \
+         N^-1/2 at a fixed compacity). Periodic arrays: k = {} (lambda), {} (moduli); \
+         between walls: k = {} (lambda), {} (moduli).\n",
         100.0 * CONDUCTIVITY_TARGET,
         100.0 * MODULI_TARGET,
-        fmt_k(k_lambda),
-        fmt_k(k_moduli)
+        fmt_k(k_periodic.0),
+        fmt_k(k_periodic.1),
+        fmt_k(k_walls.0),
+        fmt_k(k_walls.1)
     );
     r.push_str(
         "| cell | worst lambda error at the largest N | needed N (lambda, measured) | w / d there | \
@@ -829,9 +833,14 @@ fn report(
             continue;
         };
         let _ = write!(r, "| {} |", cell_name(entry));
+        let ks = if family(entry.geometry) {
+            k_walls
+        } else {
+            k_periodic
+        };
         for (group, target, k_needed) in [
-            (&conductivity, CONDUCTIVITY_TARGET, k_lambda),
-            (&moduli, MODULI_TARGET, k_moduli),
+            (&conductivity, CONDUCTIVITY_TARGET, ks.0),
+            (&moduli, MODULI_TARGET, ks.1),
         ] {
             let points: Vec<(usize, f64)> = mine
                 .iter()
@@ -857,6 +866,7 @@ fn report(
         }
         r.push('\n');
     }
+    r.push_str(&cause(cells, rows));
     // The figure: worst error against w / d, one line per cell.
     let mut panels = Vec::new();
     for (group, target, title) in [
@@ -913,6 +923,91 @@ fn report(
         figures.push(Figure::new("fig_dem_ligaments.png", 1500, 650, panels));
         r.push_str("\n![](fig_dem_ligaments.png)\n");
     }
+    r
+}
+
+/// The largest |error of the mean| of quantity `q` over the rows that pass `keep`, with
+/// the row's w / d (`None` when no row passes).
+fn largest(rows: &[Row], q: usize, keep: &dyn Fn(&Row) -> bool) -> Option<(f64, f64)> {
+    rows.iter()
+        .filter(|row| keep(row))
+        .filter_map(|row| {
+            row.error(q)
+                .map(|e| (e.mean.abs(), row.neck.width_in_diameters))
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The cause paragraph: what the bonds do in a thin ligament, with the measured errors
+/// that show it.
+fn cause(cells: &[(Entry, Cell)], rows: &[Row]) -> String {
+    let q_of = |property: Property, c: f64| {
+        quantities()
+            .iter()
+            .position(|&(_, p, cc)| p == property && cc == c)
+            .unwrap_or(0)
+    };
+    let walls = |row: &Row| cells[row.entry].0.geometry == Geometry::Walls;
+    let pct = |v: Option<(f64, f64)>| {
+        v.map_or("-".to_string(), |(e, k)| {
+            format!("{:.1} % (w / d = {k:.2})", 100.0 * e)
+        })
+    };
+    let bridged = |row: &Row| !walls(row) && row.neck.bridging > 0.0;
+    let unbridged_thin =
+        |row: &Row| !walls(row) && row.neck.bridging == 0.0 && row.neck.width_in_diameters < 4.0;
+    let wide = |row: &Row| row.neck.width_in_diameters >= 4.0;
+    let e100 = q_of(Property::Young, 100.0);
+    let g100 = q_of(Property::Shear, 100.0);
+    let l001 = q_of(Property::Conductivity, 0.01);
+    let l100 = q_of(Property::Conductivity, 100.0);
+    let scatter = |keep: &dyn Fn(&Row) -> bool| {
+        rows.iter()
+            .filter(|row| keep(row))
+            .filter_map(|row| row.error(l001).and_then(|e| e.sd))
+            .fold(None, |m: Option<f64>, s| Some(m.map_or(s, |m| m.max(s))))
+            .map_or("-".to_string(), |s| format!("{:.2} %", 100.0 * s))
+    };
+    let mut r = String::from("\n**Where the error comes from.** ");
+    let _ = write!(
+        r,
+        "A particle takes the phase at its centre, and the bonds are those of the Voronoi \
+         tessellation. (1) A ligament narrower than about one particle diameter holds no \
+         matrix particle on its axis: particles of the two fibres become neighbours across \
+         it. The thermal network still gives such a bond the matrix part of its segment (in \
+         series with the fibre part), but the beam lattice applies its interface rule only to \
+         beams whose end particles differ in phase, so a beam from fibre to fibre across \
+         the ligament is a whole fibre beam: it bridges the soft matrix. Largest |error| of \
+         E and G at c = 100 in the periodic rows with bridging bonds: {} and {}; in the \
+         other periodic rows with w / d < 4: {} and {}. (2) Above that, the ligament is \
+         resolved by a few particles whose centres decide where each fibre's staircase \
+         surface lies, to within half a diameter on each side: the ligament's width, which \
+         sets its conductance and stiffness, is wrong by a fraction of order d / w, and so \
+         is the value, with a seed scatter of the same order where the ligament carries the \
+         whole flux (insulating fibres, c = 0.01: largest seed deviation of lambda {} at w \
+         / d < 4, {} at w / d >= 4). (3) Between walls the thermal test links each boundary \
+         cell to the wall over its centre-to-wall distance, with the cell's own \
+         conductivity: while the cells on the wall are matrix cells the layer between the \
+         fibre and the wall conducts as matrix (largest lambda error at c = 100 without a \
+         fibre cell on the wall: {}), a fibre cell on the wall conducts as fibre across the \
+         gap (with one: {}). The lattice imposes the wall displacement on the \
+         centres of the edge particles (cells with a face on the wall): the half-diameter \
+         layer between those centres and the wall is rigid, the ligament to the wall is \
+         thinner by about d / 2, and E and G at c = 100 come out too high by an error that \
+         decays like d / w (largest: {} and {}; at w / d >= 4: {} and {}).\n",
+        pct(largest(rows, e100, &bridged)),
+        pct(largest(rows, g100, &bridged)),
+        pct(largest(rows, e100, &unbridged_thin)),
+        pct(largest(rows, g100, &unbridged_thin)),
+        scatter(&|row| !wide(row)),
+        scatter(&wide),
+        pct(largest(rows, l100, &|row| walls(row) && row.neck.bridging == 0.0)),
+        pct(largest(rows, l100, &|row| walls(row) && row.neck.bridging > 0.0)),
+        pct(largest(rows, e100, &walls)),
+        pct(largest(rows, g100, &walls)),
+        pct(largest(rows, e100, &|row| walls(row) && wide(row))),
+        pct(largest(rows, g100, &|row| walls(row) && wide(row))),
+    );
     r
 }
 
