@@ -611,7 +611,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             }
         }
     }
-    jobs.sort_by(|a, b| b.particles.cmp(&a.particles));
+    jobs.sort_by_key(|j| std::cmp::Reverse(j.particles));
     let outcomes: Vec<Result<Vec<Point>>> = jobs
         .par_iter()
         .map(|&job| run_job(input, job, &cells))
@@ -969,7 +969,7 @@ fn cause(cells: &[(Entry, Cell)], rows: &[Row]) -> String {
             .map_or("-".to_string(), |s| format!("{:.2} %", 100.0 * s))
     };
     let mut r = String::from("\n**Where the error comes from.** ");
-    let _ = write!(
+    let _ = writeln!(
         r,
         "A particle takes the phase at its centre, and the bonds are those of the Voronoi \
          tessellation. (1) A ligament narrower than about one particle diameter holds no \
@@ -994,7 +994,7 @@ fn cause(cells: &[(Entry, Cell)], rows: &[Row]) -> String {
          centres of the edge particles (cells with a face on the wall): the half-diameter \
          layer between those centres and the wall is rigid, the ligament to the wall is \
          thinner by about d / 2, and E and G at c = 100 come out too high by an error that \
-         decays like d / w (largest: {} and {}; at w / d >= 4: {} and {}).\n",
+         decays like d / w (largest: {} and {}; at w / d >= 4: {} and {}).",
         pct(largest(rows, e100, &bridged)),
         pct(largest(rows, g100, &bridged)),
         pct(largest(rows, e100, &unbridged_thin)),
