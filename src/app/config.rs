@@ -188,7 +188,11 @@ impl Config {
             inclusion_poisson: self.inclusion.poisson,
             contrasts: self.sweep.contrasts.clone(),
             homogeneous_test: self.homogeneous_test.clone(),
-            packing: self.packing.clone(),
+            // The studies choose their own seeds; `packing.seeds` is the DEM rows' ensemble.
+            packing: crate::stages::packing::PackingConfig {
+                seeds: Vec::new(),
+                ..self.packing.clone()
+            },
             dem_thermal: self.dem_thermal.clone(),
             dem_elastic: self.dem_elastic.clone(),
             fem: self.fem.clone(),
