@@ -14,6 +14,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -572,6 +573,69 @@ fn suites() -> Vec<(String, String)> {
         .collect()
 }
 
+/// The suite run of [`run_suite`] (a panic caught), its summary as JSON.
+fn run_suite_on(
+    config: &Config,
+    suite: &demhom::app::suite::Suite,
+    out: &std::path::Path,
+    quick: bool,
+    force: bool,
+    references: Option<PathBuf>,
+    stop: &Arc<AtomicBool>,
+) -> demhom::Result<serde_json::Value> {
+    let out = out.to_path_buf();
+    guarded(|| {
+        if suite.is_paper() {
+            let options = demhom::app::run::Options {
+                out: out.clone(),
+                quick,
+                force,
+                shard: None,
+                methods: Vec::new(),
+                references: references.unwrap_or_else(|| PathBuf::from("references")),
+            };
+            let log = demhom::app::run::reproduce(config, &options)?;
+            Ok(serde_json::json!({
+                "suite": "paper",
+                "computed": log.computed.len(),
+                "reused": log.reused.len(),
+                "failed": log.failed,
+                "out": out,
+            }))
+        } else {
+            let options = demhom::app::suite::SuiteOptions {
+                out: out.clone(),
+                quick,
+                force,
+                shard: None,
+                stop: Some(stop.clone()),
+            };
+            let log = demhom::app::suite::run_suite(config, suite, &options)?;
+            let (checked, violations) = log
+                .check
+                .as_ref()
+                .map(|c| {
+                    (
+                        c.checked,
+                        c.violations.iter().map(|v| v.to_string()).collect(),
+                    )
+                })
+                .unwrap_or((0, Vec::<String>::new()));
+            Ok(serde_json::json!({
+                "suite": suite.file.name,
+                "instances": log.instances,
+                "computed": log.computed,
+                "reused": log.reused,
+                "failed": log.failed,
+                "seconds": log.seconds,
+                "checked": checked,
+                "violations": violations,
+                "out": out,
+            }))
+        }
+    })
+}
+
 /// Runs a suite (a bundled name or a TOML file; `paper` is the paper's reproduction)
 /// into `out`, with the GIL released; returns a JSON summary.
 #[allow(clippy::too_many_arguments)]
@@ -589,59 +653,40 @@ fn run_suite(
 ) -> PyResult<String> {
     let config = configuration(config_file, overrides.as_deref()).map_err(to_py)?;
     let suite = demhom::app::suite::Suite::load(suite).map_err(to_py)?;
-    let summary = py
-        .detach(|| {
-            guarded(|| {
-                if suite.is_paper() {
-                    let options = demhom::app::run::Options {
-                        out: out.clone(),
-                        quick,
-                        force,
-                        shard: None,
-                        methods: Vec::new(),
-                        references: references.unwrap_or_else(|| PathBuf::from("references")),
-                    };
-                    let log = demhom::app::run::reproduce(&config, &options)?;
-                    Ok(serde_json::json!({
-                        "suite": "paper",
-                        "computed": log.computed.len(),
-                        "reused": log.reused.len(),
-                        "failed": log.failed,
-                        "out": out,
-                    }))
-                } else {
-                    let options = demhom::app::suite::SuiteOptions {
-                        out: out.clone(),
-                        quick,
-                        force,
-                        shard: None,
-                    };
-                    let log = demhom::app::suite::run_suite(&config, &suite, &options)?;
-                    let (checked, violations) = log
-                        .check
-                        .as_ref()
-                        .map(|c| {
-                            (
-                                c.checked,
-                                c.violations.iter().map(|v| v.to_string()).collect(),
-                            )
-                        })
-                        .unwrap_or((0, Vec::<String>::new()));
-                    Ok(serde_json::json!({
-                        "suite": suite.file.name,
-                        "instances": log.instances,
-                        "computed": log.computed,
-                        "reused": log.reused,
-                        "failed": log.failed,
-                        "seconds": log.seconds,
-                        "checked": checked,
-                        "violations": violations,
-                        "out": out,
-                    }))
+    // The suite runs on a worker thread; this thread waits with the GIL released and
+    // checks for a signal every 50 ms. Ctrl-C asks the run to stop before its next
+    // instance (the finished cases stay stored) and raises KeyboardInterrupt then.
+    let stop = Arc::new(AtomicBool::new(false));
+    let finished = AtomicBool::new(false);
+    let mut interrupt: Option<PyErr> = None;
+    let summary = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            let summary = run_suite_on(&config, &suite, &out, quick, force, references, &stop);
+            finished.store(true, Ordering::SeqCst);
+            summary
+        });
+        while !py.detach(|| {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            finished.load(Ordering::SeqCst)
+        }) {
+            if interrupt.is_none() {
+                if let Err(e) = py.check_signals() {
+                    interrupt = Some(e);
+                    stop.store(true, Ordering::SeqCst);
                 }
-            })
+            }
+        }
+        worker.join().unwrap_or_else(|p| {
+            Err(Error::numerical(format!(
+                "internal error (a bug in demhom): {}",
+                panic_text(&*p)
+            )))
         })
-        .map_err(to_py)?;
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let summary = summary.map_err(to_py)?;
     Ok(summary.to_string())
 }
 

@@ -277,3 +277,26 @@ def test_dem_fields_are_particle_arrays_within_the_imposed_values():
     assert displacement["data"].shape == (displacement["centres"].shape[0], 3)
     with pytest.raises(ValueError, match="gives no fields"):
         demhom.fields("thermal", "hashin", 10)
+
+
+def test_a_suite_stops_between_instances_on_interrupt(tmp_path):
+    lines = ['name = "six"', 'description = "six square arrays"', "contrasts = [10]", 'problems = ["thermal"]', 'reference = "fft"']
+    for f in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6):
+        lines += ["[[microstructures]]", f'id = "square-{f}"', f'cell = {{ microstructure = "square-array", fraction = {f} }}']
+    lines += ["[[methods]]", 'id = "fft"', "settings = { fft = { resolution = 512 } }"]
+    suite = tmp_path / "six.toml"
+    suite.write_text("\n".join(lines))
+    one = time.perf_counter()
+    demhom.solve("thermal", "fft", 10, demhom.square_array(0.3), resolution=512)
+    one = time.perf_counter() - one
+    timer = threading.Timer(1.5 * one, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            demhom.run_suite(str(suite), tmp_path / "out")
+    finally:
+        timer.cancel()
+    # The instances finished before the interrupt are stored and reused.
+    summary = demhom.run_suite(str(suite), tmp_path / "out")
+    assert summary["failed"] == []
+    assert 1 <= summary["reused"] < 6 and summary["reused"] + summary["computed"] == 6

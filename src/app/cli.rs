@@ -328,6 +328,7 @@ fn run_suite(
         quick,
         force,
         shard,
+        stop: None,
     };
     let log = crate::app::suite::run_suite(config, suite, &options)?;
     println!(

@@ -874,6 +874,9 @@ pub struct SuiteOptions {
     pub quick: bool,
     pub force: bool,
     pub shard: Option<Shard>,
+    /// Set by another thread to stop the run before its next instance (the finished
+    /// cases stay stored): the run then returns an `interrupted` error.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a suite run did.
@@ -931,6 +934,16 @@ pub fn run_suite(base: &Config, suite: &Suite, options: &SuiteOptions) -> Result
             partial: false,
         };
         write_run_info(&info, &folder)?;
+        let stopped = options
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst));
+        if stopped {
+            return Err(Error::invalid(format!(
+                "suite {}: interrupted before instance {} (the finished cases are stored)",
+                file.name, inst.id
+            )));
+        }
         let specs: Vec<CaseSpec> = flat
             .iter()
             .filter(|(i, _)| *i == k)
