@@ -24,8 +24,16 @@ fn run() -> &'static Path {
         if dir.exists() {
             std::fs::remove_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         }
+        // One packing seed for the DEM rows, so that the studies, which solve the run's
+        // single packing, show the case records themselves.
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let config = dir.join("one_seed.toml");
+        std::fs::write(&config, "[packing]\nseeds = [1]\n")
+            .map_err(|e| format!("{}: {e}", config.display()))?;
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_demhom"))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .arg("--config")
+            .arg(&config)
             .args(["reproduce", "--quick", "--out"])
             .arg(&dir)
             .output()

@@ -336,7 +336,9 @@ def run_suite(
     is the paper's reproduction, checked against ``references``) into the folder
     ``out``, as ``demhom reproduce --suite SUITE --out OUT`` does: cases already stored
     there are reused. Returns the run's summary (cases computed, reused, failed, and the
-    band check). ``read_results(out)`` reads the values back."""
+    band check). ``read_results(out)`` reads the values back. The run releases the GIL;
+    Ctrl-C stops it before its next instance (microstructure) and raises
+    ``KeyboardInterrupt``: the finished cases stay stored and a rerun resumes."""
     config_file, overrides, words = _split(config, sections)
     if words:
         raise ValueError(

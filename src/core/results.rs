@@ -25,6 +25,12 @@ pub struct CaseRecord {
 }
 
 impl CaseRecord {
+    /// True when the record answers the single packing of seed `seed`: not a mean over
+    /// several packings (a record over the one seed `seed` counts).
+    pub fn is_single_packing(&self, seed: u64) -> bool {
+        self.info.seeds.as_deref().is_none_or(|s| s == [seed])
+    }
+
     /// The value of `property` in this record.
     pub fn value(&self, property: Property) -> Option<f64> {
         self.values

@@ -215,7 +215,9 @@ pub fn study_on(
             for (k, &c) in config.contrasts.iter().enumerate() {
                 let configured = rule == cfg.interface;
                 // The table's own sweep, from the case records.
+                // (Not a mean over several packings: the study solves one packing.)
                 let stored = crate::core::results::find(input.results, "dem", problem, c)
+                    .filter(|r| r.is_single_packing(config.packing.seed))
                     .filter(|_| configured && cfg.solver == ElasticSolver::Static)
                     .and_then(|r| Some((r.value(problem.properties()[0])?, r)));
                 if let Some((value, record)) = stored {

@@ -22,8 +22,6 @@ use crate::core::method::Method;
 use crate::core::microstructure::Microstructure;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use crate::stages::dem::elastic::DemElastic;
-use crate::stages::dem::thermal::DemThermal;
 use crate::stages::fem::{ElementKind, FemConfig, FemMethod, MeshKind};
 use crate::stages::microstructure::CellSpec;
 use crate::stages::packing::PackingBoundary;
@@ -409,14 +407,8 @@ fn run_job(input: &StudyInput<'_>, job: Job, cells: &[(Entry, Cell)]) -> Result<
     packing.particles = job.particles;
     packing.seed = job.seed;
     packing.boundary = job.geometry.boundary();
-    let thermal = DemThermal::new(
-        setup.dem_thermal.clone(),
-        packing.clone(),
-        &setup.homogeneous_test,
-    )
-    .in_context(input.context);
-    let elastic =
-        DemElastic::new(packing.clone(), setup.dem_elastic.clone()).in_context(input.context);
+    let (thermal, elastic) =
+        setup.dem_methods(packing.clone(), setup.dem_elastic.clone(), input.context);
     let mut points = Vec::new();
     let mine: Vec<&(Entry, Cell)> = cells
         .iter()

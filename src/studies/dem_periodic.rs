@@ -16,8 +16,6 @@ use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Pa
 use crate::core::method::Method;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use crate::stages::dem::elastic::DemElastic;
-use crate::stages::dem::thermal::DemThermal;
 use crate::stages::packing::PackingBoundary;
 
 /// The contrasts of the study.
@@ -125,14 +123,8 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             packing.particles = n;
             packing.seed = seed;
             packing.boundary = PackingBoundary::Periodic;
-            let thermal = DemThermal::new(
-                setup.dem_thermal.clone(),
-                packing.clone(),
-                &setup.homogeneous_test,
-            )
-            .in_context(input.context);
-            let elastic =
-                DemElastic::new(packing, setup.dem_elastic.clone()).in_context(input.context);
+            let (thermal, elastic) =
+                setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
             quantities
                 .iter()
                 .map(|&(problem, property, c, _)| {

@@ -16,8 +16,7 @@ use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use crate::stages::dem::elastic::{DemElastic, SectionRule};
-use crate::stages::dem::thermal::DemThermal;
+use crate::stages::dem::elastic::SectionRule;
 use crate::stages::packing::{Compaction, PackingBoundary, PackingStats};
 use crate::stages::tessellation::{packed_network, periodic_network};
 
@@ -136,12 +135,6 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             packing.seed = seed;
             packing.boundary = boundary;
             packing.compaction = compaction;
-            let thermal = DemThermal::new(
-                setup.dem_thermal.clone(),
-                packing.clone(),
-                &setup.homogeneous_test,
-            )
-            .in_context(input.context);
             let mut elastic_config = setup.dem_elastic.clone();
             elastic_config.section = section;
             let stats = match boundary {
@@ -160,7 +153,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                         .clone()
                 }
             };
-            let elastic = DemElastic::new(packing, elastic_config).in_context(input.context);
+            let (thermal, elastic) = setup.dem_methods(packing, elastic_config, input.context);
             let values = quantities()
                 .iter()
                 .map(|&(problem, property)| {

@@ -403,6 +403,7 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
                 && config.dem_thermal.boundary == BoundaryRule::WallFaces)
                 .then(|| crate::core::results::find(input.results, "dem", Problem::Thermal, c))
                 .flatten()
+                .filter(|r| r.is_single_packing(config.packing.seed))
                 .and_then(|r| r.value(crate::core::case::Property::Conductivity));
             let v = match stored {
                 Some(v) => v,

@@ -50,6 +50,28 @@ pub struct Setup {
 }
 
 impl Setup {
+    /// The thermal and elastic DEM of the run's settings on `packing`, with the lattice
+    /// settings `elastic`, sharing `context` (the studies that vary the packing).
+    pub fn dem_methods(
+        &self,
+        packing: PackingConfig,
+        elastic: DemElasticConfig,
+        context: &std::sync::Arc<crate::core::context::RunContext>,
+    ) -> (
+        crate::stages::dem::thermal::DemThermal,
+        crate::stages::dem::elastic::DemElastic,
+    ) {
+        let thermal = crate::stages::dem::thermal::DemThermal::new(
+            self.dem_thermal.clone(),
+            packing.clone(),
+            &self.homogeneous_test,
+        )
+        .in_context(context);
+        let elastic =
+            crate::stages::dem::elastic::DemElastic::new(packing, elastic).in_context(context);
+        (thermal, elastic)
+    }
+
     /// The cell.
     pub fn cell(&self) -> Cell {
         self.cell.clone()
