@@ -539,29 +539,29 @@ fn groups() -> (Vec<usize>, Vec<usize>) {
 /// The smallest measured N from which on (every larger measured N too) the worst error
 /// is within `target`; `None` when the largest N misses it.
 pub fn needed_count(points: &[(usize, f64)], target: f64) -> Option<usize> {
-    let mut sorted = points.to_vec();
-    sorted.sort_by_key(|p| p.0);
-    let mut needed = None;
-    for &(n, e) in sorted.iter().rev() {
-        if e <= target {
-            needed = Some(n);
-        } else {
-            break;
-        }
-    }
-    needed
+    smallest_passing_from(points, target, |a, b| a.cmp(b))
 }
 
 /// The smallest ligament width k (in particle diameters) such that every measured point
 /// with w / d >= k is within `target` (points as (w / d, worst error)); `None` when the
 /// widest measured ligament misses it.
 pub fn needed_width(points: &[(f64, f64)], target: f64) -> Option<f64> {
+    smallest_passing_from(points, target, f64::total_cmp)
+}
+
+/// The smallest key (in the order `order`) from which every point (key, error) with a
+/// key at least as large has an error within `target`; `None` when the largest misses.
+fn smallest_passing_from<K: Copy>(
+    points: &[(K, f64)],
+    target: f64,
+    order: impl Fn(&K, &K) -> std::cmp::Ordering,
+) -> Option<K> {
     let mut sorted = points.to_vec();
-    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    sorted.sort_by(|a, b| order(&a.0, &b.0));
     let mut needed = None;
-    for &(k, e) in sorted.iter().rev() {
+    for &(key, e) in sorted.iter().rev() {
         if e <= target {
-            needed = Some(k);
+            needed = Some(key);
         } else {
             break;
         }
