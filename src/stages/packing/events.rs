@@ -144,65 +144,91 @@ enum Kind {
 
 /// Indexed 4-ary min-heap of one event time per disk, ordered by (time, key): the
 /// earliest event first, ties to the lowest key (the disk's index in the caller's order,
-/// whatever the engine's internal numbering), so runs are deterministic. Each heap entry
-/// holds its time, key and disk, so that a sift compares entries in place; the four
-/// children of an entry share a cache line.
+/// whatever the engine's internal numbering), so runs are deterministic.
+///
+/// Each entry is one `u128`: the bits of the time (a non-negative f64, whose bits sort as
+/// its value, +infinity last), then the key, then the disk, so that comparing two entries
+/// as integers orders them by (time, key), and a sift picks the earliest of four children
+/// without a branch. The heap is padded with `u128::MAX` entries to a whole last family of
+/// four, so that every entry with children has four.
 struct EventQueue {
     /// Heap of entries; the children of entry k are 4 k + 1 ..= 4 k + 4.
-    heap: Vec<Entry>,
+    heap: Vec<u128>,
+    /// Disks (the first entries of the padded heap are theirs).
+    len: usize,
     /// Position of each disk in `heap`.
     slot: Vec<u32>,
-}
-
-/// One entry of the [`EventQueue`].
-#[derive(Debug, Clone, Copy)]
-struct Entry {
-    /// Event time.
-    time: f64,
-    /// Tie-break key.
-    key: u32,
-    /// Disk (internal index).
-    disk: u32,
 }
 
 /// Children per entry of the [`EventQueue`].
 const HEAP_ARITY: usize = 4;
 
+/// The [`EventQueue`] entry of disk `disk` with tie-break key `key` at time `time`.
+#[inline(always)]
+fn heap_entry(time: f64, key: u32, disk: u32) -> u128 {
+    debug_assert!(time >= 0.0, "event times are not negative: {time}");
+    // `+ 0.0` turns a -0.0 into +0.0, whose bits sort first.
+    let bits = (time + 0.0).to_bits() as u128;
+    (bits << 64) | ((key as u128) << 32) | disk as u128
+}
+
+/// The disk of an [`EventQueue`] entry.
+#[inline(always)]
+fn entry_disk(e: u128) -> usize {
+    (e as u32) as usize
+}
+
+/// The earlier of two [`EventQueue`] entries with its position (no branch).
+#[inline(always)]
+fn earlier(a: (u128, usize), b: (u128, usize)) -> (u128, usize) {
+    if b.0 < a.0 {
+        b
+    } else {
+        a
+    }
+}
+
 impl EventQueue {
     /// The queue of disks 0 .. keys.len() with no event, disk i breaking ties by keys[i].
     fn new(keys: &[u32]) -> Self {
-        EventQueue {
-            heap: keys
-                .iter()
-                .enumerate()
-                .map(|(i, &key)| Entry {
-                    time: f64::INFINITY,
-                    key,
-                    disk: i as u32,
-                })
-                .collect(),
-            slot: (0..keys.len() as u32).collect(),
+        let len = keys.len();
+        let mut heap: Vec<u128> = keys
+            .iter()
+            .enumerate()
+            .map(|(i, &key)| heap_entry(f64::INFINITY, key, i as u32))
+            .collect();
+        // Pad to 4 m + 1 entries: every parent then has four children.
+        while heap.len() % HEAP_ARITY != 1 {
+            heap.push(u128::MAX);
         }
-    }
-
-    #[inline]
-    fn before(a: &Entry, b: &Entry) -> bool {
-        a.time < b.time || (a.time == b.time && a.key < b.key)
+        EventQueue {
+            heap,
+            len,
+            slot: (0..len as u32).collect(),
+        }
     }
 
     /// The disk of the earliest event and its time.
     #[inline]
     fn first(&self) -> (usize, f64) {
-        let e = &self.heap[0];
-        (e.disk as usize, e.time)
+        let e = self.heap[0];
+        (entry_disk(e), f64::from_bits((e >> 64) as u64))
+    }
+
+    /// The entry of disk i at time `t` (its key kept).
+    #[inline]
+    fn retimed(&self, k: usize, t: f64) -> u128 {
+        let e = self.heap[k];
+        heap_entry(t, (e >> 32) as u32, e as u32)
     }
 
     /// Sets the event time of disk `i` (infinite: no event) and restores the heap.
     fn set(&mut self, i: usize, t: f64) {
         let k = self.slot[i] as usize;
-        let old = self.heap[k].time;
-        self.heap[k].time = t;
-        if t < old {
+        let old = self.heap[k];
+        let new = self.retimed(k, t);
+        self.heap[k] = new;
+        if new < old {
             self.sift_up(k);
         } else {
             self.sift_down(k);
@@ -212,16 +238,16 @@ impl EventQueue {
     /// Sets the event time of disk `i` without restoring the heap (then [`Self::rebuild`]).
     #[inline]
     fn set_unordered(&mut self, i: usize, t: f64) {
-        self.heap[self.slot[i] as usize].time = t;
+        let k = self.slot[i] as usize;
+        self.heap[k] = self.retimed(k, t);
     }
 
     /// Restores the heap after [`Self::set_unordered`] (a linear-time heap build).
     fn rebuild(&mut self) {
-        let n = self.heap.len();
-        if n < 2 {
+        if self.len < 2 {
             return;
         }
-        for k in (0..=(n - 2) / HEAP_ARITY).rev() {
+        for k in (0..=(self.len - 2) / HEAP_ARITY).rev() {
             self.sift_down(k);
         }
     }
@@ -231,15 +257,15 @@ impl EventQueue {
         while k > 0 {
             let parent = (k - 1) / HEAP_ARITY;
             let p = self.heap[parent];
-            if !Self::before(&item, &p) {
+            if item >= p {
                 break;
             }
             self.heap[k] = p;
-            self.slot[p.disk as usize] = k as u32;
+            self.slot[entry_disk(p)] = k as u32;
             k = parent;
         }
         self.heap[k] = item;
-        self.slot[item.disk as usize] = k as u32;
+        self.slot[entry_disk(item)] = k as u32;
     }
 
     fn sift_down(&mut self, mut k: usize) {
@@ -250,23 +276,22 @@ impl EventQueue {
             if first >= n {
                 break;
             }
-            let last = (first + HEAP_ARITY).min(n);
-            let mut child = first;
-            for c in first + 1..last {
-                if Self::before(&self.heap[c], &self.heap[child]) {
-                    child = c;
-                }
-            }
-            let c = self.heap[child];
-            if !Self::before(&c, &item) {
+            let c: &[u128; HEAP_ARITY] = self.heap[first..first + HEAP_ARITY]
+                .try_into()
+                .expect("the padded heap gives every parent four children");
+            let (best, child) = earlier(
+                earlier((c[0], first), (c[1], first + 1)),
+                earlier((c[2], first + 2), (c[3], first + 3)),
+            );
+            if best >= item {
                 break;
             }
-            self.heap[k] = c;
-            self.slot[c.disk as usize] = k as u32;
+            self.heap[k] = best;
+            self.slot[entry_disk(best)] = k as u32;
             k = child;
         }
         self.heap[k] = item;
-        self.slot[item.disk as usize] = k as u32;
+        self.slot[entry_disk(item)] = k as u32;
     }
 }
 
@@ -291,11 +316,12 @@ pub enum PairSearch {
 /// is below G_i = min(S, w - (a_i + a_max) sigma(b_i)), with w the narrower cell side and
 /// S = [`LIST_SKIN`] sigma(b_i). An unlisted copy of j, inside the stencil or outside it
 /// (then at least w away), thus had a gap of at least G_i at b_i. Since then every disk
-/// has moved at most v_max (t - b_i), v_max the largest speed any disk has had since the
-/// last velocity rescaling (lists are dropped at each rescaling), disk i has moved D_i
-/// (its exact displacement), and the contact distances grow at (a_i + a_j) gamma. So over
-/// the next T the gap of every unlisted copy stays above
-///   G_i - D_i - |v_i| T - (v_max + (a_i + a_max) gamma) (now + T - b_i).
+/// has moved at most M(b_i, now + T) = the integral over [b_i, now + T] of v_max, the
+/// largest speed any disk has had in the velocity-rescaling window of each instant (the
+/// current window's so far, which bounds every present speed; see [`Travel`]), disk i has
+/// moved D_i (its exact displacement), and the contact distances grow at
+/// (a_i + a_j) gamma. So over the next T the gap of every unlisted copy stays above
+///   G_i - D_i - |v_i| T - M(b_i, now + T) - (a_i + a_max) gamma (now + T - b_i).
 /// When that is positive (less a margin for the rounding of the positions) at T =
 /// [`LIST_TIME_FACTOR`] times the earliest event found among the listed disks (those in
 /// the stencil, with the stencil's shift) and the boundary, no unlisted disk comes
@@ -311,10 +337,14 @@ struct Neighbours {
     at: Vec<[f64; 2]>,
     /// Time b_i each list was made.
     built: Vec<f64>,
+    /// Velocity-rescaling window in which each list was made.
+    window: Vec<u32>,
     /// Gap bound G_i of the disks each list leaves out (box units).
     gap: Vec<f64>,
     /// Square of the largest speed any disk has had since the last velocity rescaling.
     speed2: f64,
+    /// The speed bounds of the closed windows.
+    travel: Travel,
     /// Predictions answered from the lists.
     hits: u64,
     /// Lists made.
@@ -324,6 +354,47 @@ struct Neighbours {
     window_hits: u64,
     /// Lists left unused until the next rescaling: they answered too few predictions.
     idle: bool,
+}
+
+/// The largest speed of each closed velocity-rescaling window, for the displacement bound
+/// M(b, t) of [`Neighbours`]: window w spans [start_w, start_{w+1}) and no disk was faster
+/// than v_w in it, so no disk moved more than v_w (start_{w+1} - b) from b in it to its
+/// end, nor more than `before[w]` = the sum over the windows m < w of
+/// v_m (start_{m+1} - start_m) in the windows before it.
+#[derive(Default)]
+struct Travel {
+    /// Start time of each window, the current one last.
+    start: Vec<f64>,
+    /// Largest speed of each closed window (one fewer than `start`).
+    speed: Vec<f64>,
+    /// Displacement bound of the windows before each window (as many as `start`).
+    before: Vec<f64>,
+}
+
+impl Travel {
+    /// Closes the current window (largest speed `speed` in it) and opens one at `now`.
+    fn open(&mut self, now: f64, speed: f64) {
+        if let (Some(&last), Some(&sum)) = (self.start.last(), self.before.last()) {
+            self.speed.push(speed);
+            self.before.push(sum + speed * (now - last));
+        } else {
+            self.before.push(0.0);
+        }
+        self.start.push(now);
+    }
+
+    /// M(b, t): the displacement bound from time `b` in window `w` to time `t` in the
+    /// current window, whose largest speed so far is `speed`.
+    #[inline]
+    fn bound(&self, w: usize, b: f64, t: f64, speed: f64) -> f64 {
+        let current = self.start.len() - 1;
+        if w == current {
+            return speed * (t - b);
+        }
+        self.speed[w] * (self.start[w + 1] - b)
+            + (self.before[current] - self.before[w + 1])
+            + speed * (t - self.start[current])
+    }
 }
 
 /// The neighbour lists are left unused for the rest of a velocity-rescaling window when,
@@ -1195,6 +1266,7 @@ impl State {
             }
             lists.at[i] = p;
             lists.built[i] = now;
+            lists.window[i] = (lists.travel.start.len() - 1) as u32;
             lists.gap[i] = g;
             lists.builds += 1;
         }
@@ -1268,10 +1340,14 @@ impl State {
             (d[0] * d[0] + d[1] * d[1]).sqrt()
         };
         let speed_i = (v[0] * v[0] + v[1] * v[1]).sqrt();
-        let drift = v_max + (ai + self.a_max) * self.gamma;
+        let growth = (ai + self.a_max) * self.gamma;
         let margin = LIST_GAP_MARGIN * self.width[0].min(self.width[1]);
-        let free = lists.gap[i] - d_i - drift * (now - lists.built[i]) - margin;
-        let rate = speed_i + drift;
+        let built = lists.built[i];
+        let moved = lists
+            .travel
+            .bound(lists.window[i] as usize, built, now, v_max);
+        let free = lists.gap[i] - d_i - moved - growth * (now - built) - margin;
+        let rate = speed_i + v_max + growth;
         if free <= 0.0 {
             self.list_tried(false);
             return false;
@@ -1412,10 +1488,9 @@ impl State {
             store.fill(&self.cells, &self.disk);
         }
         if let Some(lists) = self.neighbours.as_mut() {
-            lists.len.fill(NO_LIST);
+            // The lists stay: the bound of their disks' displacements spans the windows.
+            lists.travel.open(now, lists.speed2.sqrt() * (1.0 + 1e-12));
             lists.idle = false;
-            lists.window_tries = 0;
-            lists.window_hits = 0;
             lists.speed2 = self
                 .disk
                 .iter()
@@ -1428,6 +1503,12 @@ impl State {
             self.queue.set_unordered(i, t);
         }
         self.queue.rebuild();
+        if let Some(lists) = self.neighbours.as_mut() {
+            // The lists the rebuild found too old are new now: the window's hit rate
+            // counts from here.
+            lists.window_tries = 0;
+            lists.window_hits = 0;
+        }
     }
 
     /// Disk i enters the neighbouring cell along `axis`; through a periodic side it wraps
@@ -1644,8 +1725,10 @@ pub fn grow_with(
             len: vec![NO_LIST; n],
             at: vec![[0.0; 2]; n],
             built: vec![0.0; n],
+            window: vec![0; n],
             gap: vec![0.0; n],
             speed2: 0.0,
+            travel: Travel::default(),
             hits: 0,
             builds: 0,
             window_tries: 0,
