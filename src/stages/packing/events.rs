@@ -135,11 +135,11 @@ impl GrowthOutcome {
 enum Kind {
     /// Collision with the copy of disk `j` shifted by `shift` periods; `count` is the
     /// counter of j when predicted.
-    Disk { j: u32, count: u64, shift: [i8; 2] },
+    Disk { j: u32, count: u32, shift: [i8; 2] },
     /// Wall collision: axis 0 (x) or 1 (y), `high` for the wall at L.
-    Wall { axis: usize, high: bool },
+    Wall { axis: u8, high: bool },
     /// Entering the neighbouring cell along `axis` in direction `step` (+1 / -1).
-    Cell { axis: usize, step: i8 },
+    Cell { axis: u8, step: i8 },
 }
 
 /// Indexed 4-ary min-heap of one event time per disk, ordered by (time, key): the
@@ -152,11 +152,14 @@ enum Kind {
 /// without a branch. The heap is padded with `u128::MAX` entries to a whole last family of
 /// four, so that every entry with children has four.
 struct EventQueue {
-    /// Heap of entries; the children of entry k are 4 k + 1 ..= 4 k + 4.
+    /// The heap, from `heap[base]`: the children of entry k are 4 k + 1 ..= 4 k + 4.
     heap: Vec<u128>,
+    /// Offset of the root in `heap`, chosen so that every family of four children fills
+    /// one 64-byte cache line.
+    base: usize,
     /// Disks (the first entries of the padded heap are theirs).
     len: usize,
-    /// Position of each disk in `heap`.
+    /// Position of each disk in the heap.
     slot: Vec<u32>,
 }
 
@@ -192,42 +195,82 @@ impl EventQueue {
     /// The queue of disks 0 .. keys.len() with no event, disk i breaking ties by keys[i].
     fn new(keys: &[u32]) -> Self {
         let len = keys.len();
-        let mut heap: Vec<u128> = keys
-            .iter()
-            .enumerate()
-            .map(|(i, &key)| heap_entry(f64::INFINITY, key, i as u32))
-            .collect();
-        // Pad to 4 m + 1 entries: every parent then has four children.
-        while heap.len() % HEAP_ARITY != 1 {
-            heap.push(u128::MAX);
+        // Pad to 4 m + 1 entries (every parent then has four children), with room for
+        // the offset that aligns the families.
+        let entries = len + (HEAP_ARITY + 1 - len % HEAP_ARITY) % HEAP_ARITY;
+        let mut heap = vec![u128::MAX; entries + HEAP_ARITY - 1];
+        let line = 64;
+        let size = std::mem::size_of::<u128>();
+        let address = heap.as_ptr() as usize;
+        let base = (0..HEAP_ARITY)
+            .find(|b| (address + (b + 1) * size) % line == 0)
+            .unwrap_or(0);
+        for (i, &key) in keys.iter().enumerate() {
+            heap[base + i] = heap_entry(f64::INFINITY, key, i as u32);
         }
+        heap.truncate(base + entries);
         EventQueue {
             heap,
+            base,
             len,
             slot: (0..len as u32).collect(),
         }
     }
 
+    /// Entries in the heap (the padding included).
+    #[inline]
+    fn entries(&self) -> usize {
+        self.heap.len() - self.base
+    }
+
+    #[inline(always)]
+    fn at(&self, k: usize) -> u128 {
+        self.heap[self.base + k]
+    }
+
+    /// Puts entry `e` at position k and records the position of its disk.
+    #[inline(always)]
+    fn place(&mut self, k: usize, e: u128) {
+        self.heap[self.base + k] = e;
+        self.slot[entry_disk(e)] = k as u32;
+    }
+
     /// The disk of the earliest event and its time.
     #[inline]
     fn first(&self) -> (usize, f64) {
-        let e = self.heap[0];
+        let e = self.at(0);
         (entry_disk(e), f64::from_bits((e >> 64) as u64))
     }
 
-    /// The entry of disk i at time `t` (its key kept).
+    /// The disk of the earliest event after the first (the earliest child of the root;
+    /// the first disk when it is alone).
+    #[inline]
+    fn second(&self) -> usize {
+        if self.entries() < 1 + HEAP_ARITY {
+            return entry_disk(self.at(0));
+        }
+        let c = &self.heap[self.base + 1..self.base + 1 + HEAP_ARITY];
+        let e = c[0].min(c[1]).min(c[2].min(c[3]));
+        if e == u128::MAX {
+            entry_disk(self.at(0))
+        } else {
+            entry_disk(e)
+        }
+    }
+
+    /// The entry at position k retimed to `t` (its key and disk kept).
     #[inline]
     fn retimed(&self, k: usize, t: f64) -> u128 {
-        let e = self.heap[k];
+        let e = self.at(k);
         heap_entry(t, (e >> 32) as u32, e as u32)
     }
 
     /// Sets the event time of disk `i` (infinite: no event) and restores the heap.
     fn set(&mut self, i: usize, t: f64) {
         let k = self.slot[i] as usize;
-        let old = self.heap[k];
+        let old = self.at(k);
         let new = self.retimed(k, t);
-        self.heap[k] = new;
+        self.heap[self.base + k] = new;
         if new < old {
             self.sift_up(k);
         } else {
@@ -239,7 +282,7 @@ impl EventQueue {
     #[inline]
     fn set_unordered(&mut self, i: usize, t: f64) {
         let k = self.slot[i] as usize;
-        self.heap[k] = self.retimed(k, t);
+        self.heap[self.base + k] = self.retimed(k, t);
     }
 
     /// Restores the heap after [`Self::set_unordered`] (a linear-time heap build).
@@ -253,30 +296,29 @@ impl EventQueue {
     }
 
     fn sift_up(&mut self, mut k: usize) {
-        let item = self.heap[k];
+        let item = self.at(k);
         while k > 0 {
             let parent = (k - 1) / HEAP_ARITY;
-            let p = self.heap[parent];
+            let p = self.at(parent);
             if item >= p {
                 break;
             }
-            self.heap[k] = p;
-            self.slot[entry_disk(p)] = k as u32;
+            self.place(k, p);
             k = parent;
         }
-        self.heap[k] = item;
-        self.slot[entry_disk(item)] = k as u32;
+        self.place(k, item);
     }
 
     fn sift_down(&mut self, mut k: usize) {
-        let n = self.heap.len();
-        let item = self.heap[k];
+        let n = self.entries();
+        let item = self.at(k);
         loop {
             let first = HEAP_ARITY * k + 1;
             if first >= n {
                 break;
             }
-            let c: &[u128; HEAP_ARITY] = self.heap[first..first + HEAP_ARITY]
+            let at = self.base + first;
+            let c: &[u128; HEAP_ARITY] = self.heap[at..at + HEAP_ARITY]
                 .try_into()
                 .expect("the padded heap gives every parent four children");
             let (best, child) = earlier(
@@ -286,12 +328,10 @@ impl EventQueue {
             if best >= item {
                 break;
             }
-            self.heap[k] = best;
-            self.slot[entry_disk(best)] = k as u32;
+            self.place(k, best);
             k = child;
         }
-        self.heap[k] = item;
-        self.slot[entry_disk(item)] = k as u32;
+        self.place(k, item);
     }
 }
 
@@ -328,19 +368,9 @@ pub enum PairSearch {
 /// earlier: that event, unless two listed disks tie for it, is the event of the full
 /// scan. Otherwise the prediction scans the full stencil and makes a new list.
 struct Neighbours {
-    /// Disks listed by disk i: `ids[i * LIST_ROOM ..][.. len[i]]`.
+    /// Disks listed by disk i: `ids[i * LIST_ROOM ..][.. len]`, with the length, the time
+    /// and place the list was made and its gap bound in the disk's [`Book`].
     ids: Vec<u32>,
-    /// Length of each list ([`NO_LIST`]: none, or it overflowed).
-    len: Vec<u8>,
-    /// Position of each disk when its list was made (moved with it by a period when it
-    /// wraps).
-    at: Vec<[f64; 2]>,
-    /// Time b_i each list was made.
-    built: Vec<f64>,
-    /// Velocity-rescaling window in which each list was made.
-    window: Vec<u32>,
-    /// Gap bound G_i of the disks each list leaves out (box units).
-    gap: Vec<f64>,
     /// Square of the largest speed any disk has had since the last velocity rescaling.
     speed2: f64,
     /// The speed bounds of the closed windows.
@@ -826,7 +856,8 @@ impl CellStore {
     }
 }
 
-/// Per-disk state kept together, one cache line per disk.
+/// Per-disk state kept together, one cache line per disk: the trajectory, the radius,
+/// the mass and the counter that dates the predictions made against the trajectory.
 #[derive(Debug, Clone, Copy)]
 #[repr(align(64))]
 struct Disk {
@@ -838,17 +869,43 @@ struct Disk {
     t: f64,
     /// Relative radius a_i.
     a: f64,
+    /// Mass m_i.
+    mass: f64,
+    /// Trajectory counter: bumped whenever the trajectory changes (or a periodic disk's
+    /// stored position jumps by a period), wrapping (a prediction outlives far fewer than
+    /// 2^32 changes of its partner).
+    count: u32,
+}
+
+/// Per-disk bookkeeping of the engine kept together, one cache line per disk: the
+/// predicted event, the cell, and the header of the neighbour list (unused without lists).
+#[derive(Debug, Clone, Copy)]
+#[repr(align(64))]
+struct Book {
+    /// Position when the list was made (moved with the disk by a period when it wraps).
+    list_at: [f64; 2],
+    /// Time b_i the list was made.
+    list_built: f64,
+    /// Gap bound G_i of the disks the list leaves out (box units).
+    list_gap: f64,
+    /// The predicted event.
+    kind: Kind,
+    /// Cell of the grid (column, row).
+    cell: [u32; 2],
+    /// Velocity-rescaling window in which the list was made.
+    list_window: u32,
+    /// Length of the list ([`NO_LIST`]: none, or it overflowed).
+    list_len: u8,
 }
 
 struct State {
     lengths: [f64; 2],
     periodic: bool,
-    mass: Vec<f64>,
     sigma0: f64,
     gamma: f64,
     disk: Vec<Disk>,
-    count: Vec<u64>,
-    cell_xy: Vec<[usize; 2]>,
+    /// Bookkeeping of each disk.
+    book: Vec<Book>,
     /// Internal index of each disk of the caller (the per-disk arrays here are in the
     /// internal order: by cell at the start).
     internal: Vec<u32>,
@@ -856,7 +913,6 @@ struct State {
     n_cells: [usize; 2],
     width: [f64; 2],
     queue: EventQueue,
-    kind: Vec<Kind>,
     predictions: u64,
     pair_tests: u64,
     search: PairSearch,
@@ -885,6 +941,26 @@ impl State {
         let d = &self.disk[i];
         let dt = t - d.t;
         [d.p[0] + d.v[0] * dt, d.p[1] + d.v[1] * dt]
+    }
+
+    /// Asks the processor to bring the state of disk i that its next event reads into the
+    /// cache (no effect on the result): with many disks the event's loads miss the cache,
+    /// and so they overlap the work of the event before it.
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let touch = |p: *const u8| {
+                // SAFETY: a prefetch is only a hint: it reads nothing and cannot fault.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p as *const i8) }
+            };
+            touch(&self.disk[i] as *const Disk as *const u8);
+            touch(&self.book[i] as *const Book as *const u8);
+            if let Some(lists) = &self.neighbours {
+                touch(&lists.ids[i * LIST_ROOM] as *const u32 as *const u8);
+            }
+        }
     }
 
     /// Copies the state of disk i into the cell store (batched search only).
@@ -981,20 +1057,26 @@ impl State {
         let mut best = f64::INFINITY;
         let mut kind = Kind::Cell { axis: 0, step: 1 };
         for axis in 0..2 {
-            let c = self.cell_xy[i][axis];
+            let c = self.book[i].cell[axis] as usize;
             let width = self.width[axis];
             if self.periodic {
                 if v[axis] > 0.0 {
                     let t = (((c + 1) as f64 * width - p[axis]) / v[axis]).max(0.0);
                     if t < best {
                         best = t;
-                        kind = Kind::Cell { axis, step: 1 };
+                        kind = Kind::Cell {
+                            axis: axis as u8,
+                            step: 1,
+                        };
                     }
                 } else if v[axis] < 0.0 {
                     let t = ((c as f64 * width - p[axis]) / v[axis]).max(0.0);
                     if t < best {
                         best = t;
-                        kind = Kind::Cell { axis, step: -1 };
+                        kind = Kind::Cell {
+                            axis: axis as u8,
+                            step: -1,
+                        };
                     }
                 }
                 continue;
@@ -1007,7 +1089,10 @@ impl State {
                 let t = ((p[axis] - r) / -low_rate).max(0.0);
                 if t < best {
                     best = t;
-                    kind = Kind::Wall { axis, high: false };
+                    kind = Kind::Wall {
+                        axis: axis as u8,
+                        high: false,
+                    };
                 }
             }
             let high_rate = -v[axis] - growth;
@@ -1015,20 +1100,29 @@ impl State {
                 let t = ((self.lengths[axis] - p[axis] - r) / -high_rate).max(0.0);
                 if t < best {
                     best = t;
-                    kind = Kind::Wall { axis, high: true };
+                    kind = Kind::Wall {
+                        axis: axis as u8,
+                        high: true,
+                    };
                 }
             }
             if v[axis] > 0.0 && c + 1 < self.n_cells[axis] {
                 let t = (((c + 1) as f64 * width - p[axis]) / v[axis]).max(0.0);
                 if t < best {
                     best = t;
-                    kind = Kind::Cell { axis, step: 1 };
+                    kind = Kind::Cell {
+                        axis: axis as u8,
+                        step: 1,
+                    };
                 }
             } else if v[axis] < 0.0 && c > 0 {
                 let t = ((c as f64 * width - p[axis]) / v[axis]).max(0.0);
                 if t < best {
                     best = t;
-                    kind = Kind::Cell { axis, step: -1 };
+                    kind = Kind::Cell {
+                        axis: axis as u8,
+                        step: -1,
+                    };
                 }
             }
         }
@@ -1061,7 +1155,7 @@ impl State {
     ) {
         let me = (p, v, self.disk[i].a);
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
-        let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
+        let [cx, cy] = [self.book[i].cell[0] as isize, self.book[i].cell[1] as isize];
         for oy in -1..=1isize {
             let uy = cy + oy;
             if !self.periodic && (uy < 0 || uy >= my) {
@@ -1087,7 +1181,7 @@ impl State {
                         *best = t;
                         *kind = Kind::Disk {
                             j,
-                            count: self.count[j as usize],
+                            count: self.disk[j as usize].count,
                             shift,
                         };
                     }
@@ -1189,7 +1283,7 @@ impl State {
         let mut found = None;
         let mut tests = 0u64;
         let [mx, my] = [self.n_cells[0] as isize, self.n_cells[1] as isize];
-        let [cx, cy] = [self.cell_xy[i][0] as isize, self.cell_xy[i][1] as isize];
+        let [cx, cy] = [self.book[i].cell[0] as isize, self.book[i].cell[1] as isize];
         for oy in -1..=1isize {
             let uy = cy + oy;
             if !PERIODIC && (uy < 0 || uy >= my) {
@@ -1253,21 +1347,22 @@ impl State {
             let j = store.ids[s];
             *kind = Kind::Disk {
                 j,
-                count: self.count[j as usize],
+                count: self.disk[j as usize].count,
                 shift,
             };
         }
         if let (Some(g), Some(lists)) = (list_gap, self.neighbours.as_mut()) {
             if listed <= LIST_ROOM {
                 lists.ids[i * LIST_ROOM..i * LIST_ROOM + listed].copy_from_slice(&room[..listed]);
-                lists.len[i] = listed as u8;
+                self.book[i].list_len = listed as u8;
             } else {
-                lists.len[i] = NO_LIST;
+                self.book[i].list_len = NO_LIST;
             }
-            lists.at[i] = p;
-            lists.built[i] = now;
-            lists.window[i] = (lists.travel.start.len() - 1) as u32;
-            lists.gap[i] = g;
+            let book = &mut self.book[i];
+            book.list_at = p;
+            book.list_built = now;
+            book.list_window = (lists.travel.start.len() - 1) as u32;
+            book.list_gap = g;
             lists.builds += 1;
         }
     }
@@ -1329,24 +1424,25 @@ impl State {
         let Some(lists) = self.neighbours.as_ref() else {
             return false;
         };
-        if lists.idle || lists.len[i] == NO_LIST {
+        let book = &self.book[i];
+        if lists.idle || book.list_len == NO_LIST {
             return false;
         }
         let ai = self.disk[i].a;
         // The bound of the unlisted gaps (see `Neighbours`): `free` now, less `rate` T.
         let v_max = lists.speed2.sqrt() * (1.0 + 1e-12);
         let d_i = {
-            let d = [p[0] - lists.at[i][0], p[1] - lists.at[i][1]];
+            let d = [p[0] - book.list_at[0], p[1] - book.list_at[1]];
             (d[0] * d[0] + d[1] * d[1]).sqrt()
         };
         let speed_i = (v[0] * v[0] + v[1] * v[1]).sqrt();
         let growth = (ai + self.a_max) * self.gamma;
         let margin = LIST_GAP_MARGIN * self.width[0].min(self.width[1]);
-        let built = lists.built[i];
+        let built = book.list_built;
         let moved = lists
             .travel
-            .bound(lists.window[i] as usize, built, now, v_max);
-        let free = lists.gap[i] - d_i - moved - growth * (now - built) - margin;
+            .bound(book.list_window as usize, built, now, v_max);
+        let free = book.list_gap - d_i - moved - growth * (now - built) - margin;
         let rate = speed_i + v_max + growth;
         if free <= 0.0 {
             self.list_tried(false);
@@ -1362,7 +1458,7 @@ impl State {
         };
         let gather = &mut self.gather;
         let from = i * LIST_ROOM;
-        let n = lists.len[i] as usize;
+        let n = book.list_len as usize;
         // The states from the disk records (equal to the cell store's; one cache line
         // per disk, neighbours near in the internal order).
         for (k, &j) in lists.ids[from..from + n].iter().enumerate() {
@@ -1425,7 +1521,7 @@ impl State {
             if let Some((j, shift)) = found {
                 *kind = Kind::Disk {
                     j,
-                    count: self.count[j as usize],
+                    count: self.disk[j as usize].count,
                     shift,
                 };
             }
@@ -1453,7 +1549,7 @@ impl State {
     /// Predicts the next event of disk i from time `now` and queues it.
     fn predict(&mut self, i: usize, now: f64) {
         let (t, kind) = self.next_event(i, now);
-        self.kind[i] = kind;
+        self.book[i].kind = kind;
         self.queue.set(i, t);
     }
 
@@ -1462,7 +1558,8 @@ impl State {
         self.internal
             .iter()
             .map(|&k| {
-                let (d, m) = (&self.disk[k as usize], self.mass[k as usize]);
+                let d = &self.disk[k as usize];
+                let m = d.mass;
                 0.5 * m * (d.v[0] * d.v[0] + d.v[1] * d.v[1])
             })
             .sum()
@@ -1482,7 +1579,7 @@ impl State {
             self.advance(i, now);
             self.disk[i].v[0] *= factor;
             self.disk[i].v[1] *= factor;
-            self.count[i] += 1;
+            self.disk[i].count = self.disk[i].count.wrapping_add(1);
         }
         if let Some(store) = self.store.as_mut() {
             store.fill(&self.cells, &self.disk);
@@ -1499,7 +1596,7 @@ impl State {
         }
         for i in 0..n {
             let (t, kind) = self.next_event(i, now);
-            self.kind[i] = kind;
+            self.book[i].kind = kind;
             self.queue.set_unordered(i, t);
         }
         self.queue.rebuild();
@@ -1515,7 +1612,7 @@ impl State {
     /// to the opposite side, which moves its stored position by a period and so
     /// invalidates the predictions made with its old position.
     fn cross(&mut self, i: usize, axis: usize, step: i8, now: f64) {
-        let old = self.cell_xy[i];
+        let old = self.book[i].cell.map(|c| c as usize);
         let mut new = old;
         let m = self.n_cells[axis];
         if self.periodic {
@@ -1524,20 +1621,16 @@ impl State {
                 if old[axis] + 1 == m {
                     new[axis] = 0;
                     self.disk[i].p[axis] -= self.lengths[axis];
-                    self.count[i] += 1;
-                    if let Some(lists) = self.neighbours.as_mut() {
-                        lists.at[i][axis] -= self.lengths[axis];
-                    }
+                    self.disk[i].count = self.disk[i].count.wrapping_add(1);
+                    self.book[i].list_at[axis] -= self.lengths[axis];
                 } else {
                     new[axis] = old[axis] + 1;
                 }
             } else if old[axis] == 0 {
                 new[axis] = m - 1;
                 self.disk[i].p[axis] += self.lengths[axis];
-                self.count[i] += 1;
-                if let Some(lists) = self.neighbours.as_mut() {
-                    lists.at[i][axis] += self.lengths[axis];
-                }
+                self.disk[i].count = self.disk[i].count.wrapping_add(1);
+                self.book[i].list_at[axis] += self.lengths[axis];
             } else {
                 new[axis] = old[axis] - 1;
             }
@@ -1554,7 +1647,7 @@ impl State {
                 list.swap_remove(k);
             }
             self.cells[to].push(i as u32);
-            self.cell_xy[i] = new;
+            self.book[i].cell = new.map(|c| c as u32);
             if let Some(store) = self.store.as_mut() {
                 store.relocate(i, from, to, &self.cells, &self.disk);
             }
@@ -1573,15 +1666,15 @@ impl State {
         let u = (self.disk[j].v[0] - self.disk[i].v[0]) * nrm[0]
             + (self.disk[j].v[1] - self.disk[i].v[1]) * nrm[1];
         let g = (self.disk[i].a + self.disk[j].a) * self.gamma;
-        let (mi, mj) = (self.mass[i], self.mass[j]);
+        let (mi, mj) = (self.disk[i].mass, self.disk[j].mass);
         let m_red = mi * mj / (mi + mj);
         let impulse = 2.0 * m_red * (g - u).max(0.0);
         for (k, nk) in nrm.iter().enumerate() {
             self.disk[i].v[k] -= impulse / mi * nk;
             self.disk[j].v[k] += impulse / mj * nk;
         }
-        self.count[i] += 1;
-        self.count[j] += 1;
+        self.disk[i].count = self.disk[i].count.wrapping_add(1);
+        self.disk[j].count = self.disk[j].count.wrapping_add(1);
         self.sync(i);
         self.sync(j);
         self.predict(i, now);
@@ -1598,7 +1691,7 @@ impl State {
         } else {
             2.0 * growth - self.disk[i].v[axis]
         };
-        self.count[i] += 1;
+        self.disk[i].count = self.disk[i].count.wrapping_add(1);
         self.sync(i);
         self.predict(i, now);
     }
@@ -1687,7 +1780,6 @@ pub fn grow_with(
     let mut st = State {
         lengths: params.lengths,
         periodic: params.boundary == Boundary::Periodic,
-        mass: order.iter().map(|&i| mass[i as usize]).collect(),
         sigma0: *scale,
         gamma: params.growth_rate,
         disk: order
@@ -1697,16 +1789,27 @@ pub fn grow_with(
                 v: vel[i as usize],
                 t: 0.0,
                 a: a[i as usize],
+                mass: mass[i as usize],
+                count: 0,
             })
             .collect(),
-        count: vec![0; n],
-        cell_xy: order.iter().map(|&i| cell_xy[i as usize]).collect(),
+        book: order
+            .iter()
+            .map(|&i| Book {
+                list_at: [0.0; 2],
+                list_built: 0.0,
+                list_gap: 0.0,
+                kind: Kind::Cell { axis: 0, step: 1 },
+                cell: cell_xy[i as usize].map(|c| c as u32),
+                list_window: 0,
+                list_len: NO_LIST,
+            })
+            .collect(),
         internal,
         cells,
         n_cells,
         width,
         queue: EventQueue::new(&order),
-        kind: vec![Kind::Cell { axis: 0, step: 1 }; n],
         predictions: 0,
         pair_tests: 0,
         search,
@@ -1722,11 +1825,6 @@ pub fn grow_with(
     if search == PairSearch::Listed && (!st.periodic || n_cells.iter().all(|&m| m >= 3)) {
         st.neighbours = Some(Neighbours {
             ids: vec![0; n * LIST_ROOM],
-            len: vec![NO_LIST; n],
-            at: vec![[0.0; 2]; n],
-            built: vec![0.0; n],
-            window: vec![0; n],
-            gap: vec![0.0; n],
             speed2: 0.0,
             travel: Travel::default(),
             hits: 0,
@@ -1763,10 +1861,11 @@ pub fn grow_with(
         }
         now = time;
         out.events += 1;
-        match st.kind[i] {
+        st.prefetch(st.queue.second());
+        match st.book[i].kind {
             Kind::Disk { j, count, shift } => {
                 let j = j as usize;
-                if count != st.count[j] {
+                if count != st.disk[j].count {
                     out.stale_events += 1;
                     st.predict(i, now);
                     continue;
@@ -1777,11 +1876,11 @@ pub fn grow_with(
             }
             Kind::Wall { axis, high } => {
                 out.wall_collisions += 1;
-                st.bounce(i, axis, high, now);
+                st.bounce(i, axis as usize, high, now);
             }
             Kind::Cell { axis, step } => {
                 out.cell_crossings += 1;
-                st.cross(i, axis, step, now);
+                st.cross(i, axis as usize, step, now);
             }
         }
         if window_collisions >= WINDOW_COLLISIONS_PER_DISK * n {
