@@ -25,7 +25,15 @@
 //! with another shift, so every copy within reach is seen once); a prediction first tries
 //! the disk's neighbour list ([`PairSearch::Listed`]), which times only the disks near it
 //! and is used only when a displacement bound proves that the full scan would find the same
-//! event. Each event costs O(log N).
+//! event (the lists outlive the velocity rescalings: the bound integrates each window's
+//! largest speed). Each event costs O(log N).
+//!
+//! Memory: events come in time order, at random places, so with many disks an event's
+//! cost is its cache misses. What one event reads of a disk sits together: its trajectory,
+//! radius, mass and counter in one 64-byte line ([`Disk`]), its predicted event, cell and
+//! neighbour-list header in another ([`Book`]); the heap's families of four children fill
+//! one line each; the next event's disk is prefetched while the current event runs; the
+//! large per-disk arrays are asked for huge pages (fewer address-translation misses).
 //!
 //! Growth pumps kinetic energy in; every [`WINDOW_COLLISIONS_PER_DISK`] N disk-disk
 //! collisions all velocities are rescaled to the temperature T = 1 (kinetic energy per
@@ -198,7 +206,7 @@ impl EventQueue {
         // Pad to 4 m + 1 entries (every parent then has four children), with room for
         // the offset that aligns the families.
         let entries = len + (HEAP_ARITY + 1 - len % HEAP_ARITY) % HEAP_ARITY;
-        let mut heap = vec![u128::MAX; entries + HEAP_ARITY - 1];
+        let mut heap = huge_vec(std::iter::repeat_n(u128::MAX, entries + HEAP_ARITY - 1));
         let line = 64;
         let size = std::mem::size_of::<u128>();
         let address = heap.as_ptr() as usize;
@@ -677,17 +685,21 @@ const CELL_SLACK: usize = 2;
 impl CellStore {
     /// The store of `cells` (disk lists by cell) and the disk states.
     fn new(cells: &[Vec<u32>], disk: &[Disk]) -> CellStore {
+        // Room for the layout and the cells moved to the end before it is laid out anew
+        // (a quarter more), in huge pages.
+        let laid_out = LANES + disk.len() + CELL_SLACK * cells.len();
+        let slots = laid_out + laid_out / 4 + (CELL_SLACK + 1) * cells.len().min(64);
         let mut store = CellStore {
             start: Vec::new(),
             room: Vec::new(),
             len: Vec::new(),
-            px: Vec::new(),
-            py: Vec::new(),
-            vx: Vec::new(),
-            vy: Vec::new(),
-            t: Vec::new(),
-            a: Vec::new(),
-            ids: Vec::new(),
+            px: huge_capacity(slots),
+            py: huge_capacity(slots),
+            vx: huge_capacity(slots),
+            vy: huge_capacity(slots),
+            t: huge_capacity(slots),
+            a: huge_capacity(slots),
+            ids: huge_capacity(slots),
             slot_of: vec![0; disk.len()],
             used: 0,
             abandoned: 0,
@@ -1782,29 +1794,23 @@ pub fn grow_with(
         periodic: params.boundary == Boundary::Periodic,
         sigma0: *scale,
         gamma: params.growth_rate,
-        disk: order
-            .iter()
-            .map(|&i| Disk {
-                p: positions[i as usize],
-                v: vel[i as usize],
-                t: 0.0,
-                a: a[i as usize],
-                mass: mass[i as usize],
-                count: 0,
-            })
-            .collect(),
-        book: order
-            .iter()
-            .map(|&i| Book {
-                list_at: [0.0; 2],
-                list_built: 0.0,
-                list_gap: 0.0,
-                kind: Kind::Cell { axis: 0, step: 1 },
-                cell: cell_xy[i as usize].map(|c| c as u32),
-                list_window: 0,
-                list_len: NO_LIST,
-            })
-            .collect(),
+        disk: huge_vec(order.iter().map(|&i| Disk {
+            p: positions[i as usize],
+            v: vel[i as usize],
+            t: 0.0,
+            a: a[i as usize],
+            mass: mass[i as usize],
+            count: 0,
+        })),
+        book: huge_vec(order.iter().map(|&i| Book {
+            list_at: [0.0; 2],
+            list_built: 0.0,
+            list_gap: 0.0,
+            kind: Kind::Cell { axis: 0, step: 1 },
+            cell: cell_xy[i as usize].map(|c| c as u32),
+            list_window: 0,
+            list_len: NO_LIST,
+        })),
         internal,
         cells,
         n_cells,
@@ -1824,7 +1830,7 @@ pub fn grow_with(
     }
     if search == PairSearch::Listed && (!st.periodic || n_cells.iter().all(|&m| m >= 3)) {
         st.neighbours = Some(Neighbours {
-            ids: vec![0; n * LIST_ROOM],
+            ids: huge_vec(std::iter::repeat_n(0, n * LIST_ROOM)),
             speed2: 0.0,
             travel: Travel::default(),
             hits: 0,
@@ -1933,6 +1939,45 @@ pub fn grow_with(
         .max_cell_occupancy
         .max(st.cells.iter().map(Vec::len).max().unwrap_or(0));
     out
+}
+
+/// An empty vector with room for `capacity` items, whose memory the kernel is asked to
+/// back with huge pages before it is first written (see [`advise_huge_pages`]).
+fn huge_capacity<T>(capacity: usize) -> Vec<T> {
+    let v = Vec::with_capacity(capacity);
+    advise_huge_pages(v.as_ptr() as usize, capacity * std::mem::size_of::<T>());
+    v
+}
+
+/// The vector of `items` in memory backed by huge pages ([`huge_capacity`]).
+fn huge_vec<T>(items: impl ExactSizeIterator<Item = T>) -> Vec<T> {
+    let mut v = huge_capacity(items.len());
+    v.extend(items);
+    v
+}
+
+/// Asks the kernel to back the whole 2 MiB pages within `bytes` bytes from address
+/// `start` (memory of this process, not yet written) with huge pages (Linux transparent
+/// huge pages, honoured in the `always` and `madvise` modes). The engine reads its
+/// per-disk arrays at random places, and with many disks most reads would otherwise also
+/// miss the address-translation cache. Only a hint: no effect on any value.
+fn advise_huge_pages(start: usize, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE_PAGE: usize = 2 << 20;
+        let begin = start.div_ceil(HUGE_PAGE) * HUGE_PAGE;
+        let end = (start + bytes) / HUGE_PAGE * HUGE_PAGE;
+        if end > begin {
+            // SAFETY: the range lies within an allocation of this process; the advice
+            // changes how its pages are backed, never their contents, and a refusal (an
+            // error return, ignored) leaves the ordinary pages.
+            unsafe {
+                libc::madvise(begin as *mut libc::c_void, end - begin, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (start, bytes);
 }
 
 /// True when the processor runs AVX2 (x86-64 only).
