@@ -666,3 +666,50 @@ fn contrast_tables_show_the_result_records_in_their_columns() {
     }
     assert!(cells > 100, "{cells} table cells checked");
 }
+
+/// `dem_walls.csv` (the convergence in N of the DEM between walls): one value per particle
+/// count, seed and quantity, and its row at the run's own particle count and seed is the
+/// run's DEM record bit for bit (the study builds the same packing, calibration and
+/// solves as the registry's method).
+#[test]
+fn dem_walls_convergence_rows_reproduce_the_dem_records_of_the_run() {
+    let config = config();
+    let csv = Csv::read("dem_walls.csv");
+    assert_eq!(
+        csv.header,
+        ["particles", "seed", "quantity", "contrast", "value"]
+    );
+    // 2 particle counts x 2 seeds x 6 quantities.
+    assert_eq!(csv.rows.len(), 24);
+    let res = results();
+    let tension = demhom::core::case::Problem::Tension {
+        top: demhom::core::case::TopEdge::Plane,
+    }
+    .name();
+    let mut matched = 0;
+    for row in &csv.rows {
+        let value = csv.num(row, "value");
+        assert!(value.is_finite() && value > 0.0, "{row:?}");
+        if csv.num(row, "particles") as usize != config.packing.particles
+            || csv.num(row, "seed") as u64 != 1
+        {
+            continue;
+        }
+        let c = csv.num(row, "contrast");
+        let quantity = csv.text(row, "quantity");
+        let (problem, property) = match quantity.split(' ').next() {
+            Some("lambda") => ("thermal", "conductivity"),
+            Some("E") => (tension, "young"),
+            Some("G") => ("shear", "shear"),
+            _ => panic!("unknown quantity {quantity}"),
+        };
+        let recorded = record(&res, "dem", problem, property, c);
+        assert!(
+            (value - recorded).abs() <= 1e-10 * recorded.abs(),
+            "{quantity} at {} particles: {value} against the record {recorded}",
+            config.packing.particles
+        );
+        matched += 1;
+    }
+    assert_eq!(matched, 6);
+}

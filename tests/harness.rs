@@ -297,13 +297,13 @@ fn a_rerun_computes_nothing_and_a_study_setting_recomputes_only_its_study() {
     ok(&["reproduce", "--quick", "--out", out]);
     let first = log(dir.path());
     assert!(!first["computed"].as_array().unwrap().is_empty());
-    assert_eq!(first["studies_computed"].as_array().unwrap().len(), 9);
+    assert_eq!(first["studies_computed"].as_array().unwrap().len(), 10);
     let report = read(&dir.path().join("REPORT.md"));
     ok(&["reproduce", "--quick", "--out", out]);
     let second = log(dir.path());
     assert_eq!(second["computed"], serde_json::json!([]));
     assert_eq!(second["studies_computed"], serde_json::json!([]));
-    assert_eq!(second["studies_reused"].as_array().unwrap().len(), 9);
+    assert_eq!(second["studies_reused"].as_array().unwrap().len(), 10);
     // Everything is re-rendered from the stored records: the same report, except the
     // column that says whether a study was computed or reused.
     let reused = read(&dir.path().join("REPORT.md")).replace("| reused |", "| computed |");

@@ -1,9 +1,11 @@
-//! The periodic DEM and its convergence in the particle count N: periodic packings of
-//! the run's cell (no walls) at N = 1000 ... 50000 (quick: 300, 600), several packing
-//! seeds each; the conductivity at c = 0.01 and 100 against the exact square-array value
-//! (Rayleigh multipole solution) and E and G against the periodic FE of the run's
-//! records, as mean and 95 % interval over the seeds, with the fitted rate
-//! |error| ~ N^-p.
+//! The DEM's convergence in the particle count N, at N = 1000 ... 50000 (quick: 300,
+//! 1000), several packing seeds each, as mean and 95 % interval over the seeds, with the
+//! fitted rate |error| ~ N^-p of the mean:
+//! - `dem_periodic`: periodic packings of the run's cell (no walls); the conductivity at
+//!   c = 0.01 and 100 against the exact square-array value (Rayleigh multipole solution),
+//!   E and G against the periodic FE of the run's records;
+//! - `dem_walls`: the plate between walls (the paper's DEM, DEM-style conditions); every
+//!   quantity against the FE with the same conditions (the run's `fem` records).
 
 use std::fmt::Write as _;
 
@@ -23,7 +25,9 @@ const CONTRASTS: [f64; 2] = [0.01, 100.0];
 
 fn particle_counts(quick: bool) -> Vec<usize> {
     if quick {
-        vec![300, 600]
+        // The quick profile's own particle count last (its seed-1 row is then the run's
+        // DEM record between walls).
+        vec![300, 1000]
     } else {
         vec![1000, 2000, 5000, 10000, 20000, 50000]
     }
@@ -37,7 +41,7 @@ fn seeds(quick: bool) -> Vec<u64> {
     }
 }
 
-/// What the output depends on.
+/// What the periodic study's output depends on.
 pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
     serde_json::json!({
         "cell": setup.cell,
@@ -49,6 +53,13 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "particles": particle_counts(quick),
         "seeds": seeds(quick),
     })
+}
+
+/// What the walled study's output depends on.
+pub fn settings_walls(setup: &Setup, quick: bool) -> serde_json::Value {
+    let mut value = settings(setup, quick);
+    value["boundary"] = serde_json::json!("walls");
+    value
 }
 
 /// The quantities of the study: (problem, property, contrast, label).
@@ -91,23 +102,43 @@ fn fitted_rate(points: &[(f64, f64)]) -> Option<f64> {
 /// Writes `dem_periodic.csv`, the convergence figure and the report section. Runs on
 /// the square array (the paper's cell), whose exact conductivity is known.
 pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    run_convergence(input, PackingBoundary::Periodic)
+}
+
+/// Writes `dem_walls.csv`, its convergence figure and report section.
+pub fn run_walls(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    run_convergence(input, PackingBoundary::Walls)
+}
+
+/// The convergence study of the DEM with `boundary`.
+fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<StudyOutput> {
     let setup = input.setup;
     let mut out = StudyOutput::default();
+    let periodic = boundary == PackingBoundary::Periodic;
+    let (name, what) = if periodic {
+        ("dem_periodic", "periodic DEM")
+    } else {
+        ("dem_walls", "DEM between walls")
+    };
     if !setup.cell.is_square_array() {
-        out.report = "## Periodic DEM\n\nThe convergence study of the periodic DEM runs on \
-                      the square array only.\n"
-            .into();
+        out.report = format!(
+            "## Convergence of the {what}\n\nThe convergence study of the {what} runs on \
+             the square array only.\n"
+        );
         return Ok(out);
     }
     let fraction = setup.cell.fraction();
     let quantities = quantities();
-    // References: exact for the conductivity, the periodic FE records for the moduli.
+    // References, periodic: exact for the conductivity, the periodic FE records for the
+    // moduli; between walls: the FE records with the same conditions.
     let reference = |problem: Problem, property: Property, c: f64| -> Option<f64> {
-        match problem {
-            Problem::Thermal => rayleigh_conductivity(Lattice::Square, fraction, c)
+        match (periodic, problem) {
+            (true, Problem::Thermal) => rayleigh_conductivity(Lattice::Square, fraction, c)
                 .ok()
                 .map(|r| r.tensor[1][1]),
-            _ => crate::core::results::find(input.results, "fem-periodic", problem, c)
+            (true, _) => crate::core::results::find(input.results, "fem-periodic", problem, c)
+                .and_then(|r| r.value(property)),
+            (false, _) => crate::core::results::find(input.results, "fem", problem, c)
                 .and_then(|r| r.value(property)),
         }
     };
@@ -122,7 +153,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             let mut packing = setup.packing.clone();
             packing.particles = n;
             packing.seed = seed;
-            packing.boundary = PackingBoundary::Periodic;
+            packing.boundary = boundary;
             let (thermal, elastic) =
                 setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
             quantities
@@ -154,7 +185,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                     Ok(v) => v[q],
                     Err(e) => {
                         return Err(Error::numerical(format!(
-                            "periodic DEM, {jn} particles, seed {seed}: {e}"
+                            "{what}, {jn} particles, seed {seed}: {e}"
                         )))
                     }
                 };
@@ -166,19 +197,32 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             }
         }
     }
-    out.write(input, "dem_periodic.csv", csv.as_bytes())?;
+    out.write(input, &format!("{name}.csv"), csv.as_bytes())?;
 
-    let mut report = String::from("## Periodic DEM: convergence in the particle count\n\n");
-    let _ = writeln!(
-        report,
-        "Periodic packings of the cell (no walls), {} seeds per particle count, the \
-         conductivity on the periodic Voronoi network and the moduli of the periodic beam \
-         lattice (calibrated on its own homogeneous periodic packing). Mean and 95 % \
-         interval over the seeds; the error is that of the mean against the exact square \
-         array (conductivity) or the periodic FE of this run (E, G). Data: \
-         `dem_periodic.csv`.\n",
-        seeds(input.quick).len()
-    );
+    let mut report = if periodic {
+        format!(
+            "## Periodic DEM: convergence in the particle count\n\n\
+             Periodic packings of the cell (no walls), {} seeds per particle count, the \
+             conductivity on the periodic Voronoi network and the moduli of the periodic \
+             beam lattice (calibrated on its own homogeneous periodic packing). Mean and \
+             95 % interval over the seeds; the error is that of the mean against the exact \
+             square array (conductivity) or the periodic FE of this run (E, G). Data: \
+             `{name}.csv`.\n\n",
+            seeds(input.quick).len()
+        )
+    } else {
+        format!(
+            "## The DEM between walls: convergence in the particle count\n\n\
+             The plate between walls (the DEM of the tables, DEM-style conditions, the \
+             lattice calibrated on its homogeneous plate), {} seeds per particle count. \
+             Mean and 95 % interval over the seeds; the error is that of the mean against \
+             the FE of this run with the same conditions (`fem`). The wall layer (the edge \
+             particles' centres carry the wall's displacement or temperature) is of the \
+             order of a particle diameter, so its error falls as N^-1/2 at best. Data: \
+             `{name}.csv`.\n\n",
+            seeds(input.quick).len()
+        )
+    };
     report.push_str("| quantity | reference |");
     let counts = particle_counts(input.quick);
     for n in &counts {
@@ -243,19 +287,16 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         let nmin = *counts.first().unwrap_or(&1) as f64;
         let nmax = *counts.last().unwrap_or(&2) as f64;
         let panel = Panel::chart(
-            "periodic DEM: |mean error| against the particle count",
+            &format!("{what}: |mean error| against the particle count"),
             Axis::log("particles N", 0.8 * nmin, 1.25 * nmax),
             Axis::log("|relative error of the mean|", 0.5 * lo, 2.0 * hi),
             layers,
             Corner::UpperRight,
         );
-        out.figures.push(Figure::new(
-            "fig_dem_periodic_convergence.png",
-            900,
-            600,
-            vec![panel],
-        ));
-        report.push_str("\n![](fig_dem_periodic_convergence.png)\n");
+        let figure = format!("fig_{name}_convergence.png");
+        report.push_str(&format!("\n![]({figure})\n"));
+        out.figures
+            .push(Figure::new(&figure, 900, 600, vec![panel]));
     }
     out.report = report;
     Ok(out)

@@ -148,7 +148,7 @@ pub struct Study {
 }
 
 /// Every study, in report order.
-pub const STUDIES: [Study; 9] = [
+pub const STUDIES: [Study; 10] = [
     Study {
         name: "packing",
         settings: packing::settings,
@@ -183,6 +183,11 @@ pub const STUDIES: [Study; 9] = [
         name: "dem_periodic",
         settings: dem_periodic::settings,
         run: dem_periodic::run,
+    },
+    Study {
+        name: "dem_walls",
+        settings: dem_periodic::settings_walls,
+        run: dem_periodic::run_walls,
     },
     Study {
         name: "dem_seeds",
