@@ -45,6 +45,11 @@
 
 use super::radii::Rng;
 
+/// From this many disks on, each event first prefetches the records of its disks' listed
+/// neighbours: with fewer, the per-disk state mostly fits the cache and the prefetches
+/// only cost instructions.
+const LISTED_PREFETCH_MIN_DISKS: usize = 30_000;
+
 /// Disk-disk collisions per disk between two velocity rescalings (pressure windows).
 pub const WINDOW_COLLISIONS_PER_DISK: usize = 10;
 
@@ -975,6 +980,26 @@ impl State {
         }
     }
 
+    /// Asks the processor for the disk records of disk i's listed neighbours, which its
+    /// prediction is about to read (no effect on the result): the misses then overlap.
+    #[inline(always)]
+    fn prefetch_listed(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(lists) = &self.neighbours {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let n = self.book[i].list_len;
+            if n == NO_LIST {
+                return;
+            }
+            for &j in &lists.ids[i * LIST_ROOM..i * LIST_ROOM + n as usize] {
+                // SAFETY: a prefetch is only a hint: it reads nothing and cannot fault.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(&self.disk[j as usize] as *const Disk as *const i8)
+                }
+            }
+        }
+    }
+
     /// Copies the state of disk i into the cell store (batched search only).
     #[inline]
     fn sync(&mut self, i: usize) {
@@ -1868,6 +1893,12 @@ pub fn grow_with(
         now = time;
         out.events += 1;
         st.prefetch(st.queue.second());
+        if n >= LISTED_PREFETCH_MIN_DISKS {
+            st.prefetch_listed(i);
+            if let Kind::Disk { j, .. } = st.book[i].kind {
+                st.prefetch_listed(j as usize);
+            }
+        }
         match st.book[i].kind {
             Kind::Disk { j, count, shift } => {
                 let j = j as usize;
