@@ -407,8 +407,7 @@ fn run_job(input: &StudyInput<'_>, job: Job, cells: &[(Entry, Cell)]) -> Result<
     packing.particles = job.particles;
     packing.seed = job.seed;
     packing.boundary = job.geometry.boundary();
-    let (thermal, elastic) =
-        setup.dem_methods(packing.clone(), setup.dem_elastic.clone(), input.context);
+    let dem = setup.dem_methods(packing.clone(), setup.dem_elastic.clone(), input.context);
     let mut points = Vec::new();
     let mine: Vec<&(Entry, Cell)> = cells
         .iter()
@@ -442,15 +441,7 @@ fn run_job(input: &StudyInput<'_>, job: Job, cells: &[(Entry, Cell)]) -> Result<
                 c,
                 problem,
             )?;
-            let eff = match problem {
-                Problem::Thermal => thermal.solve(&case)?,
-                _ => elastic.solve(&case)?,
-            };
-            values.push(
-                eff.get(property).ok_or_else(|| {
-                    Error::numerical(format!("no {} in the DEM", property.name()))
-                })?,
-            );
+            values.push(dem.value(&case, property)?);
         }
         points.push(Point {
             neck,

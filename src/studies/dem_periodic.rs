@@ -15,7 +15,6 @@ use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel};
-use crate::core::method::Method;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::packing::PackingBoundary;
@@ -154,20 +153,10 @@ fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<
             packing.particles = n;
             packing.seed = seed;
             packing.boundary = boundary;
-            let (thermal, elastic) =
-                setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
+            let dem = setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
             quantities
                 .iter()
-                .map(|&(problem, property, c, _)| {
-                    let case = setup.case(problem, c)?;
-                    let eff = match problem {
-                        Problem::Thermal => thermal.solve(&case)?,
-                        _ => elastic.solve(&case)?,
-                    };
-                    eff.get(property).ok_or_else(|| {
-                        Error::numerical(format!("no {} in the periodic DEM", property.name()))
-                    })
-                })
+                .map(|&(problem, property, c, _)| dem.value(&setup.case(problem, c)?, property))
                 .collect()
         })
         .collect();

@@ -13,7 +13,6 @@ use rayon::prelude::*;
 use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
-use crate::core::method::Method;
 use crate::core::statistics::Ensemble;
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::dem::elastic::SectionRule;
@@ -153,7 +152,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                         .clone()
                 }
             };
-            let (thermal, elastic) = setup.dem_methods(packing, elastic_config, input.context);
+            let dem = setup.dem_methods(packing, elastic_config, input.context);
             let values = quantities()
                 .iter()
                 .map(|&(problem, property)| {
@@ -164,13 +163,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                                 return Ok(f64::NAN);
                             }
                             let case = setup.case(problem, c)?;
-                            let answer = match problem {
-                                Problem::Thermal => thermal.solve(&case)?,
-                                _ => elastic.solve(&case)?,
-                            };
-                            answer.get(property).ok_or_else(|| {
-                                Error::numerical(format!("no {} in the DEM", property.name()))
-                            })
+                            dem.value(&case, property)
                         })
                         .collect()
                 })

@@ -20,7 +20,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem};
+use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem, Property};
 use crate::core::context::RunContext;
 use crate::core::error::Result;
 use crate::core::figure::Figure;
@@ -49,6 +49,27 @@ pub struct Setup {
     pub fft: FftConfig,
 }
 
+/// The thermal and elastic DEM of one packing (the studies that vary the packing).
+pub struct DemPair {
+    pub thermal: crate::stages::dem::thermal::DemThermal,
+    pub elastic: crate::stages::dem::elastic::DemElastic,
+}
+
+impl DemPair {
+    /// The DEM's `property` for `case`: the thermal DEM for the conduction problem, the
+    /// lattice for the others.
+    pub fn value(&self, case: &Case, property: Property) -> Result<f64> {
+        use crate::core::method::Method;
+        let answer = match case.problem {
+            Problem::Thermal => self.thermal.solve(case)?,
+            _ => self.elastic.solve(case)?,
+        };
+        answer.get(property).ok_or_else(|| {
+            crate::core::error::Error::numerical(format!("no {} in the DEM", property.name()))
+        })
+    }
+}
+
 impl Setup {
     /// The thermal and elastic DEM of the run's settings on `packing`, with the lattice
     /// settings `elastic`, sharing `context` (the studies that vary the packing).
@@ -57,10 +78,7 @@ impl Setup {
         packing: PackingConfig,
         elastic: DemElasticConfig,
         context: &std::sync::Arc<crate::core::context::RunContext>,
-    ) -> (
-        crate::stages::dem::thermal::DemThermal,
-        crate::stages::dem::elastic::DemElastic,
-    ) {
+    ) -> DemPair {
         let thermal = crate::stages::dem::thermal::DemThermal::new(
             self.dem_thermal.clone(),
             packing.clone(),
@@ -69,7 +87,7 @@ impl Setup {
         .in_context(context);
         let elastic =
             crate::stages::dem::elastic::DemElastic::new(packing, elastic).in_context(context);
-        (thermal, elastic)
+        DemPair { thermal, elastic }
     }
 
     /// The cell.
