@@ -965,18 +965,10 @@ impl State {
     /// and so they overlap the work of the event before it.
     #[inline(always)]
     fn prefetch(&self, i: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let touch = |p: *const u8| {
-                // SAFETY: a prefetch is only a hint: it reads nothing and cannot fault.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(p as *const i8) }
-            };
-            touch(&self.disk[i] as *const Disk as *const u8);
-            touch(&self.book[i] as *const Book as *const u8);
-            if let Some(lists) = &self.neighbours {
-                touch(&lists.ids[i * LIST_ROOM] as *const u32 as *const u8);
-            }
+        prefetch_line(&self.disk[i]);
+        prefetch_line(&self.book[i]);
+        if let Some(lists) = &self.neighbours {
+            prefetch_line(&lists.ids[i * LIST_ROOM]);
         }
     }
 
@@ -984,18 +976,10 @@ impl State {
     /// prediction is about to read (no effect on the result): the misses then overlap.
     #[inline(always)]
     fn prefetch_listed(&self, i: usize) {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(lists) = &self.neighbours {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let n = self.book[i].list_len;
-            if n == NO_LIST {
-                return;
-            }
+        let n = self.book[i].list_len;
+        if let (Some(lists), true) = (&self.neighbours, n != NO_LIST) {
             for &j in &lists.ids[i * LIST_ROOM..i * LIST_ROOM + n as usize] {
-                // SAFETY: a prefetch is only a hint: it reads nothing and cannot fault.
-                unsafe {
-                    _mm_prefetch::<_MM_HINT_T0>(&self.disk[j as usize] as *const Disk as *const i8)
-                }
+                prefetch_line(&self.disk[j as usize]);
             }
         }
     }
@@ -2009,6 +1993,21 @@ fn advise_huge_pages(start: usize, bytes: usize) {
     }
     #[cfg(not(target_os = "linux"))]
     let _ = (start, bytes);
+}
+
+/// Asks the processor to bring the cache line of `item` into the cache (x86-64 only; a
+/// hint, no effect on any value).
+#[inline(always)]
+fn prefetch_line<T>(item: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint: it reads nothing and cannot fault.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            item as *const T as *const i8,
+        )
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = item;
 }
 
 /// True when the processor runs AVX2 (x86-64 only).
