@@ -171,6 +171,19 @@ pub enum Command {
         /// References folder (tolerance bands, published values).
         #[arg(long, default_value = "references")]
         references: PathBuf,
+        /// Recompute the stored records of `--out` with this build and list every value
+        /// that differs from the stored one (exit 1 on any); the folder is left as it is.
+        /// Every case and study, or the cases of `--methods` and the studies of
+        /// `--studies`.
+        #[arg(long, conflicts_with_all = ["force", "shard", "suite"])]
+        verify: bool,
+        /// With --verify: only these studies (comma-separated names).
+        #[arg(long, value_delimiter = ',', requires = "verify")]
+        studies: Vec<String>,
+        /// With --verify: the relative difference below which two values agree (0:
+        /// they must be equal).
+        #[arg(long, default_value_t = 0.0, requires = "verify")]
+        tolerance: f64,
     },
     /// Builds tables, figures and the report from the case results of shard folders.
     Merge {
@@ -301,6 +314,40 @@ fn print_record(format: Format, line: &serde_json::Value) {
 }
 
 /// Prints the bundled suites: name and description.
+/// `reproduce --verify`: prints what the recomputation found; 1 when a value differs or
+/// a recomputation failed.
+fn verify_run(
+    config: &Config,
+    options: &crate::app::run::Options,
+    studies: &[String],
+    tolerance: f64,
+) -> Result<i32> {
+    let found = crate::app::verify::verify(config, options, studies, tolerance)?;
+    for (name, reason) in &found.stale {
+        println!("stale: {name} ({reason}; a run would recompute it)");
+    }
+    for name in &found.not_stored {
+        println!("not stored: {name}");
+    }
+    for (name, error) in &found.failed {
+        println!("failed: {name}: {error}");
+    }
+    for difference in &found.differences {
+        println!("differs: {difference}");
+    }
+    println!(
+        "verified {} cases and {} studies of {}: {} values differ, {} failed (tolerance {tolerance:e})",
+        found.cases,
+        found.studies,
+        options.out.display(),
+        found.differences.len(),
+        found.failed.len()
+    );
+    Ok(i32::from(
+        !found.differences.is_empty() || !found.failed.is_empty(),
+    ))
+}
+
 fn list_suites() {
     for (name, text) in crate::app::suite::BUNDLED {
         let description = crate::app::suite::parse(text, name)
@@ -589,10 +636,24 @@ pub fn run(cli: Cli) -> Result<i32> {
             shard,
             methods,
             references,
+            verify,
+            studies,
+            tolerance,
         } => {
             if list {
                 list_suites();
                 return Ok(0);
+            }
+            if verify {
+                let options = crate::app::run::Options {
+                    out: out.clone(),
+                    quick,
+                    force: false,
+                    shard: None,
+                    methods,
+                    references,
+                };
+                return verify_run(&config, &options, &studies, tolerance);
             }
             let suite = match suite {
                 Some(arg) => Some(crate::app::suite::Suite::load(&arg)?),

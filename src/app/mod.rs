@@ -7,3 +7,4 @@ pub mod registry;
 pub mod run;
 pub mod solve;
 pub mod suite;
+pub mod verify;

@@ -188,7 +188,10 @@ pub fn merge(
         if kept.iter().any(|r: &CaseRecord| r.key == record.key) {
             continue;
         }
-        if let Some(spec) = specs.iter().find(|s| s.key == record.key) {
+        if let Some(spec) = specs
+            .iter()
+            .find(|s| s.key == record.key && s.code == record.code)
+        {
             store::save(out, spec, &record)?;
         }
         kept.push(record);
@@ -337,6 +340,10 @@ pub fn write_outputs(
         }
         if study.computed {
             log.studies_computed.push(study.name.clone());
+            if let Some(reason) = study.reason {
+                log.study_reasons
+                    .insert(study.name.clone(), reason.to_string());
+            }
         } else if study.outcome.is_ok() {
             log.studies_reused.push(study.name.clone());
         }

@@ -566,6 +566,9 @@ impl Method for SuiteMethod {
     fn settings(&self) -> serde_json::Value {
         self.inner.settings()
     }
+    fn code(&self) -> Result<String> {
+        self.inner.code()
+    }
     fn solve(&self, case: &Case) -> Result<Effective> {
         self.inner.solve(case)
     }
@@ -1018,7 +1021,7 @@ fn write_suite_outputs(
         let folder = out.join(&inst.id);
         let mut records = Vec::new();
         for spec in &inst.specs {
-            match store::load_matching(&folder, spec) {
+            match store::load_matching(&folder, spec).ok() {
                 Some(record) => records.push(record),
                 None => {
                     for p in spec.case.problem.properties() {

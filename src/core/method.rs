@@ -48,6 +48,11 @@ pub trait Method: Send + Sync {
     fn settings(&self) -> serde_json::Value {
         serde_json::Value::Null
     }
+    /// The fingerprint of the code that computes the answers, stored in every record so
+    /// that a record is reused only by the same code: `crate::core::code::of(file!())` in
+    /// the file that implements the method (the fingerprint of everything that file
+    /// reaches); a method wrapping another gives the inner method's.
+    fn code(&self) -> Result<String>;
     /// Solves one case.
     fn solve(&self, case: &Case) -> Result<Effective>;
     /// Solves several cases that differ only by contrast and reports each answer to
@@ -182,6 +187,9 @@ impl Method for OverSeeds {
     }
     fn declined(&self, problem: &Problem, contrast: f64) -> String {
         self.first().declined(problem, contrast)
+    }
+    fn code(&self) -> Result<String> {
+        self.first().code()
     }
     /// The members' settings (each with its own seed) and the seeds.
     fn settings(&self) -> serde_json::Value {

@@ -4,6 +4,7 @@
 
 pub mod case;
 pub mod choice;
+pub mod code;
 pub mod context;
 pub mod error;
 pub mod fields;

@@ -14,6 +14,10 @@ pub struct CaseRecord {
     #[serde(with = "crate::core::results::contrast_serde")]
     pub contrast: f64,
     pub key: String,
+    /// Fingerprint of the code that computed the record (`core::code`); a record from
+    /// other code (or one written before fingerprints) is recomputed, never reused.
+    #[serde(default)]
+    pub code: String,
     pub values: Vec<(Property, f64)>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tensor: Option<Vec<Vec<f64>>>,

@@ -336,6 +336,9 @@ impl ExternalMethod {
 }
 
 impl Method for ExternalMethod {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     fn id(&self) -> &'static str {
         self.id
     }

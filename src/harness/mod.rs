@@ -7,6 +7,7 @@ pub mod external;
 pub mod store;
 pub mod studies;
 pub mod suite;
+pub mod verify;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -66,6 +67,10 @@ impl std::str::FromStr for Shard {
 pub struct RunLog {
     /// Case files computed by this run.
     pub computed: Vec<String>,
+    /// Why each case planned for computing was not reused (`new`, `settings changed`,
+    /// `code changed`, `forced`), by case file.
+    #[serde(default)]
+    pub reasons: BTreeMap<String, String>,
     /// Case files reused from an earlier run.
     pub reused: Vec<String>,
     /// Cases that failed, with the error.
@@ -79,6 +84,10 @@ pub struct RunLog {
     /// Studies whose stored output was reused.
     #[serde(default)]
     pub studies_reused: Vec<String>,
+    /// Why each computed study was not reused (as for the cases, or `inputs changed`:
+    /// a case record it reads changed), by study.
+    #[serde(default)]
+    pub study_reasons: BTreeMap<String, String>,
     /// Wall-clock seconds of the phases of the run: the cases, the studies, the figures.
     #[serde(default)]
     pub phase_seconds: PhaseSeconds,
@@ -181,15 +190,22 @@ pub fn run_cases(
     let mut log = RunLog::default();
     let mut groups: BTreeMap<(usize, &'static str), Vec<CaseSpec>> = BTreeMap::new();
     for spec in specs {
-        if !force && store::load_matching(out, &spec).is_some() {
-            log.reused.push(spec.file_name());
-        } else {
+        let matching = match force {
+            true => Err(store::Recompute::Forced),
+            false => store::load_matching(out, &spec),
+        };
+        if let Err(reason) = matching {
+            log.reasons
+                .insert(spec.file_name(), reason.reason().to_string());
             groups
                 .entry((spec.method_index, spec.case.problem.name()))
                 .or_default()
                 .push(spec);
+        } else {
+            log.reused.push(spec.file_name());
         }
     }
+    report_code_changes(&log.reasons, "case");
     let names: Vec<(String, usize)> = groups
         .iter()
         .map(|((m, p), v)| (format!("{} {p}", methods[*m].id()), v.len()))
@@ -300,6 +316,23 @@ pub fn run_cases(
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;
     crate::core::io::write_atomic(&out.join("run_log.json"), text.as_bytes())?;
     Ok(log)
+}
+
+/// Says on stderr how many records of `what` (cases, studies) are recomputed because
+/// their code changed, naming a few.
+pub fn report_code_changes(reasons: &BTreeMap<String, String>, what: &str) {
+    let changed: Vec<&str> = reasons
+        .iter()
+        .filter(|(_, r)| r.as_str() == store::Recompute::CodeChanged.reason())
+        .map(|(name, _)| name.as_str())
+        .collect();
+    if let Some(first) = changed.first() {
+        let more = match changed.len() {
+            1 => String::new(),
+            n => format!(" and {} more", n - 1),
+        };
+        eprintln!("recomputing {what} {first}{more}: code changed");
+    }
 }
 
 /// Remaining time of a group of `total` cases of which `finished` are done after

@@ -1,5 +1,7 @@
 //! Case records: one JSON file per finished case, written atomically, keyed by a hash of
-//! the case's full configuration so that a rerun skips exactly the unchanged cases.
+//! the case's full configuration and stamped with the fingerprint of the code that
+//! computed it, so that a rerun skips exactly the cases whose settings and code are
+//! unchanged.
 
 use std::path::{Path, PathBuf};
 
@@ -19,6 +21,8 @@ pub struct CaseSpec {
     pub case: Case,
     /// Hash of (method id, method settings, case).
     pub key: String,
+    /// Fingerprint of the method's code ([`Method::code`]).
+    pub code: String,
 }
 
 impl CaseSpec {
@@ -39,6 +43,7 @@ impl CaseSpec {
             row: method.row(),
             case,
             key,
+            code: method.code()?,
         })
     }
 
@@ -64,6 +69,7 @@ impl CaseRecord {
             problem: spec.case.problem,
             contrast: spec.case.contrast,
             key: spec.key.clone(),
+            code: spec.code.clone(),
             values: effective.values,
             tensor: effective.tensor,
             info: effective.info,
@@ -84,11 +90,57 @@ pub fn save(out: &Path, spec: &CaseSpec, record: &CaseRecord) -> Result<()> {
     crate::core::io::write_atomic(&cases_dir(out).join(spec.file_name()), text.as_bytes())
 }
 
-/// The stored record of `spec` if it exists, parses and has the same key.
-pub fn load_matching(out: &Path, spec: &CaseSpec) -> Option<CaseRecord> {
+/// Why a planned case is computed rather than taken from its stored record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Recompute {
+    /// No record (or one that does not parse).
+    New,
+    /// The record answers other settings or another case.
+    SettingsChanged,
+    /// The record was computed by other code.
+    CodeChanged,
+    /// The run was asked to recompute everything (`--force`).
+    Forced,
+}
+
+impl Recompute {
+    /// The reason in a few words, as the run log gives it.
+    pub fn reason(self) -> &'static str {
+        match self {
+            Recompute::New => "new",
+            Recompute::SettingsChanged => "settings changed",
+            Recompute::CodeChanged => "code changed",
+            Recompute::Forced => "forced",
+        }
+    }
+
+    /// What a stored `key` and `code` (if any) say of the planned `key` and `code`:
+    /// `None` when the record is valid.
+    pub fn of(stored: Option<(&str, &str)>, key: &str, code: &str) -> Option<Recompute> {
+        match stored {
+            None => Some(Recompute::New),
+            Some((k, _)) if k != key => Some(Recompute::SettingsChanged),
+            Some((_, c)) if c != code => Some(Recompute::CodeChanged),
+            Some(_) => None,
+        }
+    }
+}
+
+/// The stored record of `spec` (if it exists and parses), whatever its key.
+pub fn load(out: &Path, spec: &CaseSpec) -> Option<CaseRecord> {
     let text = std::fs::read_to_string(cases_dir(out).join(spec.file_name())).ok()?;
-    let record: CaseRecord = serde_json::from_str(&text).ok()?;
-    (record.key == spec.key).then_some(record)
+    serde_json::from_str(&text).ok()
+}
+
+/// The stored record of `spec` if it was computed for the same settings by the same
+/// code; otherwise why it must be computed.
+pub fn load_matching(out: &Path, spec: &CaseSpec) -> std::result::Result<CaseRecord, Recompute> {
+    let record = load(out, spec);
+    let stored = record.as_ref().map(|r| (r.key.as_str(), r.code.as_str()));
+    match Recompute::of(stored, &spec.key, &spec.code) {
+        None => record.ok_or(Recompute::New),
+        Some(reason) => Err(reason),
+    }
 }
 
 /// Every record in `<dir>/cases` (files that do not parse are reported as errors).

@@ -1,6 +1,9 @@
 //! The DEM elastic study: VTK fields, the figures of the paper's Figs. 6-8, the
 //! interface-rule sweeps, static against explicit, and the report section.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use rayon::prelude::*;

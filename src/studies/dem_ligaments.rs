@@ -10,6 +10,9 @@
 //! measurements: the particle count each fraction needs for a given accuracy, and the
 //! ligament width in diameters that the needed counts hold.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use rayon::prelude::*;

@@ -7,6 +7,9 @@
 //! - `dem_walls`: the plate between walls (the paper's DEM, DEM-style conditions); every
 //!   quantity against the FE with the same conditions (the run's `fem` records).
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use rayon::prelude::*;

@@ -6,6 +6,9 @@
 //! the periodic cell the exact square array for the conductivity (Rayleigh multipole
 //! solution) and the periodic FE for the moduli.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use rayon::prelude::*;

@@ -3,6 +3,9 @@
 //! paper's Fig. 4a (transient profiles against the analytic series at the profile times)
 //! and Fig. 4b (heat-flux density over the Voronoi cells), and one inclusion field.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 use std::path::Path;
 

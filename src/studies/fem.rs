@@ -2,6 +2,9 @@
 //! normalized values, and the convergence of the conforming P1 and P2 elements on the
 //! single-fibre cell against the exact square-array conductivity.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 use std::sync::Arc;
 

@@ -12,6 +12,9 @@
 //! - the cost of a limit against the Eyre-Milton (Fourier) solve at c = 100 on the
 //!   finest grid: time(limit) / time(Eyre-Milton, c = 100), against the bar "at most 3".
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use super::{Setup, StudyInput, StudyOutput};

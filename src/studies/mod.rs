@@ -157,11 +157,19 @@ impl StudyOutput {
     }
 }
 
-/// A study: its name, the settings its output depends on (hashed: a stored output whose
-/// settings are unchanged is reused), and the computation.
+/// A study: its name, the settings its output depends on, its source file, the methods
+/// whose case records it reads, and the computation. A stored output is reused only when
+/// the settings, the code the source file reaches (`core::code`) and the records it may
+/// read are all unchanged.
+#[derive(Clone, Copy)]
 pub struct Study {
     pub name: &'static str,
     pub settings: fn(setup: &Setup, quick: bool) -> serde_json::Value,
+    /// The file that implements the study (`file!()` there).
+    pub source: &'static str,
+    /// The ids of the methods whose case records the study reads: the harness hands it
+    /// those records only, so that it cannot depend on a record its key does not hold.
+    pub reads: &'static [&'static str],
     pub run: fn(input: &StudyInput<'_>) -> Result<StudyOutput>,
 }
 
@@ -170,51 +178,71 @@ pub const STUDIES: [Study; 10] = [
     Study {
         name: "packing",
         settings: packing::settings,
+        source: packing::SOURCE,
+        reads: &[],
         run: packing::run,
     },
     Study {
         name: "tessellation",
         settings: tessellation::settings,
+        source: tessellation::SOURCE,
+        reads: &[],
         run: tessellation::run,
     },
     Study {
         name: "fem",
         settings: fem::settings,
+        source: fem::SOURCE,
+        reads: &["fem", "fem-periodic"],
         run: fem::run,
     },
     Study {
         name: "fft",
         settings: fft::settings,
+        source: fft::SOURCE,
+        reads: &[],
         run: fft::run,
     },
     Study {
         name: "dem_thermal",
         settings: dem_thermal::settings,
+        source: dem_thermal::SOURCE,
+        reads: &["dem"],
         run: dem_thermal::run,
     },
     Study {
         name: "dem_elastic",
         settings: dem_elastic::settings,
+        source: dem_elastic::SOURCE,
+        reads: &["dem"],
         run: dem_elastic::run,
     },
     Study {
         name: "dem_periodic",
         settings: dem_periodic::settings,
+        source: dem_periodic::SOURCE,
+        reads: &["fem", "fem-periodic"],
         run: dem_periodic::run,
     },
     Study {
         name: "dem_walls",
         settings: dem_periodic::settings_walls,
+        source: dem_periodic::SOURCE,
+        reads: &["fem", "fem-periodic"],
         run: dem_periodic::run_walls,
     },
     Study {
         name: "dem_seeds",
         settings: dem_seeds::settings,
+        source: dem_seeds::SOURCE,
+        reads: &["fem", "fem-periodic"],
         run: dem_seeds::run,
     },
     Study {
         name: "dem_ligaments",
         settings: dem_ligaments::settings,
+        source: dem_ligaments::SOURCE,
+        reads: &[],
         run: dem_ligaments::run,
     },
 ];

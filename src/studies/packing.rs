@@ -1,6 +1,9 @@
 //! The packing study: the ECD statistics of the case packing over seeds (`packing.csv`)
 //! and the report section.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::sync::Arc;
 
 use rayon::prelude::*;

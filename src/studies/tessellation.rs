@@ -2,6 +2,9 @@
 //! beside their Voronoi cells), the case packing and network as JSON, CSV and VTK, and the
 //! statistics of the densified network.
 
+/// This file, whose code fingerprint keys the study's stored record.
+pub const SOURCE: &str = file!();
+
 use std::fmt::Write as _;
 
 use super::{Setup, StudyInput, StudyOutput};

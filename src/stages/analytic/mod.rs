@@ -165,6 +165,9 @@ pub enum Analytic {
 }
 
 impl Method for Analytic {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     fn id(&self) -> &'static str {
         match self {
             Analytic::Hashin => "hashin",

@@ -733,6 +733,9 @@ impl Answer {
 }
 
 impl Method for FemMethod {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     /// Every mesh and element takes pores (c = 0) and perfectly conducting or rigid
     /// fibres (c = inf) in every problem ([`limits`]), with or without the refinement
     /// check (both levels solve the limit).

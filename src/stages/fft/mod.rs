@@ -629,6 +629,9 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Vec<
 }
 
 impl Method for FftMethod {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     /// Finite contrasts with the Fourier discretization; every contrast in [0, inf] with
     /// the rotated and staggered ones (CG, centre pixels).
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {

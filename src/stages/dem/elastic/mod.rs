@@ -730,6 +730,9 @@ impl DemElastic {
 }
 
 impl Method for DemElastic {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     /// Pores (c = 0) always; rigid fibres (c = inf) with the static solver.
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
         contrast >= 0.0 && (contrast < f64::INFINITY || self.config.solver == ElasticSolver::Static)

@@ -479,6 +479,9 @@ impl DemThermal {
 }
 
 impl Method for DemThermal {
+    fn code(&self) -> Result<String> {
+        crate::core::code::of(file!())
+    }
     /// Insulating fibres (c = 0) always; perfect conductors (c = inf) with the steady
     /// solver.
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
