@@ -8,6 +8,11 @@ OUT ?= reports
 SUITES ?= paper arrays random
 
 PYTHON ?= python3
+# The folder cargo builds into (CARGO_TARGET_DIR and cargo's configuration included),
+# and the command line built there; evaluated only by the targets that run it.
+TARGET_DIR = $(shell $(CARGO) metadata --format-version 1 --no-deps | $(PYTHON) -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')
+DEMHOM_BIN ?= $(TARGET_DIR)/release/demhom
+
 # The virtual environment of the Python tests (made afresh by every `make test-python`).
 PYENV ?= target/pyenv
 
@@ -26,12 +31,12 @@ reproduce-quick:
 ## Every bundled benchmark suite (full profile) into reports/benchmark/<suite>; each
 ## writes its REPORT.md and checks its bands (`demhom suites` lists them).
 benchmark:
-	$(CARGO) build --release
-	@status=0; for s in $(SUITES); do \
+	$(CARGO) build --release --bin demhom
+	@bin="$(DEMHOM_BIN)"; status=0; for s in $(SUITES); do \
 		echo "== suite $$s"; \
-		./target/release/demhom reproduce --suite $$s --out reports/benchmark/$$s || status=1; \
+		"$$bin" reproduce --suite $$s --out reports/benchmark/$$s || status=1; \
 		if [ $$s = paper ]; then \
-			./target/release/demhom check --against references reports/benchmark/paper || status=1; \
+			"$$bin" check --against references reports/benchmark/paper || status=1; \
 		fi; \
 	done; exit $$status
 
@@ -43,13 +48,14 @@ test-rust:
 	$(CARGO) test --release
 
 ## Builds and installs the Python package (pip runs maturin; numpy and pytest come from
-## PyPI) into a fresh $(PYENV), then runs python/tests against target/release/demhom.
+## PyPI) into a fresh $(PYENV), then runs python/tests against $(DEMHOM_BIN) (the release
+## binary wherever cargo builds it).
 test-python:
 	rm -rf $(PYENV)
 	$(PYTHON) -m venv $(PYENV)
 	$(PYENV)/bin/python -m pip install --quiet --disable-pip-version-check "./python[test]"
 	$(CARGO) build --release --bin demhom
-	$(PYENV)/bin/python -m pytest -q python/tests
+	DEMHOM_BIN="$(DEMHOM_BIN)" $(PYENV)/bin/python -m pytest -q python/tests
 
 ## The ignored tests: the paper's resolutions and seed studies (many minutes; not part of
 ## reproduce-tables or test).

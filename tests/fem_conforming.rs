@@ -801,3 +801,53 @@ fn a_cell_refused_by_the_mesher_is_meshed_shifted_for_the_periodic_problem() {
     let dem_style = method(&config, false).solve(&case(&config, &refused, Problem::Thermal, 10.0));
     assert!(dem_style.is_err());
 }
+
+/// The README's conforming P2 command with no `--mesh-size` (the conforming mesh's own
+/// default size, not the structured mesh's `mesh_n`) on the square array: it runs, and
+/// at c = 0.01 and 100 its answer is within 1e-6 (relative) of the exact Rayleigh
+/// conductivity and within its own `--refine-check` estimate of it.
+#[test]
+fn readme_default_conforming_p2_command_is_within_its_stated_error() {
+    let readme = include_str!("../README.md");
+    let prefix = "demhom thermal --method fem-periodic --microstructure square-array --mesh conforming --element p2";
+    let line = readme
+        .lines()
+        .find(|l| l.starts_with(prefix) && !l.contains("--mesh-size"))
+        .expect("the README lists the default conforming P2 command");
+    let command = line.split('#').next().unwrap_or_default();
+    let args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    assert!(args.contains(&"--refine-check") && args.contains(&"json"), "{line}");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_demhom"))
+        .args(&args)
+        .output()
+        .expect("run demhom");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut square = Config::default();
+    square.cell.microstructure = Microstructure::SquareArray;
+    let fraction = square.cell().unwrap().geometry.fraction();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let mut contrasts = Vec::new();
+    for line in stdout.lines() {
+        let json: serde_json::Value = serde_json::from_str(line).unwrap();
+        let c = json["contrast"].as_f64().unwrap();
+        let exact = rayleigh_conductivity(Lattice::Square, fraction, c)
+            .unwrap()
+            .conductivity();
+        let value = json["value"].as_f64().unwrap();
+        let estimate = json["error_estimate"].as_f64().unwrap();
+        println!(
+            "c = {c}: {value} against {exact}: error {:.2e}, estimate {estimate:.2e}, {} unknowns, {} s",
+            value - exact,
+            json["dofs"],
+            json["seconds"]
+        );
+        assert!((value - exact).abs() <= 1e-6 * exact, "{line}");
+        assert!((value - exact).abs() <= estimate, "{line}");
+        contrasts.push(c);
+    }
+    assert_eq!(contrasts, [0.01, 100.0]);
+}

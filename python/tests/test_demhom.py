@@ -1,7 +1,9 @@
 """The Python package against the command line and against exact facts.
 
 Run from the repository: ``make test-python`` (builds the package into a virtual
-environment and runs these tests); the command line is ``target/release/demhom``.
+environment and runs these tests). The command line is ``$DEMHOM_BIN`` (the Makefile sets
+it), else the release binary in the target folder cargo reports (``cargo metadata``:
+``CARGO_TARGET_DIR`` and cargo's configuration included).
 """
 
 import json
@@ -18,16 +20,28 @@ import pytest
 import demhom
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-CLI = os.environ.get("DEMHOM_CLI", os.path.join(REPO, "target", "release", "demhom"))
+
+
+def cargo_binary():
+    """The release binary where cargo builds it, built first if it is not there."""
+    metadata = subprocess.run(
+        ["cargo", "metadata", "--format-version", "1", "--no-deps"],
+        cwd=REPO, check=True, capture_output=True, text=True,
+    )
+    path = os.path.join(json.loads(metadata.stdout)["target_directory"], "release", "demhom")
+    if not os.path.isfile(path):
+        subprocess.run(["cargo", "build", "--release", "--bin", "demhom"], cwd=REPO, check=True)
+    return path
 
 
 @pytest.fixture(scope="session")
 def cli():
-    if not os.path.isfile(CLI):
-        subprocess.run(["cargo", "build", "--release", "--bin", "demhom"], cwd=REPO, check=True)
+    binary = os.environ.get("DEMHOM_BIN") or cargo_binary()
+    if not os.path.isfile(binary):
+        pytest.fail(f"DEMHOM_BIN={binary} is not a file")
 
     def run(*args):
-        done = subprocess.run([CLI, *args, "--format", "json"], capture_output=True, text=True)
+        done = subprocess.run([binary, *args, "--format", "json"], capture_output=True, text=True)
         return done.returncode, [json.loads(l) for l in done.stdout.splitlines()], done.stderr
 
     return run

@@ -35,7 +35,7 @@ pub struct PackingArgs {
     /// deviation and the 95 % interval (`1-4`, `1,3,5` or both: `1-3,7`).
     #[arg(long, value_parser = parse_seeds, default_value = "")]
     pub seeds: Seeds,
-    /// Radius coefficient of variation.
+    /// Coefficient of variation of the packing's particle radii.
     #[arg(long, allow_negative_numbers = true)]
     pub cv: Option<f64>,
 }
@@ -94,17 +94,18 @@ pub struct FftArgs {
     /// FFT grid N (N pixels along x, about N Ly / Lx along y).
     #[arg(long)]
     pub resolution: Option<usize>,
-    /// FFT pixel rule.
+    /// FFT pixel rule: `centre` (a pixel takes the phase of its centre, the paper's) or
+    /// `composite` (pixels cut by a fibre mix both phases).
     #[arg(long, value_parser = choice::<PixelRule>())]
     pub pixels: Option<PixelRule>,
-    /// FFT scheme.
+    /// FFT iterative scheme.
     #[arg(long, value_parser = choice::<Scheme>())]
     pub scheme: Option<Scheme>,
     /// FFT gradient operator (rotated and staggered: with --scheme cg; they take
     /// contrast 0 and inf).
     #[arg(long, value_parser = choice::<Discretization>())]
     pub discretization: Option<Discretization>,
-    /// FFT relative tolerance.
+    /// FFT relative tolerance on the equilibrium error.
     #[arg(long)]
     pub tol: Option<f64>,
 }
@@ -134,10 +135,12 @@ impl FftArgs {
 /// Command-line overrides of [`crate::stages::fem::FemConfig`].
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct FemArgs {
-    /// FE mesh size n (2 n^2 triangles).
+    /// FE structured or fitted mesh: n elements along x (2 n^2 triangles on a square
+    /// cell). The conforming mesh is sized by --mesh-size.
     #[arg(long)]
     pub mesh_n: Option<usize>,
-    /// FE mesh kind.
+    /// FE mesh: `structured` (the paper's squares), `fitted` (nodes next to a fibre moved
+    /// onto it) or `conforming` (every fibre a chain of mesh edges).
     #[arg(long, value_parser = choice::<MeshKind>())]
     pub mesh: Option<MeshKind>,
     /// FE mesh diagonal split.
@@ -149,13 +152,17 @@ pub struct FemArgs {
     /// FE fill-reducing ordering of the Cholesky factorization.
     #[arg(long, value_parser = choice::<FillOrdering>())]
     pub fem_ordering: Option<FillOrdering>,
-    /// FE element family.
+    /// FE element: `p1` (linear, the paper's) or `p2` (quadratic, curved along the fibres
+    /// on the conforming mesh).
     #[arg(long, value_parser = choice::<ElementKind>())]
     pub element: Option<ElementKind>,
-    /// FE target element size relative to the cell side min(Lx, Ly).
+    /// FE target element size relative to the cell side min(Lx, Ly); a structured or fitted
+    /// mesh then takes n = ceil(Lx / h). Default: the conforming mesh's own reference size
+    /// (0.005 with P1, 0.0125 with P2), --mesh-n on the others.
     #[arg(long)]
     pub mesh_size: Option<f64>,
-    /// FE: also solve at half the element size and report the error estimate.
+    /// FE: also solve at half the element size and report the change and the Richardson
+    /// estimate of the error (`error_estimate` in the JSON line).
     #[arg(long)]
     pub refine_check: bool,
 }
@@ -358,7 +365,8 @@ pub struct CellArgs {
     /// Fibre radius (m) of `single`, `square-array` and `hexagonal`.
     #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
-    /// Side L of the square cell, or spacing of the hexagonal array (m).
+    /// Side L (m) of the square cell (`single`, `square-array`, `random`), or the spacing of
+    /// the hexagonal array.
     #[arg(long, allow_negative_numbers = true)]
     pub side: Option<f64>,
     /// Number of fibres of a `random` cell.

@@ -69,14 +69,16 @@ pub struct CaseArgs {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Effective conductivity of the single-inclusion cell.
+    /// Effective conductivity of the cell (`--microstructure`: the paper's single fibre by
+    /// default, an array, a random cell or a file) by one method, over the contrasts.
     Thermal {
         #[command(flatten)]
         case: CaseArgs,
         #[command(flatten)]
         dem: crate::app::args::DemThermalArgs,
     },
-    /// Effective Young modulus, Poisson ratio (tension) or shear modulus (shear).
+    /// Effective Young modulus and Poisson ratio (tension) or shear modulus (shear) of the
+    /// cell (`--microstructure`, as for `thermal`) by one method, over the contrasts.
     Elastic {
         #[command(flatten)]
         case: CaseArgs,
@@ -89,8 +91,8 @@ pub enum Command {
         #[command(flatten)]
         dem: crate::app::args::DemElasticArgs,
     },
-    /// Packs disks in the plate (Lubachevsky-Stillinger + soft DEM), tessellates, and
-    /// prints the packing statistics.
+    /// Packs disks in the square plate (Lubachevsky-Stillinger growth, then the soft-contact
+    /// DEM compaction of `[packing]`), tessellates it, and prints the packing statistics.
     Pack {
         #[command(flatten)]
         packing: crate::app::args::PackingArgs,
@@ -118,8 +120,9 @@ pub enum Command {
     /// validates it and prints its size and fraction; writes it (.csv, .json) and its
     /// figure (.png) when asked.
     Microstructure {
-        /// `square-array`, `hexagonal`, `random`, or a file: .csv or .json (the cell size
-        /// and circles), or a segmented image (.png, .pgm and other grey-level formats).
+        /// `single`, `square-array`, `hexagonal`, `random`, or a file: .csv or .json (the
+        /// cell size and circles), or a segmented image (.png, .pgm and other grey-level
+        /// formats).
         source: String,
         #[command(flatten)]
         cell: crate::app::args::CellArgs,
@@ -135,7 +138,8 @@ pub enum Command {
     },
     /// Lists the registered methods and the problems they answer.
     Methods,
-    /// Prints or checks the configuration.
+    /// Prints the configuration: the default one (`--print-default`), or the one `--config`
+    /// gives, after checking it (missing keys at the paper's values).
     Config {
         /// Print the default configuration (every parameter, the paper's values) as TOML.
         #[arg(long)]
@@ -143,8 +147,9 @@ pub enum Command {
     },
     /// Lists the bundled benchmark suites (`reproduce --suite NAME`).
     Suites,
-    /// Runs every case with every method and writes tables, figures and REPORT.md; with
-    /// `--suite`, every instance of a benchmark suite and the suite's report.
+    /// Runs every case of the paper's cell with every method and every study, and writes
+    /// tables, figures and REPORT.md; with `--suite`, every instance of a benchmark suite,
+    /// the suite's report and its band check.
     Reproduce {
         /// A benchmark suite: a bundled name (`demhom suites` lists them) or a TOML file.
         /// `paper` (the default) is the paper's single-cell reproduction.
@@ -156,7 +161,8 @@ pub enum Command {
         /// Output folder.
         #[arg(long, default_value = "reports")]
         out: PathBuf,
-        /// CI profile: small discretizations, checked against the quick bands.
+        /// CI profile: small discretizations (checked against the quick bands by `check`,
+        /// or by the suite).
         #[arg(long)]
         quick: bool,
         /// Recompute every case even when its result exists.
@@ -165,7 +171,8 @@ pub enum Command {
         /// Run only part K of N of the case list (e.g. 2/8), for a job array.
         #[arg(long, value_name = "K/N")]
         shard: Option<harness::Shard>,
-        /// Only these methods (comma-separated ids).
+        /// Only these methods (comma-separated ids) of the paper's reproduction (a suite
+        /// lists its own).
         #[arg(long, value_delimiter = ',')]
         methods: Vec<String>,
         /// References folder (tolerance bands, published values).

@@ -3,8 +3,8 @@
 //!
 //! Case records are compared on their values and tensors, study records on the data
 //! files they list (CSV cell by cell, JSON value by value, any other file byte for byte).
-//! Wall-clock times are not results: a CSV column or a JSON key named `seconds` is left
-//! out. Two numbers agree when |a - b| <= tolerance * max(|a|, |b|) (exactly equal for
+//! Wall-clock times are not results: a CSV column or a JSON key named `seconds` or ending
+//! in `_seconds` is left out. Two numbers agree when |a - b| <= tolerance * max(|a|, |b|) (exactly equal for
 //! tolerance 0, and NaN never agrees).
 
 use std::path::Path;
@@ -138,7 +138,7 @@ pub fn compare_files(
             }
             for (col, (x, y)) in ca.iter().zip(&cb).enumerate() {
                 let column = header.get(col).copied().unwrap_or("");
-                if column == "seconds" || cells_agree(x, y, tolerance) {
+                if is_timing(column) || cells_agree(x, y, tolerance) {
                     continue;
                 }
                 differ(format!("row {k}, {column}"), x.to_string(), y.to_string());
@@ -159,6 +159,11 @@ pub fn compare_files(
         );
     }
     Ok(out)
+}
+
+/// A wall-clock time, not a result: `seconds` or `<phase>_seconds`.
+fn is_timing(name: &str) -> bool {
+    name == "seconds" || name.ends_with("_seconds")
 }
 
 fn cells_agree(x: &str, y: &str, tolerance: f64) -> bool {
@@ -182,7 +187,7 @@ fn json_differences(
     match (a, b) {
         (Value::Object(x), Value::Object(y)) => {
             for (key, va) in x {
-                if key == "seconds" {
+                if is_timing(key) {
                     continue;
                 }
                 let path = format!("{at}/{key}");
@@ -191,7 +196,7 @@ fn json_differences(
                     None => differ(path, va.to_string(), "none".into()),
                 }
             }
-            for key in y.keys().filter(|k| *k != "seconds" && !x.contains_key(*k)) {
+            for key in y.keys().filter(|k| !is_timing(k) && !x.contains_key(*k)) {
                 differ(format!("{at}/{key}"), "none".into(), y[key].to_string());
             }
         }

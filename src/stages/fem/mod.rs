@@ -1,5 +1,6 @@
-//! Finite element reference: P1 triangles, the DEM-style tests (FEM row) and
-//! periodic homogenization (2SFEM row), thermal and plane-stress elastic.
+//! Finite element reference: P1 or P2 triangles on a structured, fitted or conforming
+//! mesh, the DEM-style tests (FEM row) and periodic homogenization (2SFEM row), thermal
+//! and plane-stress elastic.
 //!
 //! - [`mesh`]: the paper's structured mesh (n x n squares, 2 n^2 triangles, phase by
 //!   centroid; nx x ny nearly square rectangles for a rectangular cell) and a fitted
@@ -97,7 +98,9 @@ pub struct FemConfig {
     pub element: ElementKind,
     /// Target element size relative to the cell side min(Lx, Ly) (dimensionless): the
     /// conforming mesh's h = mesh_size min(Lx, Ly); a structured or fitted mesh takes
-    /// n = ceil(Lx / h). None: h = Lx / mesh_n.
+    /// n = ceil(Lx / h). None: the conforming mesh takes its own reference size
+    /// ([`CONFORMING_MESH_SIZE`], by element), the structured and fitted meshes h =
+    /// Lx / mesh_n.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_size: Option<f64>,
     /// Also solve at half the element size (h / 2, or 2 n) and report the change of the
@@ -122,7 +125,25 @@ impl Default for FemConfig {
     }
 }
 
+/// The conforming mesh's element size relative to the cell side when `mesh_size` is not
+/// given, by element: (P1, P2). Reference-quality sizes of their own (the structured
+/// mesh's `mesh_n` would ask for millions of unknowns there): a few 1e4 to 1e5 unknowns
+/// on the paper's cell, where `--refine-check` states the error of the answer.
+pub const CONFORMING_MESH_SIZE: (f64, f64) = (0.005, 0.0125);
+
 impl FemConfig {
+    /// The element size relative to the cell side min(Lx, Ly) (dimensionless) the mesh
+    /// is built with: `mesh_size`, or on the conforming mesh its default
+    /// ([`CONFORMING_MESH_SIZE`]); None for a structured or fitted mesh sized by `mesh_n`.
+    pub fn relative_size(&self) -> Option<f64> {
+        match (self.mesh_size, self.mesh, self.element) {
+            (Some(s), _, _) => Some(s),
+            (None, MeshKind::Conforming, ElementKind::P1) => Some(CONFORMING_MESH_SIZE.0),
+            (None, MeshKind::Conforming, ElementKind::P2) => Some(CONFORMING_MESH_SIZE.1),
+            (None, _, _) => None,
+        }
+    }
+
     /// Checks n >= 2 (even for the mirrored diagonal), n small enough for the element
     /// encoding, and at least one concurrent solve.
     pub fn validate(&self) -> Result<()> {
@@ -319,7 +340,7 @@ impl FemMethod {
                     MeshKind::Fitted => "fitted",
                     MeshKind::Conforming => "conforming",
                 },
-                match self.config.mesh_size {
+                match self.config.relative_size() {
                     Some(h) => format!("h={h}"),
                     None => format!("n={}", self.config.mesh_n),
                 }
@@ -346,9 +367,10 @@ impl FemMethod {
         self.config.mesh == MeshKind::Conforming || self.config.element == ElementKind::P2
     }
 
-    /// The target element size h (m) for `cell`: mesh_size min(Lx, Ly), or Lx / mesh_n.
+    /// The target element size h (m) for `cell`: [`FemConfig::relative_size`] times
+    /// min(Lx, Ly), or Lx / mesh_n.
     pub fn element_size(&self, cell: &Cell) -> f64 {
-        match self.config.mesh_size {
+        match self.config.relative_size() {
             Some(s) => s * cell.lx().min(cell.ly()),
             None => cell.lx() / self.config.mesh_n as f64,
         }
@@ -516,7 +538,7 @@ impl FemMethod {
         let mut base = self.clone();
         base.config.refine_check = false;
         let mut fine = base.clone();
-        match fine.config.mesh_size {
+        match fine.config.relative_size() {
             Some(h) => fine.config.mesh_size = Some(0.5 * h),
             None => fine.config.mesh_n *= 2,
         }
@@ -758,9 +780,9 @@ impl Method for FemMethod {
     }
     fn description(&self) -> &'static str {
         if self.periodic {
-            "P1 finite elements, periodic homogenization (DOF identification), full tensors"
+            "P1 or P2 finite elements (structured, fitted or conforming mesh), periodic homogenization (DOF identification), full tensors"
         } else {
-            "P1 finite elements with the DEM tests' boundary conditions (paper Fig. 5)"
+            "P1 or P2 finite elements (structured, fitted or conforming mesh) with the DEM tests' boundary conditions (paper Fig. 5)"
         }
     }
     fn supports(&self, problem: &Problem) -> bool {

@@ -650,7 +650,7 @@ impl Method for FftMethod {
         "FFT"
     }
     fn description(&self) -> &'static str {
-        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG) on a pixel grid of the periodic cell"
+        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG; Fourier, rotated or staggered gradient) on a pixel grid of the periodic cell"
     }
     fn supports(&self, problem: &Problem) -> bool {
         !matches!(problem, Problem::Tension { top: TopEdge::Free })

@@ -746,7 +746,7 @@ impl Method for DemElastic {
     }
 
     fn description(&self) -> &'static str {
-        "DEM cohesive Euler-Bernoulli beam lattice on the Delaunay-densified packing (paper eqs. 6-9), calibrated on the homogeneous packing"
+        "DEM cohesive Euler-Bernoulli beam lattice on the Delaunay network of the densified packing (paper eqs. 6-9), between walls or periodic, calibrated on the homogeneous packing"
     }
 
     fn supports(&self, problem: &Problem) -> bool {

@@ -494,7 +494,7 @@ impl Method for DemThermal {
         "DEM"
     }
     fn description(&self) -> &'static str {
-        "DEM heat conduction on the Voronoi cells of a densified granular packing (paper eqs. 1-5, 10-12)"
+        "DEM heat conduction on the Voronoi cells of a densified granular packing (paper eqs. 1-5, 10-12), between walls or periodic"
     }
     fn supports(&self, problem: &Problem) -> bool {
         matches!(problem, Problem::Thermal)
