@@ -16,11 +16,17 @@ DEMHOM_BIN ?= $(TARGET_DIR)/release/demhom
 # The virtual environment of the Python tests (made afresh by every `make test-python`).
 PYENV ?= target/pyenv
 
-.PHONY: reproduce-tables reproduce-quick benchmark test test-rust test-python test-full snapshot bench lint clean-reports
+.PHONY: reproduce-tables reproduce-extended reproduce-quick benchmark test test-rust test-python test-full snapshot bench lint clean-reports
 
 ## The full reproduction (the paper's resolutions) into reports/, then the band check.
 reproduce-tables:
 	$(CARGO) run --release -- reproduce --out $(OUT)
+	$(CARGO) run --release -- check --against references $(OUT)
+
+## The full reproduction with the extended studies (the DEM convergence studies up to
+## N = 50000 particles; several times longer than reproduce-tables) into $(OUT).
+reproduce-extended:
+	$(CARGO) run --release -- reproduce --extended --out $(OUT)
 	$(CARGO) run --release -- check --against references $(OUT)
 
 ## The CI profile of the same harness (small discretizations, quick bands).

@@ -111,8 +111,8 @@ fn artifacts_are_written() {
     }
     let csv = std::fs::read_to_string(dir.path().join("calibration.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 9);
-    assert!(art.report.contains("Calibrated r_mu"));
-    assert!(art.report.contains("dem_elastic_rules_young.png"));
+    assert!(art.markdown().contains("Calibrated r_mu"));
+    assert!(art.markdown().contains("dem_elastic_rules_young.png"));
     let vtk = std::fs::read_to_string(dir.path().join("dem_elastic_tension_c10.vtk")).unwrap();
     assert!(vtk.contains("displacement") && vtk.contains("stress_xx"));
 }

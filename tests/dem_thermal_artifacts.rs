@@ -84,6 +84,6 @@ fn artifacts_are_written_and_report_both_etcs() {
         "| 3 |",
         "| 150 |",
     ] {
-        assert!(art.report.contains(needle), "report lacks '{needle}'");
+        assert!(art.markdown().contains(needle), "report lacks '{needle}'");
     }
 }

@@ -816,7 +816,10 @@ fn readme_default_conforming_p2_command_is_within_its_stated_error() {
         .expect("the README lists the default conforming P2 command");
     let command = line.split('#').next().unwrap_or_default();
     let args: Vec<&str> = command.split_whitespace().skip(1).collect();
-    assert!(args.contains(&"--refine-check") && args.contains(&"json"), "{line}");
+    assert!(
+        args.contains(&"--refine-check") && args.contains(&"json"),
+        "{line}"
+    );
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_demhom"))
         .args(&args)
         .output()

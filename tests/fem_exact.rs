@@ -437,7 +437,7 @@ fn artifacts_quick_profile() {
     let text = std::fs::read_to_string(dir.path().join(vtk[0])).unwrap();
     assert!(text.starts_with("# vtk DataFile Version 3.0"));
     assert!(text.contains("heat_flux") || text.contains("stress_xx"));
-    assert!(art.report.contains("mesh convergence"));
+    assert!(art.markdown().contains("mesh convergence"));
     let csv = std::fs::read_to_string(dir.path().join("fem_convergence.csv")).unwrap();
     assert!(csv.lines().count() > 10);
 }

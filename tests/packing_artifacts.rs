@@ -42,5 +42,5 @@ fn artifacts_write_packing_csv() {
     assert!((col("compacity") - compacity).abs() < 1e-6, "{compacity}");
     let mean = packing.radii.iter().sum::<f64>() / 300.0;
     assert!((col("mean_radius_m") / mean - 1.0).abs() < 1e-6, "{mean}");
-    assert!(art.report.contains("| tolerance / mean radius |"));
+    assert!(art.markdown().contains("| tolerance / mean radius |"));
 }

@@ -111,13 +111,13 @@ fn artifacts_write_the_figures_and_files() {
             a.files.iter().any(|f| f == name) || a.figures.iter().any(|f| f.file == name),
             "{name} not listed"
         );
-        assert!(a.report.contains(name) || !name.ends_with(".png"));
+        assert!(a.markdown().contains(name) || !name.ends_with(".png"));
     }
-    assert!(a.report.contains("paper 5.9"));
+    assert!(a.markdown().contains("paper 5.9"));
     let back = demhom::stages::tessellation::output::read_packing_json(
         &dir.path().join("case_packing.json"),
     )
     .unwrap();
     assert_eq!(back.centres.len(), 300);
-    println!("{}", a.report);
+    println!("{}", a.markdown());
 }

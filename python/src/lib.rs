@@ -589,6 +589,7 @@ fn run_suite_on(
             let options = demhom::app::run::Options {
                 out: out.clone(),
                 quick,
+                extended: false,
                 force,
                 shard: None,
                 methods: Vec::new(),

@@ -165,6 +165,10 @@ pub enum Command {
         /// or by the suite).
         #[arg(long)]
         quick: bool,
+        /// The studies' largest particle counts too (the DEM convergence studies at
+        /// N = 50000; much longer than the default run).
+        #[arg(long, conflicts_with = "quick")]
+        extended: bool,
         /// Recompute every case even when its result exists.
         #[arg(long)]
         force: bool,
@@ -639,6 +643,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             list_suites: list,
             out,
             quick,
+            extended,
             force,
             shard,
             methods,
@@ -655,6 +660,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 let options = crate::app::run::Options {
                     out: out.clone(),
                     quick,
+                    extended,
                     force: false,
                     shard: None,
                     methods,
@@ -684,6 +690,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             let options = crate::app::run::Options {
                 out: out.clone(),
                 quick,
+                extended,
                 force,
                 shard,
                 methods,

@@ -197,6 +197,7 @@ impl Config {
             dem_elastic: self.dem_elastic.clone(),
             fem: self.fem.clone(),
             fft: self.fft.clone(),
+            extended: false,
         }
     }
 

@@ -21,6 +21,8 @@ pub struct Options {
     pub out: PathBuf,
     /// The CI profile: the config's quick overrides and the quick bands.
     pub quick: bool,
+    /// The extended profile of the studies (their largest particle counts).
+    pub extended: bool,
     /// Recompute every case even when its record exists.
     pub force: bool,
     pub shard: Option<Shard>,
@@ -73,7 +75,8 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     config.validate()?;
     let context = RunContext::shared();
     let methods = registry(&config, &context);
-    let setup = config.setup()?;
+    let mut setup = config.setup()?;
+    setup.extended = options.extended;
     let mut specs = plan(
         &methods,
         &options.methods,
@@ -106,8 +109,10 @@ pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
     // solves of the cases) and the case records just written.
     let records = store::load_all(&options.out)?;
     let started = std::time::Instant::now();
-    let studies = run_all_studies(&outputs, &records);
+    let cpu = crate::harness::process_cpu_seconds();
+    let studies = run_all_studies(&outputs, &records, &mut log);
     log.phase_seconds.studies = started.elapsed().as_secs_f64();
+    log.phase_seconds.studies_cpu = crate::harness::process_cpu_seconds() - cpu;
     write_outputs(&outputs, &records, &studies, &mut log)?;
     Ok(log)
 }
@@ -210,25 +215,58 @@ pub fn merge(
         force: false,
     };
     let started = std::time::Instant::now();
-    let studies = run_all_studies(&outputs, &kept);
+    let cpu = crate::harness::process_cpu_seconds();
+    let studies = run_all_studies(&outputs, &kept, &mut log);
     log.phase_seconds.studies = started.elapsed().as_secs_f64();
+    log.phase_seconds.studies_cpu = crate::harness::process_cpu_seconds() - cpu;
     write_outputs(&outputs, &kept, &studies, &mut log)
 }
 
 /// Runs (or reuses) every study of [`crate::studies::STUDIES`] with the case records
-/// `records`.
-pub fn run_all_studies(outputs: &Outputs<'_>, records: &[CaseRecord]) -> Vec<StudyRun> {
-    run_studies(
-        &crate::studies::STUDIES,
-        &StudyInput {
-            setup: outputs.setup,
-            context: outputs.context,
-            results: records,
-            quick: outputs.quick,
-            out: outputs.out,
-        },
-        outputs.force,
-    )
+/// `records`, in parallel, and lists each in `log.studies`. With the environment
+/// variable `DEMHOM_STUDIES_ONE_BY_ONE` set, one study at a time instead, each with the
+/// CPU seconds it took (for profiling: parallel studies share the cores).
+pub fn run_all_studies(
+    outputs: &Outputs<'_>,
+    records: &[CaseRecord],
+    log: &mut RunLog,
+) -> Vec<StudyRun> {
+    let input = StudyInput {
+        setup: outputs.setup,
+        context: outputs.context,
+        results: records,
+        quick: outputs.quick,
+        out: outputs.out,
+    };
+    let one_by_one = std::env::var_os("DEMHOM_STUDIES_ONE_BY_ONE").is_some();
+    let (studies, cpu): (Vec<StudyRun>, Vec<Option<f64>>) = if one_by_one {
+        crate::studies::STUDIES
+            .iter()
+            .map(|study| {
+                let before = crate::harness::process_cpu_seconds();
+                let run = run_studies(std::slice::from_ref(study), &input, outputs.force)
+                    .pop()
+                    .expect("one study in, one run out");
+                let cpu = crate::harness::process_cpu_seconds() - before;
+                (run, Some(cpu))
+            })
+            .unzip()
+    } else {
+        let runs = run_studies(&crate::studies::STUDIES, &input, outputs.force);
+        let cpu = vec![None; runs.len()];
+        (runs, cpu)
+    };
+    for (study, cpu) in studies.iter().zip(cpu) {
+        if let Ok(record) = &study.outcome {
+            log.studies.push(crate::harness::StudyTiming {
+                name: study.name.clone(),
+                seconds: record.seconds,
+                computed: study.computed,
+                cpu_seconds: cpu.filter(|_| study.computed),
+            });
+        }
+    }
+    studies
 }
 
 /// Where and how [`write_outputs`] writes.
@@ -349,8 +387,10 @@ pub fn write_outputs(
         }
     }
     let started = std::time::Instant::now();
+    let cpu = crate::harness::process_cpu_seconds();
     crate::report::render::render_all(&figures, out)?;
     log.phase_seconds.figures = started.elapsed().as_secs_f64();
+    log.phase_seconds.figures_cpu = crate::harness::process_cpu_seconds() - cpu;
     let text = serde_json::to_string_pretty(&*log).map_err(|e| Error::numerical(e.to_string()))?;
     write_atomic(&out.join("run_log.json"), text.as_bytes())?;
 

@@ -60,7 +60,8 @@ pub fn verify(
     config.validate()?;
     let context = RunContext::shared();
     let methods = registry(&config, &context);
-    let setup = config.setup()?;
+    let mut setup = config.setup()?;
+    setup.extended = options.extended;
     let mut found = Verification::default();
     let specs = if everything || !options.methods.is_empty() {
         plan(

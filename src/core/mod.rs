@@ -18,3 +18,4 @@ pub mod method;
 pub mod microstructure;
 pub mod results;
 pub mod statistics;
+pub mod table;

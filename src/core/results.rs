@@ -128,6 +128,7 @@ mod tests {
             problem: Problem::Thermal,
             contrast: f64::INFINITY,
             key: "k".into(),
+            code: "c".into(),
             values: vec![(Property::Conductivity, 1.5)],
             tensor: None,
             info: SolveInfo::default(),

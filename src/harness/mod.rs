@@ -91,6 +91,11 @@ pub struct RunLog {
     /// Wall-clock seconds of the phases of the run: the cases, the studies, the figures.
     #[serde(default)]
     pub phase_seconds: PhaseSeconds,
+    /// Each study of the run: its seconds (of the computation that made its record:
+    /// this run's when computed, an earlier run's when reused) and whether this run
+    /// computed it.
+    #[serde(default)]
+    pub studies: Vec<StudyTiming>,
     /// When each sweep (one method, one problem) ran, in seconds from the start of the
     /// cases phase: how the work filled the cores.
     #[serde(default)]
@@ -107,12 +112,57 @@ pub struct SweepTiming {
     pub end: f64,
 }
 
-/// Wall-clock seconds of the phases of a run.
+/// One study in a run's log.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct StudyTiming {
+    pub name: String,
+    /// Wall-clock seconds of its computation (the studies run in parallel, so they
+    /// overlap).
+    pub seconds: f64,
+    /// True when this run computed it, false when its stored record was reused.
+    pub computed: bool,
+    /// CPU seconds (user + system) of its computation when the studies ran one at a
+    /// time (`DEMHOM_STUDIES_ONE_BY_ONE`); absent when they ran in parallel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+}
+
+/// Wall-clock seconds of the phases of a run, and the process's CPU seconds (user +
+/// system, every thread) in each: CPU over the cores is the wall time the phase would
+/// take on idle cores.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct PhaseSeconds {
     pub cases: f64,
     pub studies: f64,
     pub figures: f64,
+    #[serde(default)]
+    pub cases_cpu: f64,
+    #[serde(default)]
+    pub studies_cpu: f64,
+    #[serde(default)]
+    pub figures_cpu: f64,
+}
+
+/// CPU seconds (user + system) of this process so far, every thread; 0 where the
+/// system does not say.
+pub fn process_cpu_seconds() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getrusage writes into the zeroed struct it is given and reads nothing else.
+        let usage = unsafe {
+            let mut usage: libc::rusage = std::mem::zeroed();
+            if libc::getrusage(libc::RUSAGE_SELF, &mut usage) != 0 {
+                return 0.0;
+            }
+            usage
+        };
+        let seconds = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
+        seconds(usage.ru_utime) + seconds(usage.ru_stime)
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        0.0
+    }
 }
 
 /// Every case of the sweep for the registered methods (filtered by id when given).
@@ -185,6 +235,7 @@ pub fn run_cases(
     force: bool,
 ) -> Result<RunLog> {
     let phase_start = Instant::now();
+    let cpu_start = process_cpu_seconds();
     std::fs::create_dir_all(store::cases_dir(out)).map_err(|e| Error::io(out, e))?;
     store::remove_stale_temporaries(out);
     let mut log = RunLog::default();
@@ -311,6 +362,7 @@ pub fn run_cases(
     log.computed.sort();
     log.failed.sort();
     log.phase_seconds.cases = phase_start.elapsed().as_secs_f64();
+    log.phase_seconds.cases_cpu = process_cpu_seconds() - cpu_start;
     log.sweeps = sweeps.into_inner().unwrap_or_default();
     log.sweeps.sort_by(|a, b| a.start.total_cmp(&b.start));
     let text = serde_json::to_string_pretty(&log).map_err(|e| Error::numerical(e.to_string()))?;

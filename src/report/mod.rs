@@ -191,8 +191,8 @@ pub fn render(input: &ReportInput<'_>) -> String {
     for study in input.studies {
         match &study.outcome {
             Ok(record) => {
-                let report = &record.output.report;
-                s.push_str(report);
+                let report = record.output.markdown();
+                s.push_str(&report);
                 if !report.ends_with('\n') {
                     s.push('\n');
                 }
@@ -246,15 +246,36 @@ pub fn render(input: &ReportInput<'_>) -> String {
     for ((m, p), (n, t)) in &totals {
         let _ = writeln!(s, "| {m} | {p} | {n} | {t:.2} |");
     }
+    let phases = &input.log.phase_seconds;
     let _ = writeln!(
         s,
-        "\nStudies (run in parallel after the cases, sharing their packing, calibration and solves; a study whose settings did not change since its stored output is reused):\n\n| study | seconds | this run |\n|---|---|---|"
+        "\nPhases of this run: wall-clock seconds, and the CPU seconds of the process (every \
+         thread) over the phase; CPU over the cores is the wall time on idle cores.\n\n\
+         | phase | wall seconds | CPU seconds |\n|---|---|---|\n\
+         | cases | {:.1} | {:.1} |\n| studies | {:.1} | {:.1} |\n| figures | {:.1} | {:.1} |",
+        phases.cases,
+        phases.cases_cpu,
+        phases.studies,
+        phases.studies_cpu,
+        phases.figures,
+        phases.figures_cpu
+    );
+    let _ = writeln!(
+        s,
+        "\nStudies (run in parallel after the cases, sharing their packings, calibrations and FE references through the run context; a study whose settings did not change since its stored output is reused; the seconds are those of the run that computed it, and overlap; CPU seconds only when the studies ran one at a time, `DEMHOM_STUDIES_ONE_BY_ONE=1`):\n\n| study | seconds | CPU seconds | this run |\n|---|---|---|---|"
     );
     for study in input.studies {
         if let Ok(record) = &study.outcome {
+            let cpu = input
+                .log
+                .studies
+                .iter()
+                .find(|t| t.name == study.name)
+                .and_then(|t| t.cpu_seconds)
+                .map_or("-".to_string(), |c| format!("{c:.1}"));
             let _ = writeln!(
                 s,
-                "| {} | {:.2} | {} |",
+                "| {} | {:.2} | {cpu} | {} |",
                 study.name,
                 record.seconds,
                 if study.computed { "computed" } else { "reused" }

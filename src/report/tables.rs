@@ -298,6 +298,7 @@ mod tests {
             problem: Problem::Thermal,
             contrast,
             key: String::new(),
+            code: String::new(),
             values: vec![(Property::Conductivity, value)],
             tensor: None,
             info,

@@ -4,6 +4,7 @@
 /// This file, whose code fingerprint keys the study's stored record.
 pub const SOURCE: &str = file!();
 
+use crate::core::table::{Entry, Format, Table};
 use std::fmt::Write as _;
 
 use rayon::prelude::*;
@@ -304,9 +305,9 @@ pub fn study_on(
         .push(sweep_figure(&rows, true, "dem_elastic_rules_shear.png"));
 
     // Static against explicit on the homogeneous tests (both tests at once).
-    let lines: Vec<String> = [Problem::Tension { top: cfg.top }, Problem::Shear]
+    let lines: Vec<Vec<Entry>> = [Problem::Tension { top: cfg.top }, Problem::Shear]
         .par_iter()
-        .map(|&problem| -> Result<String> {
+        .map(|&problem| -> Result<Vec<Entry>> {
             let case = config.case(problem, if quick { 1.0 } else { 10.0 })?;
             let params = case_parameters(&case, cal, cfg.interface)?;
             let s = solve_network(network, &case, &params, cfg, ElasticSolver::Static, None)?;
@@ -316,17 +317,35 @@ pub fn study_on(
                 .as_ref()
                 .map(|r| (r.steps, r.seconds))
                 .unwrap_or_default();
-            Ok(format!(
-                "| {} | {} | {:.6} | {:.6} | {:.2e} | {steps} | {seconds:.2} |\n",
-                problem.name(),
-                case.contrast,
-                s.measured.modulus * 1e-9,
-                x.measured.modulus * 1e-9,
-                ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs(),
-            ))
+            Ok(vec![
+                Entry::text(problem.name()),
+                Entry::number(case.contrast, Format::Plain),
+                Entry::number(s.measured.modulus * 1e-9, Format::Fixed(6)),
+                Entry::number(x.measured.modulus * 1e-9, Format::Fixed(6)),
+                Entry::number(
+                    ((x.measured.modulus - s.measured.modulus) / s.measured.modulus).abs(),
+                    Format::Scientific(2),
+                ),
+                Entry::number(steps as f64, Format::Plain),
+                Entry::number(seconds, Format::Fixed(2)),
+            ])
         })
         .collect::<Result<_>>()?;
-    let agreement = lines.concat();
+    let mut agreement = Table::new(
+        "dem_elastic_static_explicit",
+        [
+            "test",
+            "c",
+            "static (GPa)",
+            "explicit (GPa)",
+            "rel. diff.",
+            "steps",
+            "seconds",
+        ],
+    );
+    for line in lines {
+        agreement.push(line);
+    }
 
     let (ratio_spread, nu_spread) = cal.linearity();
     let fit = cal.poisson_fit();
@@ -364,35 +383,32 @@ pub fn study_on(
         "![calibration](fig6_calibration.png)\n\n![model](fig7_single_inclusion.png)\n"
     );
     let _ = writeln!(md, "### Moduli versus contrast (Fig. 8)\n");
-    let _ = write!(md, "| c |");
+    let mut headers = vec!["c".to_string()];
     for what in ["E*/E_m", "G*/G_m"] {
         for rule in RULES {
-            let _ = write!(md, " {what} {} |", rule.choice_name());
+            headers.push(format!("{what} {}", rule.choice_name()));
         }
-        let _ = write!(md, " {what} MT |");
+        headers.push(format!("{what} MT"));
     }
-    let _ = writeln!(md, " nu* ({}) |", cfg.interface.choice_name());
-    let _ = writeln!(md, "|---{}|", "|---".repeat(2 * (RULES.len() + 1) + 1));
+    headers.push(format!("nu* ({})", cfg.interface.choice_name()));
+    let mut moduli = Table::new("dem_elastic_moduli", headers);
     for r in &rows {
-        let _ = write!(md, "| {} |", r.contrast);
+        let mut row = vec![Entry::number(r.contrast, Format::Plain)];
         for (dem, mt) in [(r.young, r.young_mt), (r.shear, r.shear_mt)] {
             for v in dem.iter().chain([&mt]) {
-                let _ = write!(md, " {v:.4} |");
+                row.push(Entry::number(*v, Format::Fixed(4)));
             }
         }
-        let _ = writeln!(md, " {:.4} |", r.poisson);
+        row.push(Entry::number(r.poisson, Format::Fixed(4)));
+        moduli.push(row);
     }
+    md.push_str(&output.table(moduli));
     let _ = writeln!(
         md,
         "\n![Young](dem_elastic_rules_young.png)\n\n![shear](dem_elastic_rules_shear.png)\n"
     );
     let _ = writeln!(md, "### Static against explicit solver\n");
-    let _ = writeln!(
-        md,
-        "| test | c | static (GPa) | explicit (GPa) | rel. diff. | steps | seconds |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    md.push_str(&agreement);
+    md.push_str(&output.table(agreement));
     let _ = writeln!(
         md,
         "\nExplicit: damping ratio {}, ramp {} periods, tolerance {:.0e} on residual / reaction.",

@@ -24,8 +24,9 @@ use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Pa
 use crate::core::method::Method;
 use crate::core::microstructure::Microstructure;
 use crate::core::statistics::Ensemble;
+use crate::core::table::{Entry as TableEntry, Format, Table};
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use crate::stages::fem::{ElementKind, FemConfig, FemMethod, MeshKind};
+use crate::stages::fem::FemMethod;
 use crate::stages::microstructure::CellSpec;
 use crate::stages::packing::PackingBoundary;
 use crate::stages::tessellation::{packed_network, periodic_network, Network};
@@ -109,18 +110,7 @@ fn seeds(quick: bool) -> Vec<u64> {
     }
 }
 
-/// The FE reference: conforming mesh (fibres as mesh edges), curved P2 elements, h =
-/// 0.03 of the cell width with the refinement check at h / 2 (the elastic reference of
-/// the arrays suite); quick: h = 0.06 without the check.
-pub fn reference_fem(quick: bool) -> FemConfig {
-    FemConfig {
-        mesh: MeshKind::Conforming,
-        element: ElementKind::P2,
-        mesh_size: Some(if quick { 0.06 } else { 0.03 }),
-        refine_check: !quick,
-        ..FemConfig::default()
-    }
-}
+pub use super::reference_fem;
 
 /// What the output depends on (the cells are the study's own, of the paper's size with
 /// the run's thickness).
@@ -683,7 +673,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         }
     }
     out.write(input, "dem_ligaments.csv", csv.as_bytes())?;
-    out.report = report(input, &cells, &refs, &rows, &mut out.figures);
+    out.report = report(input, &cells, &refs, &rows, &mut out);
     Ok(out)
 }
 
@@ -696,7 +686,7 @@ fn report(
     cells: &[(Entry, Cell)],
     refs: &[Vec<f64>],
     rows: &[Row],
-    figures: &mut Vec<Figure>,
+    out: &mut StudyOutput,
 ) -> String {
     let quantities = quantities();
     let (conductivity, moduli) = groups();
@@ -723,49 +713,54 @@ fn report(
         }
     );
     // The error table.
-    r.push_str(
-        "| cell | w / L | reference lambda (c = 0.01, 100) | N | w / d | matrix particles on the \
-         axis | bonds across the mid-line (cut, bridging) |",
+    let mut headers: Vec<String> = [
+        "cell",
+        "w / L",
+        "reference lambda (c = 0.01, 100)",
+        "N",
+        "w / d",
+        "matrix particles on the axis",
+        "bonds across the mid-line (cut, bridging)",
+    ]
+    .map(String::from)
+    .into();
+    headers.extend(
+        quantities
+            .iter()
+            .map(|(_, property, c)| label(*property, *c)),
     );
-    for (_, property, c) in &quantities {
-        let _ = write!(r, " {} |", label(*property, *c));
-    }
-    r.push_str("\n|---|---|---|---|---|---|---|");
-    for _ in &quantities {
-        r.push_str("---|");
-    }
-    r.push('\n');
+    let mut errors = Table::new("dem_ligaments_errors", headers);
     for row in rows {
         let (entry, cell) = &cells[row.entry];
         let w = ligament_width(entry.geometry, cell).unwrap_or(f64::NAN) / cell.lx();
-        let _ = write!(
-            r,
-            "| {} | {w:.4} | {:.4}, {:.4} | {} | {:.2} | {:.2} | {:.1} ({:.1}, {:.1}) |",
-            cell_name(entry),
-            refs[row.entry][0],
-            refs[row.entry][1],
-            row.particles,
-            row.neck.width_in_diameters,
-            row.neck.matrix_particles,
-            row.neck.bonds,
-            row.neck.cut,
-            row.neck.bridging
-        );
+        let mut line = vec![
+            TableEntry::text(cell_name(entry)),
+            TableEntry::number(w, Format::Fixed(4)),
+            TableEntry::text(format!(
+                "{:.4}, {:.4}",
+                refs[row.entry][0], refs[row.entry][1]
+            )),
+            TableEntry::number(row.particles as f64, Format::Plain),
+            TableEntry::number(row.neck.width_in_diameters, Format::Fixed(2)),
+            TableEntry::number(row.neck.matrix_particles, Format::Fixed(2)),
+            TableEntry::number(row.neck.bonds, Format::Fixed(1)).with_note(TableEntry::text(
+                format!("{:.1}, {:.1}", row.neck.cut, row.neck.bridging),
+            )),
+        ];
         for q in 0..quantities.len() {
-            match row.error(q) {
+            line.push(match row.error(q) {
                 Some(e) => match e.sd {
                     Some(sd) => {
-                        let _ = write!(r, " {:+.2} ± {:.2} % |", 100.0 * e.mean, 100.0 * sd);
+                        TableEntry::text(format!("{:+.2} ± {:.2} %", 100.0 * e.mean, 100.0 * sd))
                     }
-                    None => {
-                        let _ = write!(r, " {:+.2} % |", 100.0 * e.mean);
-                    }
+                    None => TableEntry::number(e.mean, Format::SignedPercent(2)),
                 },
-                None => r.push_str(" - |"),
-            }
+                None => TableEntry::text("-"),
+            });
         }
-        r.push('\n');
+        errors.push(line);
     }
+    r.push_str(&out.table(errors));
     // Needed counts: the width k pooled over the cells of one family (the periodic
     // arrays, or the walled cell, whose walls add errors of their own).
     let family = |g: Geometry| g == Geometry::Walls;
@@ -808,17 +803,26 @@ fn report(
         fmt_k(k_walls.0),
         fmt_k(k_walls.1)
     );
-    r.push_str(
-        "| cell | worst lambda error at the largest N | needed N (lambda, measured) | w / d there | \
-         N for w / d = k (lambda) | worst E, G error at the largest N | needed N (moduli, measured) | \
-         w / d there | N for w / d = k (moduli) |\n|---|---|---|---|---|---|---|---|---|\n",
+    let mut needed_table = Table::new(
+        "dem_ligaments_needed",
+        [
+            "cell",
+            "worst lambda error at the largest N",
+            "needed N (lambda, measured)",
+            "w / d there",
+            "N for w / d = k (lambda)",
+            "worst E, G error at the largest N",
+            "needed N (moduli, measured)",
+            "w / d there",
+            "N for w / d = k (moduli)",
+        ],
     );
     for (k, (entry, _)) in cells.iter().enumerate() {
         let mine: Vec<&Row> = rows.iter().filter(|row| row.entry == k).collect();
         let Some(last) = mine.iter().max_by_key(|row| row.particles) else {
             continue;
         };
-        let _ = write!(r, "| {} |", cell_name(entry));
+        let mut line = vec![TableEntry::text(cell_name(entry))];
         let ks = if family(entry.geometry) {
             k_walls
         } else {
@@ -838,20 +842,21 @@ fn report(
                 let ratio = kk / last.neck.width_in_diameters;
                 (last.particles as f64 * ratio * ratio).ceil()
             });
-            let _ = write!(
-                r,
-                " {:.2} % | {} | {} | {} |",
-                100.0 * last.worst(group),
-                needed.map_or(format!("> {}", last.particles), |n| n.to_string()),
-                at.map_or("-".to_string(), |row| format!(
-                    "{:.2}",
-                    row.neck.width_in_diameters
-                )),
-                predicted.map_or("-".to_string(), |n| format!("{n:.0}"))
-            );
+            line.push(TableEntry::number(last.worst(group), Format::Percent(2)));
+            line.push(match needed {
+                Some(n) => TableEntry::number(n as f64, Format::Plain),
+                None => TableEntry::text(format!("> {}", last.particles)),
+            });
+            line.push(at.map_or(TableEntry::text("-"), |row| {
+                TableEntry::number(row.neck.width_in_diameters, Format::Fixed(2))
+            }));
+            line.push(predicted.map_or(TableEntry::text("-"), |n| {
+                TableEntry::number(n, Format::Fixed(0))
+            }));
         }
-        r.push('\n');
+        needed_table.push(line);
     }
+    r.push_str(&out.table(needed_table));
     r.push_str(&cause(cells, rows));
     // The figure: worst error against w / d, one line per cell.
     let mut panels = Vec::new();
@@ -906,7 +911,8 @@ fn report(
         ));
     }
     if !panels.is_empty() {
-        figures.push(Figure::new("fig_dem_ligaments.png", 1500, 650, panels));
+        out.figures
+            .push(Figure::new("fig_dem_ligaments.png", 1500, 650, panels));
         r.push_str("\n![](fig_dem_ligaments.png)\n");
     }
     r

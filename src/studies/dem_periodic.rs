@@ -19,20 +19,27 @@ use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel};
 use crate::core::statistics::Ensemble;
+use crate::core::table::{Entry, Format, Table};
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::packing::PackingBoundary;
 
 /// The contrasts of the study.
 const CONTRASTS: [f64; 2] = [0.01, 100.0];
 
-fn particle_counts(quick: bool) -> Vec<usize> {
+/// The particle counts the extended profile adds to the full profile's.
+const EXTENDED_COUNTS: [usize; 1] = [50000];
+
+fn particle_counts(quick: bool, extended: bool) -> Vec<usize> {
     if quick {
         // The quick profile's own particle count last (its seed-1 row is then the run's
         // DEM record between walls).
-        vec![300, 1000]
-    } else {
-        vec![1000, 2000, 5000, 10000, 20000, 50000]
+        return vec![300, 1000];
     }
+    let mut counts = vec![1000, 2000, 5000, 10000, 20000];
+    if extended {
+        counts.extend(EXTENDED_COUNTS);
+    }
+    counts
 }
 
 fn seeds(quick: bool) -> Vec<u64> {
@@ -52,7 +59,8 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "packing": setup.packing,
         "dem_thermal": setup.dem_thermal,
         "dem_elastic": setup.dem_elastic,
-        "particles": particle_counts(quick),
+        "particles": particle_counts(quick, setup.extended),
+        "reference_fem": super::reference_fem(quick),
         "seeds": seeds(quick),
     })
 }
@@ -112,44 +120,75 @@ pub fn run_walls(input: &StudyInput<'_>) -> Result<StudyOutput> {
     run_convergence(input, PackingBoundary::Walls)
 }
 
-/// The convergence study of the DEM with `boundary`.
-fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<StudyOutput> {
-    let setup = input.setup;
-    let mut out = StudyOutput::default();
-    let periodic = boundary == PackingBoundary::Periodic;
-    let (name, what) = if periodic {
-        ("dem_periodic", "periodic DEM")
-    } else {
-        ("dem_walls", "DEM between walls")
-    };
-    if !setup.cell.is_square_array() {
-        out.report = format!(
-            "## Convergence of the {what}\n\nThe convergence study of the {what} runs on \
-             the square array only.\n"
-        );
-        return Ok(out);
+/// The names of the study of `boundary`: (file stem, what it converges).
+fn names(boundary: PackingBoundary) -> (&'static str, &'static str) {
+    match boundary {
+        PackingBoundary::Periodic => ("dem_periodic", "periodic DEM"),
+        PackingBoundary::Walls => ("dem_walls", "DEM between walls"),
     }
-    let fraction = setup.cell.fraction();
+}
+
+/// What the study measured: the DEM value of every (particle count, seed) and quantity,
+/// and the reference of each quantity.
+struct Measured {
+    /// (particle count, seed) of each job.
+    jobs: Vec<(usize, u64)>,
+    /// values[job][quantity].
+    values: Vec<Vec<f64>>,
+    /// The reference of each quantity: exact (periodic conductivity) or the conforming
+    /// P2 FE with its stated error.
+    references: Vec<super::Reference>,
+}
+
+impl Measured {
+    /// The ensemble over the seeds of quantity `q` at each particle count.
+    fn ensembles(&self, counts: &[usize], q: usize) -> Vec<(usize, Ensemble)> {
+        counts
+            .iter()
+            .filter_map(|&n| {
+                let sample: Vec<f64> = self
+                    .jobs
+                    .iter()
+                    .zip(&self.values)
+                    .filter(|((jn, _), _)| *jn == n)
+                    .map(|(_, v)| v[q])
+                    .collect();
+                Ensemble::of(&sample).map(|e| (n, e))
+            })
+            .collect()
+    }
+}
+
+/// Packs, tessellates and solves every (particle count, seed) of the study, and the
+/// references: periodic, exact for the conductivity and the periodic conforming P2 FE
+/// for the moduli; between walls, the conforming P2 FE with the same conditions.
+fn measure(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<Measured> {
+    let setup = input.setup;
+    let periodic = boundary == PackingBoundary::Periodic;
+    let (_, what) = names(boundary);
     let quantities = quantities();
-    // References, periodic: exact for the conductivity, the periodic FE records for the
-    // moduli; between walls: the FE records with the same conditions.
-    let reference = |problem: Problem, property: Property, c: f64| -> Option<f64> {
-        match (periodic, problem) {
-            (true, Problem::Thermal) => rayleigh_conductivity(Lattice::Square, fraction, c)
-                .ok()
-                .map(|r| r.tensor[1][1]),
-            (true, _) => crate::core::results::find(input.results, "fem-periodic", problem, c)
-                .and_then(|r| r.value(property)),
-            (false, _) => crate::core::results::find(input.results, "fem", problem, c)
-                .and_then(|r| r.value(property)),
-        }
-    };
-    let jobs: Vec<(usize, u64)> = particle_counts(input.quick)
-        .into_iter()
-        .flat_map(|n| seeds(input.quick).into_iter().map(move |s| (n, s)))
+    let counts = particle_counts(input.quick, setup.extended);
+    let mut jobs: Vec<(usize, u64)> = counts
+        .iter()
+        .flat_map(|&n| seeds(input.quick).into_iter().map(move |s| (n, s)))
         .collect();
-    // values[job][quantity]
-    let values: Vec<Result<Vec<f64>>> = jobs
+    // The largest packings first, so that both cores stay busy to the end.
+    jobs.sort_by_key(|&(n, s)| (std::cmp::Reverse(n), s));
+    let references = quantities
+        .par_iter()
+        .map(|&(problem, property, c, _)| {
+            if periodic && problem == Problem::Thermal {
+                let exact = rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)?;
+                return Ok(super::Reference {
+                    value: exact.tensor[1][1],
+                    error_estimate: Some(0.0),
+                });
+            }
+            input.fe_reference(&setup.case(problem, c)?, property, periodic)
+        })
+        .collect::<Result<Vec<_>>>()
+        .map_err(|e| Error::numerical(format!("{what}, the FE reference: {e}")))?;
+    let values: Vec<Vec<f64>> = jobs
         .par_iter()
         .map(|&(n, seed)| {
             let mut packing = setup.packing.clone();
@@ -157,109 +196,134 @@ fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<
             packing.seed = seed;
             packing.boundary = boundary;
             let dem = setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
-            quantities
+            let cases = quantities
                 .iter()
-                .map(|&(problem, property, c, _)| dem.value(&setup.case(problem, c)?, property))
-                .collect()
+                .map(|&(problem, _, c, _)| setup.case(problem, c))
+                .collect::<Result<Vec<_>>>()?;
+            let properties: Vec<Property> = quantities.iter().map(|q| q.1).collect();
+            dem.values(&cases, &properties)
+                .map_err(|e| Error::numerical(format!("{what}, {n} particles, seed {seed}: {e}")))
         })
-        .collect();
+        .collect::<Result<_>>()?;
+    Ok(Measured {
+        jobs,
+        values,
+        references,
+    })
+}
 
+/// The data file: one line per (particle count, seed, quantity).
+fn csv(measured: &Measured) -> String {
     let mut csv = String::from("particles,seed,quantity,contrast,value\n");
-    let mut table: Vec<Vec<(usize, Ensemble)>> = vec![Vec::new(); quantities.len()];
-    for n in particle_counts(input.quick) {
+    let mut order: Vec<usize> = (0..measured.jobs.len()).collect();
+    order.sort_by_key(|&j| measured.jobs[j]);
+    let quantities = quantities();
+    let mut by_count: Vec<usize> = measured.jobs.iter().map(|j| j.0).collect();
+    by_count.sort_unstable();
+    by_count.dedup();
+    for n in by_count {
         for (q, (_, _, c, label)) in quantities.iter().enumerate() {
-            let mut sample = Vec::new();
-            for (job, &(jn, seed)) in jobs.iter().enumerate() {
-                if jn != n {
-                    continue;
+            for &j in &order {
+                let (jn, seed) = measured.jobs[j];
+                if jn == n {
+                    let v = measured.values[j][q];
+                    let _ = writeln!(csv, "{jn},{seed},{label},{c},{v:.10e}");
                 }
-                let v = match &values[job] {
-                    Ok(v) => v[q],
-                    Err(e) => {
-                        return Err(Error::numerical(format!(
-                            "{what}, {jn} particles, seed {seed}: {e}"
-                        )))
-                    }
-                };
-                let _ = writeln!(csv, "{jn},{seed},{label},{c},{v:.10e}");
-                sample.push(v);
-            }
-            if let Some(e) = Ensemble::of(&sample) {
-                table[q].push((n, e));
             }
         }
     }
-    out.write(input, &format!("{name}.csv"), csv.as_bytes())?;
+    csv
+}
 
-    let mut report = if periodic {
+/// The convergence study of the DEM with `boundary`: measure, write the data, describe.
+fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<StudyOutput> {
+    let mut out = StudyOutput::default();
+    let (name, what) = names(boundary);
+    if !input.setup.cell.is_square_array() {
+        out.report = format!(
+            "## Convergence of the {what}\n\nThe convergence study of the {what} runs on \
+             the square array only.\n"
+        );
+        return Ok(out);
+    }
+    let measured = measure(input, boundary)?;
+    out.write(input, &format!("{name}.csv"), csv(&measured).as_bytes())?;
+    describe(input, boundary, &measured, &mut out);
+    Ok(out)
+}
+
+/// The report section, its table and its figure.
+fn describe(
+    input: &StudyInput<'_>,
+    boundary: PackingBoundary,
+    measured: &Measured,
+    out: &mut StudyOutput,
+) {
+    let (name, what) = names(boundary);
+    let counts = particle_counts(input.quick, input.setup.extended);
+    let seeds = seeds(input.quick).len();
+    let largest = counts.last().copied().unwrap_or(0);
+    let extended = if input.setup.extended {
+        format!("This is the extended profile (up to N = {largest}).")
+    } else {
+        format!(
+            "The default run stops at N = {largest}; `make reproduce-extended` \
+             (`demhom reproduce --extended`) adds N = {}.",
+            EXTENDED_COUNTS
+                .iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let mut report = if boundary == PackingBoundary::Periodic {
         format!(
             "## Periodic DEM: convergence in the particle count\n\n\
-             Periodic packings of the cell (no walls), {} seeds per particle count, the \
-             conductivity on the periodic Voronoi network and the moduli of the periodic \
-             beam lattice (calibrated on its own homogeneous periodic packing). Mean and \
-             95 % interval over the seeds; the error is that of the mean against the exact \
-             square array (conductivity) or the periodic FE of this run (E, G). Data: \
-             `{name}.csv`.\n\n",
-            seeds(input.quick).len()
+             Periodic packings of the cell (no walls), {seeds} seeds per particle count, \
+             the conductivity on the periodic Voronoi network and the moduli of the \
+             periodic beam lattice (calibrated on its own homogeneous periodic packing). \
+             Mean and 95 % interval over the seeds; the error is that of the mean against \
+             the exact square array (conductivity) or the periodic conforming P2 FE (E, G; \
+             its stated error is the Richardson estimate of its refinement check). {extended} \
+             Data: `{name}.csv`.\n\n"
         )
     } else {
         format!(
             "## The DEM between walls: convergence in the particle count\n\n\
              The plate between walls (the DEM of the tables, DEM-style conditions, the \
-             lattice calibrated on its homogeneous plate), {} seeds per particle count. \
+             lattice calibrated on its homogeneous plate), {seeds} seeds per particle count. \
              Mean and 95 % interval over the seeds; the error is that of the mean against \
-             the FE of this run with the same conditions (`fem`). The wall layer (the edge \
+             the conforming P2 FE with the same conditions (its stated error is the \
+             Richardson estimate of its refinement check). The wall layer (the edge \
              particles' centres carry the wall's displacement or temperature) is of the \
-             order of a particle diameter, so its error falls as N^-1/2 at best. Data: \
-             `{name}.csv`.\n\n",
-            seeds(input.quick).len()
+             order of a particle diameter, so its error falls as N^-1/2 at best. \
+             {extended} Data: `{name}.csv`.\n\n"
         )
     };
-    report.push_str("| quantity | reference |");
-    let counts = particle_counts(input.quick);
-    for n in &counts {
-        let _ = write!(report, " N = {n} |");
-    }
-    report.push_str(" rate p |\n|---|---|");
-    for _ in &counts {
-        report.push_str("---|");
-    }
-    report.push_str("---|\n");
+    let mut headers = vec!["quantity".to_string(), "reference".to_string()];
+    headers.extend(counts.iter().map(|n| format!("N = {n}")));
+    headers.push("rate p".into());
+    let mut table = Table::new(name, headers);
     let mut layers = Vec::new();
     let mut all_errors = Vec::new();
-    for (q, (problem, property, c, label)) in quantities.iter().enumerate() {
-        let reference = reference(*problem, *property, *c);
-        let _ = write!(
-            report,
-            "| {label} | {} |",
-            reference.map_or("not in this run".into(), |r| format!("{r:.5}"))
-        );
+    for (q, (_, _, _, label)) in quantities().iter().enumerate() {
+        let reference = measured.references[q];
+        let mut row = vec![Entry::text(label.clone()), reference_entry(reference)];
         let mut points = Vec::new();
-        for (n, e) in &table[q] {
+        for (n, e) in measured.ensembles(&counts, q) {
             let ci = e.half_width.unwrap_or(0.0);
-            match reference {
-                Some(r) => {
-                    let error = e.mean / r - 1.0;
-                    points.push((*n as f64, error));
-                    let _ = write!(
-                        report,
-                        " {:.5} ± {:.5} ({:+.2} %) |",
-                        e.mean,
-                        ci,
-                        100.0 * error
-                    );
-                }
-                None => {
-                    let _ = write!(report, " {:.5} ± {:.5} |", e.mean, ci);
-                }
-            }
+            let error = e.mean / reference.value - 1.0;
+            points.push((n as f64, error));
+            row.push(
+                Entry::interval(e.mean, ci, Format::Fixed(5))
+                    .with_note(Entry::number(error, Format::SignedPercent(2))),
+            );
         }
-        let rate = fitted_rate(&points);
-        let _ = writeln!(
-            report,
-            " {} |",
-            rate.map_or("-".into(), |p| format!("{p:.2}"))
-        );
+        row.push(match fitted_rate(&points) {
+            Some(p) => Entry::number(p, Format::Fixed(2)),
+            None => Entry::text("-"),
+        });
+        table.push(row);
         let line: Vec<[f64; 2]> = points
             .iter()
             .filter(|(_, e)| e.abs() > 0.0)
@@ -272,7 +336,7 @@ fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<
             layers.push(Layer::markers(line, colour, 4, Marker::Dot));
         }
     }
-
+    report.push_str(&out.table(table));
     if !layers.is_empty() {
         let lo = all_errors.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = all_errors.iter().cloned().fold(0.0, f64::max);
@@ -291,7 +355,19 @@ fn run_convergence(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<
             .push(Figure::new(&figure, 900, 600, vec![panel]));
     }
     out.report = report;
-    Ok(out)
+}
+
+/// A reference value with its stated relative error: `1.23456 (± 1.2e-6)`, the exact
+/// value alone.
+pub fn reference_entry(reference: super::Reference) -> Entry {
+    let value = Entry::number(reference.value, Format::Fixed(5));
+    match reference.error_estimate {
+        Some(e) if e > 0.0 => value.with_note(Entry::Joined(vec![
+            Entry::text("±"),
+            Entry::number(e / reference.value.abs(), Format::Scientific(1)),
+        ])),
+        _ => value,
+    }
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@ use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::error::{Error, Result};
 use crate::core::statistics::Ensemble;
+use crate::core::table::{Entry, Format, Table};
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::dem::elastic::SectionRule;
 use crate::stages::packing::{Compaction, PackingBoundary, PackingStats};
@@ -108,23 +109,93 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
             setup.homogeneous_test.t_initial
         ],
         "seeds": seeds(quick),
+        "reference_fem": super::reference_fem(quick),
         "variants": VARIANTS.iter().map(|v| v.name).collect::<Vec<_>>(),
     })
 }
 
-/// Writes `dem_seeds.csv` and the report section.
-pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+/// What the study measured.
+struct Measured {
+    /// (variant, seed) of each job.
+    jobs: Vec<(usize, u64)>,
+    /// The packing statistics of each job.
+    packings: Vec<PackingStats>,
+    /// values[job][quantity][contrast]; NaN where a variant does not answer (thermal
+    /// with face sections: the same as with the radii).
+    values: Vec<Vec<Vec<f64>>>,
+    /// references[boundary][quantity][contrast]: walls (0) and periodic (1).
+    references: [Vec<Vec<super::Reference>>; 2],
+}
+
+impl Measured {
+    /// The ensemble over the seeds of variant `b`, quantity `q`, contrast `k`.
+    fn ensemble(&self, b: usize, q: usize, k: usize) -> Option<Ensemble> {
+        let sample: Vec<f64> = self
+            .jobs
+            .iter()
+            .zip(&self.values)
+            .filter(|((jb, _), v)| *jb == b && !v[q][k].is_nan())
+            .map(|(_, v)| v[q][k])
+            .collect();
+        Ensemble::of(&sample)
+    }
+
+    /// The reference of variant `b`'s question.
+    fn reference(&self, b: usize, q: usize, k: usize) -> super::Reference {
+        let periodic = VARIANTS[b].boundary == PackingBoundary::Periodic;
+        self.references[usize::from(periodic)][q][k]
+    }
+
+    /// The mean over variant `b`'s seeds of a packing statistic.
+    fn packing_mean(&self, b: usize, f: &dyn Fn(&PackingStats) -> f64) -> f64 {
+        let xs: Vec<f64> = self
+            .jobs
+            .iter()
+            .zip(&self.packings)
+            .filter(|((jb, _), _)| *jb == b)
+            .map(|(_, st)| f(st))
+            .collect();
+        xs.iter().sum::<f64>() / xs.len().max(1) as f64
+    }
+}
+
+/// The references of every quantity and contrast: between walls the conforming P2 FE
+/// with the DEM-style conditions; periodic, the exact square array for the conductivity
+/// (when the cell is one) and the periodic conforming P2 FE otherwise.
+fn references(input: &StudyInput<'_>, periodic: bool) -> Result<Vec<Vec<super::Reference>>> {
     let setup = input.setup;
-    let mut out = StudyOutput::default();
+    let square = setup.cell.is_square_array();
+    quantities()
+        .par_iter()
+        .map(|&(problem, property)| {
+            setup
+                .contrasts
+                .par_iter()
+                .map(|&c| {
+                    if periodic && property == Property::Conductivity && square {
+                        let exact =
+                            rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)?;
+                        return Ok(super::Reference {
+                            value: exact.tensor[1][1],
+                            error_estimate: Some(0.0),
+                        });
+                    }
+                    input.fe_reference(&setup.case(problem, c)?, property, periodic)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Packs and solves every variant and seed, and the references.
+fn measure(input: &StudyInput<'_>) -> Result<Measured> {
+    let setup = input.setup;
     let seeds = seeds(input.quick);
     let contrasts = &setup.contrasts;
-    let square = setup.cell.is_square_array();
     let jobs: Vec<(usize, u64)> = (0..VARIANTS.len())
         .flat_map(|b| seeds.iter().map(move |&s| (b, s)))
         .collect();
-    // values[job][quantity][contrast]; NaN where a variant does not answer (thermal with
-    // face sections: the same as with the radii).
-    let values: Vec<Result<(PackingStats, Vec<Vec<f64>>)>> = jobs
+    let outcomes: Vec<Result<(PackingStats, Vec<Vec<f64>>)>> = jobs
         .par_iter()
         .map(|&(b, seed)| {
             let Variant {
@@ -156,35 +227,49 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                 }
             };
             let dem = setup.dem_methods(packing, elastic_config, input.context);
-            let values = quantities()
-                .iter()
-                .map(|&(problem, property)| {
-                    contrasts
-                        .iter()
-                        .map(|&c| {
-                            if problem == Problem::Thermal && section != SectionRule::Radii {
-                                return Ok(f64::NAN);
-                            }
-                            let case = setup.case(problem, c)?;
-                            dem.value(&case, property)
-                        })
-                        .collect()
-                })
-                .collect::<Result<Vec<Vec<f64>>>>()?;
+            // Every answered (quantity, contrast) as one list, solved by problem as sweeps.
+            let mut cases = Vec::new();
+            let mut properties = Vec::new();
+            let mut slots = Vec::new();
+            for (q, &(problem, property)) in quantities().iter().enumerate() {
+                if problem == Problem::Thermal && section != SectionRule::Radii {
+                    continue;
+                }
+                for (k, &c) in contrasts.iter().enumerate() {
+                    cases.push(setup.case(problem, c)?);
+                    properties.push(property);
+                    slots.push((q, k));
+                }
+            }
+            let solved = dem.values(&cases, &properties)?;
+            let mut values = vec![vec![f64::NAN; contrasts.len()]; quantities().len()];
+            for ((q, k), v) in slots.into_iter().zip(solved) {
+                values[q][k] = v;
+            }
             Ok((stats, values))
         })
         .collect();
-    let mut per_job = Vec::with_capacity(jobs.len());
-    let mut packing_stats = Vec::with_capacity(jobs.len());
-    for (&(b, seed), v) in jobs.iter().zip(values) {
+    let mut values = Vec::with_capacity(jobs.len());
+    let mut packings = Vec::with_capacity(jobs.len());
+    for (&(b, seed), v) in jobs.iter().zip(outcomes) {
         let (stats, v) =
             v.map_err(|e| Error::numerical(format!("DEM {}, seed {seed}: {e}", VARIANTS[b].name)))?;
-        per_job.push(v);
-        packing_stats.push(stats);
+        values.push(v);
+        packings.push(stats);
     }
+    let references = [references(input, false)?, references(input, true)?];
+    Ok(Measured {
+        jobs,
+        packings,
+        values,
+        references,
+    })
+}
 
+/// The data file: one line per variant, seed, quantity and contrast answered.
+fn csv(measured: &Measured, contrasts: &[f64]) -> String {
     let mut csv = String::from("variant,seed,problem,property,contrast,value\n");
-    for (&(b, seed), v) in jobs.iter().zip(&per_job) {
+    for (&(b, seed), v) in measured.jobs.iter().zip(&measured.values) {
         for (q, (problem, property)) in quantities().iter().enumerate() {
             for (k, c) in contrasts.iter().enumerate() {
                 if v[q][k].is_nan() {
@@ -201,22 +286,27 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
             }
         }
     }
-    out.write(input, "dem_seeds.csv", csv.as_bytes())?;
+    csv
+}
 
-    // The reference of each boundary's question.
-    let reference = |b: usize, problem: Problem, property: Property, c: f64| -> Option<f64> {
-        if VARIANTS[b].boundary == PackingBoundary::Periodic {
-            if property == Property::Conductivity && square {
-                return rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)
-                    .ok()
-                    .map(|r| r.tensor[1][1]);
-            }
-            return crate::core::results::find(input.results, "fem-periodic", problem, c)
-                .and_then(|r| r.value(property));
-        }
-        crate::core::results::find(input.results, "fem", problem, c).and_then(|r| r.value(property))
-    };
+/// Writes `dem_seeds.csv` and the report section.
+pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
+    let mut out = StudyOutput::default();
+    let measured = measure(input)?;
+    out.write(
+        input,
+        "dem_seeds.csv",
+        csv(&measured, &input.setup.contrasts).as_bytes(),
+    )?;
+    describe(input, &measured, &mut out);
+    Ok(out)
+}
 
+/// The report section and its tables.
+fn describe(input: &StudyInput<'_>, measured: &Measured, out: &mut StudyOutput) {
+    let setup = input.setup;
+    let seeds = seeds(input.quick);
+    let square = setup.cell.is_square_array();
     let mut report = String::from("## The DEM over packing seeds: walls and periodic cell\n\n");
     let _ = writeln!(
         report,
@@ -226,120 +316,126 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          from the particle radii (eq. 6, the default) or proportional to the shared \
          Voronoi face (`face sections`, elastic only). Mean ± the 95 % half-width over the \
          seeds, and the error of the mean against the reference of the same question: \
-         between walls the FE with the DEM-style conditions (`fem`), in the periodic cell \
-         {} and the periodic FE (`fem-periodic`) for the moduli. Data: `dem_seeds.csv`.",
+         between walls the conforming P2 FE with the DEM-style conditions, in the periodic \
+         cell {} and the periodic conforming P2 FE for the moduli (the FE's stated error \
+         in parentheses: the Richardson estimate of its refinement check, relative). Data: \
+         `dem_seeds.csv`.",
         seeds.len(),
         setup.packing.particles,
         seeds,
         if square {
             "the exact square array for the conductivity"
         } else {
-            "the periodic FE for the conductivity"
+            "the periodic conforming P2 FE for the conductivity"
         }
     );
-    // worst[quantity][variant]: the largest |error of the mean| over the sweep.
-    let mut worst = vec![[None::<f64>; VARIANTS.len()]; quantities().len()];
     for (q, (problem, property)) in quantities().iter().enumerate() {
-        let _ = writeln!(
-            report,
-            "\n**{}** ({})\n\n| contrast | walls | FE | error | periodic | reference | error |\n\
-             |---|---|---|---|---|---|---|",
-            property.name(),
-            problem.name()
+        let _ = writeln!(report, "\n**{}** ({})\n", property.name(), problem.name());
+        let mut table = Table::new(
+            &format!("dem_seeds_{}_{}", problem.name(), property.name()),
+            [
+                "contrast",
+                "walls",
+                "FE",
+                "error",
+                "periodic",
+                "reference",
+                "error",
+            ],
         );
-        for (k, &c) in contrasts.iter().enumerate() {
-            let mut row = format!("| {c} |");
-            for (b, worst) in worst[q].iter_mut().enumerate() {
-                let sample: Vec<f64> = jobs
-                    .iter()
-                    .zip(&per_job)
-                    .filter(|((jb, _), v)| *jb == b && !v[q][k].is_nan())
-                    .map(|(_, v)| v[q][k])
-                    .collect();
-                let ensemble = Ensemble::of(&sample);
-                let reference = reference(b, *problem, *property, c);
-                if let (Some(e), Some(r)) = (ensemble, reference) {
-                    let error = (e.mean / r - 1.0).abs();
-                    *worst = Some(worst.map_or(error, |w: f64| w.max(error)));
-                }
-                if b >= TABLED {
-                    continue;
-                }
-                match (ensemble, reference) {
-                    (None, _) => row.push_str(" - | - | - |"),
-                    (Some(e), r) => {
-                        let _ =
-                            write!(row, " {:.5} ± {:.5} |", e.mean, e.half_width.unwrap_or(0.0));
-                        match r {
-                            Some(r) => {
-                                let _ =
-                                    write!(row, " {r:.5} | {:+.2} % |", 100.0 * (e.mean / r - 1.0));
-                            }
-                            None => row.push_str(" not in this run | - |"),
-                        }
+        for (k, &c) in setup.contrasts.iter().enumerate() {
+            let mut row = vec![Entry::number(c, Format::Plain)];
+            for b in 0..TABLED {
+                match measured.ensemble(b, q, k) {
+                    None => row.extend(["-", "-", "-"].map(Entry::from)),
+                    Some(e) => {
+                        let r = measured.reference(b, q, k);
+                        row.push(Entry::interval(
+                            e.mean,
+                            e.half_width.unwrap_or(0.0),
+                            Format::Fixed(5),
+                        ));
+                        row.push(super::dem_periodic::reference_entry(r));
+                        row.push(Entry::number(
+                            e.mean / r.value - 1.0,
+                            Format::SignedPercent(2),
+                        ));
                     }
                 }
             }
-            let _ = writeln!(report, "{row}");
+            table.push(row);
         }
+        report.push_str(&out.table(table));
     }
-    report.push_str("\nLargest |error of the mean| over the sweep:\n\n| property |");
-    for v in &VARIANTS {
-        let _ = write!(report, " {} |", v.name);
-    }
-    report.push_str("\n|---|");
-    for _ in VARIANTS {
-        report.push_str("---|");
-    }
-    report.push('\n');
+    report.push_str("\nLargest |error of the mean| over the sweep:\n\n");
+    let mut headers = vec!["property".to_string()];
+    headers.extend(VARIANTS.iter().map(|v| v.name.to_string()));
+    let mut worst_table = Table::new("dem_seeds_worst", headers);
     for (q, (_, property)) in quantities().iter().enumerate() {
-        let _ = write!(report, "| {} |", property.name());
-        for w in &worst[q] {
-            match w {
-                Some(w) => {
-                    let _ = write!(report, " {:.2} % |", 100.0 * w);
-                }
-                None => report.push_str(" - |"),
-            }
+        let mut row = vec![Entry::text(property.name())];
+        for b in 0..VARIANTS.len() {
+            let worst = (0..setup.contrasts.len())
+                .filter_map(|k| {
+                    let e = measured.ensemble(b, q, k)?;
+                    Some((e.mean / measured.reference(b, q, k).value - 1.0).abs())
+                })
+                .reduce(f64::max);
+            row.push(match worst {
+                Some(w) => Entry::number(w, Format::Percent(2)),
+                None => Entry::text("-"),
+            });
         }
-        report.push('\n');
+        worst_table.push(row);
     }
+    report.push_str(&out.table(worst_table));
     // The packings of the variants (the face-section variants share the radii's).
     report.push_str(
         "\nThe packings (means over the seeds; overlaps relative to the smaller radius of \
-         the pair; coordination without rattlers):\n\n\
-         | packing | compacity | coordination | rattlers | largest overlap | mean overlap |\n\
-         |---|---|---|---|---|---|\n",
+         the pair; coordination without rattlers):\n\n",
+    );
+    let mut packings = Table::new(
+        "dem_seeds_packings",
+        [
+            "packing",
+            "compacity",
+            "coordination",
+            "rattlers",
+            "largest overlap",
+            "mean overlap",
+        ],
     );
     for (b, v) in VARIANTS.iter().enumerate() {
         if v.section != SectionRule::Radii {
             continue;
         }
-        let of = |f: &dyn Fn(&PackingStats) -> f64| {
-            let xs: Vec<f64> = jobs
-                .iter()
-                .zip(&packing_stats)
-                .filter(|((jb, _), _)| *jb == b)
-                .map(|(_, st)| f(st))
-                .collect();
-            xs.iter().sum::<f64>() / xs.len().max(1) as f64
-        };
-        let largest = jobs
+        let largest = measured
+            .jobs
             .iter()
-            .zip(&packing_stats)
+            .zip(&measured.packings)
             .filter(|((jb, _), _)| *jb == b)
             .map(|(_, st)| st.max_overlap)
             .fold(0.0, f64::max);
-        let _ = writeln!(
-            report,
-            "| {} | {:.4} | {:.3} | {:.1} | {largest:.2e} | {:.2e} |",
-            v.name,
-            of(&|st| st.compacity),
-            of(&|st| st.coordination_contacts),
-            of(&|st| st.rattlers as f64),
-            of(&|st| st.mean_overlap)
-        );
+        packings.push(vec![
+            Entry::text(v.name),
+            Entry::number(
+                measured.packing_mean(b, &|st| st.compacity),
+                Format::Fixed(4),
+            ),
+            Entry::number(
+                measured.packing_mean(b, &|st| st.coordination_contacts),
+                Format::Fixed(3),
+            ),
+            Entry::number(
+                measured.packing_mean(b, &|st| st.rattlers as f64),
+                Format::Fixed(1),
+            ),
+            Entry::number(largest, Format::Scientific(2)),
+            Entry::number(
+                measured.packing_mean(b, &|st| st.mean_overlap),
+                Format::Scientific(2),
+            ),
+        ]);
     }
+    report.push_str(&out.table(packings));
     out.report = report;
-    Ok(out)
 }

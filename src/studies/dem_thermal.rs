@@ -6,6 +6,7 @@
 /// This file, whose code fingerprint keys the study's stored record.
 pub const SOURCE: &str = file!();
 
+use crate::core::table::{Entry, Format, Table};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -358,22 +359,31 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
         md,
         "### Homogeneous plate (lambda = {lm} W/(m K); paper: phi = 64303 W/m^2, ETC 30.008)\n"
     );
-    let _ = writeln!(md, "| boundary rule | ETC from boundary flow | ETC from eq. 12 | relative difference | flow top (W/m) | flow bottom (W/m) |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let mut plate = Table::new(
+        "dem_thermal_plate",
+        [
+            "boundary rule",
+            "ETC from boundary flow",
+            "ETC from eq. 12",
+            "relative difference",
+            "flow top (W/m)",
+            "flow bottom (W/m)",
+        ],
+    );
     for (name, f) in [
         ("wall faces", &flux_walls),
         ("held boundary particles (paper-style)", &flux_held),
     ] {
-        let _ = writeln!(
-            md,
-            "| {name} | {:.6} | {:.6} | {:.3e} | {:.4} | {:.4} |",
-            f.etc_boundary,
-            f.etc_eq12,
-            f.relative_difference(),
-            f.flow_top,
-            f.flow_bottom
-        );
+        plate.push(vec![
+            Entry::text(name),
+            Entry::number(f.etc_boundary, Format::Fixed(6)),
+            Entry::number(f.etc_eq12, Format::Fixed(6)),
+            Entry::number(f.relative_difference(), Format::Scientific(3)),
+            Entry::number(f.flow_top, Format::Fixed(4)),
+            Entry::number(f.flow_bottom, Format::Fixed(4)),
+        ]);
     }
+    md.push_str(&output.table(plate));
     let _ = writeln!(
         md,
         "\nWall faces: steady field linear in y to {linear_error:.2e} C; eq. 12 plate average phi_y = {:.2} W/m^2.\n",
@@ -385,20 +395,17 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
         "### Interface rules across the sweep (wall faces, relative difference to Perrins, %)\n"
     );
     let contrasts = &config.contrasts;
-    let mut head = String::from("| rule |");
-    let mut rule_line = String::from("|---|");
-    for c in contrasts {
-        let _ = write!(head, " {c} |");
-        rule_line.push_str("---|");
-    }
-    let _ = writeln!(md, "{head} worst |\n{rule_line}---|");
+    let mut headers = vec!["rule".to_string()];
+    headers.extend(contrasts.iter().map(|c| c.to_string()));
+    headers.push("worst".into());
+    let mut rules = Table::new("dem_thermal_rules", headers);
     for rule in [
         InterfaceRule::MatrixBound,
         InterfaceRule::Series,
         InterfaceRule::Harmonic,
         InterfaceRule::Centre,
     ] {
-        let mut row = format!("| {} |", rule.choice_name());
+        let mut row = vec![Entry::text(rule.choice_name())];
         let mut worst: f64 = 0.0;
         for &c in contrasts {
             let inc = config.case(Problem::Thermal, c)?;
@@ -414,10 +421,12 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
             };
             let d = v / perrins_conductivity(c, inc.cell.fraction()) - 1.0;
             worst = worst.max(d.abs());
-            let _ = write!(row, " {:+.3} |", 100.0 * d);
+            row.push(Entry::number(100.0 * d, Format::SignedFixed(3)));
         }
-        let _ = writeln!(md, "{row} {:.3} |", 100.0 * worst);
+        row.push(Entry::number(100.0 * worst, Format::Fixed(3)));
+        rules.push(row);
     }
+    md.push_str(&output.table(rules));
     let _ = writeln!(md);
     let _ = writeln!(md, "### Transient (explicit eq. 5, wall faces)\n");
     let _ = writeln!(
@@ -434,13 +443,18 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
         energy_error,
         end_vs_steady
     );
-    let _ = writeln!(
-        md,
-        "| t (s) | max error (C) | RMS error (C) |\n|---|---|---|"
+    let mut transient = Table::new(
+        "dem_thermal_transient",
+        ["t (s)", "max error (C)", "RMS error (C)"],
     );
     for e in &errors {
-        let _ = writeln!(md, "| {} | {:.4} | {:.4} |", e.time, e.max, e.rms);
+        transient.push(vec![
+            Entry::number(e.time, Format::Plain),
+            Entry::number(e.max, Format::Fixed(4)),
+            Entry::number(e.rms, Format::Fixed(4)),
+        ]);
     }
+    md.push_str(&output.table(transient));
     let _ = writeln!(
         md,
         "\n![transient profiles](dem_transient_profiles.png)\n\n![heat flux](dem_heat_flux.png)\n\n![heat flux, inclusion](dem_heat_flux_inclusion.png)\n\nFields for ParaView: `dem_thermal_homogeneous.vtk`, `dem_thermal_inclusion.vtk` (c = {FIELD_CONTRAST}); profiles: `transient_profiles.csv`. Written in {:.1} s.\n",

@@ -5,6 +5,7 @@
 /// This file, whose code fingerprint keys the study's stored record.
 pub const SOURCE: &str = file!();
 
+use crate::core::table::{Entry, Format, Table};
 use std::fmt::Write as _;
 use std::sync::Arc;
 
@@ -345,15 +346,9 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          and fitted mesh (nodes moved onto the fibre boundary). `perrins` is the exact \
          square-array conductivity. Full table: `fem_convergence.csv`; fields: `fem_*.vtk`.\n"
     );
-    let _ = writeln!(
-        report,
-        "| mesh | method | problem | c | {} |",
-        ns.iter()
-            .map(|n| format!("n={n}"))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    );
-    let _ = writeln!(report, "|---|---|---|---|{}", "---|".repeat(ns.len()));
+    let mut headers: Vec<String> = ["mesh", "method", "problem", "c"].map(String::from).into();
+    headers.extend(ns.iter().map(|n| format!("n={n}")));
+    let mut table = Table::new("fem_convergence", headers);
     let mut keys: Vec<(MeshKind, &str, &str, u64)> = Vec::new();
     for r in &rows {
         let key = (r.mesh, r.method, r.problem, r.contrast.to_bits());
@@ -363,7 +358,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     }
     for (kind, method, problem, c) in keys {
         let c = f64::from_bits(c);
-        let cells: Vec<String> = ns
+        let cells: Vec<Entry> = ns
             .iter()
             .map(|&n| {
                 rows.iter()
@@ -374,16 +369,20 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                             && r.problem == problem
                             && r.contrast == c
                     })
-                    .map(|r| format!("{:.5}", r.value))
-                    .unwrap_or_else(|| "-".into())
+                    .map(|r| Entry::number(r.value, Format::Fixed(5)))
+                    .unwrap_or_else(|| Entry::text("-"))
             })
             .collect();
-        let _ = writeln!(
-            report,
-            "| {kind:?} | {method} | {problem} | {c} | {} |",
-            cells.join(" | ")
-        );
+        let mut row = vec![
+            Entry::text(format!("{kind:?}")),
+            Entry::text(method),
+            Entry::text(problem),
+            Entry::number(c, Format::Plain),
+        ];
+        row.extend(cells);
+        table.push(row);
     }
+    report.push_str(&output.table(table));
     let f = config.cell().fraction();
     let _ = writeln!(
         report,
@@ -445,16 +444,10 @@ fn conforming_section(
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(
-        report,
-        "| element | c | exact | {} | rate |",
-        sizes
-            .iter()
-            .map(|h| format!("h = {h} L (unknowns, error)"))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    );
-    let _ = writeln!(report, "|---|---|---|{}---|", "---|".repeat(sizes.len()));
+    let mut headers: Vec<String> = ["element", "c", "exact"].map(String::from).into();
+    headers.extend(sizes.iter().map(|h| format!("h = {h} L (unknowns, error)")));
+    headers.push("rate".into());
+    let mut table = Table::new("fem_conforming_convergence", headers);
     for element in [ElementKind::P1, ElementKind::P2] {
         for c in CONTRASTS {
             let e = exact(c)?;
@@ -462,27 +455,34 @@ fn conforming_section(
                 .iter()
                 .filter(|r| r.element == element && r.contrast == c)
                 .collect();
-            let cells: Vec<String> = sizes
+            let cells: Vec<Entry> = sizes
                 .iter()
                 .map(|&h| {
-                    mine.iter().find(|r| r.h == h).map_or("-".to_string(), |r| {
-                        format!("{}, {:+.2e}", r.dofs, r.value / e - 1.0)
-                    })
+                    mine.iter()
+                        .find(|r| r.h == h)
+                        .map_or(Entry::text("-"), |r| {
+                            Entry::text(format!("{}, {:+.2e}", r.dofs, r.value / e - 1.0))
+                        })
                 })
                 .collect();
             let points: Vec<(f64, f64)> = mine
                 .iter()
                 .map(|r| (r.h, (r.value / e - 1.0).abs()))
                 .collect();
-            let _ = writeln!(
-                report,
-                "| {} | {c} | {e:.8} | {} | {} |",
-                element.choice_name(),
-                cells.join(" | "),
-                fitted_rate(&points, 1e-10).map_or("-".to_string(), |r| format!("{r:.2}"))
+            let mut row = vec![
+                Entry::text(element.choice_name()),
+                Entry::number(c, Format::Plain),
+                Entry::number(e, Format::Fixed(8)),
+            ];
+            row.extend(cells);
+            row.push(
+                fitted_rate(&points, 1e-10)
+                    .map_or(Entry::text("-"), |r| Entry::number(r, Format::Fixed(2))),
             );
+            table.push(row);
         }
     }
+    report.push_str(&output.table(table));
     report.push('\n');
     Ok(())
 }

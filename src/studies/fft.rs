@@ -22,6 +22,7 @@ use crate::core::case::{Problem, Property, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::method::Method;
+use crate::core::table::{Entry, Format, Table};
 use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 use crate::stages::fft::{Discretization, FftConfig, FftMethod, Scheme};
 
@@ -254,27 +255,31 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          square-array conductivity (Rayleigh multipole solution); the Fourier \
          discretization does not take contrast 0 or inf. Relative error (iterations):\n\n",
     );
-    let _ = writeln!(md, "| contrast | N | fourier | rotated | staggered |");
-    let _ = writeln!(md, "|---|---|---|---|---|");
+    let mut errors = Table::new(
+        "fft_discretizations_errors",
+        ["contrast", "N", "fourier", "rotated", "staggered"],
+    );
     for contrast in [FINITE, LIMITS[0], LIMITS[1]] {
         for &n in &ns {
             let cell = |d: Discretization| {
                 runner
                     .find(d, n, Problem::Thermal, contrast)
-                    .map_or("-".to_string(), |r| {
+                    .map_or(Entry::text("-"), |r| {
                         let err = r.error().unwrap_or(f64::NAN);
-                        format!("{err:+.2e} ({})", iterations(r))
+                        Entry::number(err, Format::SignedScientific(2))
+                            .with_note(Entry::text(iterations(r)))
                     })
             };
-            let _ = writeln!(
-                md,
-                "| {contrast} | {n} | {} | {} | {} |",
+            errors.push(vec![
+                Entry::number(contrast, Format::Plain),
+                Entry::number(n as f64, Format::Plain),
                 cell(Discretization::Fourier),
                 cell(Discretization::Rotated),
-                cell(Discretization::Staggered)
-            );
+                cell(Discretization::Staggered),
+            ]);
         }
     }
+    md.push_str(&out.table(errors));
 
     let _ = writeln!(
         md,
@@ -285,48 +290,65 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          other jobs), its relative change from N/2 to N, and the gap rotated / staggered - 1. \
          The conductivity's error against Rayleigh is in the table above.\n"
     );
-    let _ = writeln!(
-        md,
-        "| problem | c | N | rotated (iterations, s) | staggered (iterations, s) | rotated change from N/2 | staggered change from N/2 | rotated / staggered - 1 |"
+    let mut limits = Table::new(
+        "fft_discretizations_limits",
+        [
+            "problem",
+            "c",
+            "N",
+            "rotated (iterations, s)",
+            "staggered (iterations, s)",
+            "rotated change from N/2",
+            "staggered change from N/2",
+            "rotated / staggered - 1",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for problem in problems() {
         for c in LIMITS {
             for (k, &n) in ns.iter().enumerate() {
                 let here = |d| runner.find(d, n, problem, c);
-                let cell = |d| {
-                    here(d).map_or("-".to_string(), |r: &Row| {
-                        format!("{:.5} ({}, {:.2} s)", r.value, iterations(r), r.seconds)
-                    })
-                };
+                let cell =
+                    |d| {
+                        here(d).map_or(Entry::text("-"), |r: &Row| {
+                            Entry::number(r.value, Format::Fixed(5)).with_note(Entry::text(
+                                format!("{}, {:.2} s", iterations(r), r.seconds),
+                            ))
+                        })
+                    };
                 let change = |d| {
                     let coarse = k
                         .checked_sub(1)
                         .and_then(|j| runner.find(d, ns[j], problem, c));
                     match (here(d), coarse) {
-                        (Some(a), Some(b)) => format!("{:+.2e}", a.value / b.value - 1.0),
-                        _ => "-".to_string(),
+                        (Some(a), Some(b)) => {
+                            Entry::number(a.value / b.value - 1.0, Format::SignedScientific(2))
+                        }
+                        _ => Entry::text("-"),
                     }
                 };
                 let gap = match (
                     here(Discretization::Rotated),
                     here(Discretization::Staggered),
                 ) {
-                    (Some(a), Some(b)) => format!("{:+.2e}", a.value / b.value - 1.0),
-                    _ => "-".to_string(),
+                    (Some(a), Some(b)) => {
+                        Entry::number(a.value / b.value - 1.0, Format::SignedScientific(2))
+                    }
+                    _ => Entry::text("-"),
                 };
-                let _ = writeln!(
-                    md,
-                    "| {} | {c} | {n} | {} | {} | {} | {} | {gap} |",
-                    problem.name(),
+                limits.push(vec![
+                    Entry::text(problem.name()),
+                    Entry::number(c, Format::Plain),
+                    Entry::number(n as f64, Format::Plain),
                     cell(Discretization::Rotated),
                     cell(Discretization::Staggered),
                     change(Discretization::Rotated),
                     change(Discretization::Staggered),
-                );
+                    gap,
+                ]);
             }
         }
     }
+    md.push_str(&out.table(limits));
 
     let _ = writeln!(
         md,
@@ -335,23 +357,27 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          (iterations, wall time of the case) and, for each limit, \
          time(limit) / time(Eyre-Milton); the bar is at most {COST_BAR}.\n"
     );
-    let _ = writeln!(
-        md,
-        "| problem | Eyre-Milton c = {EM_CONTRAST} (iterations, s) | rotated c = 0 | rotated c = inf | staggered c = 0 | staggered c = inf |"
+    let mut cost = Table::new(
+        "fft_discretizations_cost",
+        [
+            "problem".to_string(),
+            format!("Eyre-Milton c = {EM_CONTRAST} (iterations, s)"),
+            "rotated c = 0".into(),
+            "rotated c = inf".into(),
+            "staggered c = 0".into(),
+            "staggered c = inf".into(),
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
     let (mut met, mut compared) = (0, 0);
     for problem in problems() {
         let em = reference.find(Discretization::Fourier, finest, problem, EM_CONTRAST);
-        let mut line = format!(
-            "| {} | {} |",
-            problem.name(),
-            em.map_or("-".to_string(), |r| format!(
-                "{} ({:.2} s)",
-                iterations(r),
-                r.seconds
-            ))
-        );
+        let mut line = vec![
+            Entry::text(problem.name()),
+            em.map_or(Entry::text("-"), |r| {
+                Entry::text(iterations(r))
+                    .with_note(Entry::number(r.seconds, Format::Fixed(2)).unit("s"))
+            }),
+        ];
         for d in FINITE_DIFFERENCES {
             for c in LIMITS {
                 let cell = match (em, runner.find(d, finest, problem, c)) {
@@ -361,18 +387,18 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
                         if ratio <= COST_BAR {
                             met += 1;
                         }
-                        format!(
-                            "{ratio:.2} ({})",
-                            if ratio <= COST_BAR { "within" } else { "over" }
-                        )
+                        Entry::number(ratio, Format::Fixed(2)).with_note(Entry::text(
+                            if ratio <= COST_BAR { "within" } else { "over" },
+                        ))
                     }
-                    _ => "-".to_string(),
+                    _ => Entry::text("-"),
                 };
-                let _ = write!(line, " {cell} |");
+                line.push(cell);
             }
         }
-        let _ = writeln!(md, "{line}");
+        cost.push(line);
     }
+    md.push_str(&out.table(cost));
     let _ = writeln!(
         md,
         "\n{met} of {compared} limit solves at N = {finest} take at most {COST_BAR} times the \

@@ -25,6 +25,7 @@ use crate::core::context::RunContext;
 use crate::core::error::Result;
 use crate::core::figure::Figure;
 use crate::core::results::CaseRecord;
+use crate::core::table::Table;
 use crate::stages::dem::elastic::DemElasticConfig;
 use crate::stages::dem::thermal::DemThermalConfig;
 use crate::stages::fem::FemConfig;
@@ -47,6 +48,10 @@ pub struct Setup {
     pub dem_elastic: DemElasticConfig,
     pub fem: FemConfig,
     pub fft: FftConfig,
+    /// The extended profile (`reproduce --extended`): the studies' largest particle
+    /// counts, beyond the default run's.
+    #[serde(default)]
+    pub extended: bool,
 }
 
 /// The thermal and elastic DEM of one packing (the studies that vary the packing).
@@ -67,6 +72,55 @@ impl DemPair {
         answer.get(property).ok_or_else(|| {
             crate::core::error::Error::numerical(format!("no {} in the DEM", property.name()))
         })
+    }
+}
+
+impl DemPair {
+    /// The DEM's `properties[k]` for `cases[k]`, every case of one problem solved as one
+    /// sweep of its method (the packing, the calibration and the symbolic factorization
+    /// shared across the contrasts).
+    pub fn values(&self, cases: &[Case], properties: &[Property]) -> Result<Vec<f64>> {
+        use crate::core::method::Method;
+        let answers: Vec<std::sync::Mutex<Option<Result<f64>>>> =
+            cases.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        for thermal in [true, false] {
+            let picked: Vec<usize> = (0..cases.len())
+                .filter(|&k| (cases[k].problem == Problem::Thermal) == thermal)
+                .collect();
+            if picked.is_empty() {
+                continue;
+            }
+            let group: Vec<Case> = picked.iter().map(|&k| cases[k].clone()).collect();
+            let done = |i: usize, answer: Result<crate::core::case::Effective>| {
+                let k = picked[i];
+                let value = answer.and_then(|a| {
+                    a.get(properties[k]).ok_or_else(|| {
+                        crate::core::error::Error::numerical(format!(
+                            "no {} in the DEM",
+                            properties[k].name()
+                        ))
+                    })
+                });
+                *answers[k].lock().unwrap_or_else(|p| p.into_inner()) = Some(value);
+            };
+            if thermal {
+                self.thermal.solve_sweep(&group, &done);
+            } else {
+                self.elastic.solve_sweep(&group, &done);
+            }
+        }
+        answers
+            .into_iter()
+            .map(|a| {
+                a.into_inner()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .unwrap_or_else(|| {
+                        Err(crate::core::error::Error::numerical(
+                            "a DEM case was not solved",
+                        ))
+                    })
+            })
+            .collect()
     }
 }
 
@@ -117,6 +171,65 @@ impl Setup {
     }
 }
 
+/// The FE of the studies' references: conforming mesh (fibres as mesh edges), curved P2
+/// elements, h = 0.03 of the cell width with the refinement check at h / 2, whose
+/// Richardson estimate is each value's stated error; quick: h = 0.06 without the check.
+/// The paper's FE rows (the contrast tables) keep the structured mesh of the cases.
+pub fn reference_fem(quick: bool) -> FemConfig {
+    FemConfig {
+        mesh: crate::stages::fem::MeshKind::Conforming,
+        element: crate::stages::fem::ElementKind::P2,
+        mesh_size: Some(if quick { 0.06 } else { 0.03 }),
+        refine_check: !quick,
+        ..FemConfig::default()
+    }
+}
+
+/// An FE reference value: the value and the error the FE states for it (absolute, the
+/// Richardson estimate of the refinement check; `None` without the check).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    pub value: f64,
+    pub error_estimate: Option<f64>,
+}
+
+impl StudyInput<'_> {
+    /// The FE reference of `case`'s `property` ([`reference_fem`]): periodic when
+    /// `periodic`, else with the DEM-style conditions of the plate. Solved once per run
+    /// context, so every study asking for the same case shares the solve.
+    pub fn fe_reference(
+        &self,
+        case: &Case,
+        property: Property,
+        periodic: bool,
+    ) -> Result<Reference> {
+        use crate::core::method::Method;
+        let fem = crate::stages::fem::FemMethod::new(
+            reference_fem(self.quick),
+            periodic,
+            &self.setup.homogeneous_test,
+        )
+        .in_context(self.context);
+        let answer = fem.solve(case)?;
+        let value = answer.get(property).ok_or_else(|| {
+            crate::core::error::Error::numerical(format!(
+                "no {} in the FE reference",
+                property.name()
+            ))
+        })?;
+        let name = format!("{property:?}").to_lowercase();
+        let error_estimate = answer
+            .info
+            .extra
+            .get(&format!("error_estimate_{name}"))
+            .copied();
+        Ok(Reference {
+            value,
+            error_estimate,
+        })
+    }
+}
+
 /// What a study reads: the run's settings, its shared intermediate results and its case
 /// results (a study takes a value from a record instead of solving it again).
 pub struct StudyInput<'a> {
@@ -130,12 +243,15 @@ pub struct StudyInput<'a> {
 }
 
 /// What a study leaves: the data files it wrote (CSV, JSON, VTK; names relative to the
-/// output folder), the figures for the report to render, and its Markdown section
-/// (figures and files linked by name).
+/// output folder), the figures for the report to render, its tables as data, and its
+/// Markdown section (figures and files linked by name, each table standing as its
+/// placeholder line, [`Table::placeholder`], which the report replaces by the table).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StudyOutput {
     pub files: Vec<String>,
     pub figures: Vec<Figure>,
+    #[serde(default)]
+    pub tables: Vec<Table>,
     pub report: String,
 }
 
@@ -145,6 +261,18 @@ impl StudyOutput {
         crate::core::io::write_atomic(&input.out.join(name), bytes)?;
         self.files.push(name.to_string());
         Ok(())
+    }
+
+    /// Adds `table` and returns its placeholder line (with its newline) for the Markdown.
+    pub fn table(&mut self, table: Table) -> String {
+        let line = format!("{}\n", table.placeholder());
+        self.tables.push(table);
+        line
+    }
+
+    /// The Markdown section with every table in place (what the report shows).
+    pub fn markdown(&self) -> String {
+        crate::core::table::fill(&self.report, &self.tables)
     }
 
     /// Lists the files at `paths` (written by a stage's writer into the output folder).
@@ -246,3 +374,89 @@ pub const STUDIES: [Study; 10] = [
         run: dem_ligaments::run,
     },
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
+
+    fn input<'a>(setup: &'a Setup, context: &'a std::sync::Arc<RunContext>) -> StudyInput<'a> {
+        StudyInput {
+            setup,
+            context,
+            results: &[],
+            quick: false,
+            out: Path::new("."),
+        }
+    }
+
+    /// The studies' FE reference of the paper's cell (a square array) meets the exact
+    /// Rayleigh conductivity within its stated error (times a safety factor of 10), and
+    /// that error is small against the DEM errors it judges (1e-4).
+    #[test]
+    fn fe_reference_meets_the_exact_conductivity_within_its_stated_error() {
+        let setup = crate::app::config::Config::default().setup().unwrap();
+        let context = RunContext::shared();
+        let input = input(&setup, &context);
+        for c in [0.01, 100.0] {
+            let case = setup.case(Problem::Thermal, c).unwrap();
+            let r = input
+                .fe_reference(&case, Property::Conductivity, true)
+                .unwrap();
+            let exact = rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)
+                .unwrap()
+                .tensor[1][1];
+            let estimate = r
+                .error_estimate
+                .expect("the refinement check states an error");
+            assert!(estimate < 1e-4 * exact, "c = {c}: estimate {estimate:e}");
+            assert!(
+                (r.value - exact).abs() <= 10.0 * estimate + 1e-12 * exact,
+                "c = {c}: FE {} vs exact {exact} (stated error {estimate:e})",
+                r.value
+            );
+        }
+    }
+
+    /// The DEM values solved as sweeps (shared calibration and symbolic factorization)
+    /// are the values of one solve per case, to round-off (1e-12 relative).
+    #[test]
+    fn dem_values_as_sweeps_match_single_solves() {
+        let setup = crate::app::config::Config::default().setup().unwrap();
+        let context = RunContext::shared();
+        let tension = Problem::Tension {
+            top: crate::core::case::TopEdge::Plane,
+        };
+        for boundary in [
+            crate::stages::packing::PackingBoundary::Walls,
+            crate::stages::packing::PackingBoundary::Periodic,
+        ] {
+            let mut packing = setup.packing.clone();
+            packing.particles = 400;
+            packing.boundary = boundary;
+            let dem = setup.dem_methods(packing, setup.dem_elastic.clone(), &context);
+            let mut cases = Vec::new();
+            let mut properties = Vec::new();
+            for (problem, property) in [
+                (Problem::Thermal, Property::Conductivity),
+                (tension, Property::Young),
+                (tension, Property::Poisson),
+                (Problem::Shear, Property::Shear),
+            ] {
+                for c in [0.01, 10.0, 100.0] {
+                    cases.push(setup.case(problem, c).unwrap());
+                    properties.push(property);
+                }
+            }
+            let swept = dem.values(&cases, &properties).unwrap();
+            for ((case, &property), v) in cases.iter().zip(&properties).zip(swept) {
+                let single = dem.value(case, property).unwrap();
+                assert!(
+                    (v - single).abs() <= 1e-12 * single.abs(),
+                    "{boundary:?} {property:?} c = {}: sweep {v} vs single {single}",
+                    case.contrast
+                );
+            }
+        }
+    }
+}

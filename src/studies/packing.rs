@@ -4,6 +4,7 @@
 /// This file, whose code fingerprint keys the study's stored record.
 pub const SOURCE: &str = file!();
 
+use crate::core::table::{Entry, Format, Table};
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -124,43 +125,66 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
          {boundary}, {last}. Contact: gap below the stated tolerance; \
          rattlers (fewer than 3 contacts, walls included) excluded from the coordination. \
          Overlaps relative to the smaller radius of the pair. \
-         Targets (paper): compacity 0.85, coordination 4.5, CV 0.3.\n\n\
-         | seed | N | compacity | coordination | rattlers | CV | fabric anisotropy | max overlap | mean overlap | events | DEM steps | s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         Targets (paper): compacity 0.85, coordination 4.5, CV 0.3.\n\n",
+    );
+    let mut output = StudyOutput::default();
+    let mut table = Table::new(
+        "packing_seeds",
+        [
+            "seed",
+            "N",
+            "compacity",
+            "coordination",
+            "rattlers",
+            "CV",
+            "fabric anisotropy",
+            "max overlap",
+            "mean overlap",
+            "events",
+            "DEM steps",
+            "s",
+        ],
     );
     for (seed, p) in seeds.iter().zip(&samples) {
         let s = &p.stats;
         let [low, high] = stats::eigenvalues(&s.fabric);
         csv.push_str(&csv_row(*seed, s));
         csv.push('\n');
-        report.push_str(&format!(
-            "| {seed} | {} | {:.4} | {:.3} | {} | {:.4} | {:.3} | {:.2e} | {:.2e} | {} | {} | {:.2} |\n",
-            s.particles,
-            s.compacity,
-            s.coordination_contacts,
-            s.rattlers,
-            s.cv,
-            (high - low) / high,
-            s.max_overlap,
-            s.mean_overlap,
-            s.events,
-            s.dem_steps,
-            s.seconds
-        ));
+        let count = |n: f64| Entry::number(n, Format::Plain);
+        table.push(vec![
+            count(*seed as f64),
+            count(s.particles as f64),
+            Entry::number(s.compacity, Format::Fixed(4)),
+            Entry::number(s.coordination_contacts, Format::Fixed(3)),
+            count(s.rattlers as f64),
+            Entry::number(s.cv, Format::Fixed(4)),
+            Entry::number((high - low) / high, Format::Fixed(3)),
+            Entry::number(s.max_overlap, Format::Scientific(2)),
+            Entry::number(s.mean_overlap, Format::Scientific(2)),
+            count(s.events as f64),
+            count(s.dem_steps as f64),
+            Entry::number(s.seconds, Format::Fixed(2)),
+        ]);
     }
+    report.push_str(&output.table(table));
     if let Some(p) = samples.first() {
         report.push_str(
             "\nCoordination versus the contact tolerance (first packing; gap below the \
-             tolerance times the mean radius counts as a contact):\n\n\
-             | tolerance / mean radius | coordination | rattlers |\n|---|---|---|\n",
+             tolerance times the mean radius counts as a contact):\n\n",
+        );
+        let mut sweep = Table::new(
+            "packing_tolerance",
+            ["tolerance / mean radius", "coordination", "rattlers"],
         );
         for tol in TOLERANCE_SWEEP {
             let s = stats::measure_in(&p.domain, &p.centres, &p.radii, tol * p.stats.mean_radius);
-            report.push_str(&format!(
-                "| {tol} | {:.3} | {} |\n",
-                s.coordination_contacts, s.rattlers
-            ));
+            sweep.push(vec![
+                Entry::number(tol, Format::Plain),
+                Entry::number(s.coordination_contacts, Format::Fixed(3)),
+                Entry::number(s.rattlers as f64, Format::Plain),
+            ]);
         }
+        report.push_str(&output.table(sweep));
         report.push_str(
             "\nA frictionless jammed packing is isostatic (z = 4 on the load-bearing \
              network, fewer next to the walls): the paper's 4.5 needs either friction, a \
@@ -168,10 +192,7 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
         );
     }
     report.push_str("\nStatistics: `packing.csv`. Packing times: the wall-clock time of each packing, alone or beside others on a shared machine.\n");
-    let mut output = StudyOutput {
-        report,
-        ..StudyOutput::default()
-    };
+    output.report = report;
     output.write(input, "packing.csv", csv.as_bytes())?;
     Ok(output)
 }

@@ -5,7 +5,7 @@
 /// This file, whose code fingerprint keys the study's stored record.
 pub const SOURCE: &str = file!();
 
-use std::fmt::Write as _;
+use crate::core::table::{Entry, Table};
 
 use super::{Setup, StudyInput, StudyOutput};
 use crate::core::case::Cell;
@@ -108,23 +108,16 @@ fn sample(
     })
 }
 
-/// Markdown table of the ECD criteria and network statistics of the samples.
-fn statistics_table(samples: &[(&str, &Sample)]) -> String {
-    let mut s = String::from("| | ");
-    s += &samples.iter().map(|x| x.0).collect::<Vec<_>>().join(" | ");
-    s += " |\n|---|";
-    s += &"---|".repeat(samples.len());
-    s.push('\n');
+/// The table of the ECD criteria and network statistics of the samples (one column
+/// per sample, one row per statistic).
+fn statistics_table(samples: &[(&str, &Sample)]) -> Table {
+    let mut headers = vec![String::new()];
+    headers.extend(samples.iter().map(|x| x.0.to_string()));
+    let mut table = Table::new("tessellation_statistics", headers);
     let mut row = |label: &str, f: &dyn Fn(&Sample) -> String| {
-        let _ = writeln!(
-            s,
-            "| {label} | {} |",
-            samples
-                .iter()
-                .map(|x| f(x.1))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
+        let mut cells = vec![Entry::text(label)];
+        cells.extend(samples.iter().map(|x| Entry::text(f(x.1))));
+        table.push(cells);
     };
     row("particles N", &|x| x.packing.centres.len().to_string());
     row("compacity (paper 0.85)", &|x| {
@@ -209,7 +202,7 @@ fn statistics_table(samples: &[(&str, &Sample)]) -> String {
     row("tessellation time (s)", &|x| {
         format!("{:.4}", x.tessellation_seconds)
     });
-    s
+    table
 }
 
 /// What the study depends on: the packing settings and the cell.
@@ -269,7 +262,10 @@ pub fn run(input: &StudyInput<'_>) -> Result<StudyOutput> {
     output.add_paths(write_network_vtk(&case.network, Some(&fibre), out, "case")?);
 
     let mut report = String::from("## Packing and tessellation (Equivalent Continuous Domain)\n\n");
-    report += &statistics_table(&[("Fig. 1 example", &small), ("case packing", &case)]);
+    report += &output.table(statistics_table(&[
+        ("Fig. 1 example", &small),
+        ("case packing", &case),
+    ]));
     report += "\n";
     report += "Contact: gap d_ij - r_i - r_j below the stated tolerance. Bonds are the contacts \
         united with the Delaunay edges of the centres (spade); a Delaunay edge that is not a \
