@@ -8,7 +8,10 @@
 //!
 //! - A component is a folder of files under `src/stages/` (a stage's files call each
 //!   other and extend each other's types, so they are hashed together), and a single file
-//!   everywhere else (`core`, `studies`, `harness`, `report`, `app`).
+//!   everywhere else (`core`, `studies`, `harness`, `report`, `app`). A stage's settings
+//!   (`config.rs`: the configuration section, its choices and checks, importing only the
+//!   core) are a component of their own, so that code holding a stage's settings without
+//!   calling the stage (the studies' shared setup) does not reach the stage's code.
 //! - A file reaches the components of the modules its code names: paths from `crate::`,
 //!   `super::` and `self::`, the names a `use` brings in, and the modules it declares,
 //!   by the longest prefix of the path that is a source file. Whole-line comments and the
@@ -44,7 +47,7 @@ fn main() {
 
     let component_of = |file: &str| -> String {
         let path = Path::new(file);
-        if file.starts_with("src/stages/") {
+        if file.starts_with("src/stages/") && !file.ends_with("/config.rs") {
             path.parent()
                 .expect("a folder")
                 .to_string_lossy()

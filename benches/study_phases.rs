@@ -77,7 +77,12 @@ fn main() {
                 }
             };
             let network_seconds = start.elapsed().as_secs_f64();
-            let dem = setup.dem_methods(packing.clone(), setup.dem_elastic.clone(), &context);
+            let dem = demhom::studies::dem_pair::dem_methods(
+                &setup,
+                packing.clone(),
+                setup.dem_elastic.clone(),
+                &context,
+            );
             // The calibration: the first elastic solve at c = 1 minus a second one.
             let homogeneous = setup.case(tension, 1.0).expect("case");
             let t = Instant::now();

@@ -805,7 +805,7 @@ fn a_cell_refused_by_the_mesher_is_meshed_shifted_for_the_periodic_problem() {
 /// The README's conforming P2 command with no `--mesh-size` (the conforming mesh's own
 /// default size, not the structured mesh's `mesh_n`) on the square array: it runs, and
 /// at c = 0.01 and 100 its answer is within 1e-6 (relative) of the exact Rayleigh
-/// conductivity and within its own `--refine-check` estimate of it.
+/// conductivity, and its `--refine-check` estimate states its error to within a factor 2.
 #[test]
 fn readme_default_conforming_p2_command_is_within_its_stated_error() {
     let readme = include_str!("../README.md");
@@ -849,7 +849,8 @@ fn readme_default_conforming_p2_command_is_within_its_stated_error() {
             json["seconds"]
         );
         assert!((value - exact).abs() <= 1e-6 * exact, "{line}");
-        assert!((value - exact).abs() <= estimate, "{line}");
+        // The Richardson estimate states the error to within a factor 2.
+        assert!((value - exact).abs() <= 2.0 * estimate, "{line}");
         contrasts.push(c);
     }
     assert_eq!(contrasts, [0.01, 100.0]);

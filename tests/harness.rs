@@ -73,6 +73,13 @@ fn quick_profile_writes_tables_figures_report_and_passes_its_bands() {
     // Every value in its quick band.
     ok(&["check", "--against", "references", out]);
     compare_with_snapshot(dir.path());
+    // Today's code recomputes every stored record, case and study, to the last digit.
+    let verified = ok(&["reproduce", "--quick", "--out", out, "--verify"]);
+    assert!(
+        verified.contains("verified 364 cases and 10 studies")
+            && verified.contains(": 0 values differ"),
+        "{verified}"
+    );
 }
 
 /// The committed quick-profile snapshot: `results.csv` and every `table_*.csv`.
@@ -305,9 +312,20 @@ fn a_rerun_computes_nothing_and_a_study_setting_recomputes_only_its_study() {
     assert_eq!(second["studies_computed"], serde_json::json!([]));
     assert_eq!(second["studies_reused"].as_array().unwrap().len(), 10);
     // Everything is re-rendered from the stored records: the same report, except the
-    // column that says whether a study was computed or reused.
-    let reused = read(&dir.path().join("REPORT.md")).replace("| reused |", "| computed |");
-    assert_eq!(reused, report);
+    // column that says whether a study was computed or reused and the times of this
+    // run's phases (cases, studies, figures).
+    let this_run = |text: &str| -> String {
+        text.lines()
+            .filter(|l| {
+                !["| cases |", "| studies |", "| figures |"]
+                    .iter()
+                    .any(|p| l.starts_with(p))
+            })
+            .map(|l| format!("{}\n", l.replace("| reused |", "| computed |")))
+            .collect()
+    };
+    let rerun = read(&dir.path().join("REPORT.md"));
+    assert_eq!(this_run(&rerun), this_run(&report));
     // Each configuration keeps the earlier changes and adds one.
     let mut text = String::new();
     for (section, study) in [
@@ -534,4 +552,142 @@ fn a_killed_run_leaves_only_complete_records_and_the_next_run_finishes() {
         "the killed run was interrupted before the end"
     );
     assert_eq!(count(&cases), computed + reused);
+}
+
+/// Sets the `code` field of a stored JSON record to a fingerprint no code has.
+fn stamp_stale(record: &Path) {
+    let mut json: serde_json::Value = serde_json::from_str(&read(record)).unwrap();
+    json["code"] = serde_json::json!("0000000000000000");
+    std::fs::write(record, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+}
+
+/// A stored record holds the fingerprint of the code that computed it. Records whose
+/// fingerprint is not today's (here: the FFT's cases and the packing study, as after a
+/// change to their code) are recomputed, and only those, with the reason "code changed".
+/// `--verify` recomputes stored records: it passes on records the code computed and
+/// names, with exit 1, a value edited by hand in a case record and in a study's data.
+#[test]
+fn records_are_tied_to_their_code_and_verify_names_every_changed_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    ok(&["reproduce", "--quick", "--out", out]);
+    let cases = dir.path().join("cases");
+    let mut fft_cases = Vec::new();
+    for entry in std::fs::read_dir(&cases).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        if name.starts_with("fft__") {
+            stamp_stale(&cases.join(&name));
+            fft_cases.push(name);
+        }
+    }
+    fft_cases.sort();
+    assert_eq!(fft_cases.len(), 39, "3 problems x 13 contrasts");
+    stamp_stale(&dir.path().join("studies").join("packing.json"));
+
+    ok(&["reproduce", "--quick", "--out", out]);
+    let rerun = log(dir.path());
+    let computed: Vec<String> = rerun["computed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(computed, fft_cases);
+    for name in &fft_cases {
+        assert_eq!(rerun["reasons"][name], "code changed", "{name}");
+    }
+    assert_eq!(rerun["studies_computed"], serde_json::json!(["packing"]));
+    assert_eq!(rerun["study_reasons"]["packing"], "code changed");
+
+    let verify = |extra: &[&str]| {
+        let mut args = vec!["reproduce", "--quick", "--out", out, "--verify"];
+        args.extend_from_slice(extra);
+        demhom(&args)
+    };
+    let subset = ["--methods", "fft,hashin", "--studies", "packing"];
+    let clean = verify(&subset);
+    let stdout = String::from_utf8_lossy(&clean.stdout);
+    assert!(clean.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("verified 52 cases and 1 studies") && stdout.contains(": 0 values differ"),
+        "{stdout}"
+    );
+
+    // One case value and one cell of a study's data file, edited by hand.
+    let case = cases.join("fft__thermal__c10.json");
+    let mut json: serde_json::Value = serde_json::from_str(&read(&case)).unwrap();
+    let value = json["values"][0][1].as_f64().unwrap();
+    json["values"][0][1] = serde_json::json!(value * 1.001);
+    std::fs::write(&case, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+    let packing = dir.path().join("packing.csv");
+    let text = read(&packing);
+    let header = text.lines().next().unwrap();
+    let row = text.lines().nth(1).unwrap();
+    let cells: Vec<&str> = row.split(',').collect();
+    let column = header
+        .split(',')
+        .position(|h| h != "seconds" && !h.ends_with("_seconds"))
+        .unwrap();
+    let mut edited: Vec<String> = cells.iter().map(|c| c.to_string()).collect();
+    edited[column] = format!("{}9", cells[column]);
+    std::fs::write(&packing, text.replacen(row, &edited.join(","), 1)).unwrap();
+
+    let dirty = verify(&subset);
+    let stdout = String::from_utf8_lossy(&dirty.stdout);
+    assert_eq!(dirty.status.code(), Some(1), "{stdout}");
+    let differs: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("differs:"))
+        .collect();
+    assert_eq!(differs.len(), 2, "{stdout}");
+    assert!(
+        differs[0].contains("fft__thermal__c10.json") && differs[0].contains("conductivity"),
+        "{stdout}"
+    );
+    assert!(
+        differs[1].contains("study packing") && differs[1].contains("packing.csv"),
+        "{stdout}"
+    );
+    // A tolerance wider than the edit lets the case value pass.
+    let tolerant = verify(&["--methods", "fft", "--tolerance", "0.01"]);
+    assert!(
+        tolerant.status.success(),
+        "{}",
+        String::from_utf8_lossy(&tolerant.stdout)
+    );
+
+    // An empty folder has nothing to verify: an error, not a pass.
+    let empty = tempfile::tempdir().unwrap();
+    let none = demhom(&[
+        "reproduce",
+        "--quick",
+        "--out",
+        empty.path().to_str().unwrap(),
+        "--verify",
+    ]);
+    assert_eq!(
+        none.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&none.stderr)
+    );
+}
+
+/// The committed study records (`reports/studies/`) were computed by this commit's code:
+/// each carries the fingerprint of its study's code today, so a fresh clone's main job
+/// reuses no study that its own code would not compute (it recomputes the others).
+#[test]
+fn committed_study_records_carry_the_fingerprint_of_this_commits_code() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/studies");
+    for study in demhom::studies::registry::STUDIES {
+        let path = folder.join(format!("{}.json", study.name));
+        let json: serde_json::Value = serde_json::from_str(&read(&path)).unwrap();
+        let code = demhom::core::code::of(study.source).unwrap();
+        assert_eq!(
+            json["code"].as_str(),
+            Some(code.as_str()),
+            "{}: computed by other code; `make reproduce-tables` recomputes it",
+            path.display()
+        );
+    }
 }

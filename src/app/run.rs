@@ -222,7 +222,7 @@ pub fn merge(
     write_outputs(&outputs, &kept, &studies, &mut log)
 }
 
-/// Runs (or reuses) every study of [`crate::studies::STUDIES`] with the case records
+/// Runs (or reuses) every study of [`crate::studies::registry::STUDIES`] with the case records
 /// `records`, in parallel, and lists each in `log.studies`. With the environment
 /// variable `DEMHOM_STUDIES_ONE_BY_ONE` set, one study at a time instead, each with the
 /// CPU seconds it took (for profiling: parallel studies share the cores).
@@ -240,7 +240,7 @@ pub fn run_all_studies(
     };
     let one_by_one = std::env::var_os("DEMHOM_STUDIES_ONE_BY_ONE").is_some();
     let (studies, cpu): (Vec<StudyRun>, Vec<Option<f64>>) = if one_by_one {
-        crate::studies::STUDIES
+        crate::studies::registry::STUDIES
             .iter()
             .map(|study| {
                 let before = crate::harness::process_cpu_seconds();
@@ -252,7 +252,7 @@ pub fn run_all_studies(
             })
             .unzip()
     } else {
-        let runs = run_studies(&crate::studies::STUDIES, &input, outputs.force);
+        let runs = run_studies(&crate::studies::registry::STUDIES, &input, outputs.force);
         let cpu = vec![None; runs.len()];
         (runs, cpu)
     };

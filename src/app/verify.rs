@@ -12,7 +12,8 @@ use crate::harness::store::{self, Recompute};
 use crate::harness::studies::{run_studies, studies_dir, StudyRecord};
 use crate::harness::verify::{compare_cases, compare_files, Difference};
 use crate::harness::{plan, run_cases};
-use crate::studies::{Study, StudyInput, STUDIES};
+use crate::studies::registry::STUDIES;
+use crate::studies::{Study, StudyInput};
 
 /// What a verification found.
 #[derive(Debug, Default)]

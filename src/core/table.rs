@@ -46,11 +46,18 @@ impl Format {
 pub enum Entry {
     /// Text as written.
     Text(String),
-    /// A number and how to write it.
-    Number { value: f64, format: Format },
+    /// A number and how to write it (stored as a JSON number, or `"inf"`, `"-inf"`,
+    /// `"nan"`: an infinite contrast is a row label).
+    Number {
+        #[serde(with = "real_serde")]
+        value: f64,
+        format: Format,
+    },
     /// A mean and the half-width of its interval, both in `format`: `m ± h`.
     Interval {
+        #[serde(with = "real_serde")]
         mean: f64,
+        #[serde(with = "real_serde")]
         half_width: f64,
         format: Format,
     },
@@ -217,6 +224,44 @@ pub fn fill(markdown: &str, tables: &[Table]) -> String {
     out
 }
 
+/// Serde form of any `f64`: a JSON number, or the string `"inf"`, `"-inf"` or `"nan"`
+/// (JSON has neither infinity nor NaN, which serde_json would write as `null` and not
+/// read back).
+mod real_serde {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(untagged)]
+    enum Stored {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        let stored = match *x {
+            x if x.is_finite() => Stored::Number(x),
+            x if x.is_nan() => Stored::Text("nan".into()),
+            x if x > 0.0 => Stored::Text("inf".into()),
+            _ => Stored::Text("-inf".into()),
+        };
+        stored.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Stored::deserialize(d)? {
+            Stored::Number(x) => Ok(x),
+            Stored::Text(t) => match t.as_str() {
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                "nan" => Ok(f64::NAN),
+                _ => Err(serde::de::Error::custom(format!(
+                    "'{t}' is not a number, \"inf\", \"-inf\" or \"nan\""
+                ))),
+            },
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,5 +291,27 @@ mod tests {
         assert_eq!(t.rows[0][1].value(), Some(1.234567));
         // Text without a placeholder is left as it is.
         assert_eq!(fill("no table\n", &[t]), "no table\n");
+    }
+
+    /// A stored table reads back as the same table, infinite and NaN numbers included
+    /// (a rigid fibre's contrast is a row label), so a stored study is reused.
+    #[test]
+    fn a_table_with_infinite_and_nan_numbers_reads_back_the_same() {
+        let mut t = Table::new("t", ["contrast", "value"]);
+        for c in [0.0, 1e-2, f64::INFINITY, f64::NEG_INFINITY] {
+            t.push(vec![
+                Entry::number(c, Format::Plain),
+                Entry::interval(c, 0.5, Format::Fixed(2)),
+            ]);
+        }
+        t.push(vec![Entry::number(f64::NAN, Format::Plain), "x".into()]);
+        let json = serde_json::to_string(&t).unwrap();
+        assert!(!json.contains("null"), "{json}");
+        let back: Table = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.rows[..4], t.rows[..4]);
+        assert!(back.rows[4][0].value().unwrap().is_nan());
+        assert_eq!(back.markdown(), t.markdown());
+        let bad = json.replacen("\"inf\"", "\"infinite\"", 1);
+        assert!(serde_json::from_str::<Table>(&bad).is_err());
     }
 }

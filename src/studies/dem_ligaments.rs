@@ -110,7 +110,7 @@ fn seeds(quick: bool) -> Vec<u64> {
     }
 }
 
-pub use super::reference_fem;
+use super::reference::reference_fem;
 
 /// What the output depends on (the cells are the study's own, of the paper's size with
 /// the run's thickness).
@@ -400,7 +400,12 @@ fn run_job(input: &StudyInput<'_>, job: Job, cells: &[(Entry, Cell)]) -> Result<
     packing.particles = job.particles;
     packing.seed = job.seed;
     packing.boundary = job.geometry.boundary();
-    let dem = setup.dem_methods(packing.clone(), setup.dem_elastic.clone(), input.context);
+    let dem = super::dem_pair::dem_methods(
+        setup,
+        packing.clone(),
+        setup.dem_elastic.clone(),
+        input.context,
+    );
     let mut points = Vec::new();
     let mine: Vec<&(Entry, Cell)> = cells
         .iter()

@@ -60,7 +60,7 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
         "dem_thermal": setup.dem_thermal,
         "dem_elastic": setup.dem_elastic,
         "particles": particle_counts(quick, setup.extended),
-        "reference_fem": super::reference_fem(quick),
+        "reference_fem": super::reference::reference_fem(quick),
         "seeds": seeds(quick),
     })
 }
@@ -137,7 +137,7 @@ struct Measured {
     values: Vec<Vec<f64>>,
     /// The reference of each quantity: exact (periodic conductivity) or the conforming
     /// P2 FE with its stated error.
-    references: Vec<super::Reference>,
+    references: Vec<super::reference::Reference>,
 }
 
 impl Measured {
@@ -179,12 +179,12 @@ fn measure(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<Measured
         .map(|&(problem, property, c, _)| {
             if periodic && problem == Problem::Thermal {
                 let exact = rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)?;
-                return Ok(super::Reference {
+                return Ok(super::reference::Reference {
                     value: exact.tensor[1][1],
                     error_estimate: Some(0.0),
                 });
             }
-            input.fe_reference(&setup.case(problem, c)?, property, periodic)
+            super::reference::fe_reference(input, &setup.case(problem, c)?, property, periodic)
         })
         .collect::<Result<Vec<_>>>()
         .map_err(|e| Error::numerical(format!("{what}, the FE reference: {e}")))?;
@@ -195,7 +195,12 @@ fn measure(input: &StudyInput<'_>, boundary: PackingBoundary) -> Result<Measured
             packing.particles = n;
             packing.seed = seed;
             packing.boundary = boundary;
-            let dem = setup.dem_methods(packing, setup.dem_elastic.clone(), input.context);
+            let dem = super::dem_pair::dem_methods(
+                setup,
+                packing,
+                setup.dem_elastic.clone(),
+                input.context,
+            );
             let cases = quantities
                 .iter()
                 .map(|&(problem, _, c, _)| setup.case(problem, c))
@@ -359,7 +364,7 @@ fn describe(
 
 /// A reference value with its stated relative error: `1.23456 (± 1.2e-6)`, the exact
 /// value alone.
-pub fn reference_entry(reference: super::Reference) -> Entry {
+pub fn reference_entry(reference: super::reference::Reference) -> Entry {
     let value = Entry::number(reference.value, Format::Fixed(5));
     match reference.error_estimate {
         Some(e) if e > 0.0 => value.with_note(Entry::Joined(vec![

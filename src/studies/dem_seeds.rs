@@ -109,7 +109,7 @@ pub fn settings(setup: &Setup, quick: bool) -> serde_json::Value {
             setup.homogeneous_test.t_initial
         ],
         "seeds": seeds(quick),
-        "reference_fem": super::reference_fem(quick),
+        "reference_fem": super::reference::reference_fem(quick),
         "variants": VARIANTS.iter().map(|v| v.name).collect::<Vec<_>>(),
     })
 }
@@ -124,7 +124,7 @@ struct Measured {
     /// with face sections: the same as with the radii).
     values: Vec<Vec<Vec<f64>>>,
     /// references[boundary][quantity][contrast]: walls (0) and periodic (1).
-    references: [Vec<Vec<super::Reference>>; 2],
+    references: [Vec<Vec<super::reference::Reference>>; 2],
 }
 
 impl Measured {
@@ -141,7 +141,7 @@ impl Measured {
     }
 
     /// The reference of variant `b`'s question.
-    fn reference(&self, b: usize, q: usize, k: usize) -> super::Reference {
+    fn reference(&self, b: usize, q: usize, k: usize) -> super::reference::Reference {
         let periodic = VARIANTS[b].boundary == PackingBoundary::Periodic;
         self.references[usize::from(periodic)][q][k]
     }
@@ -162,7 +162,10 @@ impl Measured {
 /// The references of every quantity and contrast: between walls the conforming P2 FE
 /// with the DEM-style conditions; periodic, the exact square array for the conductivity
 /// (when the cell is one) and the periodic conforming P2 FE otherwise.
-fn references(input: &StudyInput<'_>, periodic: bool) -> Result<Vec<Vec<super::Reference>>> {
+fn references(
+    input: &StudyInput<'_>,
+    periodic: bool,
+) -> Result<Vec<Vec<super::reference::Reference>>> {
     let setup = input.setup;
     let square = setup.cell.is_square_array();
     quantities()
@@ -175,12 +178,17 @@ fn references(input: &StudyInput<'_>, periodic: bool) -> Result<Vec<Vec<super::R
                     if periodic && property == Property::Conductivity && square {
                         let exact =
                             rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)?;
-                        return Ok(super::Reference {
+                        return Ok(super::reference::Reference {
                             value: exact.tensor[1][1],
                             error_estimate: Some(0.0),
                         });
                     }
-                    input.fe_reference(&setup.case(problem, c)?, property, periodic)
+                    super::reference::fe_reference(
+                        input,
+                        &setup.case(problem, c)?,
+                        property,
+                        periodic,
+                    )
                 })
                 .collect()
         })
@@ -226,7 +234,7 @@ fn measure(input: &StudyInput<'_>) -> Result<Measured> {
                         .clone()
                 }
             };
-            let dem = setup.dem_methods(packing, elastic_config, input.context);
+            let dem = super::dem_pair::dem_methods(setup, packing, elastic_config, input.context);
             // Every answered (quantity, contrast) as one list, solved by problem as sweeps.
             let mut cases = Vec::new();
             let mut properties = Vec::new();

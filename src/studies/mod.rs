@@ -7,6 +7,7 @@
 
 pub mod dem_elastic;
 pub mod dem_ligaments;
+pub mod dem_pair;
 pub mod dem_periodic;
 pub mod dem_seeds;
 pub mod dem_thermal;
@@ -14,23 +15,25 @@ pub mod fem;
 pub mod fft;
 pub mod microstructure;
 pub mod packing;
+pub mod reference;
+pub mod registry;
 pub mod tessellation;
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem, Property};
+use crate::core::case::{Case, Cell, HomogeneousTestConfig, Material, Problem};
 use crate::core::context::RunContext;
 use crate::core::error::Result;
 use crate::core::figure::Figure;
 use crate::core::results::CaseRecord;
 use crate::core::table::Table;
-use crate::stages::dem::elastic::DemElasticConfig;
-use crate::stages::dem::thermal::DemThermalConfig;
-use crate::stages::fem::FemConfig;
-use crate::stages::fft::FftConfig;
-use crate::stages::packing::PackingConfig;
+use crate::stages::dem::elastic::config::DemElasticConfig;
+use crate::stages::dem::thermal::config::DemThermalConfig;
+use crate::stages::fem::config::FemConfig;
+use crate::stages::fft::config::FftConfig;
+use crate::stages::packing::config::PackingConfig;
 
 /// The settings a study depends on: the cell, the phases, the sweep and each stage's
 /// section (the application builds it from its configuration).
@@ -54,96 +57,7 @@ pub struct Setup {
     pub extended: bool,
 }
 
-/// The thermal and elastic DEM of one packing (the studies that vary the packing).
-pub struct DemPair {
-    pub thermal: crate::stages::dem::thermal::DemThermal,
-    pub elastic: crate::stages::dem::elastic::DemElastic,
-}
-
-impl DemPair {
-    /// The DEM's `property` for `case`: the thermal DEM for the conduction problem, the
-    /// lattice for the others.
-    pub fn value(&self, case: &Case, property: Property) -> Result<f64> {
-        use crate::core::method::Method;
-        let answer = match case.problem {
-            Problem::Thermal => self.thermal.solve(case)?,
-            _ => self.elastic.solve(case)?,
-        };
-        answer.get(property).ok_or_else(|| {
-            crate::core::error::Error::numerical(format!("no {} in the DEM", property.name()))
-        })
-    }
-}
-
-impl DemPair {
-    /// The DEM's `properties[k]` for `cases[k]`, every case of one problem solved as one
-    /// sweep of its method (the packing, the calibration and the symbolic factorization
-    /// shared across the contrasts).
-    pub fn values(&self, cases: &[Case], properties: &[Property]) -> Result<Vec<f64>> {
-        use crate::core::method::Method;
-        let answers: Vec<std::sync::Mutex<Option<Result<f64>>>> =
-            cases.iter().map(|_| std::sync::Mutex::new(None)).collect();
-        for thermal in [true, false] {
-            let picked: Vec<usize> = (0..cases.len())
-                .filter(|&k| (cases[k].problem == Problem::Thermal) == thermal)
-                .collect();
-            if picked.is_empty() {
-                continue;
-            }
-            let group: Vec<Case> = picked.iter().map(|&k| cases[k].clone()).collect();
-            let done = |i: usize, answer: Result<crate::core::case::Effective>| {
-                let k = picked[i];
-                let value = answer.and_then(|a| {
-                    a.get(properties[k]).ok_or_else(|| {
-                        crate::core::error::Error::numerical(format!(
-                            "no {} in the DEM",
-                            properties[k].name()
-                        ))
-                    })
-                });
-                *answers[k].lock().unwrap_or_else(|p| p.into_inner()) = Some(value);
-            };
-            if thermal {
-                self.thermal.solve_sweep(&group, &done);
-            } else {
-                self.elastic.solve_sweep(&group, &done);
-            }
-        }
-        answers
-            .into_iter()
-            .map(|a| {
-                a.into_inner()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .unwrap_or_else(|| {
-                        Err(crate::core::error::Error::numerical(
-                            "a DEM case was not solved",
-                        ))
-                    })
-            })
-            .collect()
-    }
-}
-
 impl Setup {
-    /// The thermal and elastic DEM of the run's settings on `packing`, with the lattice
-    /// settings `elastic`, sharing `context` (the studies that vary the packing).
-    pub fn dem_methods(
-        &self,
-        packing: PackingConfig,
-        elastic: DemElasticConfig,
-        context: &std::sync::Arc<crate::core::context::RunContext>,
-    ) -> DemPair {
-        let thermal = crate::stages::dem::thermal::DemThermal::new(
-            self.dem_thermal.clone(),
-            packing.clone(),
-            &self.homogeneous_test,
-        )
-        .in_context(context);
-        let elastic =
-            crate::stages::dem::elastic::DemElastic::new(packing, elastic).in_context(context);
-        DemPair { thermal, elastic }
-    }
-
     /// The cell.
     pub fn cell(&self) -> Cell {
         self.cell.clone()
@@ -168,65 +82,6 @@ impl Setup {
     /// The homogeneous case (contrast 1) for `problem`.
     pub fn homogeneous_case(&self, problem: Problem) -> Result<Case> {
         self.case(problem, 1.0)
-    }
-}
-
-/// The FE of the studies' references: conforming mesh (fibres as mesh edges), curved P2
-/// elements, h = 0.03 of the cell width with the refinement check at h / 2, whose
-/// Richardson estimate is each value's stated error; quick: h = 0.06 without the check.
-/// The paper's FE rows (the contrast tables) keep the structured mesh of the cases.
-pub fn reference_fem(quick: bool) -> FemConfig {
-    FemConfig {
-        mesh: crate::stages::fem::MeshKind::Conforming,
-        element: crate::stages::fem::ElementKind::P2,
-        mesh_size: Some(if quick { 0.06 } else { 0.03 }),
-        refine_check: !quick,
-        ..FemConfig::default()
-    }
-}
-
-/// An FE reference value: the value and the error the FE states for it (absolute, the
-/// Richardson estimate of the refinement check; `None` without the check).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Reference {
-    pub value: f64,
-    pub error_estimate: Option<f64>,
-}
-
-impl StudyInput<'_> {
-    /// The FE reference of `case`'s `property` ([`reference_fem`]): periodic when
-    /// `periodic`, else with the DEM-style conditions of the plate. Solved once per run
-    /// context, so every study asking for the same case shares the solve.
-    pub fn fe_reference(
-        &self,
-        case: &Case,
-        property: Property,
-        periodic: bool,
-    ) -> Result<Reference> {
-        use crate::core::method::Method;
-        let fem = crate::stages::fem::FemMethod::new(
-            reference_fem(self.quick),
-            periodic,
-            &self.setup.homogeneous_test,
-        )
-        .in_context(self.context);
-        let answer = fem.solve(case)?;
-        let value = answer.get(property).ok_or_else(|| {
-            crate::core::error::Error::numerical(format!(
-                "no {} in the FE reference",
-                property.name()
-            ))
-        })?;
-        let name = format!("{property:?}").to_lowercase();
-        let error_estimate = answer
-            .info
-            .extra
-            .get(&format!("error_estimate_{name}"))
-            .copied();
-        Ok(Reference {
-            value,
-            error_estimate,
-        })
     }
 }
 
@@ -301,83 +156,10 @@ pub struct Study {
     pub run: fn(input: &StudyInput<'_>) -> Result<StudyOutput>,
 }
 
-/// Every study, in report order.
-pub const STUDIES: [Study; 10] = [
-    Study {
-        name: "packing",
-        settings: packing::settings,
-        source: packing::SOURCE,
-        reads: &[],
-        run: packing::run,
-    },
-    Study {
-        name: "tessellation",
-        settings: tessellation::settings,
-        source: tessellation::SOURCE,
-        reads: &[],
-        run: tessellation::run,
-    },
-    Study {
-        name: "fem",
-        settings: fem::settings,
-        source: fem::SOURCE,
-        reads: &["fem", "fem-periodic"],
-        run: fem::run,
-    },
-    Study {
-        name: "fft",
-        settings: fft::settings,
-        source: fft::SOURCE,
-        reads: &[],
-        run: fft::run,
-    },
-    Study {
-        name: "dem_thermal",
-        settings: dem_thermal::settings,
-        source: dem_thermal::SOURCE,
-        reads: &["dem"],
-        run: dem_thermal::run,
-    },
-    Study {
-        name: "dem_elastic",
-        settings: dem_elastic::settings,
-        source: dem_elastic::SOURCE,
-        reads: &["dem"],
-        run: dem_elastic::run,
-    },
-    Study {
-        name: "dem_periodic",
-        settings: dem_periodic::settings,
-        source: dem_periodic::SOURCE,
-        reads: &["fem", "fem-periodic"],
-        run: dem_periodic::run,
-    },
-    Study {
-        name: "dem_walls",
-        settings: dem_periodic::settings_walls,
-        source: dem_periodic::SOURCE,
-        reads: &["fem", "fem-periodic"],
-        run: dem_periodic::run_walls,
-    },
-    Study {
-        name: "dem_seeds",
-        settings: dem_seeds::settings,
-        source: dem_seeds::SOURCE,
-        reads: &["fem", "fem-periodic"],
-        run: dem_seeds::run,
-    },
-    Study {
-        name: "dem_ligaments",
-        settings: dem_ligaments::settings,
-        source: dem_ligaments::SOURCE,
-        reads: &[],
-        run: dem_ligaments::run,
-    },
-];
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::case::Property;
     use crate::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
 
     fn input<'a>(setup: &'a Setup, context: &'a std::sync::Arc<RunContext>) -> StudyInput<'a> {
@@ -400,8 +182,7 @@ mod tests {
         let input = input(&setup, &context);
         for c in [0.01, 100.0] {
             let case = setup.case(Problem::Thermal, c).unwrap();
-            let r = input
-                .fe_reference(&case, Property::Conductivity, true)
+            let r = super::reference::fe_reference(&input, &case, Property::Conductivity, true)
                 .unwrap();
             let exact = rayleigh_conductivity(Lattice::Square, setup.cell.fraction(), c)
                 .unwrap()
@@ -434,7 +215,8 @@ mod tests {
             let mut packing = setup.packing.clone();
             packing.particles = 400;
             packing.boundary = boundary;
-            let dem = setup.dem_methods(packing, setup.dem_elastic.clone(), &context);
+            let dem =
+                super::dem_pair::dem_methods(&setup, packing, setup.dem_elastic.clone(), &context);
             let mut cases = Vec::new();
             let mut properties = Vec::new();
             for (problem, property) in [

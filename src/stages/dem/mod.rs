@@ -1,11 +1,11 @@
 //! The DEM models on the densified packing: heat conduction on Voronoi cells and the
 //! cohesive beam lattice, with the interface rule they share.
 
+pub mod config;
 pub mod elastic;
-pub mod interface;
 pub mod thermal;
 
-pub use interface::InterfaceRule;
+pub use config::InterfaceRule;
 
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};

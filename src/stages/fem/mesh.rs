@@ -5,52 +5,10 @@
 //! hy = Ly / ny and has index `j (nx + 1) + i`. Each of the nx ny rectangles is split
 //! into two counter-clockwise triangles. A square cell (the paper's) has nx = ny = n.
 
-use serde::{Deserialize, Serialize};
-
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 
-/// How each square of the structured mesh is split into two triangles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Diagonal {
-    /// Every square split along the same diagonal, from (i, j) to (i + 1, j + 1): the
-    /// usual structured mesh. It is symmetric under x <-> y and under the half-turn, not
-    /// under the mirrors x -> L - x, y -> L - y.
-    Uniform,
-    /// The diagonal mirrored in each quadrant (nx, ny even), pointing to the cell centre, so the
-    /// mesh has both mirror symmetries of the cell (and x <-> y): the DEM-style and the
-    /// periodic problems then coincide to round-off.
-    Mirrored,
-}
-
-impl crate::core::choice::Choice for Diagonal {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (Diagonal::Uniform, "uniform"),
-        (Diagonal::Mirrored, "mirrored"),
-    ];
-}
-
-/// Mesh family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum MeshKind {
-    /// nx x ny rectangles split in two triangles; phase by triangle centroid (the paper's).
-    Structured,
-    /// Structured mesh with nodes near the fibre moved onto the circle (see [`Mesh::fitted`]).
-    Fitted,
-    /// Constrained Delaunay triangulation with the fibre boundaries as edges, periodic
-    /// (see [`super::conforming`]).
-    Conforming,
-}
-
-impl crate::core::choice::Choice for MeshKind {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (MeshKind::Structured, "structured"),
-        (MeshKind::Fitted, "fitted"),
-        (MeshKind::Conforming, "conforming"),
-    ];
-}
+pub use super::config::{Diagonal, MeshKind};
 
 /// A P1 triangle mesh of the rectangle [0, Lx] x [0, Ly] with one phase label per triangle.
 #[derive(Debug, Clone)]

@@ -35,6 +35,7 @@
 //! would hide the difference the `free` variant exists to show.
 
 pub mod assembly;
+pub mod config;
 pub mod conforming;
 pub mod limits;
 pub mod mesh;
@@ -49,132 +50,16 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use serde::{Deserialize, Serialize};
-
 use crate::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
 use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
 
 use assembly::Physics;
+pub use config::{Diagonal, ElementKind, FemConfig, FillOrdering, MeshKind, CONFORMING_MESH_SIZE};
 use limits::FibreLimit;
-pub use mesh::{Diagonal, Mesh, MeshKind};
-pub use ordering::FillOrdering;
-pub use p2::ElementKind;
+pub use mesh::Mesh;
 use problems::{Bvp, Outcome, Prepared, Solution, Temperatures};
-
-/// Parameters of the FE solver.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct FemConfig {
-    /// Elements along x, n; the paper's square cell has n x n squares (2 n^2 triangles).
-    /// Paper: 700. A rectangular cell Lx x Ly has ny = round(n Ly / Lx) elements along y
-    /// (the nearest even number with the mirrored diagonal), so the elements stay nearly
-    /// square; a phase image of n pixels along x is meshed as its pixels
-    /// ([`mesh::mesh_dimensions`]).
-    pub mesh_n: usize,
-    /// Structured (the paper's) or fitted to the fibre.
-    pub mesh: MeshKind,
-    /// Split of the squares: `uniform` (one diagonal everywhere) or `mirrored` (mirror
-    /// symmetric about x = Lx/2 and y = Ly/2; needs an even n).
-    pub diagonal: Diagonal,
-    /// Contrasts of a sweep factorized at the same time, each on its own thread with its
-    /// own Cholesky factor ([`memory_estimate`] gives its size); the factorization itself
-    /// is sequential, so 2 keeps two cores busy when a sweep runs alone. 1 = one after the
-    /// other.
-    pub concurrent_solves: usize,
-    /// Mesh size n of the VTK field files written with the report (ASCII VTK grows as
-    /// n^2).
-    pub vtk_mesh_n: usize,
-    /// Fill-reducing ordering of the Cholesky factorization: `nested-dissection` (of the
-    /// node grid, the default) or `amd` (faer's approximate minimum degree). Results
-    /// agree to round-off; `cargo bench --bench fem` compares their factor size and time.
-    /// (The conforming mesh and P2 elements always use AMD.)
-    pub ordering: FillOrdering,
-    /// Element family: `p1` (the default, the paper's) or `p2` (quadratic isoparametric,
-    /// curved along the fibres on the conforming mesh). P2, like the conforming mesh,
-    /// solves through [`unstructured`].
-    #[serde(skip_serializing_if = "ElementKind::is_default")]
-    pub element: ElementKind,
-    /// Target element size relative to the cell side min(Lx, Ly) (dimensionless): the
-    /// conforming mesh's h = mesh_size min(Lx, Ly); a structured or fitted mesh takes
-    /// n = ceil(Lx / h). None: the conforming mesh takes its own reference size
-    /// ([`CONFORMING_MESH_SIZE`], by element), the structured and fitted meshes h =
-    /// Lx / mesh_n.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub mesh_size: Option<f64>,
-    /// Also solve at half the element size (h / 2, or 2 n) and report the change of the
-    /// value and its Richardson error estimate ([`FemMethod::refine_rate`]).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub refine_check: bool,
-}
-
-impl Default for FemConfig {
-    fn default() -> Self {
-        FemConfig {
-            mesh_n: 700,
-            mesh: MeshKind::Structured,
-            diagonal: Diagonal::Uniform,
-            concurrent_solves: 2,
-            vtk_mesh_n: 200,
-            ordering: FillOrdering::default(),
-            element: ElementKind::P1,
-            mesh_size: None,
-            refine_check: false,
-        }
-    }
-}
-
-/// The conforming mesh's element size relative to the cell side when `mesh_size` is not
-/// given, by element: (P1, P2). Reference-quality sizes of their own (the structured
-/// mesh's `mesh_n` would ask for millions of unknowns there): a few 1e4 to 1e5 unknowns
-/// on the paper's cell, where `--refine-check` states the error of the answer.
-pub const CONFORMING_MESH_SIZE: (f64, f64) = (0.005, 0.0125);
-
-impl FemConfig {
-    /// The element size relative to the cell side min(Lx, Ly) (dimensionless) the mesh
-    /// is built with: `mesh_size`, or on the conforming mesh its default
-    /// ([`CONFORMING_MESH_SIZE`]); None for a structured or fitted mesh sized by `mesh_n`.
-    pub fn relative_size(&self) -> Option<f64> {
-        match (self.mesh_size, self.mesh, self.element) {
-            (Some(s), _, _) => Some(s),
-            (None, MeshKind::Conforming, ElementKind::P1) => Some(CONFORMING_MESH_SIZE.0),
-            (None, MeshKind::Conforming, ElementKind::P2) => Some(CONFORMING_MESH_SIZE.1),
-            (None, _, _) => None,
-        }
-    }
-
-    /// Checks n >= 2 (even for the mirrored diagonal), n small enough for the element
-    /// encoding, and at least one concurrent solve.
-    pub fn validate(&self) -> Result<()> {
-        for (name, n) in [("mesh_n", self.mesh_n), ("vtk_mesh_n", self.vtk_mesh_n)] {
-            if n < 2 {
-                return Err(Error::invalid(format!("fem {name} must be >= 2, got {n}")));
-            }
-            if self.diagonal == Diagonal::Mirrored && n % 2 != 0 {
-                return Err(Error::invalid(format!(
-                    "fem {name} must be even with the mirrored diagonal, got {n}"
-                )));
-            }
-            if 2 * n * n >= (1 << 26) {
-                return Err(Error::invalid(format!(
-                    "fem {name} = {n} is too large (max 5792)"
-                )));
-            }
-        }
-        if self.concurrent_solves == 0 {
-            return Err(Error::invalid("fem concurrent_solves must be >= 1"));
-        }
-        if let Some(h) = self.mesh_size {
-            if !(h.is_finite() && h > 0.0 && h <= 0.5) {
-                return Err(Error::invalid(format!(
-                    "fem mesh_size (element size / cell side) must be in (0, 0.5], got {h}"
-                )));
-            }
-        }
-        Ok(())
-    }
-}
 
 /// The phase laws of a case: phase 0 the matrix, phase 1 the fibre.
 pub fn physics_of(case: &Case) -> Physics {

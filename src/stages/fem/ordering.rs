@@ -20,26 +20,9 @@
 //! same (exact) factorization up to round-off; this one only makes it cheap.
 
 use super::assembly::{Dof, DofMap};
+pub use super::config::FillOrdering;
 use super::mesh::Mesh;
 use crate::core::error::{Error, Result};
-
-/// The fill-reducing ordering given to the symbolic Cholesky factorization.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FillOrdering {
-    /// Geometric nested dissection of the node grid (the default, fastest here).
-    #[default]
-    NestedDissection,
-    /// faer's approximate minimum degree.
-    Amd,
-}
-
-impl crate::core::choice::Choice for FillOrdering {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (FillOrdering::NestedDissection, "nested-dissection"),
-        (FillOrdering::Amd, "amd"),
-    ];
-}
 
 /// Rectangles of nodes at most this large are not split further.
 const LEAF_NODES: usize = 64;

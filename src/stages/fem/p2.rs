@@ -23,41 +23,9 @@
 //! leaves a relative quadrature error far below the discretization error at the curvatures
 //! the mesher allows (sagitta / edge length <= 1/8).
 
-use serde::{Deserialize, Serialize};
-
 use super::assembly::Physics;
+pub use super::config::ElementKind;
 use crate::core::error::{Error, Result};
-
-/// Element family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ElementKind {
-    /// Linear triangles (3 nodes), the paper's.
-    #[default]
-    P1,
-    /// Quadratic isoparametric triangles (6 nodes), curved along the fibre boundaries.
-    P2,
-}
-
-impl ElementKind {
-    /// True for the default (P1).
-    pub fn is_default(&self) -> bool {
-        *self == ElementKind::P1
-    }
-
-    /// Nodes per element.
-    pub fn nodes(&self) -> usize {
-        match self {
-            ElementKind::P1 => 3,
-            ElementKind::P2 => 6,
-        }
-    }
-}
-
-impl crate::core::choice::Choice for ElementKind {
-    const NAMES: &'static [(Self, &'static str)] =
-        &[(ElementKind::P1, "p1"), (ElementKind::P2, "p2")];
-}
 
 /// A circle (m): the geometry of a curved edge.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -63,46 +63,16 @@
 //! For conduction CG does not depend on its scale.
 
 use realfft::num_complex::Complex64;
-use serde::{Deserialize, Serialize};
 
 use crate::core::error::{Error, Result};
 
+pub use super::config::Discretization;
 use super::pixels::Iso;
 use super::solver::{
     apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, LoadSolution,
     SolveOptions, TensorSolution,
 };
 use super::transform::{Grid, SUMS};
-
-/// The gradient (strain) operator of the FFT solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Discretization {
-    /// The continuous Fourier derivative (Moulinec-Suquet Green operator); contrast 0
-    /// and inf refused.
-    #[default]
-    Fourier,
-    /// Willot's rotated finite differences (gradient at pixel centres from corner values).
-    Rotated,
-    /// The staggered grid (face fluxes, corner shear), see the module documentation.
-    Staggered,
-}
-
-impl crate::core::choice::Choice for Discretization {
-    const NAMES: &'static [(Self, &'static str)] = &[
-        (Discretization::Fourier, "fourier"),
-        (Discretization::Rotated, "rotated"),
-        (Discretization::Staggered, "staggered"),
-    ];
-}
-
-impl Discretization {
-    /// True for the default `fourier` (left out of the settings so that existing
-    /// settings hashes stay unchanged).
-    pub fn is_fourier(&self) -> bool {
-        *self == Discretization::Fourier
-    }
-}
 
 /// Which field is the unknown (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -33,19 +33,10 @@ use realfft::num_complex::Complex64;
 
 use crate::core::error::{Error, Result};
 
+pub use super::config::SolveOptions;
 use super::pixels::{Iso, PixelMap};
 use super::transform::{Freq, Grid, SUMS};
 use super::Scheme;
-
-/// Stopping rule of a solve.
-#[derive(Debug, Clone, Copy)]
-pub struct SolveOptions {
-    pub scheme: Scheme,
-    /// Relative equilibrium (and compatibility) tolerance, > 0.
-    pub tolerance: f64,
-    /// Green-operator applications allowed; reaching it without convergence is an error.
-    pub max_iterations: usize,
-}
 
 /// The answer to one macroscopic load.
 #[derive(Debug, Clone)]

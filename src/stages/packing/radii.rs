@@ -8,19 +8,13 @@
 use rand_chacha::ChaCha20Rng;
 use rand_core::{RngCore, SeedableRng};
 
-/// Truncation of the Gaussian, in units of the parent standard deviation: samples
-/// outside `mean +- TRUNCATION_SIGMAS * sigma_parent` are rejected (and redrawn).
-pub const TRUNCATION_SIGMAS: f64 = 2.0;
+pub use super::config::{MAX_CV, TRUNCATION_SIGMAS};
 
 /// Standard deviation of the standard normal truncated to [-2, 2]:
 /// sqrt(1 - 2 a phi(a) / (2 Phi(a) - 1)) at a = 2, with phi(2) = 0.053990966513188063
 /// and 2 Phi(2) - 1 = 0.954499736103641583 (tabulated values, not computed at run time
 /// so that no transcendental function enters the radii).
 pub const TRUNCATED_STD_FACTOR: f64 = 0.879_625_661_034_239_8;
-
-/// Largest radius CV this distribution reaches while keeping the smallest radius at
-/// least 10 % of the mean: the lower bound is mean (1 - 2 CV / 0.8796).
-pub const MAX_CV: f64 = 0.4;
 
 /// The crate's random generator: ChaCha20 seeded by `seed_from_u64` (a documented,
 /// portable expansion of the 64-bit seed).

@@ -12,26 +12,7 @@ use nalgebra::{Matrix3, SMatrix};
 /// A 6 x 6 element matrix, row-major.
 pub type Mat6 = [[f64; 6]; 6];
 
-/// How the height h of a bond's beam section is set.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "kebab-case")]
-pub enum SectionRule {
-    /// The paper's eq. 6: h = r_mu (R_i + R_j) / 2 from the two particle radii.
-    #[default]
-    Radii,
-    /// h = r_mu s_ij, proportional to the shared Voronoi face length s_ij, as in
-    /// rigid-body-spring networks: the axial stiffness E e s_ij / d_ij of every bond is
-    /// then that of the Voronoi tessellation, whose normal springs carry a uniform strain
-    /// as a uniform stress.
-    Face,
-}
-
-impl crate::core::choice::Choice for SectionRule {
-    const NAMES: &'static [(Self, &'static str)] =
-        &[(SectionRule::Radii, "radii"), (SectionRule::Face, "face")];
-}
+pub use super::config::SectionRule;
 
 /// Cross-section of a bond's beam (eq. 6): rectangle e x h with h = r_mu (R_i + R_j) / 2
 /// (or h = r_mu s_ij, [`SectionRule::Face`]).

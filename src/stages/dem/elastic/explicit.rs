@@ -41,6 +41,21 @@ pub struct ExplicitSettings {
     pub max_steps: usize,
 }
 
+impl ExplicitSettings {
+    /// The explicit solver's settings of `config` for material density `density`
+    /// (kg/m^3).
+    pub fn of(config: &super::DemElasticConfig, density: f64) -> ExplicitSettings {
+        ExplicitSettings {
+            density,
+            damping_ratio: config.damping_ratio,
+            safety: config.explicit_safety,
+            ramp_periods: config.ramp_periods,
+            tolerance: config.explicit_tolerance,
+            max_steps: config.explicit_max_steps,
+        }
+    }
+}
+
 /// The outcome of an explicit run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExplicitResult {

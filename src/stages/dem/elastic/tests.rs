@@ -3,7 +3,7 @@
 use super::beam::{local_stiffness, mul6, series_stiffness, to_global, BeamSection};
 use super::fixtures::grid_network;
 use super::*;
-use crate::core::case::{Cell, Material};
+use crate::core::case::{Cell, Material, TopEdge};
 
 fn material(young: f64) -> Material {
     Material {

@@ -1,5 +1,8 @@
-//! The rule giving a bond between the two phases its property, shared by the thermal
-//! network (a conductivity) and the beam lattice (a Young's modulus).
+//! The settings both DEMs share: the rule giving a bond between the two phases its
+//! property, in the thermal network (a conductivity) and the beam lattice (a Young's
+//! modulus). Like each DEM's own settings (`thermal::config`, `elastic::config`), it
+//! imports nothing but the core, so that code holding the settings without solving (a
+//! study's setup) does not depend on the solvers' code.
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,169 @@
+//! The FFT solver's settings: the `[fft]` section of a configuration, its choices, the
+//! stopping rule and their checks. Kept apart from the solver (imports of the core
+//! only), so that code holding the settings without solving (a study's setup) does not
+//! depend on the solver's code.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::choice::Choice;
+use crate::core::error::{Error, Result};
+
+/// Pixel map of the cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PixelRule {
+    /// A pixel takes the phase of its centre (the paper's rule).
+    Centre,
+    /// Pixels cut by the fibre boundary mix both phases (laminate rule).
+    Composite,
+}
+
+impl crate::core::choice::Choice for PixelRule {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (PixelRule::Centre, "centre"),
+        (PixelRule::Composite, "composite"),
+    ];
+}
+
+/// Iterative scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Moulinec-Suquet basic fixed-point scheme.
+    Basic,
+    /// Eyre-Milton accelerated scheme.
+    EyreMilton,
+    /// Conjugate gradient on the Lippmann-Schwinger equation.
+    Cg,
+}
+
+impl crate::core::choice::Choice for Scheme {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Scheme::Basic, "basic"),
+        (Scheme::EyreMilton, "eyre-milton"),
+        (Scheme::Cg, "cg"),
+    ];
+}
+
+/// Parameters of the FFT solver.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct FftConfig {
+    /// Grid resolution N >= 8 (any N, not only powers of two): a cell Lx x Ly gets
+    /// nx = N pixels along x and, along y, the integer nearest to N Ly / Lx with no prime
+    /// factor above 7 (ny = N for a square cell; ny must be >= 8), pixels hx = Lx / nx by
+    /// hy = Ly / ny. Paper: 1024 (square cell).
+    pub resolution: usize,
+    /// Pixel map: `centre` (the paper's) or `composite` (laminate boundary pixels).
+    pub pixels: PixelRule,
+    /// Iterative scheme: `eyre-milton` (default, the paper's), `basic` or `cg`.
+    pub scheme: Scheme,
+    /// Relative tolerance (dimensionless) on the equilibrium error (RMS divergence of the
+    /// flux or stress over its mean, length unit sqrt(Lx Ly): the cell side of a square)
+    /// and, for Eyre-Milton, on the compatibility error. Default 1e-6.
+    pub tolerance: f64,
+    /// Iteration limit (Green-operator applications per load); reaching it is an error.
+    pub max_iterations: usize,
+    /// Solve every unit load and report the full tensor. When false (default) and the
+    /// cell is the centred single fibre of a square (kind `single` or `square-array`, see
+    /// [`crate::core::case::Cell::is_centred_fibre`]), only the loads the answer needs are solved, the rest
+    /// following exactly from the square symmetry of its pixel map (mirror: no
+    /// normal-shear coupling and lambda_xy = 0; 90-degree rotation: lambda_xx = lambda_yy,
+    /// C11 = C22): thermal solves the y gradient, tension the x strain, shear the shear
+    /// strain. Every other cell always solves every unit load (2 thermal, 3 elastic).
+    pub full_tensor: bool,
+    /// Gradient operator: `fourier` (default: the continuous Green operator, every
+    /// scheme), or the finite differences `rotated` or `staggered` ([`super::discrete`]),
+    /// solved by `cg` only, which also take contrast 0 (primal form) and inf (dual form)
+    /// with centre pixels. Left out of the settings when `fourier`.
+    #[serde(skip_serializing_if = "Discretization::is_fourier")]
+    pub discretization: Discretization,
+}
+
+impl Default for FftConfig {
+    fn default() -> Self {
+        FftConfig {
+            resolution: 1024,
+            pixels: PixelRule::Centre,
+            scheme: Scheme::EyreMilton,
+            tolerance: 1e-6,
+            max_iterations: 10_000,
+            full_tensor: false,
+            discretization: Discretization::Fourier,
+        }
+    }
+}
+
+impl FftConfig {
+    /// The stopping rule of these settings.
+    pub fn options(&self) -> SolveOptions {
+        SolveOptions {
+            scheme: self.scheme,
+            tolerance: self.tolerance,
+            max_iterations: self.max_iterations,
+        }
+    }
+
+    /// Checks N >= 8, tolerance > 0, max_iterations > 0.
+    pub fn validate(&self) -> Result<()> {
+        if self.resolution < 8 {
+            return Err(Error::invalid(format!(
+                "fft resolution must be >= 8, got {}",
+                self.resolution
+            )));
+        }
+        crate::core::error::require_positive("fft tolerance", self.tolerance)?;
+        if self.max_iterations == 0 {
+            return Err(Error::invalid("fft max_iterations must be > 0"));
+        }
+        if !self.discretization.is_fourier() && self.scheme != Scheme::Cg {
+            return Err(Error::invalid(format!(
+                "fft: the {} discretization is solved by conjugate gradient only; use \
+                 --scheme cg (or --discretization fourier for {})",
+                self.discretization.choice_name(),
+                self.scheme.choice_name()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The gradient (strain) operator of the FFT solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Discretization {
+    /// The continuous Fourier derivative (Moulinec-Suquet Green operator); contrast 0
+    /// and inf refused.
+    #[default]
+    Fourier,
+    /// Willot's rotated finite differences (gradient at pixel centres from corner values).
+    Rotated,
+    /// The staggered grid (face fluxes, corner shear), see [`super::discrete`].
+    Staggered,
+}
+
+impl crate::core::choice::Choice for Discretization {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Discretization::Fourier, "fourier"),
+        (Discretization::Rotated, "rotated"),
+        (Discretization::Staggered, "staggered"),
+    ];
+}
+
+impl Discretization {
+    /// True for the default `fourier` (left out of the settings so that existing
+    /// settings hashes stay unchanged).
+    pub fn is_fourier(&self) -> bool {
+        *self == Discretization::Fourier
+    }
+}
+
+/// Stopping rule of a solve.
+#[derive(Debug, Clone, Copy)]
+pub struct SolveOptions {
+    pub scheme: Scheme,
+    /// Relative equilibrium (and compatibility) tolerance, > 0.
+    pub tolerance: f64,
+    /// Green-operator applications allowed; reaching it without convergence is an error.
+    pub max_iterations: usize,
+}
