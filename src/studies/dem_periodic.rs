@@ -1,6 +1,6 @@
-//! The DEM's convergence in the particle count N, at N = 1000 ... 50000 (quick: 300,
-//! 1000), several packing seeds each, as mean and 95 % interval over the seeds, with the
-//! fitted rate |error| ~ N^-p of the mean:
+//! The DEM's convergence in the particle count N, at N = 1000 ... 10000 (extended: up to
+//! 50000; quick: 300, 1000), several packing seeds each, as mean and 95 % interval over
+//! the seeds, with the fitted rate |error| ~ N^-p of the mean:
 //! - `dem_periodic`: periodic packings of the run's cell (no walls); the conductivity at
 //!   c = 0.01 and 100 against the exact square-array value (Rayleigh multipole solution),
 //!   E and G against the periodic FE of the run's records;
@@ -27,7 +27,7 @@ use crate::stages::packing::PackingBoundary;
 const CONTRASTS: [f64; 2] = [0.01, 100.0];
 
 /// The particle counts the extended profile adds to the full profile's.
-const EXTENDED_COUNTS: [usize; 1] = [50000];
+const EXTENDED_COUNTS: [usize; 2] = [20000, 50000];
 
 fn particle_counts(quick: bool, extended: bool) -> Vec<usize> {
     if quick {
@@ -35,7 +35,7 @@ fn particle_counts(quick: bool, extended: bool) -> Vec<usize> {
         // DEM record between walls).
         return vec![300, 1000];
     }
-    let mut counts = vec![1000, 2000, 5000, 10000, 20000];
+    let mut counts = vec![1000, 2000, 5000, 10000];
     if extended {
         counts.extend(EXTENDED_COUNTS);
     }
