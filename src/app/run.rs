@@ -68,21 +68,53 @@ fn run_info(
     }
 }
 
+/// What a reproduction works with, built once from its configuration: the effective
+/// configuration (checked), the shared run context, the registry's methods on it and the
+/// studies' settings.
+pub struct Prepared {
+    pub config: Config,
+    pub context: std::sync::Arc<RunContext>,
+    pub methods: Vec<Box<dyn crate::core::method::Method>>,
+    pub setup: crate::studies::Setup,
+}
+
+impl Prepared {
+    /// The run of `config` in the profile of `quick`, with the studies' extended profile
+    /// when `extended`.
+    pub fn new(config: &Config, quick: bool, extended: bool) -> Result<Prepared> {
+        let config = effective_config(config, quick);
+        config.validate()?;
+        let context = RunContext::shared();
+        let methods = registry(&config, &context);
+        let mut setup = config.setup()?;
+        setup.extended = extended;
+        Ok(Prepared {
+            config,
+            context,
+            methods,
+            setup,
+        })
+    }
+
+    /// The cases of the methods `only` (every method when empty) over the sweep.
+    pub fn plan(&self, only: &[String]) -> Result<Vec<crate::harness::store::CaseSpec>> {
+        plan(&self.methods, only, &self.config.sweep.contrasts, |p, c| {
+            self.config.case_on(&self.setup.cell, p, c)
+        })
+    }
+}
+
 /// Runs the cases of the sweep (this shard's part), writing each record as it finishes;
 /// then, when not sharded, writes every output. Returns what was computed and reused.
 pub fn reproduce(config: &Config, options: &Options) -> Result<RunLog> {
-    let config = effective_config(config, options.quick);
-    config.validate()?;
-    let context = RunContext::shared();
-    let methods = registry(&config, &context);
-    let mut setup = config.setup()?;
-    setup.extended = options.extended;
-    let mut specs = plan(
-        &methods,
-        &options.methods,
-        &config.sweep.contrasts,
-        |p, c| config.case_on(&setup.cell, p, c),
-    )?;
+    let prepared = Prepared::new(config, options.quick, options.extended)?;
+    let mut specs = prepared.plan(&options.methods)?;
+    let Prepared {
+        config,
+        context,
+        methods,
+        setup,
+    } = prepared;
     let planned = planned_cases(&specs);
     if let Some(shard) = options.shard {
         specs = shard_of(specs, shard);

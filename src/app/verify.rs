@@ -4,14 +4,12 @@
 //! one. The run folder is left as it is.
 
 use crate::app::config::Config;
-use crate::app::registry::registry;
-use crate::app::run::{effective_config, Options};
-use crate::core::context::RunContext;
+use crate::app::run::{Options, Prepared};
 use crate::core::error::{Error, Result};
+use crate::harness::run_cases;
 use crate::harness::store::{self, Recompute};
 use crate::harness::studies::{run_studies, studies_dir, StudyRecord};
 use crate::harness::verify::{compare_cases, compare_files, Difference};
-use crate::harness::{plan, run_cases};
 use crate::studies::registry::STUDIES;
 use crate::studies::{Study, StudyInput};
 
@@ -57,23 +55,19 @@ pub fn verify(
         }
     }
     let everything = options.methods.is_empty() && studies.is_empty();
-    let config = effective_config(config, options.quick);
-    config.validate()?;
-    let context = RunContext::shared();
-    let methods = registry(&config, &context);
-    let mut setup = config.setup()?;
-    setup.extended = options.extended;
+    let prepared = Prepared::new(config, options.quick, options.extended)?;
     let mut found = Verification::default();
     let specs = if everything || !options.methods.is_empty() {
-        plan(
-            &methods,
-            &options.methods,
-            &config.sweep.contrasts,
-            |p, c| config.case_on(&setup.cell, p, c),
-        )?
+        prepared.plan(&options.methods)?
     } else {
         Vec::new()
     };
+    let Prepared {
+        context,
+        methods,
+        setup,
+        ..
+    } = prepared;
     let mut stored = Vec::new();
     let mut to_compute = Vec::new();
     for spec in specs {
