@@ -90,6 +90,7 @@ fn perf_row<const D: usize>(
 ) {
     let options = SolveOptions {
         scheme,
+        stopping: demhom::stages::fft::Stopping::Equilibrium,
         tolerance: 1e-6,
         max_iterations: 20_000,
     };
@@ -197,6 +198,7 @@ fn accuracy(max_n: usize) {
                         .expect("map");
                 let options = SolveOptions {
                     scheme: Scheme::EyreMilton,
+                    stopping: demhom::stages::fft::Stopping::Equilibrium,
                     tolerance: 1e-8,
                     max_iterations: 20_000,
                 };

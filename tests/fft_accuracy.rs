@@ -39,6 +39,7 @@ fn normalized(solver: &mut Solver<2>, n: usize, contrast: f64, rule: PixelRule) 
     .unwrap();
     let options = SolveOptions {
         scheme: solver.scheme(),
+        stopping: demhom::stages::fft::Stopping::Equilibrium,
         tolerance: 1e-8,
         max_iterations: 5000,
     };

@@ -81,6 +81,7 @@ fn exact(lattice: Lattice, fraction: f64, contrast: f64) -> f64 {
 fn tight() -> SolveOptions {
     SolveOptions {
         scheme: Scheme::Cg,
+        stopping: demhom::stages::fft::Stopping::Equilibrium,
         tolerance: 1e-12,
         max_iterations: 2000,
     }

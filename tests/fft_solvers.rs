@@ -14,6 +14,7 @@ const SCHEMES: [Scheme; 3] = [Scheme::Basic, Scheme::EyreMilton, Scheme::Cg];
 fn options(scheme: Scheme, tolerance: f64) -> SolveOptions {
     SolveOptions {
         scheme,
+        stopping: demhom::stages::fft::Stopping::Equilibrium,
         tolerance,
         max_iterations: 20_000,
     }
@@ -232,6 +233,7 @@ fn bad_input_and_iteration_limit() {
         }
         let limited = SolveOptions {
             scheme,
+            stopping: demhom::stages::fft::Stopping::Equilibrium,
             tolerance: 1e-12,
             max_iterations: 3,
         };

@@ -13,7 +13,7 @@ use demhom::stages::dem::elastic::calibration::params;
 use demhom::stages::dem::elastic::DemElastic;
 use demhom::stages::dem::elastic::{periodic_stiffness, Lattice, SectionRule};
 use demhom::stages::dem::thermal::DemThermal;
-use demhom::stages::fft::{Discretization, FftConfig, FftMethod, Scheme};
+use demhom::stages::fft::{Discretization, FftConfig, FftMethod, Scheme, Stopping};
 use demhom::stages::packing::{PackingBoundary, PackingStats, PeriodicPacking};
 use demhom::stages::tessellation::tessellate_periodic;
 
@@ -175,6 +175,8 @@ fn fft_fields_of_the_three_schemes_agree() {
                 resolution: 32,
                 scheme,
                 tolerance: 1e-10,
+                // Fields converge with the residual (the energy rule bounds the values).
+                stopping: Stopping::Equilibrium,
                 ..FftConfig::default()
             })
             .fields(&case)

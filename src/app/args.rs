@@ -8,7 +8,7 @@ use crate::stages::dem::thermal::{BoundaryRule, InterfaceRule, StabilityEstimate
 use crate::stages::fem::mesh::{Diagonal, MeshKind};
 use crate::stages::fem::ordering::FillOrdering;
 use crate::stages::fem::ElementKind;
-use crate::stages::fft::{Discretization, PixelRule, Scheme};
+use crate::stages::fft::{Discretization, PixelRule, Scheme, Stopping};
 use crate::stages::packing::PackingBoundary;
 use clap::builder::TypedValueParser as _;
 
@@ -108,6 +108,9 @@ pub struct FftArgs {
     /// FFT relative tolerance on the equilibrium error.
     #[arg(long)]
     pub tol: Option<f64>,
+    /// FFT stopping rule: what --tol bounds (energy: the effective value, CG only).
+    #[arg(long, value_parser = choice::<Stopping>())]
+    pub stopping: Option<Stopping>,
 }
 
 impl FftArgs {
@@ -128,6 +131,9 @@ impl FftArgs {
         }
         if let Some(v) = self.tol {
             c.tolerance = v;
+        }
+        if let Some(v) = self.stopping {
+            c.stopping = v;
         }
     }
 }
@@ -162,7 +168,9 @@ pub struct FemArgs {
     #[arg(long)]
     pub mesh_size: Option<f64>,
     /// FE: also solve at half the element size and report the change and the Richardson
-    /// estimate of the error (`error_estimate` in the JSON line).
+    /// estimate of the error (`error_estimate` in the JSON line). FFT: also solve at N/2
+    /// and N/4 and report the observed order, the Richardson estimate and whether the
+    /// answer is converged (`error_estimate`, `observed_order`, `converged`).
     #[arg(long)]
     pub refine_check: bool,
 }
@@ -193,6 +201,7 @@ impl FemArgs {
         }
         if self.refine_check {
             config.fem.refine_check = true;
+            config.fft.refine_check = true;
         }
     }
 }

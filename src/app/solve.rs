@@ -177,6 +177,20 @@ pub fn answer_lines(
                     }
                 }
             }
+            // A refinement check's figures of this property (the FFT's): `error_estimate`,
+            // `observed_order` and `converged` (true or false).
+            let name = property.name();
+            for key in ["error_estimate", "observed_order"] {
+                if let Some(v) = line.get(&format!("{key}_{name}")).cloned() {
+                    line.insert(key.into(), v);
+                }
+            }
+            if let Some(v) = line
+                .get(&format!("converged_{name}"))
+                .and_then(|v| v.as_f64())
+            {
+                line.insert("converged".into(), serde_json::Value::Bool(v != 0.0));
+            }
             if let Some(t) = &effective.tensor {
                 line.insert(
                     "tensor".into(),

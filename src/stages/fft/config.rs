@@ -45,6 +45,44 @@ impl crate::core::choice::Choice for Scheme {
     ];
 }
 
+/// What the tolerance of a solve bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stopping {
+    /// `energy` for CG, `equilibrium` for the other schemes (left out of the settings).
+    #[default]
+    Auto,
+    /// The equilibrium (and, Eyre-Milton, compatibility) error of the iterate.
+    Equilibrium,
+    /// CG only: the bound of the relative error of the energy E . C_eff E of the unit
+    /// load, that is of the effective value that load gives (`solver::EnergyMonitor`).
+    Energy,
+}
+
+impl crate::core::choice::Choice for Stopping {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Stopping::Auto, "auto"),
+        (Stopping::Equilibrium, "equilibrium"),
+        (Stopping::Energy, "energy"),
+    ];
+}
+
+impl Stopping {
+    /// True for `auto` (left out of the settings).
+    pub fn is_auto(&self) -> bool {
+        *self == Stopping::Auto
+    }
+
+    /// The rule `scheme` runs under: `auto` resolved.
+    pub fn resolve(self, scheme: Scheme) -> Stopping {
+        match (self, scheme) {
+            (Stopping::Auto, Scheme::Cg) => Stopping::Energy,
+            (Stopping::Auto, _) => Stopping::Equilibrium,
+            (rule, _) => rule,
+        }
+    }
+}
+
 /// Parameters of the FFT solver.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -58,10 +96,18 @@ pub struct FftConfig {
     pub pixels: PixelRule,
     /// Iterative scheme: `eyre-milton` (default, the paper's), `basic` or `cg`.
     pub scheme: Scheme,
-    /// Relative tolerance (dimensionless) on the equilibrium error (RMS divergence of the
-    /// flux or stress over its mean, length unit sqrt(Lx Ly): the cell side of a square)
-    /// and, for Eyre-Milton, on the compatibility error. Default 1e-6.
+    /// Relative tolerance (dimensionless), default 1e-6: with the `equilibrium` rule on
+    /// the equilibrium error (RMS divergence of the flux or stress over its mean, length
+    /// unit sqrt(Lx Ly): the cell side of a square) and, for Eyre-Milton, on the
+    /// compatibility error; with the `energy` rule on the estimated relative error of
+    /// each unit load's energy, i.e. of the diagonal effective value it gives (an
+    /// off-diagonal term read from the same load converges like the square root of it).
     pub tolerance: f64,
+    /// What the tolerance bounds: `auto` (default: `energy` for CG, `equilibrium`
+    /// otherwise), `equilibrium` or `energy` (CG only). Left out of the settings when
+    /// `auto`.
+    #[serde(skip_serializing_if = "Stopping::is_auto")]
+    pub stopping: Stopping,
     /// Iteration limit (Green-operator applications per load); reaching it is an error.
     pub max_iterations: usize,
     /// Solve every unit load and report the full tensor. When false (default) and the
@@ -78,6 +124,12 @@ pub struct FftConfig {
     /// with centre pixels. Left out of the settings when `fourier`.
     #[serde(skip_serializing_if = "Discretization::is_fourier")]
     pub discretization: Discretization,
+    /// Also solve at N/2 and N/4 (the grids of the same cell with twice and four times the
+    /// pixel side) and state the observed convergence order and the Richardson estimate
+    /// of the error of the value at N (`error_estimate`, `observed_order`, `converged`).
+    /// Left out of the settings when false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub refine_check: bool,
 }
 
 impl Default for FftConfig {
@@ -87,8 +139,10 @@ impl Default for FftConfig {
             pixels: PixelRule::Centre,
             scheme: Scheme::EyreMilton,
             tolerance: 1e-6,
+            stopping: Stopping::Auto,
             max_iterations: 10_000,
             full_tensor: false,
+            refine_check: false,
             discretization: Discretization::Fourier,
         }
     }
@@ -99,6 +153,7 @@ impl FftConfig {
     pub fn options(&self) -> SolveOptions {
         SolveOptions {
             scheme: self.scheme,
+            stopping: self.stopping.resolve(self.scheme),
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
         }
@@ -115,6 +170,13 @@ impl FftConfig {
         crate::core::error::require_positive("fft tolerance", self.tolerance)?;
         if self.max_iterations == 0 {
             return Err(Error::invalid("fft max_iterations must be > 0"));
+        }
+        if self.stopping == Stopping::Energy && self.scheme != Scheme::Cg {
+            return Err(Error::invalid(format!(
+                "fft: the energy stopping rule needs --scheme cg (the {} iterates are not \
+                 energy minimizers); use --stopping equilibrium",
+                self.scheme.choice_name()
+            )));
         }
         if !self.discretization.is_fourier() && self.scheme != Scheme::Cg {
             return Err(Error::invalid(format!(
@@ -162,7 +224,11 @@ impl Discretization {
 #[derive(Debug, Clone, Copy)]
 pub struct SolveOptions {
     pub scheme: Scheme,
-    /// Relative equilibrium (and compatibility) tolerance, > 0.
+    /// What the tolerance bounds: the equilibrium (and compatibility) error, or (CG only)
+    /// the relative error of the energy, i.e. of the effective value the load gives.
+    /// [`Stopping::Auto`] is taken as the equilibrium rule.
+    pub stopping: Stopping,
+    /// Relative tolerance, > 0 (dimensionless).
     pub tolerance: f64,
     /// Green-operator applications allowed; reaching it without convergence is an error.
     pub max_iterations: usize,

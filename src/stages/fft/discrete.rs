@@ -53,6 +53,8 @@
 //! The solver is CG (Zeman et al. 2010; Kabel, Merkert and Schneider 2014) on
 //! P L (X + x) = 0 over admissible zero-mean x (X the prescribed mean), in the inner
 //! product `<a, b> = sum a . R b`, with L the pixel, face or corner laws. Stopping rule:
+//! by default the energy bound of `solver::EnergyMonitor` (the spectral floor from these
+//! laws; none when a law is zero); with `stopping = "equilibrium"`, and without a floor,
 //! the RMS of the inadmissible part of the law's output (the Euclidean projection of
 //! L(X + x)^ onto the range of V: the non-equilibrated flux in primal, the incompatible
 //! strain in dual) over the norm of its mean, below the tolerance. It is dimensionless
@@ -69,10 +71,11 @@ use crate::core::error::{Error, Result};
 pub use super::config::Discretization;
 use super::pixels::Iso;
 use super::solver::{
-    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, LoadSolution,
-    SolveOptions, TensorSolution,
+    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, spectral_floor,
+    EnergyMonitor, LoadSolution, SolveOptions, TensorSolution,
 };
 use super::transform::{Grid, SUMS};
+use super::Stopping;
 
 /// Which field is the unknown (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -743,15 +746,27 @@ impl<const D: usize> DiscreteSolver<D> {
             }
             *rr += s;
         };
+        // The energy rule needs a positive spectral floor (no zero law); without one the
+        // equilibrium rule stands (the answer then carries no energy bound).
+        let lambda_min = if options.stopping == Stopping::Energy {
+            spectral_floor(tensors, &r_law)
+        } else {
+            0.0
+        };
+        let energy_rule = lambda_min > 0.0;
+        let mut monitor: Option<EnergyMonitor> = None;
+        let mut energy_stopped = false;
         loop {
             // Restart: o = L (X + x); r = -P o; p = r.
             iteration += 1;
-            g.forward_rows(|y0, rows, state, out| {
-                apply_laws(ids, tensors, nx, y0, rows, state, out, |state, r, x| {
+            let forward = g.forward_rows(|y0, rows, state, out| {
+                let mut sums = [0.0; SUMS];
+                sums[0] = apply_laws(ids, tensors, nx, y0, rows, state, out, |state, r, x| {
                     std::array::from_fn(|c| load[c] + state[at(r, 0, c, x)])
                 });
-                [0.0; SUMS]
+                sums
             });
+            let energy = forward[0];
             let sums = g.columns(true, |f, v, store, sums| {
                 store.copy_from_slice(&v[..]);
                 if f.mean {
@@ -770,14 +785,24 @@ impl<const D: usize> DiscreteSolver<D> {
             });
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
-            if error < options.tolerance {
-                return Ok(LoadSolution {
-                    mean,
-                    iterations: iteration,
-                    equilibrium: error,
-                    compatibility: None,
-                    history,
-                });
+            let done = |m: &Option<EnergyMonitor>, history| LoadSolution {
+                mean,
+                iterations: iteration,
+                equilibrium: error,
+                compatibility: None,
+                history,
+                energy_error: m.as_ref().map(EnergyMonitor::relative_error),
+            };
+            let flux_energy: f64 = mean.iter().zip(&load).map(|(a, b)| a * b).sum::<f64>() / scale;
+            if energy_stopped {
+                let m = monitor.as_mut().expect("stopped by the monitor");
+                if m.accept(energy, flux_energy) {
+                    return Ok(done(&monitor, history));
+                }
+                energy_stopped = false;
+            }
+            if !energy_rule && error < options.tolerance {
+                return Ok(done(&monitor, history));
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(this_not_converged(
@@ -789,6 +814,12 @@ impl<const D: usize> DiscreteSolver<D> {
                 ));
             }
             let mut rr = cg_restart_rows(g, add_r_norm);
+            if energy_rule {
+                let m = monitor.insert(EnergyMonitor::new(options.tolerance, lambda_min, energy));
+                if m.converged_at_start(rr) && m.accept(energy, flux_energy) {
+                    return Ok(done(&monitor, history));
+                }
+            }
             let mut beta = 0.0;
             loop {
                 iteration += 1;
@@ -833,7 +864,12 @@ impl<const D: usize> DiscreteSolver<D> {
                         options,
                     ));
                 }
-                if error < options.tolerance {
+                if let Some(m) = monitor.as_mut() {
+                    if m.step(alpha, rr, rr_next) {
+                        energy_stopped = true;
+                        break;
+                    }
+                } else if error < options.tolerance {
                     break;
                 }
                 if iteration >= options.max_iterations {

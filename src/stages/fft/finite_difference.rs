@@ -152,6 +152,7 @@ impl FftMethod {
             check_percolation(case, &geometry, &ids)?;
         }
         let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
+        let energy_error;
         let (mut eff, iterations, residual) = match case.problem {
             Problem::Thermal => {
                 let phases = [
@@ -162,9 +163,11 @@ impl FftMethod {
                 let s = discrete_solver(&mut ws.discrete_thermal, discretization, shape)?;
                 let (t, it, res) = if full_tensor {
                     let t = s.effective_tensor(&laws, &options)?;
+                    energy_error = t.energy_error();
                     (t.tensor, t.iterations, t.residual)
                 } else {
                     let sol = s.solve(&laws, [0.0, 1.0], &options)?;
+                    energy_error = sol.energy_error;
                     let (txy, tyy) = (sol.mean[0], sol.mean[1]);
                     ([[tyy, txy], [txy, tyy]], sol.iterations, sol.residual())
                 };
@@ -197,9 +200,11 @@ impl FftMethod {
                             tensor,
                             iterations: t.iterations,
                             residual: t.residual,
+                            energy_error: t.energy_error(),
                         })
                     })?;
                     let c = mandel_to_voigt(&t.tensor);
+                    energy_error = t.energy_error;
                     (
                         Effective::from_stiffness(case, c)?,
                         t.iterations,
@@ -207,6 +212,7 @@ impl FftMethod {
                     )
                 } else if matches!(case.problem, Problem::Shear) {
                     let sol: LoadSolution<3> = s.solve(&laws, [0.0, 0.0, 1.0], &options)?;
+                    energy_error = sol.energy_error;
                     // Mandel shear load 1: primal mean stress 2 C66 (Voigt), dual mean
                     // strain S33 (Mandel) = 1 / (2 G).
                     let c66 = match form {
@@ -221,6 +227,7 @@ impl FftMethod {
                     (eff, sol.iterations, sol.residual())
                 } else {
                     let sol = s.solve(&laws, [1.0, 0.0, 0.0], &options)?;
+                    energy_error = sol.energy_error;
                     let (young, poisson) = match form {
                         // As the Fourier path: the first stiffness column, square symmetry.
                         Formulation::Primal => {
@@ -241,13 +248,21 @@ impl FftMethod {
                 }
             }
         };
-        let grid = super::record_solve(&mut eff, case, shape, iterations, residual);
+        let grid = super::record_solve(
+            &mut eff,
+            case,
+            shape,
+            iterations,
+            energy_error.unwrap_or(residual),
+        );
+        super::record_stopping(&mut eff, cfg, energy_error);
         eff.info.solver = Some(format!(
-            "cg N={n}{grid} pixels={} discretization={} form={}{}",
+            "cg N={n}{grid} pixels={} discretization={} form={}{}{}",
             cfg.pixels.choice_name(),
             discretization.choice_name(),
             form.name(),
-            if full_tensor { " full-tensor" } else { "" }
+            if full_tensor { " full-tensor" } else { "" },
+            super::stopping_label(cfg, energy_error)
         ));
         eff.info
             .extra

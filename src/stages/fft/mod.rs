@@ -40,7 +40,7 @@ use crate::core::error::{Error, Result};
 use crate::core::fields::{names, FieldKind, Fields};
 use crate::core::method::Method;
 
-pub use config::{Discretization, FftConfig, PixelRule, Scheme, SolveOptions};
+pub use config::{Discretization, FftConfig, PixelRule, Scheme, SolveOptions, Stopping};
 pub use discrete::{DiscreteSolver, Formulation, GridLaws};
 pub use pixels::{FibreGeometry, Iso, PixelMap};
 pub use solver::{mandel_to_voigt, LoadField, LoadSolution, Solver, TensorSolution};
@@ -61,6 +61,7 @@ struct StiffnessSolve {
     tensor: [[f64; 3]; 3],
     iterations: usize,
     residual: f64,
+    energy_error: Option<f64>,
 }
 
 impl FftMethod {
@@ -156,8 +157,29 @@ fn stiffness_key(cfg: &FftConfig, case: &Case) -> String {
     )
 }
 
-/// Writes the solve's iterations, residual and unknowns (one per pixel) into `eff`, and
-/// returns the grid part of the solver name (empty for a square grid of a square cell).
+/// The Richardson estimate of the error of v_h from the differences `fine` = v_h - v_2h
+/// and `coarse` = v_2h - v_4h: (estimate, observed order, converged), see
+/// [`FftMethod::solve_refine_check`]. Both differences zero: estimate 0, converged, no
+/// order.
+pub fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
+    const FLOOR: f64 = 0.5;
+    let at_floor = fine.abs() / (2f64.powf(FLOOR) - 1.0);
+    if fine == 0.0 && coarse == 0.0 {
+        return (0.0, None, true);
+    }
+    if fine == 0.0 || coarse == 0.0 || fine.signum() != coarse.signum() {
+        return (at_floor.max(coarse.abs()), None, false);
+    }
+    let order = (coarse / fine).log2();
+    if order < FLOOR {
+        return (at_floor, Some(order), false);
+    }
+    (fine.abs() / (2f64.powf(order) - 1.0), Some(order), true)
+}
+
+/// Writes the solve's iterations, residual (what the stopping rule bounds: the relative
+/// energy error bound under the energy rule, the equilibrium error otherwise) and unknowns
+/// (one per pixel) into `eff`, and returns the grid part of the solver name (empty for a square grid of a square cell).
 fn record_solve(
     eff: &mut Effective,
     case: &Case,
@@ -172,6 +194,39 @@ fn record_solve(
         String::new()
     } else {
         format!(" grid={nx}x{ny}")
+    }
+}
+
+/// The stopping rule of `cfg` as the solver name states it: ` stopping=<rule>:<tol>`.
+fn stopping_label(cfg: &FftConfig, energy_error: Option<f64>) -> String {
+    format!(
+        " stopping={}:{:e}",
+        stopping_rule(energy_error).choice_name(),
+        cfg.tolerance
+    )
+}
+
+/// The rule a solve ran under: `energy` when it carries an energy bound, else
+/// `equilibrium` (the other schemes, or a zero law leaving CG without a spectral floor).
+fn stopping_rule(energy_error: Option<f64>) -> Stopping {
+    if energy_error.is_some() {
+        Stopping::Energy
+    } else {
+        Stopping::Equilibrium
+    }
+}
+
+/// Writes the stopping rule's figures into `eff`: `stopping_tolerance` (the relative
+/// tolerance), `stopping_energy_rule` (1 energy, 0 equilibrium) and, with the energy
+/// rule, `stopping_energy_error` (the largest estimated relative energy error of the
+/// solved loads).
+fn record_stopping(eff: &mut Effective, cfg: &FftConfig, energy_error: Option<f64>) {
+    let extra = &mut eff.info.extra;
+    extra.insert("stopping_tolerance".into(), cfg.tolerance);
+    let energy = stopping_rule(energy_error) == Stopping::Energy;
+    extra.insert("stopping_energy_rule".into(), f64::from(u8::from(energy)));
+    if let Some(e) = energy_error {
+        extra.insert("stopping_energy_error".into(), e);
     }
 }
 
@@ -218,10 +273,76 @@ impl FftMethod {
     }
 
     fn solve_in(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
+        if self.config.refine_check {
+            return self.solve_refine_check(case, ws);
+        }
         if !self.config.discretization.is_fourier() {
             return self.solve_discrete(case, ws);
         }
         Ok(self.solve_fourier(case, ws, false)?.0)
+    }
+
+    /// The answer at N with its convergence under grid refinement (`--refine-check`):
+    /// the same solve at N/2 and N/4 (pixel side h, 2h, 4h), per value v_h, the observed
+    /// order p = log2((v_2h - v_4h) / (v_h - v_2h)) and the Richardson estimate of the
+    /// error of v_h, |v_h - v_2h| / (2^p - 1), as `error_estimate_<property>`,
+    /// `observed_order_<property>` and `converged_<property>` (1 or 0), the first value's
+    /// estimate in [`crate::core::case::SolveInfo::error_estimate`].
+    ///
+    /// Not converged (0), with the estimate taken at p = 0.5, |v_h - v_2h| / (2^0.5 - 1):
+    /// when the two differences change sign (erratic, no order stated) or p < 0.5. When
+    /// N/4 is refused (too few pixels across a fibre or a gap) only N/2 is solved: the
+    /// estimate is 2 |v_h - v_2h| (order 1 assumed, none observed) and the answer is not
+    /// called converged.
+    fn solve_refine_check(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
+        let n = self.config.resolution;
+        let at = |m: usize, ws: &mut Workspace| {
+            let mut level = FftMethod {
+                config: self.config.clone(),
+                context: self.context.clone(),
+            };
+            level.config.refine_check = false;
+            level.config.resolution = m;
+            level.solve_in(case, ws)
+        };
+        let mut eff = at(n, ws)?;
+        let half = at(n / 2, &mut Workspace::default()).map_err(|e| {
+            Error::invalid(format!(
+                "fft --refine-check: the solve at N/2 = {} failed ({e}); raise --resolution",
+                n / 2
+            ))
+        })?;
+        let quarter = at(n / 4, &mut Workspace::default()).ok();
+        let mut first = None;
+        for (k, (property, v)) in eff.values.clone().iter().enumerate() {
+            let name = property.name();
+            let w = half.values[k].1;
+            let fine = v - w;
+            let (estimate, order, converged) = match &quarter {
+                Some(q) => {
+                    let coarse = w - q.values[k].1;
+                    refine_estimate(fine, coarse)
+                }
+                None => (2.0 * fine.abs(), None, false),
+            };
+            let extra = &mut eff.info.extra;
+            extra.insert(format!("refined_half_{name}"), w);
+            if let Some(q) = &quarter {
+                extra.insert(format!("refined_quarter_{name}"), q.values[k].1);
+            }
+            extra.insert(format!("error_estimate_{name}"), estimate);
+            if let Some(p) = order {
+                extra.insert(format!("observed_order_{name}"), p);
+            }
+            extra.insert(format!("converged_{name}"), f64::from(u8::from(converged)));
+            first.get_or_insert(estimate);
+        }
+        eff.info.extra.insert(
+            "refine_levels".into(),
+            if quarter.is_some() { 3.0 } else { 2.0 },
+        );
+        eff.info.error_estimate = first;
+        Ok(eff)
     }
 
     /// The Fourier-discretization solve of `case`; with `want_field`, also the pixel
@@ -257,6 +378,7 @@ impl FftMethod {
         let geometry = ws.geometry(&case.cell, n)?.clone();
         let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
         let mut field = None;
+        let energy_error;
         let (mut eff, iterations, residual, mixed) = match case.problem {
             Problem::Thermal => {
                 let map = PixelMap::<2>::from_geometry(
@@ -271,12 +393,14 @@ impl FftMethod {
                     let (t, kept) =
                         s.effective_tensor_keeping(&map, &options, want_field.then_some(1))?;
                     field = kept;
+                    energy_error = t.energy_error();
                     (t.tensor, t.iterations, t.residual)
                 } else {
                     let sol = s.solve(&map, load, &options)?;
                     if want_field {
                         field = Some(s.field(&map, load)?);
                     }
+                    energy_error = sol.energy_error;
                     let (kxy, kyy) = (sol.mean[0], sol.mean[1]);
                     ([[kyy, kxy], [kxy, kyy]], sol.iterations, sol.residual())
                 };
@@ -299,6 +423,7 @@ impl FftMethod {
                     tensor: t.tensor,
                     iterations: t.iterations,
                     residual: t.residual,
+                    energy_error: t.energy_error(),
                 };
                 if full_tensor {
                     let t = if want_field {
@@ -318,6 +443,7 @@ impl FftMethod {
                         })?
                     };
                     let c = mandel_to_voigt(&t.tensor);
+                    energy_error = t.energy_error;
                     (
                         Effective::from_stiffness(case, c)?,
                         t.iterations,
@@ -332,6 +458,7 @@ impl FftMethod {
                         field = Some(s.field(&map, load)?);
                     }
                     let c66 = 0.5 * sol.mean[2];
+                    energy_error = sol.energy_error;
                     let mut eff = Effective::new(vec![(
                         Property::Shear,
                         case.normalize(Property::Shear, c66),
@@ -351,6 +478,7 @@ impl FftMethod {
                         field = Some(s.field(&map, load)?);
                     }
                     let (c11, c12) = (sol.mean[0], sol.mean[1]);
+                    energy_error = sol.energy_error;
                     let young = (c11 * c11 - c12 * c12) / c11;
                     let mut eff = Effective::new(vec![
                         (Property::Young, case.normalize(Property::Young, young)),
@@ -365,13 +493,21 @@ impl FftMethod {
                 }
             }
         };
-        let grid = record_solve(&mut eff, case, shape, iterations, residual);
+        let grid = record_solve(
+            &mut eff,
+            case,
+            shape,
+            iterations,
+            energy_error.unwrap_or(residual),
+        );
+        record_stopping(&mut eff, cfg, energy_error);
         eff.info.solver = Some(format!(
-            "{} N={}{grid} pixels={}{}",
+            "{} N={}{grid} pixels={}{}{}",
             cfg.scheme.choice_name(),
             n,
             cfg.pixels.choice_name(),
-            if full_tensor { " full-tensor" } else { "" }
+            if full_tensor { " full-tensor" } else { "" },
+            stopping_label(cfg, energy_error)
         ));
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);
         if case.cell.geometry.image().is_some() {

@@ -36,7 +36,7 @@ use crate::core::error::{Error, Result};
 pub use super::config::SolveOptions;
 use super::pixels::{Iso, PixelMap};
 use super::transform::{Freq, Grid, SUMS};
-use super::Scheme;
+use super::{Scheme, Stopping};
 
 /// The answer to one macroscopic load.
 #[derive(Debug, Clone)]
@@ -52,6 +52,10 @@ pub struct LoadSolution<const D: usize> {
     pub compatibility: Option<f64>,
     /// The stopping criterion after each iteration (max of the two errors for Eyre-Milton).
     pub history: Vec<f64>,
+    /// CG with the energy rule: the estimated relative error of the energy (the effective
+    /// value E . C_eff E of the load) of the returned iterate, an over-estimate of
+    /// (W_k - W) / W (primal; the complementary energy in the dual form).
+    pub energy_error: Option<f64>,
 }
 
 impl<const D: usize> LoadSolution<D> {
@@ -205,6 +209,10 @@ fn incompatibility2<const D: usize>(f: &Freq, e: &[Complex64]) -> f64 {
         let inc = e[0] * (xi[1] * xi[1]) + e[1] * (xi[0] * xi[0]) - exy * (2.0 * xi[0] * xi[1]);
         inc.norm_sqr() / norm2
     }
+}
+
+fn dot<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 fn norm<const D: usize>(v: &[f64; D]) -> f64 {
@@ -379,7 +387,130 @@ fn equilibrated<const D: usize>(
         equilibrium: *history.last().expect("one error per iteration"),
         compatibility: None,
         history,
+        energy_error: None,
     }
+}
+
+/// The energy stopping rule of CG on an SPD system in the reference metric: a rigorous
+/// upper bound of the error of the effective value the load gives.
+///
+/// For the unit load E, the energy W(x) = sum_pixels (E + x) . L (E + x) of the iterate
+/// x_k falls to N W* (N pixels, W* = E . C_eff E), and W(x_k) - W* = ||x_k - x*||_A^2,
+/// the squared energy norm of the error (A the operator CG sees, L seen through the
+/// Green projection in the reference metric R). CG gives the exact decrease of each step,
+/// alpha_k <r_k, R r_k> (Hestenes-Stiefel), so W(x_k) is known without a transform. The
+/// remaining error is bounded by the Gauss-Radau rule of the CG-Lanczos quadrature with
+/// the prescribed node mu = lambda_min, a lower bound of the spectrum of A: the smallest
+/// eigenvalue of R^-1/2 L R^-1/2 over the laws (Rayleigh quotient <x, L x> / <x, R x>).
+/// With beta_{k+1} = |r_{k+1}|^2 / |r_k|^2 and the pivots pi of the Jacobi matrix shifted
+/// by mu, pi_1 = 1/alpha_0 - mu, pi_{k+1} = 1/alpha_k + beta_k/alpha_{k-1} - mu -
+/// beta_k / (alpha_{k-1}^2 pi_k), the bound is
+/// ||x_{k+1} - x*||_A^2 <= |r_{k+1}|^2 / (mu + beta_{k+1} / (alpha_k^2 pi_{k+1}) -
+/// beta_{k+1} / alpha_k) (Golub and Meurant; Meurant and Tichy 2019, Numer. Algorithms),
+/// never above the plain |r|^2 / mu. It is tight once the smallest Ritz value nears mu.
+///
+/// The solve stops when the bound b meets b <= tolerance (W(x_k) - b) / 2 and the
+/// round-off check ([`EnergyMonitor::accept`]) passes within tolerance / 2: the relative
+/// error of the value the load gives is then at most the tolerance. No bound exists when a law is zero (mu = 0): the solver then keeps the
+/// equilibrium rule.
+#[derive(Debug, Clone)]
+pub(super) struct EnergyMonitor {
+    tolerance: f64,
+    /// mu > 0, the spectral floor.
+    lambda_min: f64,
+    /// The current energy W(x_k) (pixel sums, law units).
+    energy: f64,
+    /// (alpha_{k-1}, beta_k, pi_k) of the previous step.
+    previous: Option<(f64, f64, f64)>,
+    /// The latest bound of W(x_k) - W* (pixel sums).
+    bound: f64,
+    /// The round-off check of the stopped iterate: the largest relative gap between its
+    /// energy summed over the pixels, its tracked energy and the value read from it.
+    defect: f64,
+}
+
+impl EnergyMonitor {
+    /// The rule with relative `tolerance`, spectral floor `lambda_min` > 0 and the energy
+    /// of the starting iterate (pixel sums).
+    pub(super) fn new(tolerance: f64, lambda_min: f64, energy: f64) -> EnergyMonitor {
+        EnergyMonitor {
+            tolerance,
+            lambda_min,
+            energy,
+            previous: None,
+            bound: f64::INFINITY,
+            defect: 0.0,
+        }
+    }
+
+    /// Half the tolerance goes to the bound, half to the round-off check.
+    fn met(&self) -> bool {
+        self.bound <= 0.5 * self.tolerance * (self.energy.abs() - self.bound)
+    }
+
+    /// The round-off check of an iterate the bound accepted, from its energy `energy`
+    /// (sum over the pixels of (E + x) . L (E + x)) and the value read from it,
+    /// `flux_energy` = N E . mean(L (E + x)). In exact arithmetic all three energies agree
+    /// (Galerkin orthogonality; the exact decrease of each step); at high contrast the
+    /// recursive residual of CG drifts from the true one and they part. True when they
+    /// agree within half the tolerance; otherwise CG restarts from the true residual.
+    pub(super) fn accept(&mut self, energy: f64, flux_energy: f64) -> bool {
+        let gap = (energy - flux_energy)
+            .abs()
+            .max((energy - self.energy).abs());
+        self.defect = gap / energy.abs().max(f64::MIN_POSITIVE);
+        self.defect <= 0.5 * self.tolerance
+    }
+
+    /// True when the starting iterate already meets the rule (or its residual is zero).
+    pub(super) fn converged_at_start(&mut self, rr: f64) -> bool {
+        self.bound = rr / self.lambda_min;
+        self.met()
+    }
+
+    /// Records the step `alpha` with residual norms `rr` (before) and `rr_next` (after);
+    /// true when the new iterate meets the rule.
+    pub(super) fn step(&mut self, alpha: f64, rr: f64, rr_next: f64) -> bool {
+        let mu = self.lambda_min;
+        self.energy -= alpha * rr;
+        let pivot = match self.previous {
+            None => 1.0 / alpha - mu,
+            Some((a, b, p)) => 1.0 / alpha + b / a - mu - b / (a * a * p),
+        };
+        let beta = rr_next / rr;
+        let radau = mu + beta / (alpha * alpha * pivot) - beta / alpha;
+        let plain = rr_next / mu;
+        self.bound = if pivot > 0.0 && radau > 0.0 {
+            (rr_next / radau).min(plain)
+        } else {
+            plain
+        };
+        self.previous = Some((alpha, beta, pivot));
+        self.met()
+    }
+
+    /// The bound of the relative energy error of the current iterate.
+    pub(super) fn relative_error(&self) -> f64 {
+        self.bound / (self.energy.abs() - self.bound).max(f64::MIN_POSITIVE) + self.defect
+    }
+}
+
+/// The smallest eigenvalue of the laws relative to the reference `r` (symmetric
+/// positive definite): min over `laws` of lambda_min(R^-1/2 L R^-1/2), >= 0.
+pub(super) fn spectral_floor<const D: usize>(laws: &[Mat<D>], r: &Mat<D>) -> f64 {
+    let eig = nalgebra::SymmetricEigen::new(to_dmatrix(r));
+    let mut half = nalgebra::DMatrix::<f64>::zeros(D, D);
+    for k in 0..D {
+        let v = eig.eigenvectors.column(k);
+        half += (v * v.transpose()) / eig.eigenvalues[k].sqrt();
+    }
+    laws.iter()
+        .map(|l| {
+            let m = &half * to_dmatrix(l) * &half;
+            nalgebra::SymmetricEigen::new(m).eigenvalues.min()
+        })
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0)
 }
 
 /// A solver for one grid size and scheme: plans and buffers are made once and reused by
@@ -645,6 +776,7 @@ impl<const D: usize> Solver<D> {
                     equilibrium,
                     compatibility: Some(compatibility),
                     history,
+                    energy_error: None,
                 });
             }
             if !error.is_finite() || iteration == options.max_iterations {
@@ -688,28 +820,67 @@ impl<const D: usize> Solver<D> {
                 *rr += res[c] * c0r[c];
             }
         };
+        // The energy rule needs a positive spectral floor (no zero law); without one the
+        // equilibrium rule stands (the answer then carries no energy bound).
+        let lambda_min = if options.stopping == Stopping::Energy {
+            spectral_floor(laws, &c0)
+        } else {
+            0.0
+        };
+        let energy_rule = lambda_min > 0.0;
+        let mut monitor: Option<EnergyMonitor> = None;
+        let mut energy_stopped = false;
         loop {
             // Restart: s = C (E + x); r = -Gamma0 s; p = r.
             iteration += 1;
-            g.forward_rows(|y0, rows, state, out| {
-                apply_laws(ids, laws, nx, y0, rows, state, out, |state, r, x| {
+            let forward = g.forward_rows(|y0, rows, state, out| {
+                let mut sums = [0.0; SUMS];
+                sums[0] = apply_laws(ids, laws, nx, y0, rows, state, out, |state, r, x| {
                     std::array::from_fn(|c| load[c] + state[at(r, 0, c, x)])
                 });
-                [0.0; SUMS]
+                sums
             });
+            let energy = forward[0];
             let sums = g.columns(true, |f, v, store, sums| {
                 store.copy_from_slice(&v[..]);
                 minus_gamma_step(&f, reference, scale, v, sums)
             });
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
-            if error < options.tolerance {
-                return Ok(equilibrated(mean, iteration, history));
+            let with_estimate = |m: &Option<EnergyMonitor>, s: LoadSolution<D>| LoadSolution {
+                energy_error: m.as_ref().map(EnergyMonitor::relative_error),
+                ..s
+            };
+            let flux_energy = dot(&mean, &load) / scale;
+            if energy_stopped {
+                let m = monitor.as_mut().expect("stopped by the monitor");
+                if m.accept(energy, flux_energy) {
+                    return Ok(with_estimate(
+                        &monitor,
+                        equilibrated(mean, iteration, history),
+                    ));
+                }
+                energy_stopped = false;
+            }
+            if !energy_rule && error < options.tolerance {
+                return Ok(with_estimate(
+                    &monitor,
+                    equilibrated(mean, iteration, history),
+                ));
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(self.not_converged(iteration, error, options));
             }
             let mut rr = cg_restart_rows(g, add_c0_norm);
+            if energy_rule {
+                let m = monitor.insert(EnergyMonitor::new(options.tolerance, lambda_min, energy));
+                if m.converged_at_start(rr) && m.accept(energy, flux_energy) {
+                    return Ok(with_estimate(
+                        &monitor,
+                        equilibrated(mean, iteration, history),
+                    ));
+                }
+            }
             let mut beta = 0.0;
             loop {
                 iteration += 1;
@@ -748,7 +919,12 @@ impl<const D: usize> Solver<D> {
                 if !error.is_finite() || !rr_next.is_finite() {
                     return Err(self.not_converged(iteration, f64::NAN, options));
                 }
-                if error < options.tolerance {
+                if let Some(m) = monitor.as_mut() {
+                    if m.step(alpha, rr, rr_next) {
+                        energy_stopped = true;
+                        break;
+                    }
+                } else if error < options.tolerance {
                     break;
                 }
                 if iteration >= options.max_iterations {
@@ -857,6 +1033,16 @@ pub struct TensorSolution<const D: usize> {
     pub iterations: usize,
     pub residual: f64,
     pub solutions: Vec<LoadSolution<D>>,
+}
+
+impl<const D: usize> TensorSolution<D> {
+    /// The largest energy-error estimate of the loads (energy stopping rule), if any.
+    pub fn energy_error(&self) -> Option<f64> {
+        self.solutions
+            .iter()
+            .filter_map(|s| s.energy_error)
+            .reduce(f64::max)
+    }
 }
 
 impl<const D: usize> Solver<D> {
