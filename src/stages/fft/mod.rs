@@ -179,7 +179,8 @@ pub fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
 
 /// Writes the solve's iterations, residual (what the stopping rule bounds: the relative
 /// energy error bound under the energy rule, the equilibrium error otherwise) and unknowns
-/// (one per pixel) into `eff`, and returns the grid part of the solver name (empty for a square grid of a square cell).
+/// (one per pixel) into `eff`, and returns the grid part of the solver name (empty for a
+/// square grid of a square cell).
 fn record_solve(
     eff: &mut Effective,
     case: &Case,
@@ -289,11 +290,12 @@ impl FftMethod {
     /// `observed_order_<property>` and `converged_<property>` (1 or 0), the first value's
     /// estimate in [`crate::core::case::SolveInfo::error_estimate`].
     ///
-    /// Not converged (0), with the estimate taken at p = 0.5, |v_h - v_2h| / (2^0.5 - 1):
-    /// when the two differences change sign (erratic, no order stated) or p < 0.5. When
-    /// N/4 is refused (too few pixels across a fibre or a gap) only N/2 is solved: the
-    /// estimate is 2 |v_h - v_2h| (order 1 assumed, none observed) and the answer is not
-    /// called converged.
+    /// Not converged (0): when p < 0.5, the estimate then taken at p = 0.5,
+    /// |v_h - v_2h| / (2^0.5 - 1); or when the two differences change sign or one is zero
+    /// (erratic, no order stated), the estimate then the larger of that and
+    /// |v_2h - v_4h|. When N/4 is refused (too few pixels across a fibre or a gap) only
+    /// N/2 is solved: the estimate is 2 |v_h - v_2h| (order 1 assumed, none observed) and
+    /// the answer is not called converged.
     fn solve_refine_check(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
         let n = self.config.resolution;
         let at = |m: usize, ws: &mut Workspace| {
