@@ -202,6 +202,9 @@ pub enum Discretization {
     Rotated,
     /// The staggered grid (face fluxes, corner shear), see [`super::discrete`].
     Staggered,
+    /// Bilinear finite elements on the pixel grid (nodal unknowns, 2 x 2 Gauss points
+    /// with a law each), see [`super::nodal`].
+    Nodal,
 }
 
 impl crate::core::choice::Choice for Discretization {
@@ -209,6 +212,7 @@ impl crate::core::choice::Choice for Discretization {
         (Discretization::Fourier, "fourier"),
         (Discretization::Rotated, "rotated"),
         (Discretization::Staggered, "staggered"),
+        (Discretization::Nodal, "nodal"),
     ];
 }
 

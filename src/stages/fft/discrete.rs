@@ -322,7 +322,7 @@ impl<const D: usize> GridLaws<D> {
 
 /// The isotropic reference of law-space phase laws: per modulus, the geometric mean of
 /// the smallest and largest finite positive values.
-fn reference_law<const D: usize>(laws: &[Iso]) -> Result<Iso> {
+pub(super) fn reference_law<const D: usize>(laws: &[Iso]) -> Result<Iso> {
     let fold = |f: fn(&Iso) -> f64| {
         let (lo, hi) = laws
             .iter()
@@ -895,23 +895,7 @@ impl<const D: usize> DiscreteSolver<D> {
         laws: &GridLaws<D>,
         options: &SolveOptions,
     ) -> Result<TensorSolution<D>> {
-        let mut tensor = [[0.0; D]; D];
-        let mut solutions = Vec::with_capacity(D);
-        for j in 0..D {
-            let mut load = [0.0; D];
-            load[j] = 1.0;
-            let s = self.solve(laws, load, options)?;
-            for (i, row) in tensor.iter_mut().enumerate() {
-                row[j] = s.mean[i];
-            }
-            solutions.push(s);
-        }
-        Ok(TensorSolution {
-            tensor,
-            iterations: solutions.iter().map(|s| s.iterations).sum(),
-            residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
-            solutions,
-        })
+        super::solver::tensor_of_unit_loads(|load| self.solve(laws, load, options))
     }
 }
 
@@ -928,6 +912,7 @@ fn this_not_converged(
             Discretization::Rotated => "rotated",
             Discretization::Staggered => "staggered",
             Discretization::Fourier => "fourier",
+            Discretization::Nodal => "nodal",
         },
         form.name()
     );

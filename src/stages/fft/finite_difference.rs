@@ -18,9 +18,10 @@ use crate::core::choice::Choice;
 use crate::core::error::{Error, Result};
 
 use super::discrete::{invert, phase_wraps, DiscreteSolver, Discretization, Formulation, GridLaws};
+use super::nodal::{NodalLaws, NodalSolver};
 use super::pixels::{FibreGeometry, Iso, PixelMap};
-use super::solver::{mandel_to_voigt, LoadSolution};
-use super::{FftMethod, PixelRule, Scheme, StiffnessSolve, Workspace};
+use super::solver::{mandel_to_voigt, LoadSolution, TensorSolution};
+use super::{FftMethod, PixelRule, Scheme, SolveOptions, StiffnessSolve, Workspace};
 
 fn discrete_solver<const D: usize>(
     slot: &mut Option<DiscreteSolver<D>>,
@@ -35,6 +36,65 @@ fn discrete_solver<const D: usize>(
         *slot = Some(DiscreteSolver::new(nx, ny, discretization)?);
     }
     Ok(slot.as_mut().expect("set above"))
+}
+
+fn nodal_solver<const D: usize, const U: usize>(
+    slot: &mut Option<NodalSolver<D, U>>,
+    (nx, ny): (usize, usize),
+) -> Result<&mut NodalSolver<D, U>> {
+    if slot.as_ref().is_none_or(|s| s.shape() != (nx, ny)) {
+        *slot = Some(NodalSolver::new(nx, ny)?);
+    }
+    Ok(slot.as_mut().expect("set above"))
+}
+
+/// The conjugate gradient of one discretization bound to its laws: the rotated or
+/// staggered grid (`D`-component fields) or the nodal elements (`U` unknowns per node).
+enum CellCg<'a, const D: usize, const U: usize> {
+    Grid(&'a mut DiscreteSolver<D>, GridLaws<D>),
+    Nodal(&'a mut NodalSolver<D, U>, NodalLaws<D>),
+}
+
+impl<const D: usize, const U: usize> CellCg<'_, D, U> {
+    fn solve(&mut self, load: [f64; D], options: &SolveOptions) -> Result<LoadSolution<D>> {
+        match self {
+            CellCg::Grid(s, laws) => s.solve(laws, load, options),
+            CellCg::Nodal(s, laws) => s.solve(laws, load, options),
+        }
+    }
+
+    fn effective_tensor(&mut self, options: &SolveOptions) -> Result<TensorSolution<D>> {
+        match self {
+            CellCg::Grid(s, laws) => s.effective_tensor(laws, options),
+            CellCg::Nodal(s, laws) => s.effective_tensor(laws, options),
+        }
+    }
+}
+
+/// The solver of `cfg`'s discretization on the grid `shape` with the laws of `phases`
+/// (from the centre pixels `ids` or the composite geometry; the nodal composite laws
+/// from the grid at 2N, `quadrants`).
+#[allow(clippy::too_many_arguments)]
+fn cell_cg<'a, const D: usize, const U: usize>(
+    cfg: &super::FftConfig,
+    grid_slot: &'a mut Option<DiscreteSolver<D>>,
+    nodal_slot: &'a mut Option<NodalSolver<D, U>>,
+    geometry: &FibreGeometry,
+    quadrants: Option<&FibreGeometry>,
+    phases: &[Iso; 2],
+    ids: &[u32],
+    form: Formulation,
+    shape: (usize, usize),
+) -> Result<CellCg<'a, D, U>> {
+    if cfg.discretization == Discretization::Nodal {
+        let laws = NodalLaws::<D>::from_geometry(geometry, quadrants, phases, cfg.pixels)?;
+        return Ok(CellCg::Nodal(nodal_solver(nodal_slot, shape)?, laws));
+    }
+    let laws = grid_laws::<D>(cfg, geometry, phases, ids, form)?;
+    Ok(CellCg::Grid(
+        discrete_solver(grid_slot, cfg.discretization, shape)?,
+        laws,
+    ))
 }
 
 /// The face and corner laws of the two phases on the grid: from the composite pixel map,
@@ -126,6 +186,12 @@ impl FftMethod {
         } else {
             Formulation::Primal
         };
+        if discretization == Discretization::Nodal && case.contrast == f64::INFINITY {
+            return Err(Error::invalid(
+                "fft: the nodal discretization is a displacement (temperature) form and \
+                 takes contrasts in [0, inf); for inf use --discretization rotated|staggered",
+            ));
+        }
         if cfg.pixels == PixelRule::Composite
             && (limit || discretization == Discretization::Staggered)
         {
@@ -143,6 +209,12 @@ impl FftMethod {
         let shape = self.checked_grid(case, Scheme::Cg, basis_bytes)?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
+        let quadrants =
+            if discretization == Discretization::Nodal && cfg.pixels == PixelRule::Composite {
+                Some(ws.quadrants(&case.cell, n)?.clone())
+            } else {
+                None
+            };
         let ids: Vec<u32> = geometry
             .centre_inside
             .iter()
@@ -159,14 +231,23 @@ impl FftMethod {
                     Iso::conductor(case.matrix.conductivity),
                     Iso::conductor(case.inclusion.conductivity),
                 ];
-                let laws = grid_laws::<2>(cfg, &geometry, &phases, &ids, form)?;
-                let s = discrete_solver(&mut ws.discrete_thermal, discretization, shape)?;
+                let mut s = cell_cg::<2, 1>(
+                    cfg,
+                    &mut ws.discrete_thermal,
+                    &mut ws.nodal_thermal,
+                    &geometry,
+                    quadrants.as_ref(),
+                    &phases,
+                    &ids,
+                    form,
+                    shape,
+                )?;
                 let (t, it, res) = if full_tensor {
-                    let t = s.effective_tensor(&laws, &options)?;
+                    let t = s.effective_tensor(&options)?;
                     energy_error = t.energy_error();
                     (t.tensor, t.iterations, t.residual)
                 } else {
-                    let sol = s.solve(&laws, [0.0, 1.0], &options)?;
+                    let sol = s.solve([0.0, 1.0], &options)?;
                     energy_error = sol.energy_error;
                     let (txy, tyy) = (sol.mean[0], sol.mean[1]);
                     ([[tyy, txy], [txy, tyy]], sol.iterations, sol.residual())
@@ -184,12 +265,21 @@ impl FftMethod {
                     Iso::elastic(case.matrix.young, case.matrix.poisson),
                     Iso::elastic(case.inclusion.young, case.inclusion.poisson),
                 ];
-                let laws = grid_laws::<3>(cfg, &geometry, &phases, &ids, form)?;
-                let s = discrete_solver(&mut ws.discrete_elastic, discretization, shape)?;
+                let mut s = cell_cg::<3, 2>(
+                    cfg,
+                    &mut ws.discrete_elastic,
+                    &mut ws.nodal_elastic,
+                    &geometry,
+                    quadrants.as_ref(),
+                    &phases,
+                    &ids,
+                    form,
+                    shape,
+                )?;
                 if full_tensor {
                     let key = super::stiffness_key(cfg, case);
                     let t = self.context.get_or_compute(&key, || {
-                        let t = s.effective_tensor(&laws, &options)?;
+                        let t = s.effective_tensor(&options)?;
                         let tensor = match form {
                             Formulation::Primal => t.tensor,
                             Formulation::Dual => invert(&t.tensor).ok_or_else(|| {
@@ -211,7 +301,7 @@ impl FftMethod {
                         t.residual,
                     )
                 } else if matches!(case.problem, Problem::Shear) {
-                    let sol: LoadSolution<3> = s.solve(&laws, [0.0, 0.0, 1.0], &options)?;
+                    let sol: LoadSolution<3> = s.solve([0.0, 0.0, 1.0], &options)?;
                     energy_error = sol.energy_error;
                     // Mandel shear load 1: primal mean stress 2 C66 (Voigt), dual mean
                     // strain S33 (Mandel) = 1 / (2 G).
@@ -226,7 +316,7 @@ impl FftMethod {
                     eff.info.extra.insert("c66".into(), c66);
                     (eff, sol.iterations, sol.residual())
                 } else {
-                    let sol = s.solve(&laws, [1.0, 0.0, 0.0], &options)?;
+                    let sol = s.solve([1.0, 0.0, 0.0], &options)?;
                     energy_error = sol.energy_error;
                     let (young, poisson) = match form {
                         // As the Fourier path: the first stiffness column, square symmetry.

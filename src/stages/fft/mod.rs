@@ -29,6 +29,7 @@
 pub mod config;
 pub mod discrete;
 mod finite_difference;
+pub mod nodal;
 pub mod pixels;
 pub mod solver;
 pub mod transform;
@@ -92,6 +93,10 @@ struct Workspace {
     elastic: Option<Solver<3>>,
     discrete_thermal: Option<DiscreteSolver<2>>,
     discrete_elastic: Option<DiscreteSolver<3>>,
+    nodal_thermal: Option<nodal::NodalSolver<2, 1>>,
+    nodal_elastic: Option<nodal::NodalSolver<3, 2>>,
+    /// The geometry at 2N (the quadrants of the nodal composite laws).
+    quadrants: Option<(Cell, FibreGeometry)>,
 }
 
 impl Workspace {
@@ -104,6 +109,18 @@ impl Workspace {
             self.geometry = Some((cell.clone(), FibreGeometry::new(cell, n)?));
         }
         Ok(&self.geometry.as_ref().expect("set above").1)
+    }
+
+    /// The geometry of `cell` on its grid of resolution 2 `n`.
+    fn quadrants(&mut self, cell: &Cell, n: usize) -> Result<&FibreGeometry> {
+        let stale = match &self.quadrants {
+            Some((c, g)) => c != cell || g.resolution != 2 * n,
+            None => true,
+        };
+        if stale {
+            self.quadrants = Some((cell.clone(), FibreGeometry::new(cell, 2 * n)?));
+        }
+        Ok(&self.quadrants.as_ref().expect("set above").1)
     }
 }
 
@@ -652,7 +669,7 @@ impl Method for FftMethod {
         crate::core::code::of(file!())
     }
     /// Finite contrasts with the Fourier discretization; every contrast in [0, inf] with
-    /// the rotated and staggered ones (CG, centre pixels).
+    /// the rotated and staggered ones (CG, centre pixels); [0, inf) with the nodal one.
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
         if contrast.is_finite() && contrast > 0.0 {
             return true;
@@ -661,6 +678,7 @@ impl Method for FftMethod {
             && !self.config.discretization.is_fourier()
             && self.config.scheme == Scheme::Cg
             && self.config.pixels == PixelRule::Centre
+            && !(contrast == f64::INFINITY && self.config.discretization == Discretization::Nodal)
     }
     fn id(&self) -> &'static str {
         "fft"
@@ -669,7 +687,7 @@ impl Method for FftMethod {
         "FFT"
     }
     fn description(&self) -> &'static str {
-        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG; Fourier, rotated or staggered gradient) on a pixel grid of the periodic cell"
+        "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG; Fourier, rotated or staggered gradient, or bilinear elements on the pixels) on a pixel grid of the periodic cell"
     }
     fn supports(&self, problem: &Problem) -> bool {
         !matches!(problem, Problem::Tension { top: TopEdge::Free })

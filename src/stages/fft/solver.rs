@@ -1035,6 +1035,30 @@ pub struct TensorSolution<const D: usize> {
     pub solutions: Vec<LoadSolution<D>>,
 }
 
+/// Solves the `D` unit loads with `solve` and assembles the full effective tensor:
+/// column j is the mean of the law's output for the unit load j.
+pub(super) fn tensor_of_unit_loads<const D: usize>(
+    mut solve: impl FnMut([f64; D]) -> Result<LoadSolution<D>>,
+) -> Result<TensorSolution<D>> {
+    let mut tensor = [[0.0; D]; D];
+    let mut solutions = Vec::with_capacity(D);
+    for j in 0..D {
+        let mut load = [0.0; D];
+        load[j] = 1.0;
+        let s = solve(load)?;
+        for (i, row) in tensor.iter_mut().enumerate() {
+            row[j] = s.mean[i];
+        }
+        solutions.push(s);
+    }
+    Ok(TensorSolution {
+        tensor,
+        iterations: solutions.iter().map(|s| s.iterations).sum(),
+        residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
+        solutions,
+    })
+}
+
 impl<const D: usize> TensorSolution<D> {
     /// The largest energy-error estimate of the loads (energy stopping rule), if any.
     pub fn energy_error(&self) -> Option<f64> {
