@@ -1,14 +1,18 @@
 //! Rotated and staggered discretizations of the FFT method against the Fourier one, on
 //! the paper's cell (one centred fibre, the default configuration): prints plain tables.
 //!
-//! `cargo bench --bench fft_discretizations -- [MAX_N] [thermal] [tension] [accuracy]`
+//! `cargo bench --bench fft_discretizations -- [MAX_N] [thermal] [tension] [accuracy] [contrast]`
 //! - MAX_N (default 1024) limits the grids 128, 256, 512, 1024;
 //! - `thermal` / `tension`: per N, CG iterations and wall seconds of the `fft` method at
 //!   contrast 0 (primal) and inf (dual) for each finite-difference discretization, and of
 //!   Eyre-Milton with the Fourier discretization at contrast 100; the ratio column is the
 //!   limit's time over the Eyre-Milton time (the bar: at most 3 at N = 1024);
 //! - `accuracy`: the conductivity error against the exact square-array value (Rayleigh)
-//!   at contrast 10 for fourier (Eyre-Milton), rotated and staggered (CG), N = 256 .. MAX_N.
+//!   at contrast 10 for fourier (Eyre-Milton), rotated and staggered (CG), N = 256 .. MAX_N;
+//! - `contrast`: per N, CG iterations at contrast 100 and 1e4, the relative error at 100
+//!   against the exact square-array value and milliseconds per iteration, for the Fourier
+//!   and rotated discretizations with composite pixels, the staggered one with centre
+//!   pixels and the nodal one with both (accuracy against conditioning).
 //!
 //! Every solve uses the method's default tolerance 1e-6 (the Fourier error measure carries
 //! one power of the frequency, the finite-difference one none: see the module docs).
@@ -20,7 +24,7 @@ use demhom::app::config::Config;
 use demhom::core::case::{Cell, Problem, Property, TopEdge};
 use demhom::core::method::Method;
 use demhom::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice};
-use demhom::stages::fft::{Discretization, FftConfig, FftMethod, Scheme};
+use demhom::stages::fft::{Discretization, FftConfig, FftMethod, PixelRule, Scheme};
 
 fn method(n: usize, discretization: Discretization, scheme: Scheme) -> FftMethod {
     FftMethod::new(FftConfig {
@@ -62,7 +66,9 @@ fn main() {
         .find_map(|a| a.parse::<usize>().ok())
         .unwrap_or(1024);
     let named = |s: &str| args.iter().any(|a| a == s);
-    let all = !["thermal", "tension", "accuracy"].iter().any(|s| named(s));
+    let all = !["thermal", "tension", "accuracy", "contrast"]
+        .iter()
+        .any(|s| named(s));
     let cell = Config::default().cell().expect("the default cell");
     let sizes: Vec<usize> = [128, 256, 512, 1024]
         .into_iter()
@@ -128,6 +134,60 @@ fn main() {
                 line += &format!(" {:>+14.3e}", (v - exact) / exact);
             }
             println!("{line}");
+        }
+    }
+    if all || named("contrast") {
+        let exact = rayleigh_conductivity(Lattice::Square, cell.fraction(), 100.0)
+            .expect("rayleigh")
+            .conductivity();
+        println!(
+            "\ncontrast: CG iterations at c = 100 / 1e4, relative error at 100 against \
+             {exact:.8}, ms per iteration"
+        );
+        let variants = [
+            (
+                "fourier composite",
+                Discretization::Fourier,
+                PixelRule::Composite,
+            ),
+            (
+                "rotated composite",
+                Discretization::Rotated,
+                PixelRule::Composite,
+            ),
+            (
+                "staggered centre",
+                Discretization::Staggered,
+                PixelRule::Centre,
+            ),
+            ("nodal centre", Discretization::Nodal, PixelRule::Centre),
+            (
+                "nodal composite",
+                Discretization::Nodal,
+                PixelRule::Composite,
+            ),
+        ];
+        println!(
+            "{:>6} {:>20} {:>8} {:>8} {:>11} {:>9}",
+            "N", "discretization", "c=100", "c=1e4", "error", "ms/it"
+        );
+        for &n in &sizes {
+            for (name, d, pixels) in variants {
+                let m = FftMethod::new(FftConfig {
+                    resolution: n,
+                    discretization: d,
+                    scheme: Scheme::Cg,
+                    pixels,
+                    ..FftConfig::default()
+                });
+                let (v, it, s) = run(&m, &cell, Problem::Thermal, 100.0);
+                let (_, it_high, _) = run(&m, &cell, Problem::Thermal, 1e4);
+                println!(
+                    "{n:>6} {name:>20} {it:>8} {it_high:>8} {:>+11.3e} {:>9.2}",
+                    (v - exact) / exact,
+                    1e3 * s / it as f64
+                );
+            }
         }
     }
 }

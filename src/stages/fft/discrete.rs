@@ -71,11 +71,10 @@ use crate::core::error::{Error, Result};
 pub use super::config::Discretization;
 use super::pixels::Iso;
 use super::solver::{
-    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, spectral_floor,
-    EnergyMonitor, LoadSolution, SolveOptions, TensorSolution,
+    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, CgStopping,
+    LoadSolution, SolveOptions, TensorSolution,
 };
 use super::transform::{Grid, SUMS};
-use super::Stopping;
 
 /// Which field is the unknown (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -746,16 +745,9 @@ impl<const D: usize> DiscreteSolver<D> {
             }
             *rr += s;
         };
-        // The energy rule needs a positive spectral floor (no zero law); without one the
-        // equilibrium rule stands (the answer then carries no energy bound).
-        let lambda_min = if options.stopping == Stopping::Energy {
-            spectral_floor(tensors, &r_law)
-        } else {
-            0.0
-        };
-        let energy_rule = lambda_min > 0.0;
-        let mut monitor: Option<EnergyMonitor> = None;
-        let mut energy_stopped = false;
+        // Without a positive spectral floor (a zero law) the equilibrium rule stands and
+        // the answer carries no energy bound.
+        let mut stopping = CgStopping::new(options, tensors, &r_law);
         loop {
             // Restart: o = L (X + x); r = -P o; p = r.
             iteration += 1;
@@ -785,24 +777,17 @@ impl<const D: usize> DiscreteSolver<D> {
             });
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
-            let done = |m: &Option<EnergyMonitor>, history| LoadSolution {
-                mean,
-                iterations: iteration,
-                equilibrium: error,
-                compatibility: None,
-                history,
-                energy_error: m.as_ref().map(EnergyMonitor::relative_error),
-            };
             let flux_energy: f64 = mean.iter().zip(&load).map(|(a, b)| a * b).sum::<f64>() / scale;
-            if energy_stopped {
-                let m = monitor.as_mut().expect("stopped by the monitor");
-                if m.accept(energy, flux_energy) {
-                    return Ok(done(&monitor, history));
-                }
-                energy_stopped = false;
-            }
-            if !energy_rule && error < options.tolerance {
-                return Ok(done(&monitor, history));
+            let mut rr = cg_restart_rows(g, add_r_norm);
+            if stopping.at_restart(energy, flux_energy, rr, error) {
+                return Ok(LoadSolution {
+                    mean,
+                    iterations: iteration,
+                    equilibrium: error,
+                    compatibility: None,
+                    history,
+                    energy_error: stopping.energy_error(),
+                });
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(this_not_converged(
@@ -812,13 +797,6 @@ impl<const D: usize> DiscreteSolver<D> {
                     error,
                     options,
                 ));
-            }
-            let mut rr = cg_restart_rows(g, add_r_norm);
-            if energy_rule {
-                let m = monitor.insert(EnergyMonitor::new(options.tolerance, lambda_min, energy));
-                if m.converged_at_start(rr) && m.accept(energy, flux_energy) {
-                    return Ok(done(&monitor, history));
-                }
             }
             let mut beta = 0.0;
             loop {
@@ -864,12 +842,7 @@ impl<const D: usize> DiscreteSolver<D> {
                         options,
                     ));
                 }
-                if let Some(m) = monitor.as_mut() {
-                    if m.step(alpha, rr, rr_next) {
-                        energy_stopped = true;
-                        break;
-                    }
-                } else if error < options.tolerance {
+                if stopping.after_step(alpha, rr, rr_next, error) {
                     break;
                 }
                 if iteration >= options.max_iterations {

@@ -223,7 +223,7 @@ impl FftMethod {
         if limit {
             check_percolation(case, &geometry, &ids)?;
         }
-        let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
+        let full_tensor = super::solves_full_tensor(cfg, case);
         let energy_error;
         let (mut eff, iterations, residual) = match case.problem {
             Problem::Thermal => {
@@ -338,22 +338,26 @@ impl FftMethod {
                 }
             }
         };
-        let grid = super::record_solve(
+        super::record_solve(
             &mut eff,
             case,
+            cfg,
             shape,
-            iterations,
-            energy_error.unwrap_or(residual),
+            super::SolveFigures {
+                iterations,
+                residual,
+                energy_error,
+            },
+            [
+                "cg",
+                &format!(
+                    "pixels={} discretization={} form={}",
+                    cfg.pixels.choice_name(),
+                    discretization.choice_name(),
+                    form.name()
+                ),
+            ],
         );
-        super::record_stopping(&mut eff, cfg, energy_error);
-        eff.info.solver = Some(format!(
-            "cg N={n}{grid} pixels={} discretization={} form={}{}{}",
-            cfg.pixels.choice_name(),
-            discretization.choice_name(),
-            form.name(),
-            if full_tensor { " full-tensor" } else { "" },
-            super::stopping_label(cfg, energy_error)
-        ));
         eff.info
             .extra
             .insert("seconds".into(), started.elapsed().as_secs_f64());

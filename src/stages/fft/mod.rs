@@ -178,7 +178,7 @@ fn stiffness_key(cfg: &FftConfig, case: &Case) -> String {
 /// and `coarse` = v_2h - v_4h: (estimate, observed order, converged), see
 /// [`FftMethod::solve_refine_check`]. Both differences zero: estimate 0, converged, no
 /// order.
-pub fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
+fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
     const FLOOR: f64 = 0.5;
     let at_floor = fine.abs() / (2f64.powf(FLOOR) - 1.0);
     if fine == 0.0 && coarse == 0.0 {
@@ -194,58 +194,69 @@ pub fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
     (fine.abs() / (2f64.powf(order) - 1.0), Some(order), true)
 }
 
-/// Writes the solve's iterations, residual (what the stopping rule bounds: the relative
-/// energy error bound under the energy rule, the equilibrium error otherwise) and unknowns
-/// (one per pixel) into `eff`, and returns the grid part of the solver name (empty for a
-/// square grid of a square cell).
+/// Whether a solve of `case` under `cfg` solves every unit load: always but for the
+/// centred single fibre of a square cell, whose square symmetry gives the answer from one
+/// load (unless `full_tensor` is set).
+fn solves_full_tensor(cfg: &FftConfig, case: &Case) -> bool {
+    cfg.full_tensor || !case.cell.is_centred_fibre()
+}
+
+/// What one solve reports: its iterations, the residual its stopping rule compared with
+/// the tolerance and, under the energy rule, the largest bound of the relative energy
+/// error of its loads.
+struct SolveFigures {
+    iterations: usize,
+    residual: f64,
+    energy_error: Option<f64>,
+}
+
+/// Writes a solve's figures into `eff`: the iterations, the residual (what the stopping
+/// rule bounds: the relative energy error bound under the energy rule, the equilibrium
+/// error otherwise), the unknowns (one per pixel), the stopping rule's figures
+/// (`stopping_tolerance`; `stopping_energy_rule` 1 energy, 0 equilibrium, the latter for
+/// the other schemes or a zero law leaving CG without a spectral floor; with the energy
+/// rule `stopping_energy_error`) and the solver name
+/// `<head> N=<n>[ grid=<nx>x<ny>] <settings>[ full-tensor] stopping=<rule>:<tol>` (the
+/// grid part left out for a square grid of a square cell).
 fn record_solve(
     eff: &mut Effective,
     case: &Case,
+    cfg: &FftConfig,
     (nx, ny): (usize, usize),
-    iterations: usize,
-    residual: f64,
-) -> String {
-    eff.info.iterations = Some(iterations);
-    eff.info.residual = Some(residual);
+    figures: SolveFigures,
+    [head, settings]: [&str; 2],
+) {
+    let energy_rule = figures.energy_error.is_some();
+    eff.info.iterations = Some(figures.iterations);
+    eff.info.residual = Some(figures.energy_error.unwrap_or(figures.residual));
     eff.info.dofs = Some(nx * ny);
-    if nx == ny && case.cell.is_square() {
+    let extra = &mut eff.info.extra;
+    extra.insert("stopping_tolerance".into(), cfg.tolerance);
+    extra.insert(
+        "stopping_energy_rule".into(),
+        f64::from(u8::from(energy_rule)),
+    );
+    if let Some(e) = figures.energy_error {
+        extra.insert("stopping_energy_error".into(), e);
+    }
+    let grid = if nx == ny && case.cell.is_square() {
         String::new()
     } else {
         format!(" grid={nx}x{ny}")
-    }
-}
-
-/// The stopping rule of `cfg` as the solver name states it: ` stopping=<rule>:<tol>`.
-fn stopping_label(cfg: &FftConfig, energy_error: Option<f64>) -> String {
-    format!(
-        " stopping={}:{:e}",
-        stopping_rule(energy_error).choice_name(),
-        cfg.tolerance
-    )
-}
-
-/// The rule a solve ran under: `energy` when it carries an energy bound, else
-/// `equilibrium` (the other schemes, or a zero law leaving CG without a spectral floor).
-fn stopping_rule(energy_error: Option<f64>) -> Stopping {
-    if energy_error.is_some() {
+    };
+    let rule = if energy_rule {
         Stopping::Energy
     } else {
         Stopping::Equilibrium
-    }
-}
-
-/// Writes the stopping rule's figures into `eff`: `stopping_tolerance` (the relative
-/// tolerance), `stopping_energy_rule` (1 energy, 0 equilibrium) and, with the energy
-/// rule, `stopping_energy_error` (the largest estimated relative energy error of the
-/// solved loads).
-fn record_stopping(eff: &mut Effective, cfg: &FftConfig, energy_error: Option<f64>) {
-    let extra = &mut eff.info.extra;
-    extra.insert("stopping_tolerance".into(), cfg.tolerance);
-    let energy = stopping_rule(energy_error) == Stopping::Energy;
-    extra.insert("stopping_energy_rule".into(), f64::from(u8::from(energy)));
-    if let Some(e) = energy_error {
-        extra.insert("stopping_energy_error".into(), e);
-    }
+    };
+    let full_tensor = solves_full_tensor(cfg, case);
+    eff.info.solver = Some(format!(
+        "{head} N={}{grid} {settings}{} stopping={}:{:e}",
+        cfg.resolution,
+        if full_tensor { " full-tensor" } else { "" },
+        rule.choice_name(),
+        cfg.tolerance
+    ));
 }
 
 impl FftMethod {
@@ -395,7 +406,7 @@ impl FftMethod {
         let shape = self.checked_grid(case, cfg.scheme, field_bytes)?;
         let started = std::time::Instant::now();
         let geometry = ws.geometry(&case.cell, n)?.clone();
-        let full_tensor = cfg.full_tensor || !case.cell.is_centred_fibre();
+        let full_tensor = solves_full_tensor(cfg, case);
         let mut field = None;
         let energy_error;
         let (mut eff, iterations, residual, mixed) = match case.problem {
@@ -512,22 +523,21 @@ impl FftMethod {
                 }
             }
         };
-        let grid = record_solve(
+        record_solve(
             &mut eff,
             case,
+            cfg,
             shape,
-            iterations,
-            energy_error.unwrap_or(residual),
+            SolveFigures {
+                iterations,
+                residual,
+                energy_error,
+            },
+            [
+                cfg.scheme.choice_name(),
+                &format!("pixels={}", cfg.pixels.choice_name()),
+            ],
         );
-        record_stopping(&mut eff, cfg, energy_error);
-        eff.info.solver = Some(format!(
-            "{} N={}{grid} pixels={}{}{}",
-            cfg.scheme.choice_name(),
-            n,
-            cfg.pixels.choice_name(),
-            if full_tensor { " full-tensor" } else { "" },
-            stopping_label(cfg, energy_error)
-        ));
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);
         if case.cell.geometry.image().is_some() {
             // 1 when the image was sampled at the grid's pixel centres, 0 when the grid

@@ -46,9 +46,9 @@ use crate::core::error::{Error, Result};
 
 use super::discrete::{reference_law, Discretization};
 use super::pixels::{FibreGeometry, Iso, PixelMap};
-use super::solver::{spectral_floor, EnergyMonitor, LoadSolution, TensorSolution};
+use super::solver::{CgStopping, LoadSolution, TensorSolution};
 use super::transform::{Grid, SUMS};
-use super::{PixelRule, SolveOptions, Stopping};
+use super::{PixelRule, SolveOptions};
 
 type Mat<const D: usize> = [[f64; D]; D];
 
@@ -451,12 +451,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
         }
         self.set_periods(laws.periods);
         let reference = laws.reference.tensor::<D>();
-        let lambda_min = if options.stopping == Stopping::Energy {
-            spectral_floor(&laws.tensors, &reference)
-        } else {
-            0.0
-        };
-        let energy_rule = lambda_min > 0.0;
+        let mut stopping = CgStopping::new(options, &laws.tensors, &reference);
         let pixels = (nx * ny) as f64;
         let len = U * nx * ny;
         let (mut u, mut r, mut z, mut p, mut q) = (
@@ -470,8 +465,6 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
         let mut iterations = 0;
         let mut history = Vec::new();
         let mut start_energy = None;
-        let mut monitor: Option<EnergyMonitor> = None;
-        let mut energy_stopped = false;
         let not_converged = |iterations: usize, residual: f64| {
             if !residual.is_finite() {
                 return Error::numerical(format!(
@@ -500,32 +493,18 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
             let mut rz = self.precondition(laws, &r, &mut z);
             let error = (rz.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
             history.push(error);
-            let done = |monitor: &Option<EnergyMonitor>, history: Vec<f64>| LoadSolution {
-                mean,
-                iterations,
-                equilibrium: error,
-                compatibility: None,
-                history,
-                energy_error: monitor.as_ref().map(EnergyMonitor::relative_error),
-            };
-            if energy_stopped {
-                let m = monitor.as_mut().expect("stopped by the monitor");
-                if m.accept(energy, flux_energy) {
-                    return Ok(done(&monitor, history));
-                }
-                energy_stopped = false;
-            }
-            if !energy_rule && error < options.tolerance {
-                return Ok(done(&monitor, history));
+            if stopping.at_restart(energy, flux_energy, rz, error) {
+                return Ok(LoadSolution {
+                    mean,
+                    iterations,
+                    equilibrium: error,
+                    compatibility: None,
+                    history,
+                    energy_error: stopping.energy_error(),
+                });
             }
             if !error.is_finite() || iterations >= options.max_iterations {
                 return Err(not_converged(iterations, error));
-            }
-            if energy_rule {
-                let m = monitor.insert(EnergyMonitor::new(options.tolerance, lambda_min, energy));
-                if m.converged_at_start(rz) && m.accept(energy, flux_energy) {
-                    return Ok(done(&monitor, history));
-                }
             }
             p.copy_from_slice(&z);
             loop {
@@ -551,12 +530,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
                 if !rz_next.is_finite() {
                     return Err(not_converged(iterations, f64::NAN));
                 }
-                if let Some(m) = monitor.as_mut() {
-                    if m.step(alpha, rz, rz_next) {
-                        energy_stopped = true;
-                        break;
-                    }
-                } else if error < options.tolerance {
+                if stopping.after_step(alpha, rz, rz_next, error) {
                     break;
                 }
                 if iterations >= options.max_iterations {

@@ -414,7 +414,7 @@ fn equilibrated<const D: usize>(
 /// error of the value the load gives is then at most the tolerance. No bound exists when a law is zero (mu = 0): the solver then keeps the
 /// equilibrium rule.
 #[derive(Debug, Clone)]
-pub(super) struct EnergyMonitor {
+struct EnergyMonitor {
     tolerance: f64,
     /// mu > 0, the spectral floor.
     lambda_min: f64,
@@ -432,7 +432,7 @@ pub(super) struct EnergyMonitor {
 impl EnergyMonitor {
     /// The rule with relative `tolerance`, spectral floor `lambda_min` > 0 and the energy
     /// of the starting iterate (pixel sums).
-    pub(super) fn new(tolerance: f64, lambda_min: f64, energy: f64) -> EnergyMonitor {
+    fn new(tolerance: f64, lambda_min: f64, energy: f64) -> EnergyMonitor {
         EnergyMonitor {
             tolerance,
             lambda_min,
@@ -454,7 +454,7 @@ impl EnergyMonitor {
     /// (Galerkin orthogonality; the exact decrease of each step); at high contrast the
     /// recursive residual of CG drifts from the true one and they part. True when they
     /// agree within half the tolerance; otherwise CG restarts from the true residual.
-    pub(super) fn accept(&mut self, energy: f64, flux_energy: f64) -> bool {
+    fn accept(&mut self, energy: f64, flux_energy: f64) -> bool {
         let gap = (energy - flux_energy)
             .abs()
             .max((energy - self.energy).abs());
@@ -463,14 +463,14 @@ impl EnergyMonitor {
     }
 
     /// True when the starting iterate already meets the rule (or its residual is zero).
-    pub(super) fn converged_at_start(&mut self, rr: f64) -> bool {
+    fn converged_at_start(&mut self, rr: f64) -> bool {
         self.bound = rr / self.lambda_min;
         self.met()
     }
 
     /// Records the step `alpha` with residual norms `rr` (before) and `rr_next` (after);
     /// true when the new iterate meets the rule.
-    pub(super) fn step(&mut self, alpha: f64, rr: f64, rr_next: f64) -> bool {
+    fn step(&mut self, alpha: f64, rr: f64, rr_next: f64) -> bool {
         let mu = self.lambda_min;
         self.energy -= alpha * rr;
         let pivot = match self.previous {
@@ -490,14 +490,94 @@ impl EnergyMonitor {
     }
 
     /// The bound of the relative energy error of the current iterate.
-    pub(super) fn relative_error(&self) -> f64 {
+    fn relative_error(&self) -> f64 {
         self.bound / (self.energy.abs() - self.bound).max(f64::MIN_POSITIVE) + self.defect
+    }
+}
+
+/// The stopping decisions of a CG with restarts (the Fourier, finite-difference and
+/// nodal loops): the energy rule of [`EnergyMonitor`] when `options` ask for it and the
+/// laws have a positive spectral floor (no zero law), else the equilibrium rule on the
+/// loop's own residual measure.
+pub(super) struct CgStopping {
+    tolerance: f64,
+    /// The spectral floor; 0 for the equilibrium rule.
+    lambda_min: f64,
+    monitor: Option<EnergyMonitor>,
+    /// True when the energy bound stopped the last CG sweep (its iterate awaits the
+    /// round-off check of the restart).
+    stopped: bool,
+}
+
+impl CgStopping {
+    /// The rule for laws `laws` with reference `reference`.
+    pub(super) fn new<const D: usize>(
+        options: &SolveOptions,
+        laws: &[Mat<D>],
+        reference: &Mat<D>,
+    ) -> CgStopping {
+        let lambda_min = if options.stopping == Stopping::Energy {
+            spectral_floor(laws, reference)
+        } else {
+            0.0
+        };
+        CgStopping {
+            tolerance: options.tolerance,
+            lambda_min,
+            monitor: None,
+            stopped: false,
+        }
+    }
+
+    /// At a restart, from the iterate's true figures: its energy and flux energy (see
+    /// [`EnergyMonitor::accept`]), its preconditioned residual norm `rr` and its
+    /// equilibrium `error`. True when the iterate is the answer: the energy bound had
+    /// stopped CG and the round-off check passes, or the rule holds at once; under the
+    /// equilibrium rule, when `error` is below the tolerance.
+    pub(super) fn at_restart(
+        &mut self,
+        energy: f64,
+        flux_energy: f64,
+        rr: f64,
+        error: f64,
+    ) -> bool {
+        if std::mem::take(&mut self.stopped) {
+            let m = self.monitor.as_mut().expect("stopped by the monitor");
+            if m.accept(energy, flux_energy) {
+                return true;
+            }
+        }
+        if self.lambda_min <= 0.0 {
+            return error < self.tolerance;
+        }
+        let m = self
+            .monitor
+            .insert(EnergyMonitor::new(self.tolerance, self.lambda_min, energy));
+        m.converged_at_start(rr) && m.accept(energy, flux_energy)
+    }
+
+    /// After the CG step `alpha` with residual norms `rr` (before) and `rr_next` (after)
+    /// and the loop's equilibrium `error`: true when CG should restart to confirm its
+    /// iterate.
+    pub(super) fn after_step(&mut self, alpha: f64, rr: f64, rr_next: f64, error: f64) -> bool {
+        match self.monitor.as_mut() {
+            Some(m) => {
+                self.stopped = m.step(alpha, rr, rr_next);
+                self.stopped
+            }
+            None => error < self.tolerance,
+        }
+    }
+
+    /// The bound of the relative energy error of the current iterate (energy rule).
+    pub(super) fn energy_error(&self) -> Option<f64> {
+        self.monitor.as_ref().map(EnergyMonitor::relative_error)
     }
 }
 
 /// The smallest eigenvalue of the laws relative to the reference `r` (symmetric
 /// positive definite): min over `laws` of lambda_min(R^-1/2 L R^-1/2), >= 0.
-pub(super) fn spectral_floor<const D: usize>(laws: &[Mat<D>], r: &Mat<D>) -> f64 {
+fn spectral_floor<const D: usize>(laws: &[Mat<D>], r: &Mat<D>) -> f64 {
     let eig = nalgebra::SymmetricEigen::new(to_dmatrix(r));
     let mut half = nalgebra::DMatrix::<f64>::zeros(D, D);
     for k in 0..D {
@@ -820,16 +900,9 @@ impl<const D: usize> Solver<D> {
                 *rr += res[c] * c0r[c];
             }
         };
-        // The energy rule needs a positive spectral floor (no zero law); without one the
-        // equilibrium rule stands (the answer then carries no energy bound).
-        let lambda_min = if options.stopping == Stopping::Energy {
-            spectral_floor(laws, &c0)
-        } else {
-            0.0
-        };
-        let energy_rule = lambda_min > 0.0;
-        let mut monitor: Option<EnergyMonitor> = None;
-        let mut energy_stopped = false;
+        // Without a positive spectral floor (a zero law) the equilibrium rule stands and
+        // the answer carries no energy bound.
+        let mut stopping = CgStopping::new(options, laws, &c0);
         loop {
             // Restart: s = C (E + x); r = -Gamma0 s; p = r.
             iteration += 1;
@@ -847,39 +920,16 @@ impl<const D: usize> Solver<D> {
             });
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
-            let with_estimate = |m: &Option<EnergyMonitor>, s: LoadSolution<D>| LoadSolution {
-                energy_error: m.as_ref().map(EnergyMonitor::relative_error),
-                ..s
-            };
             let flux_energy = dot(&mean, &load) / scale;
-            if energy_stopped {
-                let m = monitor.as_mut().expect("stopped by the monitor");
-                if m.accept(energy, flux_energy) {
-                    return Ok(with_estimate(
-                        &monitor,
-                        equilibrated(mean, iteration, history),
-                    ));
-                }
-                energy_stopped = false;
-            }
-            if !energy_rule && error < options.tolerance {
-                return Ok(with_estimate(
-                    &monitor,
-                    equilibrated(mean, iteration, history),
-                ));
+            let mut rr = cg_restart_rows(g, add_c0_norm);
+            if stopping.at_restart(energy, flux_energy, rr, error) {
+                return Ok(LoadSolution {
+                    energy_error: stopping.energy_error(),
+                    ..equilibrated(mean, iteration, history)
+                });
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(self.not_converged(iteration, error, options));
-            }
-            let mut rr = cg_restart_rows(g, add_c0_norm);
-            if energy_rule {
-                let m = monitor.insert(EnergyMonitor::new(options.tolerance, lambda_min, energy));
-                if m.converged_at_start(rr) && m.accept(energy, flux_energy) {
-                    return Ok(with_estimate(
-                        &monitor,
-                        equilibrated(mean, iteration, history),
-                    ));
-                }
             }
             let mut beta = 0.0;
             loop {
@@ -919,12 +969,7 @@ impl<const D: usize> Solver<D> {
                 if !error.is_finite() || !rr_next.is_finite() {
                     return Err(self.not_converged(iteration, f64::NAN, options));
                 }
-                if let Some(m) = monitor.as_mut() {
-                    if m.step(alpha, rr, rr_next) {
-                        energy_stopped = true;
-                        break;
-                    }
-                } else if error < options.tolerance {
+                if stopping.after_step(alpha, rr, rr_next, error) {
                     break;
                 }
                 if iteration >= options.max_iterations {
