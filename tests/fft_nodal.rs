@@ -4,8 +4,8 @@
 //! - Pixel-aligned laminates are exact (the fields are piecewise linear between nodes):
 //!   the arithmetic (Voigt) and harmonic (Reuss) means to 1e-10, thermal and elastic.
 //! - A homogeneous cell gives its own law (the patch test) in one iteration.
-//! - The effective tensor of a random cell is symmetric to the solver tolerance: its
-//!   couplings are off by at most the square root of the energy bound times k.
+//! - The effective tensor of a random cell is symmetric, and its couplings, taken from
+//!   the energies of pairs of iterates, are within the energy bound (not its square root).
 //! - It converges to the exact square-array conductivity (Rayleigh multipoles) as the
 //!   grid is refined, from above (a conforming displacement form is stiffer than the
 //!   cell it samples) within 1 % at N = 128, closer at each doubling.
@@ -111,24 +111,31 @@ fn a_homogeneous_cell_gives_its_law_at_once() {
 }
 
 #[test]
-fn the_random_cell_tensor_is_symmetric() {
+fn the_random_cell_tensor_is_symmetric_and_its_couplings_converge_like_the_bound() {
     let spec = RandomFibres::new(0.35, 6, 0.2, 11);
     let cell = Cell::new(
         Microstructure::Random,
         random(1.0, &spec).unwrap().cell,
         1.0,
     );
-    let eff = solve(&nodal(128, 1e-10), &cell, Problem::Thermal, 30.0);
-    let t = eff.tensor.clone().expect("the full tensor");
-    assert_eq!(t.len(), 2);
-    let (kxy, kyx) = (t[0][1], t[1][0]);
-    // Column j is read from load j's iterate: its coupling k_ij is off by at most
-    // sqrt(k_ii) times the energy norm of that iterate's error, sqrt(bound k_jj).
-    let bound = eff.info.extra["stopping_energy_error"];
-    let allowed = 2.0 * (t[0][0] * t[1][1]).sqrt() * bound.sqrt();
+    let tensor = |tolerance: f64| {
+        let eff = solve(&nodal(128, tolerance), &cell, Problem::Thermal, 30.0);
+        let t = eff.tensor.clone().expect("the full tensor");
+        assert_eq!(t.len(), 2);
+        (t, eff.info.extra["stopping_energy_error"])
+    };
+    let (loose, bound) = tensor(1e-6);
+    let (tight, _) = tensor(1e-12);
+    // Taken from the energies of pairs of iterates, each coupling is off by at most the
+    // product of the two loads' error norms: the bound times sqrt(k_xx k_yy).
+    assert_eq!(loose[0][1], loose[1][0]);
+    let scale = (tight[0][0] * tight[1][1]).sqrt();
+    let error = (loose[0][1] - tight[0][1]).abs() / scale;
     assert!(
-        (kxy - kyx).abs() <= allowed,
-        "k_xy {kxy} against k_yx {kyx} in {t:?}, allowed {allowed:.2e}"
+        error <= bound,
+        "k_xy {} against {}: {error:.2e} of sqrt(k_xx k_yy), bound {bound:.2e}",
+        loose[0][1],
+        tight[0][1]
     );
 }
 

@@ -68,13 +68,9 @@ fn the_energy_rule_bounds_the_error_of_the_value() {
             // The bound holds per unit load. A value read from one load (the paper's
             // cell, and every thermal value here: isotropic or lambda_yy) is within it;
             // the random cell's shear modulus 1/S66 inverts the full tensor, whose
-            // couplings between loads converge like the square root of the bound, so it
-            // is held to 1e-5 (measured 1.9e-6).
-            let allowed = if name == "random" && problem == Problem::Shear {
-                1e-5
-            } else {
-                1e-6
-            };
+            // couplings come from the energies of pairs of iterates and so are off by the
+            // product of two loads' errors, within the bound too.
+            let allowed = 1e-6;
             assert!(
                 error <= allowed,
                 "{name} {property:?}: {v} against {w}, relative {error:.2e}"

@@ -862,13 +862,19 @@ impl<const D: usize> DiscreteSolver<D> {
 
     /// Solves the `D` unit loads and assembles the full effective tensor of the law's
     /// output: conductivity / Mandel stiffness (primal), resistivity / Mandel compliance
-    /// (dual).
+    /// (dual), from the energies of pairs of iterates ([`super::solver::pixel_cross_energies`]).
     pub fn effective_tensor(
         &mut self,
         laws: &GridLaws<D>,
         options: &SolveOptions,
     ) -> Result<TensorSolution<D>> {
-        super::solver::tensor_of_unit_loads(|load| self.solve(laws, load, options))
+        let (mut t, iterates) = super::solver::tensor_of_unit_loads(|load| {
+            let s = self.solve(laws, load, options)?;
+            Ok((s, super::solver::cg_iterate(&self.grid)))
+        })?;
+        t.tensor =
+            super::solver::pixel_cross_energies(&laws.ids, &laws.tensors, laws.nx, &iterates);
+        Ok(t)
     }
 }
 

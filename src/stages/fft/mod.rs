@@ -129,16 +129,18 @@ impl Workspace {
 /// fraction, normal: 25 bytes, twice as the workspace keeps a copy), the law ids
 /// (4 bytes), and per component the grid's f64 row buffers, its complex half-spectrum
 /// rows, spectrum columns and the spectral store of Eyre-Milton and CG (8 bytes each per
-/// pixel), and the state fields (8 bytes each: 1 basic and Eyre-Milton, 3 CG); plus 10 %
+/// pixel), the state fields (8 bytes each: 1 basic and Eyre-Milton, 3 CG) and, for CG,
+/// the kept fluctuation of every unit load of a full tensor (8 bytes per component and
+/// load); plus 10 %
 /// and 64 MiB for everything of size nx or ny or smaller (an image cell's own labels
 /// are counted by its reader).
 pub fn memory_estimate(nx: usize, ny: usize, scheme: Scheme, components: usize) -> u64 {
-    let (fields, store) = match scheme {
-        Scheme::Basic => (1, 0),
-        Scheme::EyreMilton => (1, 1),
-        Scheme::Cg => (3, 1),
+    let (fields, store, kept) = match scheme {
+        Scheme::Basic => (1, 0, 0),
+        Scheme::EyreMilton => (1, 1, 0),
+        Scheme::Cg => (3, 1, components as u64),
     };
-    let per_pixel = 2 * 25 + 4 + 8 * components as u64 * (4 + store + fields);
+    let per_pixel = 2 * 25 + 4 + 8 * components as u64 * (4 + store + fields + kept);
     let pixels = (nx as u64).saturating_mul(ny as u64);
     pixels
         .saturating_mul(per_pixel)

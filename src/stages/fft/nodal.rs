@@ -428,6 +428,17 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
         load: [f64; D],
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
+        self.solve_keeping(laws, load, options, &mut Vec::new())
+    }
+
+    /// As [`NodalSolver::solve`], leaving the converged fluctuation in `kept`.
+    fn solve_keeping(
+        &mut self,
+        laws: &NodalLaws<D>,
+        load: [f64; D],
+        options: &SolveOptions,
+        kept: &mut Vec<f64>,
+    ) -> Result<LoadSolution<D>> {
         let (nx, ny) = self.shape();
         if (laws.nx, laws.ny) != (nx, ny) || laws.ids.len() != 4 * nx * ny {
             return Err(Error::invalid(format!(
@@ -494,6 +505,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
             let error = (rz.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
             history.push(error);
             if stopping.at_restart(energy, flux_energy, rz, error) {
+                *kept = u;
                 return Ok(LoadSolution {
                     mean,
                     iterations,
@@ -552,7 +564,78 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
         laws: &NodalLaws<D>,
         options: &SolveOptions,
     ) -> Result<TensorSolution<D>> {
-        super::solver::tensor_of_unit_loads(|load| self.solve(laws, load, options))
+        let mut last = Vec::new();
+        let (mut t, iterates) = super::solver::tensor_of_unit_loads(|load| {
+            let s = self.solve_keeping(laws, load, options, &mut last)?;
+            Ok((s, std::mem::take(&mut last)))
+        })?;
+        t.tensor = self.cross_energies(laws, &iterates);
+        Ok(t)
+    }
+
+    /// The two-iterate tensor of the unit-load fluctuations `iterates`:
+    /// T_ij = mean over elements of sum_q 1/4 (e_i + B_q u_i) . L_q (e_j + B_q u_j)
+    /// (see [`super::solver::pixel_cross_energies`]).
+    fn cross_energies(&self, laws: &NodalLaws<D>, iterates: &[Vec<f64>]) -> Mat<D> {
+        let (nx, ny) = self.shape();
+        let [hx, hy] = self.h;
+        let rows: Vec<Mat<D>> = (0..ny)
+            .into_par_iter()
+            .map(|e| {
+                let top = (e + 1) % ny;
+                let mut t = [[0.0; D]; D];
+                for i in 0..nx {
+                    let i1 = (i + 1) % nx;
+                    let cell = (e * nx + i) * 4;
+                    for q in 0..4 {
+                        let (s, tq) = (GAUSS[q % 2], GAUSS[q / 2]);
+                        let fields: Vec<[f64; D]> = iterates
+                            .iter()
+                            .enumerate()
+                            .map(|(j, u)| {
+                                let d: [[f64; 2]; U] = std::array::from_fn(|c| {
+                                    let corners = [
+                                        u[(e * U + c) * nx + i],
+                                        u[(e * U + c) * nx + i1],
+                                        u[(top * U + c) * nx + i],
+                                        u[(top * U + c) * nx + i1],
+                                    ];
+                                    corner_derivatives(corners, s, tq, hx, hy)
+                                });
+                                let mut v = law_vector::<f64, D, U>(&d);
+                                v[j] += 1.0;
+                                v
+                            })
+                            .collect();
+                        let l = &laws.tensors[laws.ids[cell + q] as usize];
+                        for (j, ej) in fields.iter().enumerate() {
+                            let sj: [f64; D] =
+                                std::array::from_fn(|r| (0..D).map(|k| l[r][k] * ej[k]).sum());
+                            for (ti, ei) in t.iter_mut().zip(&fields).take(j + 1) {
+                                ti[j] += 0.25 * (0..D).map(|k| ei[k] * sj[k]).sum::<f64>();
+                            }
+                        }
+                    }
+                }
+                t
+            })
+            .collect();
+        let mut t = [[0.0; D]; D];
+        for r in rows {
+            for i in 0..D {
+                for j in i..D {
+                    t[i][j] += r[i][j];
+                }
+            }
+        }
+        let elements = (nx * ny) as f64;
+        for i in 0..D {
+            for j in i..D {
+                t[i][j] /= elements;
+                t[j][i] = t[i][j];
+            }
+        }
+        t
     }
 }
 

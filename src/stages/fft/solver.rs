@@ -31,6 +31,8 @@
 
 use realfft::num_complex::Complex64;
 
+use rayon::prelude::*;
+
 use crate::core::error::{Error, Result};
 
 pub use super::config::SolveOptions;
@@ -1080,28 +1082,105 @@ pub struct TensorSolution<const D: usize> {
     pub solutions: Vec<LoadSolution<D>>,
 }
 
-/// Solves the `D` unit loads with `solve` and assembles the full effective tensor:
-/// column j is the mean of the law's output for the unit load j.
+/// Solves the `D` unit loads with `solve`, which also returns the fluctuation it
+/// converged to, and assembles the effective tensor from the means of the law's output
+/// (column j: load j's). Returns the fluctuations too, for [`pixel_cross_energies`]: the
+/// mean output of one iterate is off by the energy norm of its error (times that of the
+/// load), while the energies of two iterates are off by the product of their two errors,
+/// so a CG tensor is taken from those.
 pub(super) fn tensor_of_unit_loads<const D: usize>(
-    mut solve: impl FnMut([f64; D]) -> Result<LoadSolution<D>>,
-) -> Result<TensorSolution<D>> {
+    mut solve: impl FnMut([f64; D]) -> Result<(LoadSolution<D>, Vec<f64>)>,
+) -> Result<(TensorSolution<D>, Vec<Vec<f64>>)> {
     let mut tensor = [[0.0; D]; D];
     let mut solutions = Vec::with_capacity(D);
+    let mut iterates = Vec::with_capacity(D);
     for j in 0..D {
         let mut load = [0.0; D];
         load[j] = 1.0;
-        let s = solve(load)?;
+        let (s, x) = solve(load)?;
         for (i, row) in tensor.iter_mut().enumerate() {
             row[j] = s.mean[i];
         }
         solutions.push(s);
+        iterates.push(x);
     }
-    Ok(TensorSolution {
-        tensor,
-        iterations: solutions.iter().map(|s| s.iterations).sum(),
-        residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
-        solutions,
-    })
+    Ok((
+        TensorSolution {
+            tensor,
+            iterations: solutions.iter().map(|s| s.iterations).sum(),
+            residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
+            solutions,
+        },
+        iterates,
+    ))
+}
+
+/// The CG fluctuation x (field 0 of the CG state, `[y][component][x]`) of a grid.
+pub(super) fn cg_iterate<const D: usize>(g: &Grid<D>) -> Vec<f64> {
+    let (nx, ny) = (g.nx, g.ny);
+    let mut x = Vec::with_capacity(nx * ny * D);
+    for y in 0..ny {
+        for c in 0..D {
+            let at = cg_at::<D>(nx, y, 0, c, 0);
+            x.extend_from_slice(&g.state[at..at + nx]);
+        }
+    }
+    x
+}
+
+/// The two-iterate effective tensor of unit-load fluctuations `iterates` (each
+/// `[y][component][x]`) on pixels with laws `ids`, `laws`:
+/// T_ij = mean over pixels of (e_i + x_i) . L (e_j + x_j), symmetric by construction. For
+/// CG iterates x_i, x_j with errors d_i, d_j in the energy norm of the discrete problem,
+/// Galerkin orthogonality leaves T_ij off the discrete tensor by a(d_i, d_j), at most
+/// |d_i| |d_j|: the square of the single-iterate error of the mean output.
+pub(super) fn pixel_cross_energies<const D: usize>(
+    ids: &[u32],
+    laws: &[Mat<D>],
+    nx: usize,
+    iterates: &[Vec<f64>],
+) -> Mat<D> {
+    let pixels = ids.len();
+    let rows: Vec<Mat<D>> = (0..pixels / nx)
+        .into_par_iter()
+        .map(|y| {
+            let mut t = [[0.0; D]; D];
+            for x in 0..nx {
+                let l = &laws[ids[y * nx + x] as usize];
+                let fields: Vec<[f64; D]> = iterates
+                    .iter()
+                    .enumerate()
+                    .map(|(j, f)| {
+                        std::array::from_fn(|c| {
+                            f64::from(u8::from(c == j)) + f[(y * D + c) * nx + x]
+                        })
+                    })
+                    .collect();
+                for (j, ej) in fields.iter().enumerate() {
+                    let s = mat_vec(l, ej);
+                    for (i, ei) in fields.iter().enumerate().take(j + 1) {
+                        t[i][j] += dot(ei, &s);
+                    }
+                }
+            }
+            t
+        })
+        .collect();
+    let mut t = [[0.0; D]; D];
+    for r in rows {
+        for i in 0..D {
+            for j in i..D {
+                t[i][j] += r[i][j];
+            }
+        }
+    }
+    for i in 0..D {
+        for j in i..D {
+            t[i][j] /= pixels as f64;
+            t[j][i] = t[i][j];
+        }
+    }
+    t
 }
 
 impl<const D: usize> TensorSolution<D> {
@@ -1115,7 +1194,8 @@ impl<const D: usize> TensorSolution<D> {
 }
 
 impl<const D: usize> Solver<D> {
-    /// Solves the `D` unit loads and assembles the full effective tensor.
+    /// Solves the `D` unit loads and assembles the full effective tensor (with CG the
+    /// two-iterate tensor, see [`pixel_cross_energies`]; else the mean flux or stress).
     pub fn effective_tensor(
         &mut self,
         map: &PixelMap<D>,
@@ -1132,27 +1212,26 @@ impl<const D: usize> Solver<D> {
         options: &SolveOptions,
         keep: Option<usize>,
     ) -> Result<(TensorSolution<D>, Option<LoadField>)> {
-        let mut tensor = [[0.0; D]; D];
-        let mut solutions = Vec::with_capacity(D);
         let mut kept = None;
-        for j in 0..D {
-            let mut load = [0.0; D];
-            load[j] = 1.0;
+        let cg = self.scheme == Scheme::Cg;
+        let (mut solution, iterates) = tensor_of_unit_loads(|load| {
             let s = self.solve(map, load, options)?;
-            if keep == Some(j) {
+            let j = load.iter().position(|v| *v == 1.0);
+            if keep.is_some() && keep == j {
                 kept = Some(self.field(map, load)?);
             }
-            for (i, row) in tensor.iter_mut().enumerate() {
-                row[j] = s.mean[i];
-            }
-            solutions.push(s);
+            let x = if cg {
+                cg_iterate(&self.grid)
+            } else {
+                Vec::new()
+            };
+            Ok((s, x))
+        })?;
+        // CG's iterates are compatible and its answers minimize the energy: the
+        // two-iterate tensor. Eyre-Milton's and the basic scheme's are neither.
+        if cg {
+            solution.tensor = pixel_cross_energies(&map.ids, &map.tensors, map.nx, &iterates);
         }
-        let solution = TensorSolution {
-            tensor,
-            iterations: solutions.iter().map(|s| s.iterations).sum(),
-            residual: solutions.iter().map(|s| s.residual()).fold(0.0, f64::max),
-            solutions,
-        };
         Ok((solution, kept))
     }
 }
