@@ -620,22 +620,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
                 t
             })
             .collect();
-        let mut t = [[0.0; D]; D];
-        for r in rows {
-            for i in 0..D {
-                for j in i..D {
-                    t[i][j] += r[i][j];
-                }
-            }
-        }
-        let elements = (nx * ny) as f64;
-        for i in 0..D {
-            for j in i..D {
-                t[i][j] /= elements;
-                t[j][i] = t[i][j];
-            }
-        }
-        t
+        super::solver::symmetric_mean(&rows, nx * ny)
     }
 }
 

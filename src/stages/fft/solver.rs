@@ -1166,21 +1166,22 @@ pub(super) fn pixel_cross_energies<const D: usize>(
             t
         })
         .collect();
+    symmetric_mean(&rows, pixels)
+}
+
+/// The mean over `count` points of the upper triangles summed in `parts` (in order),
+/// mirrored into a symmetric matrix.
+pub(super) fn symmetric_mean<const D: usize>(parts: &[Mat<D>], count: usize) -> Mat<D> {
     let mut t = [[0.0; D]; D];
-    for r in rows {
-        for i in 0..D {
-            for j in i..D {
-                t[i][j] += r[i][j];
+    for part in parts {
+        for (row, part_row) in t.iter_mut().zip(part) {
+            for (v, p) in row.iter_mut().zip(part_row) {
+                *v += p;
             }
         }
     }
-    for i in 0..D {
-        for j in i..D {
-            t[i][j] /= pixels as f64;
-            t[j][i] = t[i][j];
-        }
-    }
-    t
+    let upper = t;
+    std::array::from_fn(|i| std::array::from_fn(|j| upper[i.min(j)][i.max(j)] / count as f64))
 }
 
 impl<const D: usize> TensorSolution<D> {
