@@ -104,7 +104,10 @@ fn answer_column(case: &Case, eff: &Effective) -> Vec<f64> {
 /// is the applied load to 1e-10 (the fluctuation has zero mean; Eyre-Milton's recovered
 /// strain is shifted by its compatibility defect, the others are exact: measured 2e-15),
 /// and the flux or stress field's mean is the column of the answer's tensor to 1e-12
-/// relative (heat flux q = -lambda grad T: minus the column; measured 2e-15).
+/// relative (heat flux q = -lambda grad T: minus the column; measured 2e-15). A CG full
+/// tensor is the two-iterate one (the energies of pairs of loads' iterates), which the
+/// mean flux of one iterate approaches to within the energy norm of its error: there the
+/// two agree to 2 sqrt(stated energy bound) (measured 1.1e-5 at the bound 1e-6).
 #[test]
 fn fft_fields_have_the_grid_shape_the_mean_of_the_load_and_the_answer() {
     let config = Config::default();
@@ -151,7 +154,14 @@ fn fft_fields_have_the_grid_shape_the_mean_of_the_load_and_the_answer() {
                     column.iter_mut().for_each(|v| *v = -*v);
                 }
                 let flux_error = rel(&flux.mean(), &column);
-                assert!(flux_error < 1e-12, "{scheme:?} {problem:?}: {flux_error:e}");
+                let allowed = match (scheme, &eff.tensor) {
+                    (Scheme::Cg, Some(_)) => 2.0 * eff.info.extra["stopping_energy_error"].sqrt(),
+                    _ => 1e-12,
+                };
+                assert!(
+                    flux_error < allowed,
+                    "{scheme:?} {problem:?}: {flux_error:e} (allowed {allowed:e})"
+                );
                 worst_mean = worst_mean.max(mean_error);
                 worst_flux = worst_flux.max(flux_error);
             }

@@ -307,7 +307,10 @@ pub fn cost_points(
 
 /// A tolerance band of a suite: the (ensemble mean) value of `method` must lie within
 /// max(abs_tol, rel_tol |reference|) of the reference's value of the same
-/// microstructure, problem, property and contrast.
+/// microstructure, problem, property and contrast, widened by the error the reference
+/// states for that value (its largest estimate over the ensemble, e.g. a refinement
+/// check's Richardson estimate): the band is about the method, not about how far the
+/// reference is from the cell's exact answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SuiteBand {
@@ -415,11 +418,14 @@ pub fn check(
                                 && o.property == e.property
                                 && o.contrast.to_bits() == e.contrast.to_bits()
                         })
-                        .map(|o| o.ensemble),
+                        .map(|o| (o.ensemble, Some(o.accuracy))),
                 ),
-                None => (e.reference_method.as_deref(), e.reference),
+                None => (
+                    e.reference_method.as_deref(),
+                    e.reference.map(|r| (r, e.reference_accuracy)),
+                ),
             };
-            let Some(reference) = compared else {
+            let Some((reference, reference_accuracy)) = compared else {
                 report.violations.push(format!(
                     "NOREF  {what}: {:.6}, the reference {} has no value",
                     e.ensemble.mean,
@@ -428,11 +434,17 @@ pub fn check(
                 continue;
             };
             let r = reference.mean;
-            let tol = band.abs_tol.max(band.rel_tol * r.abs());
+            let reference_error = reference_accuracy.and_then(|a| a.largest()).unwrap_or(0.0);
+            let tol = band.abs_tol.max(band.rel_tol * r.abs()) + reference_error;
             let v = e.ensemble.mean;
             if !(v.is_finite() && (v - r).abs() <= tol) {
+                let widened = if reference_error > 0.0 {
+                    format!(", of which {reference_error:.2e} the reference's estimated error")
+                } else {
+                    String::new()
+                };
                 report.violations.push(format!(
-                    "OUT  {what}: {}{v:.6} not in {r:.6} +- {tol:.2e} (reference {}, relative error {:+.3e}; {})",
+                    "OUT  {what}: {}{v:.6} not in {r:.6} +- {tol:.2e}{widened} (reference {}, relative error {:+.3e}; {})",
                     if e.ensemble.n > 1 { "mean " } else { "" },
                     against.unwrap_or(""),
                     v / r - 1.0,
@@ -460,6 +472,60 @@ mod tests {
         let one = Ensemble::of(&[7.0]).unwrap();
         assert_eq!((one.mean, one.sd, one.half_width), (7.0, None, None));
         assert!(Ensemble::of(&[]).is_none());
+    }
+
+    /// The band widens by the reference's stated error: 1.03 is 3 % from the reference
+    /// 1.0, outside a 2 % band, inside it once the reference states an error of 0.015.
+    #[test]
+    fn a_band_widens_by_the_error_the_reference_states() {
+        let entry = |accuracy: Accuracy| Entry {
+            microstructure: "cell".into(),
+            method: "fft".into(),
+            row: "FFT".into(),
+            rung: None,
+            problem: "thermal".into(),
+            property: Property::Conductivity,
+            contrast: 10.0,
+            ensemble: Ensemble::of(&[1.03]).unwrap(),
+            accuracy: Accuracy::NotEstimated,
+            seconds: 0.0,
+            reference_method: Some("fem-p2".into()),
+            reference: Ensemble::of(&[1.0]),
+            reference_accuracy: Some(accuracy),
+        };
+        let band = SuiteBand {
+            method: "fft".into(),
+            rel_tol: 0.02,
+            abs_tol: 0.0,
+            profile: None,
+            problems: vec![],
+            properties: vec![],
+            microstructures: vec![],
+            contrasts: vec![],
+            against: None,
+            source: String::new(),
+        };
+        let estimated = |largest: f64| Accuracy::Estimated {
+            largest,
+            mean: largest,
+            estimated: 1,
+        };
+        for (accuracy, failing) in [
+            (Accuracy::NotEstimated, 1),
+            (Accuracy::Exact, 1),
+            (estimated(0.005), 1),
+            (estimated(0.015), 0),
+        ] {
+            let c = check(&[entry(accuracy)], std::slice::from_ref(&band), "full", &[]);
+            assert_eq!(
+                c.violations.len(),
+                failing,
+                "{accuracy:?}: {:?}",
+                c.violations
+            );
+        }
+        let c = check(&[entry(estimated(0.005))], &[band], "full", &[]);
+        assert!(c.violations[0].contains("5.00e-3 the reference's estimated error"));
     }
 
     /// A band checks the mean against the reference, or against the method it names:

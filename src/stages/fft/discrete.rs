@@ -778,16 +778,16 @@ impl<const D: usize> DiscreteSolver<D> {
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
             let flux_energy: f64 = mean.iter().zip(&load).map(|(a, b)| a * b).sum::<f64>() / scale;
-            let mut rr = cg_restart_rows(g, add_r_norm);
-            if stopping.at_restart(energy, flux_energy, rr, error) {
-                return Ok(LoadSolution {
-                    mean,
-                    iterations: iteration,
-                    equilibrium: error,
-                    compatibility: None,
-                    history,
-                    energy_error: stopping.energy_error(),
-                });
+            let answer = |stopping: &CgStopping, history| LoadSolution {
+                mean,
+                iterations: iteration,
+                equilibrium: error,
+                compatibility: None,
+                history,
+                energy_error: stopping.energy_error(),
+            };
+            if stopping.at_restart(energy, flux_energy, error) {
+                return Ok(answer(&stopping, history));
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(this_not_converged(
@@ -797,6 +797,10 @@ impl<const D: usize> DiscreteSolver<D> {
                     error,
                     options,
                 ));
+            }
+            let mut rr = cg_restart_rows(g, add_r_norm);
+            if stopping.start(energy, flux_energy, rr) {
+                return Ok(answer(&stopping, history));
             }
             let mut beta = 0.0;
             loop {

@@ -722,7 +722,10 @@ impl Method for FftMethod {
     ///
     /// The gradient or strain of the basic and CG schemes is that of the returned
     /// iterate; Eyre-Milton's is recovered from its state w = s + C0 e and has its mean
-    /// set to E ([`Solver::field`]).
+    /// set to E ([`Solver::field`]). The mean flux or stress is the answer's tensor
+    /// column, except for a CG full tensor, which is taken from the energies of pairs of
+    /// iterates: the field's mean is then within the energy norm of its iterate's error
+    /// of it (the square root of the stated `stopping_energy_error`, relative).
     fn fields(&self, case: &Case) -> Result<Vec<Fields>> {
         Ok(self.solve_with_fields(case)?.1)
     }

@@ -86,6 +86,11 @@ impl<const D: usize> NodalLaws<D> {
         phases: &[Iso],
         ids: &[u32],
     ) -> Result<NodalLaws<D>> {
+        if !periods.iter().all(|p| p.is_finite() && *p > 0.0) {
+            return Err(Error::invalid(format!(
+                "fft: cell periods must be finite and > 0, got {periods:?}"
+            )));
+        }
         if ids.len() != nx * ny || ids.iter().any(|&id| id as usize >= phases.len()) {
             return Err(Error::invalid(format!(
                 "fft: nodal laws need one phase index below {} per pixel of the {nx} x {ny} grid",
@@ -440,10 +445,15 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
         kept: &mut Vec<f64>,
     ) -> Result<LoadSolution<D>> {
         let (nx, ny) = self.shape();
-        if (laws.nx, laws.ny) != (nx, ny) || laws.ids.len() != 4 * nx * ny {
+        if (laws.nx, laws.ny) != (nx, ny)
+            || laws.ids.len() != 4 * nx * ny
+            || laws.ids.iter().any(|&id| id as usize >= laws.tensors.len())
+            || !laws.periods.iter().all(|p| p.is_finite() && *p > 0.0)
+        {
             return Err(Error::invalid(format!(
-                "fft: {} x {} nodal laws given to a {nx} x {ny} solver",
-                laws.nx, laws.ny
+                "fft: nodal laws of a {} x {} grid (periods {:?}) do not fit a {nx} x {ny} \
+                 solver, or index a law they do not hold",
+                laws.nx, laws.ny, laws.periods
             )));
         }
         if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
@@ -502,21 +512,29 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
             let flux_energy: f64 = (0..D).map(|k| load[k] * sums.output[k]).sum();
             let mean: [f64; D] = std::array::from_fn(|k| sums.output[k] / pixels);
             let mut rz = self.precondition(laws, &r, &mut z);
+            if !(rz.is_finite() && w0.is_finite() && mean.iter().all(|v| v.is_finite())) {
+                return Err(not_converged(iterations, f64::NAN));
+            }
             let error = (rz.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
             history.push(error);
-            if stopping.at_restart(energy, flux_energy, rz, error) {
+            let answer = |stopping: &CgStopping, history| LoadSolution {
+                mean,
+                iterations,
+                equilibrium: error,
+                compatibility: None,
+                history,
+                energy_error: stopping.energy_error(),
+            };
+            if stopping.at_restart(energy, flux_energy, error) {
                 *kept = u;
-                return Ok(LoadSolution {
-                    mean,
-                    iterations,
-                    equilibrium: error,
-                    compatibility: None,
-                    history,
-                    energy_error: stopping.energy_error(),
-                });
+                return Ok(answer(&stopping, history));
             }
-            if !error.is_finite() || iterations >= options.max_iterations {
+            if iterations >= options.max_iterations {
                 return Err(not_converged(iterations, error));
+            }
+            if stopping.start(energy, flux_energy, rz) {
+                *kept = u;
+                return Ok(answer(&stopping, history));
             }
             p.copy_from_slice(&z);
             loop {
@@ -577,6 +595,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
     /// T_ij = mean over elements of sum_q 1/4 (e_i + B_q u_i) . L_q (e_j + B_q u_j)
     /// (see [`super::solver::pixel_cross_energies`]).
     fn cross_energies(&self, laws: &NodalLaws<D>, iterates: &[Vec<f64>]) -> Mat<D> {
+        assert_eq!(iterates.len(), D, "one iterate per unit load");
         let (nx, ny) = self.shape();
         let [hx, hy] = self.h;
         let rows: Vec<Mat<D>> = (0..ny)
@@ -589,24 +608,21 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
                     let cell = (e * nx + i) * 4;
                     for q in 0..4 {
                         let (s, tq) = (GAUSS[q % 2], GAUSS[q / 2]);
-                        let fields: Vec<[f64; D]> = iterates
-                            .iter()
-                            .enumerate()
-                            .map(|(j, u)| {
-                                let d: [[f64; 2]; U] = std::array::from_fn(|c| {
-                                    let corners = [
-                                        u[(e * U + c) * nx + i],
-                                        u[(e * U + c) * nx + i1],
-                                        u[(top * U + c) * nx + i],
-                                        u[(top * U + c) * nx + i1],
-                                    ];
-                                    corner_derivatives(corners, s, tq, hx, hy)
-                                });
-                                let mut v = law_vector::<f64, D, U>(&d);
-                                v[j] += 1.0;
-                                v
-                            })
-                            .collect();
+                        let fields: [[f64; D]; D] = std::array::from_fn(|j| {
+                            let u = &iterates[j];
+                            let d: [[f64; 2]; U] = std::array::from_fn(|c| {
+                                let corners = [
+                                    u[(e * U + c) * nx + i],
+                                    u[(e * U + c) * nx + i1],
+                                    u[(top * U + c) * nx + i],
+                                    u[(top * U + c) * nx + i1],
+                                ];
+                                corner_derivatives(corners, s, tq, hx, hy)
+                            });
+                            let mut v = law_vector::<f64, D, U>(&d);
+                            v[j] += 1.0;
+                            v
+                        });
                         let l = &laws.tensors[laws.ids[cell + q] as usize];
                         for (j, ej) in fields.iter().enumerate() {
                             let sj: [f64; D] =

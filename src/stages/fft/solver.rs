@@ -532,25 +532,26 @@ impl CgStopping {
     }
 
     /// At a restart, from the iterate's true figures: its energy and flux energy (see
-    /// [`EnergyMonitor::accept`]), its preconditioned residual norm `rr` and its
-    /// equilibrium `error`. True when the iterate is the answer: the energy bound had
-    /// stopped CG and the round-off check passes, or the rule holds at once; under the
-    /// equilibrium rule, when `error` is below the tolerance.
-    pub(super) fn at_restart(
-        &mut self,
-        energy: f64,
-        flux_energy: f64,
-        rr: f64,
-        error: f64,
-    ) -> bool {
+    /// [`EnergyMonitor::accept`]) and its equilibrium `error`. True when the iterate is
+    /// the answer: the energy bound had stopped CG and the round-off check passes, or,
+    /// under the equilibrium rule, `error` is below the tolerance. A false answer is
+    /// followed by the loop's own give-up check and then [`CgStopping::start`].
+    pub(super) fn at_restart(&mut self, energy: f64, flux_energy: f64, error: f64) -> bool {
         if std::mem::take(&mut self.stopped) {
             let m = self.monitor.as_mut().expect("stopped by the monitor");
             if m.accept(energy, flux_energy) {
                 return true;
             }
         }
+        self.lambda_min <= 0.0 && error < self.tolerance
+    }
+
+    /// Starts a CG sweep from the restarted iterate (energy, flux energy, preconditioned
+    /// residual norm `rr`): under the energy rule a fresh bound; true when it already
+    /// holds and the round-off check passes.
+    pub(super) fn start(&mut self, energy: f64, flux_energy: f64, rr: f64) -> bool {
         if self.lambda_min <= 0.0 {
-            return error < self.tolerance;
+            return false;
         }
         let m = self
             .monitor
@@ -923,15 +924,19 @@ impl<const D: usize> Solver<D> {
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
             let flux_energy = dot(&mean, &load) / scale;
-            let mut rr = cg_restart_rows(g, add_c0_norm);
-            if stopping.at_restart(energy, flux_energy, rr, error) {
-                return Ok(LoadSolution {
-                    energy_error: stopping.energy_error(),
-                    ..equilibrated(mean, iteration, history)
-                });
+            let answer = |stopping: &CgStopping, history| LoadSolution {
+                energy_error: stopping.energy_error(),
+                ..equilibrated(mean, iteration, history)
+            };
+            if stopping.at_restart(energy, flux_energy, error) {
+                return Ok(answer(&stopping, history));
             }
             if !error.is_finite() || iteration >= options.max_iterations {
                 return Err(self.not_converged(iteration, error, options));
+            }
+            let mut rr = cg_restart_rows(g, add_c0_norm);
+            if stopping.start(energy, flux_energy, rr) {
+                return Ok(answer(&stopping, history));
             }
             let mut beta = 0.0;
             loop {
@@ -1140,6 +1145,7 @@ pub(super) fn pixel_cross_energies<const D: usize>(
     nx: usize,
     iterates: &[Vec<f64>],
 ) -> Mat<D> {
+    assert_eq!(iterates.len(), D, "one iterate per unit load");
     let pixels = ids.len();
     let rows: Vec<Mat<D>> = (0..pixels / nx)
         .into_par_iter()
@@ -1147,15 +1153,11 @@ pub(super) fn pixel_cross_energies<const D: usize>(
             let mut t = [[0.0; D]; D];
             for x in 0..nx {
                 let l = &laws[ids[y * nx + x] as usize];
-                let fields: Vec<[f64; D]> = iterates
-                    .iter()
-                    .enumerate()
-                    .map(|(j, f)| {
-                        std::array::from_fn(|c| {
-                            f64::from(u8::from(c == j)) + f[(y * D + c) * nx + x]
-                        })
+                let fields: [[f64; D]; D] = std::array::from_fn(|j| {
+                    std::array::from_fn(|c| {
+                        f64::from(u8::from(c == j)) + iterates[j][(y * D + c) * nx + x]
                     })
-                    .collect();
+                });
                 for (j, ej) in fields.iter().enumerate() {
                     let s = mat_vec(l, ej);
                     for (i, ei) in fields.iter().enumerate().take(j + 1) {
