@@ -13,6 +13,9 @@
 //!   at c = 100) nor much with contrast (at most 30 up to c = 1e6; the Fourier
 //!   discretization with composite pixels needs about ten times as many at c = 1e4).
 //! - The energy rule holds: the default tolerance against 1e-12, within 1e-6.
+//! - Pores (contrast 0) are the limit of vanishing fibre conductivity: the answer at
+//!   c = 0 (equilibrium rule, no spectral floor) is that at c = 1e-9 to 1e-6, and it
+//!   is within 0.5 % of the exact pore array (Rayleigh), closer than the staggered grid.
 
 use demhom::app::config::Config;
 use demhom::core::case::{Case, Cell, Effective, Microstructure, Problem, Property};
@@ -203,4 +206,36 @@ fn the_energy_rule_bounds_the_error_of_the_value() {
         assert!(error <= 1e-6, "{property:?}: {v} against {w}, {error:.2e}");
         assert!(error <= loose.info.extra["stopping_energy_error"] + 1e-15);
     }
+}
+
+#[test]
+fn pores_are_the_limit_of_a_vanishing_fibre() {
+    let cell = Config::default().cell().unwrap();
+    let value = |m: &FftMethod, c: f64| {
+        solve(m, &cell, Problem::Thermal, c)
+            .get(Property::Conductivity)
+            .unwrap()
+    };
+    let m = nodal(256, 1e-9);
+    let (pores, nearly) = (value(&m, 0.0), value(&m, 1e-9));
+    assert!(
+        (pores - nearly).abs() <= 1e-6 * nearly,
+        "c = 0: {pores}, c = 1e-9: {nearly}"
+    );
+    let staggered = FftMethod::new(FftConfig {
+        resolution: 256,
+        scheme: Scheme::Cg,
+        discretization: Discretization::Staggered,
+        ..FftConfig::default()
+    });
+    let other = value(&staggered, 0.0);
+    let exact = rayleigh_conductivity(Lattice::Square, cell.fraction(), 0.0)
+        .unwrap()
+        .conductivity();
+    // Measured at N = 256: nodal -1.7e-3, staggered -4.1e-3.
+    let error = (pores - exact).abs() / exact;
+    assert!(
+        error <= 5e-3 && error < (other - exact).abs() / exact,
+        "nodal {pores}, staggered {other}, exact {exact}"
+    );
 }
