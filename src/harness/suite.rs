@@ -474,6 +474,22 @@ mod tests {
         assert!(Ensemble::of(&[]).is_none());
     }
 
+    /// A 2 % band of `method` on every value, against `against` or the reference.
+    fn relative_band(method: &str, against: Option<&str>) -> SuiteBand {
+        SuiteBand {
+            method: method.into(),
+            rel_tol: 0.02,
+            abs_tol: 0.0,
+            profile: None,
+            problems: vec![],
+            properties: vec![],
+            microstructures: vec![],
+            contrasts: vec![],
+            against: against.map(str::to_string),
+            source: String::new(),
+        }
+    }
+
     /// The band widens by the reference's stated error: 1.03 is 3 % from the reference
     /// 1.0, outside a 2 % band, inside it once the reference states an error of 0.015.
     #[test]
@@ -493,18 +509,7 @@ mod tests {
             reference: Ensemble::of(&[1.0]),
             reference_accuracy: Some(accuracy),
         };
-        let band = SuiteBand {
-            method: "fft".into(),
-            rel_tol: 0.02,
-            abs_tol: 0.0,
-            profile: None,
-            problems: vec![],
-            properties: vec![],
-            microstructures: vec![],
-            contrasts: vec![],
-            against: None,
-            source: String::new(),
-        };
+        let band = relative_band("fft", None);
         let estimated = |largest: f64| Accuracy::Estimated {
             largest,
             mean: largest,
@@ -548,18 +553,7 @@ mod tests {
             reference_accuracy: Some(Accuracy::Exact),
         };
         let entries = [entry("dem", 1.05), entry("fem", 1.04)];
-        let band = |against: Option<&str>| SuiteBand {
-            method: "dem".into(),
-            rel_tol: 0.02,
-            abs_tol: 0.0,
-            profile: None,
-            problems: vec![],
-            properties: vec![],
-            microstructures: vec![],
-            contrasts: vec![],
-            against: against.map(str::to_string),
-            source: String::new(),
-        };
+        let band = |against: Option<&str>| relative_band("dem", against);
         let to_reference = check(&entries, &[band(None)], "full", &[]);
         assert_eq!(to_reference.checked, 1);
         assert_eq!(

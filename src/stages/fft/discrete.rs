@@ -71,8 +71,8 @@ use crate::core::error::{Error, Result};
 pub use super::config::Discretization;
 use super::pixels::Iso;
 use super::solver::{
-    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, mean_and_error, CgStopping,
-    LoadSolution, SolveOptions, TensorSolution,
+    apply_laws, cg_direction_rows, cg_restart_rows, cg_update_rows, check_solve_input,
+    equilibrated, mean_and_error, CgStopping, LoadSolution, SolveOptions, TensorSolution,
 };
 use super::transform::{Grid, SUMS};
 
@@ -668,20 +668,7 @@ impl<const D: usize> DiscreteSolver<D> {
                 self.discretization
             )));
         }
-        if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
-            return Err(Error::invalid(format!(
-                "fft tolerance must be finite and > 0, got {}",
-                options.tolerance
-            )));
-        }
-        if options.max_iterations == 0 {
-            return Err(Error::invalid("fft max_iterations must be > 0"));
-        }
-        if !load.iter().all(|v| v.is_finite()) || load.iter().all(|v| *v == 0.0) {
-            return Err(Error::invalid(
-                "fft: the macroscopic load must be finite and non-zero",
-            ));
-        }
+        check_solve_input(options, &load)?;
         self.set_periods(laws.periods);
         let solution = self.conjugate_gradient(laws, load, options)?;
         if !solution.mean.iter().all(|v| v.is_finite()) {
@@ -779,12 +766,8 @@ impl<const D: usize> DiscreteSolver<D> {
             history.push(error);
             let flux_energy: f64 = mean.iter().zip(&load).map(|(a, b)| a * b).sum::<f64>() / scale;
             let answer = |stopping: &CgStopping, history| LoadSolution {
-                mean,
-                iterations: iteration,
-                equilibrium: error,
-                compatibility: None,
-                history,
                 energy_error: stopping.energy_error(),
+                ..equilibrated(mean, iteration, history)
             };
             if stopping.at_restart(energy, flux_energy, error) {
                 return Ok(answer(&stopping, history));

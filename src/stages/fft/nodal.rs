@@ -46,7 +46,7 @@ use crate::core::error::{Error, Result};
 
 use super::discrete::{reference_law, Discretization};
 use super::pixels::{FibreGeometry, Iso, PixelMap};
-use super::solver::{CgStopping, LoadSolution, TensorSolution};
+use super::solver::{check_solve_input, equilibrated, CgStopping, LoadSolution, TensorSolution};
 use super::transform::{Grid, SUMS};
 use super::{PixelRule, SolveOptions};
 
@@ -456,20 +456,7 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
                 laws.nx, laws.ny, laws.periods
             )));
         }
-        if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
-            return Err(Error::invalid(format!(
-                "fft tolerance must be finite and > 0, got {}",
-                options.tolerance
-            )));
-        }
-        if options.max_iterations == 0 {
-            return Err(Error::invalid("fft max_iterations must be > 0"));
-        }
-        if !load.iter().all(|v| v.is_finite()) || load.iter().all(|v| *v == 0.0) {
-            return Err(Error::invalid(
-                "fft: the macroscopic load must be finite and non-zero",
-            ));
-        }
+        check_solve_input(options, &load)?;
         self.set_periods(laws.periods);
         let reference = laws.reference.tensor::<D>();
         let mut stopping = CgStopping::new(options, &laws.tensors, &reference);
@@ -518,12 +505,8 @@ impl<const D: usize, const U: usize> NodalSolver<D, U> {
             let error = (rz.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
             history.push(error);
             let answer = |stopping: &CgStopping, history| LoadSolution {
-                mean,
-                iterations,
-                equilibrium: error,
-                compatibility: None,
-                history,
                 energy_error: stopping.energy_error(),
+                ..equilibrated(mean, iterations, history)
             };
             if stopping.at_restart(energy, flux_energy, error) {
                 *kept = u;

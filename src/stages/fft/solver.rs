@@ -378,7 +378,7 @@ fn minus_gamma_step<const D: usize>(
 }
 
 /// A load solution with the equilibrium error only (the basic scheme and CG).
-fn equilibrated<const D: usize>(
+pub(super) fn equilibrated<const D: usize>(
     mean: [f64; D],
     iterations: usize,
     history: Vec<f64>,
@@ -658,20 +658,7 @@ impl<const D: usize> Solver<D> {
         if options.scheme != self.scheme {
             return Err(Error::invalid("fft: solver built for another scheme"));
         }
-        if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
-            return Err(Error::invalid(format!(
-                "fft tolerance must be finite and > 0, got {}",
-                options.tolerance
-            )));
-        }
-        if options.max_iterations == 0 {
-            return Err(Error::invalid("fft max_iterations must be > 0"));
-        }
-        if !load.iter().all(|v| v.is_finite()) || norm(&load) == 0.0 {
-            return Err(Error::invalid(
-                "fft: the macroscopic load must be finite and non-zero",
-            ));
-        }
+        check_solve_input(options, &load)?;
         for p in &map.phases {
             p.validate::<D>()?;
         }
@@ -1085,6 +1072,30 @@ pub struct TensorSolution<const D: usize> {
     pub iterations: usize,
     pub residual: f64,
     pub solutions: Vec<LoadSolution<D>>,
+}
+
+/// Refuses a tolerance that is not finite and positive, zero iterations, and a
+/// macroscopic load that is not finite or is all zero (the checks every solver's
+/// `solve` starts with).
+pub(super) fn check_solve_input<const D: usize>(
+    options: &SolveOptions,
+    load: &[f64; D],
+) -> Result<()> {
+    if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
+        return Err(Error::invalid(format!(
+            "fft tolerance must be finite and > 0, got {}",
+            options.tolerance
+        )));
+    }
+    if options.max_iterations == 0 {
+        return Err(Error::invalid("fft max_iterations must be > 0"));
+    }
+    if !load.iter().all(|v| v.is_finite()) || load.iter().all(|v| *v == 0.0) {
+        return Err(Error::invalid(
+            "fft: the macroscopic load must be finite and non-zero",
+        ));
+    }
+    Ok(())
 }
 
 /// Solves the `D` unit loads with `solve`, which also returns the fluctuation it
