@@ -50,10 +50,10 @@ fn main() {
             .expect("case");
         let p = case_parameters(&case, &cal, cfg.interface).expect("parameters");
         let t0 = Instant::now();
-        let lattice = Lattice::new(&net, &case.cell, &p).expect("lattice");
+        let lattice = Lattice::new(&net, case.plane().expect("a plane case"), &p).expect("lattice");
         let c = Constraints::new(
             case.problem,
-            cfg.strain * case.cell.lx(),
+            cfg.strain * case.plane().expect("a plane case").lx(),
             lattice.len(),
             Edges::new(&net).expect("edges"),
         )

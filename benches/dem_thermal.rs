@@ -24,13 +24,15 @@ fn main() {
         "N", "bonds", "build ms", "symb ms", "solve ms", "flux ms"
     );
     for per_side in [32usize, 50, 71, 100, 122, 141] {
-        let network =
-            tessellate(&synthetic_packing(per_side, case.cell.lx(), 0.3, 1).expect("pack"))
-                .expect("tessellate");
+        let network = tessellate(
+            &synthetic_packing(per_side, case.plane().expect("a plane case").lx(), 0.3, 1)
+                .expect("pack"),
+        )
+        .expect("tessellate");
         let (mut build, mut symb, mut solve, mut flux) = (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
         for _ in 0..3 {
             let t = Instant::now();
-            let phases = bond_phases(&network, &case);
+            let phases = bond_phases(&network, case.plane().expect("a plane case"));
             let net = ThermalNetwork::build(
                 &network,
                 &phases,
@@ -67,12 +69,14 @@ fn main() {
     println!("{:>7} {:>12} {:>14}", "N", "dt (s)", "steps/s");
     let homogeneous = config.homogeneous_case(Problem::Thermal).expect("case");
     for per_side in [32usize, 71, 100] {
-        let network =
-            tessellate(&synthetic_packing(per_side, case.cell.lx(), 0.3, 1).expect("pack"))
-                .expect("tessellate");
+        let network = tessellate(
+            &synthetic_packing(per_side, case.plane().expect("a plane case").lx(), 0.3, 1)
+                .expect("pack"),
+        )
+        .expect("tessellate");
         let net = ThermalNetwork::build(
             &network,
-            &bond_phases(&network, &homogeneous),
+            &bond_phases(&network, homogeneous.plane().expect("a plane case")),
             &homogeneous,
             InterfaceRule::MatrixBound,
             BoundaryRule::WallFaces,

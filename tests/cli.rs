@@ -371,3 +371,96 @@ fn microstructure_generates_writes_reads_and_draws_a_cell() {
         .code();
     assert_eq!(code, Some(2));
 }
+
+/// A box on the command line: `--microstructure sc` gives a line with `dim: 3` and the
+/// library's multipole value of the SC array (f = 0.3, c = 10) to round-off, and a
+/// plane-only method exits non-zero naming the methods that take a box.
+#[test]
+fn the_command_line_poses_a_sphere_array() {
+    let base = [
+        "thermal",
+        "--microstructure",
+        "sc",
+        "--fraction",
+        "0.3",
+        "--contrast",
+        "10",
+        "--format",
+        "json",
+    ];
+    let out = demhom(&[&base[..], &["--method", "multipole"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert_eq!(line["dim"], 3);
+    let exact = demhom::stages::analytic::sphere_arrays::sphere_array_conductivity(
+        demhom::core::box_cell::CubicLattice::Simple,
+        0.3,
+        10.0,
+    )
+    .unwrap()
+    .conductivity;
+    assert!(
+        (line["value"].as_f64().unwrap() - exact).abs() < 1e-12,
+        "{line}"
+    );
+    let out = demhom(&[&base[..], &["--method", "dem"]].concat());
+    assert!(!out.status.success());
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        message.contains("3D") && message.contains("multipole"),
+        "{message}"
+    );
+}
+
+/// `demhom microstructure bcc` writes the box as JSON (which reads back as a valid box of
+/// the fraction asked for) and draws its mid-plane section; a .csv box is refused.
+#[test]
+fn microstructure_writes_and_draws_a_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("box.json");
+    let png = dir.path().join("box.png");
+    let out = demhom(&[
+        "microstructure",
+        "bcc",
+        "--fraction",
+        "0.4",
+        "--out",
+        json.to_str().unwrap(),
+        "--figure",
+        png.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert_eq!(
+        (line["dim"].clone(), line["spheres"].clone()),
+        (3.into(), 2.into())
+    );
+    let read: demhom::core::box_cell::Cell3d =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    read.validate().unwrap();
+    assert!((read.fraction() - 0.4).abs() < 1e-12);
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    let csv = dir.path().join("box.csv");
+    let refused = demhom(&[
+        "microstructure",
+        "sc",
+        "--fraction",
+        "0.3",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains(".json"));
+}

@@ -31,7 +31,7 @@ use faer::{Mat, Side};
 /// P1 plane-stress FE of the cell with the DEM test's boundary conditions; returns E (Pa)
 /// for tension (plane top) or G (Pa) for shear.
 fn fe_reference(case: &Case, n: usize) -> f64 {
-    let l = case.cell.lx();
+    let l = case.plane().unwrap().lx();
     let h = l / n as f64;
     let nodes = (n + 1) * (n + 1);
     let id = |i: usize, j: usize| j * (n + 1) + i;
@@ -107,7 +107,7 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
         let p: Vec<[f64; 2]> = el.iter().map(|&k| pos(k)).collect();
         let cx = (p[0][0] + p[1][0] + p[2][0]) / 3.0;
         let cy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
-        let m: &Material = case.material_at(cx, cy);
+        let m: &Material = case.material_at(cx, cy).unwrap();
         let dm = m.plane_stress_stiffness();
         let area2 =
             (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
@@ -129,7 +129,7 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
                         v += bm[x][r] * dm[x][y] * bm[y][s];
                     }
                 }
-                ke[r][s] = v * 0.5 * area2 * case.cell.thickness;
+                ke[r][s] = v * 0.5 * area2 * case.plane().unwrap().thickness;
             }
         }
         let dofs: Vec<usize> = el.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect();
@@ -170,7 +170,7 @@ fn fe_reference(case: &Case, n: usize) -> f64 {
             g[dofs[r]] += (0..6).map(|s| ke[r][s] * u[dofs[s]]).sum::<f64>();
         }
     }
-    let e = case.cell.thickness;
+    let e = case.plane().unwrap().thickness;
     if tension {
         let rx: f64 = (0..=n).map(|j| g[2 * id(n, j)]).sum();
         rx / (l * e) / (delta / l)

@@ -8,7 +8,7 @@ use std::sync::Mutex;
 
 use demhom::app::config::Config;
 use demhom::app::registry::find;
-use demhom::core::case::{Case, Cell, Effective, Problem, Property, TopEdge};
+use demhom::core::case::{Case, Cell, Domain, Effective, Problem, Property, TopEdge};
 use demhom::core::statistics::Ensemble;
 use demhom::stages::analytic::rayleigh::{rayleigh_conductivity, Lattice as Array};
 use demhom::stages::dem::elastic::calibration::params;
@@ -32,7 +32,7 @@ fn packing(config: &Config) -> PeriodicPacking {
 }
 
 fn conductivity(network: &Network, case: &Case) -> [[f64; 2]; 2] {
-    let phases = bond_phases(network, case);
+    let phases = bond_phases(network, case.plane().unwrap());
     periodic_conductivity(network, &phases, case, InterfaceRule::MatrixBound)
         .unwrap()
         .tensor
@@ -42,7 +42,7 @@ fn stiffness(network: &Network, case: &Case, contrast: f64) -> [[f64; 3]; 3] {
     let mut p = params(0.5, 1e10, demhom::stages::dem::elastic::SectionRule::Radii);
     p.e_mu_inclusion = 1e10 * contrast;
     p.interface = InterfaceRule::MatrixBound;
-    let lattice = Lattice::new(network, &case.cell, &p).unwrap();
+    let lattice = Lattice::new(network, case.plane().unwrap(), &p).unwrap();
     let period = network.period.unwrap();
     periodic_stiffness(&lattice, period).unwrap().tensor
 }
@@ -106,11 +106,11 @@ fn translation_and_transposition_of_the_whole_cell() {
     let moved_network = tessellate_periodic(&moved).unwrap();
     let shifted_cell = |case: &Case| {
         let mut c = case.clone();
-        c.cell = Cell::new(
-            case.cell.microstructure,
-            case.cell.geometry.shifted(d[0], d[1]),
-            case.cell.thickness,
-        );
+        c.domain = Domain::Plane(Cell::new(
+            case.plane().unwrap().microstructure,
+            case.plane().unwrap().geometry.shifted(d[0], d[1]),
+            case.plane().unwrap().thickness,
+        ));
         c
     };
     let k = conductivity(&network, &case);
@@ -128,10 +128,10 @@ fn translation_and_transposition_of_the_whole_cell() {
     assert_spd(&c, "stiffness");
 
     let transposed = network.transposed();
-    let kt = conductivity(&transposed, &case.transposed());
+    let kt = conductivity(&transposed, &case.transposed().unwrap());
     assert!(((kt[0][0] - k[1][1]) / k[1][1]).abs() < 1e-12);
     assert!(((kt[1][1] - k[0][0]) / k[0][0]).abs() < 1e-12);
-    let ct = stiffness(&transposed, &elastic.transposed(), 10.0);
+    let ct = stiffness(&transposed, &elastic.transposed().unwrap(), 10.0);
     assert!(((ct[0][0] - c[1][1]) / c[1][1]).abs() < 1e-10);
     assert!(((ct[2][2] - c[2][2]) / c[2][2]).abs() < 1e-10);
 }
@@ -262,8 +262,12 @@ fn a_percolating_perfect_phase_is_refused() {
     let p = packing(&config);
     let network = tessellate_periodic(&p).unwrap();
     let mut case = config.case(Problem::Thermal, f64::INFINITY).unwrap();
-    case.cell = Cell::new(case.cell.microstructure, geometry, case.cell.thickness);
-    let phases = bond_phases(&network, &case);
+    case.domain = Domain::Plane(Cell::new(
+        case.plane().unwrap().microstructure,
+        geometry,
+        case.plane().unwrap().thickness,
+    ));
+    let phases = bond_phases(&network, case.plane().unwrap());
     let err = periodic_conductivity(&network, &phases, &case, InterfaceRule::MatrixBound)
         .unwrap_err()
         .to_string();
@@ -331,7 +335,7 @@ fn walls_and_periodic_conduction_agree_on_the_mirror_symmetric_cell() {
 fn the_periodic_dem_tensor_of_the_hexagonal_array_is_isotropic() {
     let hex = |seed: u64| {
         let mut config = config(1500, seed);
-        config.cell.microstructure = demhom::core::microstructure::Microstructure::Hexagonal;
+        config.cell.microstructure = demhom::core::microstructure::Microstructure::Hexagonal.into();
         config.cell.fraction = Some(0.3);
         config
     };

@@ -23,7 +23,7 @@ fn homogeneous() -> Case {
 }
 
 fn build(network: &Network, case: &Case, boundary: BoundaryRule) -> ThermalNetwork {
-    let phases = bond_phases(network, case);
+    let phases = bond_phases(network, case.plane().unwrap());
     ThermalNetwork::build(
         network,
         &phases,
@@ -51,7 +51,7 @@ fn settings(times: Vec<f64>, tol: Option<f64>) -> TransientSettings {
 #[test]
 fn laplacian_is_symmetric_with_zero_row_sums() {
     let case = Config::default().case(Problem::Thermal, 20.0).unwrap();
-    let lattice = square_lattice_network(case.cell.lx(), 12).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 12).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let k = net.laplacian_dense();
     let scale = net.conductance.iter().fold(0.0f64, |a, b| a.max(*b));
@@ -67,10 +67,10 @@ fn laplacian_is_symmetric_with_zero_row_sums() {
 #[test]
 fn homogeneous_steady_field_is_linear_and_etc_exact() {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.lx(), 30).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 30).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let sol = solve_steady(&net).unwrap();
-    let l = case.cell.lx();
+    let l = case.plane().unwrap().lx();
     for (k, c) in net.centres.iter().enumerate() {
         let exact = 25.0 + 75.0 * c[1] / l;
         assert!((sol.temperatures[k] - exact).abs() < 1e-11, "particle {k}");
@@ -101,7 +101,7 @@ fn held_boundary_particles_give_eq12_below_the_boundary_flow() {
     // sum d n_y W = (L - h) times the flow, which gives back lambda exactly here.
     let case = homogeneous();
     let n = 20;
-    let lattice = square_lattice_network(case.cell.lx(), n).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), n).unwrap();
     let net = build(&lattice, &case, BoundaryRule::Particles);
     let sol = solve_steady(&net).unwrap();
     let flux = flux_summary(&net, &sol.temperatures);
@@ -122,12 +122,12 @@ fn transient_errors(
     times: &[f64],
 ) -> (Vec<f64>, demhom::stages::dem::thermal::TransientRun) {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.lx(), n).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), n).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let run = solve_transient(&net, &settings(times.to_vec(), None)).unwrap();
     assert_eq!(run.profiles.len(), times.len());
     let slab = SlabProblem {
-        length: case.cell.lx(),
+        length: case.plane().unwrap().lx(),
         diffusivity: case.matrix.diffusivity(),
         t_bottom: 25.0,
         t_top: 100.0,
@@ -187,7 +187,7 @@ fn transient_matches_analytic_series_and_conserves_energy() {
 fn transient_end_state_equals_steady_solve() {
     for boundary in [BoundaryRule::WallFaces, BoundaryRule::Particles] {
         let case = Config::default().case(Problem::Thermal, 5.0).unwrap();
-        let lattice = square_lattice_network(case.cell.lx(), 16).unwrap();
+        let lattice = square_lattice_network(case.plane().unwrap().lx(), 16).unwrap();
         let net = build(&lattice, &case, boundary);
         let run = solve_transient(&net, &settings(vec![], Some(1e-9))).unwrap();
         assert!(run.stationary);
@@ -202,13 +202,13 @@ fn transient_end_state_equals_steady_solve() {
 #[test]
 fn stability_estimates_bracket_the_largest_rate() {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.lx(), 20).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 20).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let g = largest_rate(&net, StabilityEstimate::Gershgorin);
     let p = largest_rate(&net, StabilityEstimate::Power);
     // Lattice: Gershgorin = 8 alpha / h^2 exactly; the true lambda_max is 8 alpha / h^2
     // times (1 - O(1/n^2)).
-    let h = case.cell.lx() / 20.0;
+    let h = case.plane().unwrap().lx() / 20.0;
     let exact_bound = 8.0 * case.matrix.diffusivity() / (h * h);
     assert!((g - exact_bound).abs() < 1e-12 * exact_bound);
     assert!(
@@ -220,7 +220,7 @@ fn stability_estimates_bracket_the_largest_rate() {
 #[test]
 fn forced_step_above_the_limit_is_rejected() {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.lx(), 10).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 10).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let limit = 2.0 / largest_rate(&net, StabilityEstimate::Gershgorin);
     let mut s = settings(vec![1.0], None);
@@ -236,8 +236,8 @@ fn forced_step_above_the_limit_is_rejected() {
 #[test]
 fn bad_input_is_rejected() {
     let case = homogeneous();
-    let lattice = square_lattice_network(case.cell.lx(), 6).unwrap();
-    let phases = bond_phases(&lattice, &case);
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 6).unwrap();
+    let phases = bond_phases(&lattice, case.plane().unwrap());
     let build_with = |c: &Case, t0: f64, t1: f64| {
         ThermalNetwork::build(
             &lattice,
@@ -303,7 +303,7 @@ fn transient_that_cannot_reach_the_stationary_state_in_its_step_limit_is_not_con
     // From 25 C everywhere to the linear profile takes about L^2 / (pi^2 alpha) per e-fold,
     // thousands of stable steps on this lattice: 10 steps cannot get within 1e-9 |Delta T|.
     let case = Config::default().case(Problem::Thermal, 5.0).unwrap();
-    let lattice = square_lattice_network(case.cell.lx(), 16).unwrap();
+    let lattice = square_lattice_network(case.plane().unwrap().lx(), 16).unwrap();
     let net = build(&lattice, &case, BoundaryRule::WallFaces);
     let mut s = settings(vec![], Some(1e-9));
     s.max_steps = 10;

@@ -77,7 +77,7 @@ fn table(n: usize, seed: u64, rule: InterfaceRule) -> Vec<f64> {
         .iter()
         .map(|&c| {
             let case = config.case(Problem::Thermal, c).unwrap();
-            let phases = bond_phases(network, &case);
+            let phases = bond_phases(network, case.plane().unwrap());
             let net = ThermalNetwork::build(
                 network,
                 &phases,

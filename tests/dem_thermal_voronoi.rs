@@ -29,7 +29,7 @@ fn build(
 ) -> ThermalNetwork {
     ThermalNetwork::build(
         net,
-        &bond_phases(net, case),
+        &bond_phases(net, case.plane().unwrap()),
         case,
         rule,
         boundary,
@@ -67,7 +67,7 @@ fn homogeneous_plate_linear_field_and_etc() {
     let case = homogeneous();
     let tn = build(&net, &case, InterfaceRule::Series, BoundaryRule::WallFaces);
     let sol = solve_steady(&tn).unwrap();
-    let l = case.cell.lx();
+    let l = case.plane().unwrap().lx();
     let worst = tn
         .centres
         .iter()
@@ -126,7 +126,7 @@ fn transient_against_analytic_with_energy_balance() {
     };
     let run = solve_transient(&tn, &settings).unwrap();
     let slab = SlabProblem {
-        length: case.cell.lx(),
+        length: case.plane().unwrap().lx(),
         diffusivity: case.matrix.diffusivity(),
         t_bottom: 25.0,
         t_top: 100.0,
@@ -188,7 +188,7 @@ fn single_inclusion_near_perrins_at_every_contrast() {
             let tn = build(&net, &case, rule, BoundaryRule::WallFaces);
             let sol = solve_steady(&tn).unwrap();
             let v = flux_summary(&tn, &sol.temperatures).etc_eq12 / 30.0;
-            let exact = perrins_conductivity(c, case.cell.fraction());
+            let exact = perrins_conductivity(c, case.plane().unwrap().fraction());
             let band = if c == 1.0 { 1e-9 } else { band };
             assert!(
                 ((v - exact) / exact).abs() < band,

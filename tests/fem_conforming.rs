@@ -830,7 +830,7 @@ fn readme_default_conforming_p2_command_is_within_its_stated_error() {
         String::from_utf8_lossy(&out.stderr)
     );
     let mut square = Config::default();
-    square.cell.microstructure = Microstructure::SquareArray;
+    square.cell.microstructure = Microstructure::SquareArray.into();
     let fraction = square.cell().unwrap().geometry.fraction();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let mut contrasts = Vec::new();

@@ -219,7 +219,7 @@ fn fft_fields_of_the_homogeneous_cell_are_the_load() {
     let side = config.cell().unwrap().lx();
     for scheme in [Scheme::EyreMilton, Scheme::Basic, Scheme::Cg] {
         for problem in PROBLEMS {
-            let case = config.case_on(&rectangle_cell(side), problem, 1.0).unwrap();
+            let case = config.case_on(rectangle_cell(side), problem, 1.0).unwrap();
             let fields = fft(20, scheme).fields(&case).unwrap();
             let m = &case.matrix;
             let (e, nu) = (m.young, m.poisson);
@@ -309,7 +309,7 @@ fn dem_wall_temperatures_lie_between_the_walls_and_are_linear_when_homogeneous()
         let slack = 1e-12 * (hi - lo);
         assert!(t.data.iter().all(|&v| v >= lo - slack && v <= hi + slack));
         if contrast == 1.0 {
-            let side = case.cell.lx();
+            let side = case.plane().unwrap().lx();
             let linear: Vec<f64> = centres(t)
                 .iter()
                 .map(|c| lo + (hi - lo) * c[1] / side)
@@ -341,7 +341,7 @@ fn dem_periodic_temperatures_are_the_gradient_times_the_position_when_homogeneou
         let t = by_name(&fields, "temperature");
         assert_eq!(t.shape(), vec![300, 1]);
         assert_eq!(t.load, vec![0.0, 1.0]);
-        let side = case.cell.ly();
+        let side = case.plane().unwrap().ly();
         let error = t
             .data
             .iter()
@@ -441,7 +441,7 @@ fn dem_elastic_fields_through_the_method() {
                 };
                 assert_eq!(u.load, expected);
             } else {
-                let delta = config.dem_elastic.strain * case.cell.lx();
+                let delta = config.dem_elastic.strain * case.plane().unwrap().lx();
                 assert_eq!(u.load, vec![delta]);
                 let ux: Vec<f64> = u.component(0).collect();
                 assert!(ux.iter().filter(|&&v| v == delta).count() >= 3);

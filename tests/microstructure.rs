@@ -126,8 +126,8 @@ fn hexagonal_gives_the_requested_fraction_and_the_hexagonal_neighbours() {
 #[test]
 fn the_cell_section_builds_every_kind_of_cell() {
     use demhom::stages::microstructure::CellSpec;
-    let spec = |microstructure, fraction: Option<f64>| CellSpec {
-        microstructure,
+    let spec = |microstructure: Microstructure, fraction: Option<f64>| CellSpec {
+        microstructure: microstructure.into(),
         side: 1e-3,
         fibre_radius: 3e-4,
         fraction,

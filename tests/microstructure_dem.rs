@@ -11,7 +11,7 @@ use demhom::core::microstructure::Microstructure;
 /// 0.2 radii), with 1000 particles and an FE mesh of n = 200.
 fn random_config() -> Config {
     let mut config = Config::default();
-    config.cell.microstructure = Microstructure::Random;
+    config.cell.microstructure = Microstructure::Random.into();
     config.cell.fraction = Some(0.3);
     config.cell.fibres = 10;
     config.cell.min_gap = 0.2;
@@ -129,7 +129,7 @@ fn a_packing_too_coarse_for_the_fibres_is_refused() {
 #[test]
 fn the_dem_refuses_a_rectangular_cell() {
     let mut config = Config::default();
-    config.cell.microstructure = Microstructure::Hexagonal;
+    config.cell.microstructure = Microstructure::Hexagonal.into();
     config.cell.fraction = Some(0.4);
     config.packing.particles = 300;
     for problem in [Problem::Thermal, Problem::Shear] {

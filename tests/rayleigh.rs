@@ -368,10 +368,10 @@ fn perrins_takes_the_limits_and_refuses_other_lattices() {
             "c = {c}: {pmm} vs {exact}"
         );
     }
-    config.cell.microstructure = Microstructure::Hexagonal;
+    config.cell.microstructure = Microstructure::Hexagonal.into();
     let case = config.case(Problem::Thermal, 10.0).unwrap();
     let answer = rayleigh.solve(&case).unwrap();
-    let exact = sigma(Lattice::Hexagonal, case.cell.fraction(), 10.0);
+    let exact = sigma(Lattice::Hexagonal, case.plane().unwrap().fraction(), 10.0);
     assert_eq!(answer.values[0].1, exact);
     assert!(answer.info.extra["multipole_order"] >= 7.0);
     let e = perrins.solve(&case).unwrap_err().to_string();

@@ -66,6 +66,46 @@ fn base_rows<'a>(rows: &'a [Row], micro: &str, method: &str, problem: &str) -> V
         .collect()
 }
 
+/// The 3D arrays suite in its quick profile: the FFT at 32 and 48 voxels within 3e-3
+/// and 2e-3 of the exact multipole conductivity of the SC, BCC and FCC arrays at
+/// f = 0.3 (composite voxels, O(h): measured at most 2.2e-3 at 32^3), the FFT shear
+/// modulus within 1 % of the finer FFT's, every FFT value with its error estimate, the
+/// 2D methods not planned on a box, and the run's bands pass.
+#[test]
+fn arrays3d_quick_profile_agrees_with_the_multipole_solution() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let run = demhom(&["reproduce", "--suite", "arrays3d", "--quick", "--out", out]);
+    assert!(run.status.success(), "{}", text(&run));
+    let rows = values(dir.path());
+    for micro in ["sc-0.3", "bcc-0.3", "fcc-0.3"] {
+        for (method, band) in [("fft", 3e-3), ("fft-fine", 2e-3)] {
+            let thermal = base_rows(&rows, micro, method, "thermal");
+            assert_eq!(thermal.len(), 1, "{micro} {method}");
+            for r in thermal {
+                assert_eq!(r["reference"], "multipole");
+                let err = num(r, "rel_error");
+                assert!(err.abs() < band, "{micro} {method}: {err}");
+                let estimate = num(r, "error_estimate");
+                assert!(estimate > 0.0 && estimate < band * num(r, "mean"), "{r:?}");
+            }
+        }
+        let shear = base_rows(&rows, micro, "fft", "shear");
+        assert_eq!(shear.len(), 1, "{micro} shear");
+        assert_eq!(shear[0]["reference"], "fft-fine");
+        assert!(num(shear[0], "rel_error").abs() < 1e-2, "{:?}", shear[0]);
+        assert!(
+            base_rows(&rows, micro, "hashin", "thermal").len() == 1
+                && rows
+                    .iter()
+                    .all(|r| !r["method"].starts_with("dem") && !r["method"].starts_with("fem")),
+            "the models are planned, the 2D methods are not"
+        );
+    }
+    let report = read(&dir.path().join("REPORT.md"));
+    assert!(report.contains("multipole"), "{report}");
+}
+
 #[test]
 fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
     let dir = tempfile::tempdir().unwrap();
@@ -457,7 +497,7 @@ fn the_paper_suite_is_the_plain_reproduction() {
     }
     let listed = demhom(&["suites"]);
     let listed = String::from_utf8_lossy(&listed.stdout).to_string();
-    for name in ["paper", "arrays", "random"] {
+    for name in ["paper", "arrays", "random", "arrays3d"] {
         assert!(listed.lines().any(|l| l.starts_with(name)), "{listed}");
     }
     let listed = demhom(&["reproduce", "--list-suites"]);

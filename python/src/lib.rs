@@ -404,9 +404,10 @@ fn solve(
     )
     .map_err(to_py)?;
     let context = context();
+    let domain = demhom::core::case::Domain::Plane(cell.clone());
     let request = Request {
         config: &config,
-        cell: &cell,
+        domain: &domain,
         method,
         problem,
         contrasts: &contrasts,
@@ -481,9 +482,10 @@ fn fields<'py>(
     }
     let context = context();
     let contrasts = [contrast];
+    let domain = demhom::core::case::Domain::Plane(cell.clone());
     let request = Request {
         config: &config,
-        cell: &cell,
+        domain: &domain,
         method,
         problem,
         contrasts: &contrasts,

@@ -91,14 +91,15 @@ impl PackingArgs {
 /// Command-line overrides of [`crate::stages::fft::FftConfig`].
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct FftArgs {
-    /// FFT grid N (N pixels along x, about N Ly / Lx along y).
+    /// FFT grid N (N pixels or voxels along x, the other axes following the periods);
+    /// sets the plane grid and the box grid.
     #[arg(long)]
     pub resolution: Option<usize>,
-    /// FFT pixel rule: `centre` (a pixel takes the phase of its centre, the paper's) or
-    /// `composite` (pixels cut by a fibre mix both phases).
+    /// FFT pixel (voxel) rule: `centre` (a pixel takes the phase of its centre, the
+    /// paper's) or `composite` (pixels cut by a fibre mix both phases); plane and box.
     #[arg(long, value_parser = choice::<PixelRule>())]
     pub pixels: Option<PixelRule>,
-    /// FFT iterative scheme.
+    /// FFT iterative scheme (plane and box).
     #[arg(long, value_parser = choice::<Scheme>())]
     pub scheme: Option<Scheme>,
     /// FFT gradient operator (rotated and staggered: with --scheme cg; they take
@@ -119,12 +120,15 @@ impl FftArgs {
         let c = &mut config.fft;
         if let Some(v) = self.resolution {
             c.resolution = v;
+            c.box_grid.resolution = v;
         }
         if let Some(v) = self.pixels {
             c.pixels = v;
+            c.box_grid.voxels = v;
         }
         if let Some(v) = self.scheme {
             c.scheme = v;
+            c.box_grid.scheme = v;
         }
         if let Some(v) = self.discretization {
             c.discretization = v;
@@ -365,10 +369,12 @@ impl DemElasticArgs {
 pub struct CellArgs {
     /// The cell: `single` (the paper's), `square-array`, `hexagonal`, `random`, or a
     /// file: .csv or .json (the cell size and circles), or a segmented image (.png,
-    /// .pgm and other grey-level formats).
+    /// .pgm and other grey-level formats); or the 3D box of a sphere array, `sc`, `bcc`
+    /// or `fcc` (one cubic cell of side --side, at volume fraction --fraction).
     #[arg(long, value_name = "NAME|FILE")]
     pub microstructure: Option<String>,
-    /// Fibre area fraction f (sets the radius of the arrays; required by `random`).
+    /// Fibre area fraction f (sets the radius of the arrays; required by `random`), or
+    /// the sphere volume fraction of a box.
     #[arg(long, conflicts_with = "radius", allow_negative_numbers = true)]
     pub fraction: Option<f64>,
     /// Fibre radius (m) of `single`, `square-array` and `hexagonal`.
@@ -404,11 +410,12 @@ impl CellArgs {
     pub fn apply(&self, config: &mut Config) {
         use crate::core::choice::Choice;
         use crate::core::microstructure::Microstructure;
+        use crate::stages::microstructure::CellKind;
         let cell = &mut config.cell;
         if let Some(source) = &self.microstructure {
-            match Microstructure::from_choice_name(source) {
-                Some(Microstructure::File) | None => {
-                    cell.microstructure = Microstructure::File;
+            match CellKind::from_choice_name(source) {
+                Some(CellKind::Plane(Microstructure::File)) | None => {
+                    cell.microstructure = Microstructure::File.into();
                     cell.file = Some(source.into());
                 }
                 Some(kind) => cell.microstructure = kind,

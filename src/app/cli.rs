@@ -122,7 +122,8 @@ pub enum Command {
     Microstructure {
         /// `single`, `square-array`, `hexagonal`, `random`, or a file: .csv or .json (the
         /// cell size and circles), or a segmented image (.png, .pgm and other grey-level
-        /// formats).
+        /// formats); or a box, `sc`, `bcc` or `fcc` (written as .json, drawn by its
+        /// mid-plane section).
         source: String,
         #[command(flatten)]
         cell: crate::app::args::CellArgs,
@@ -248,10 +249,10 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
         return Err(Error::invalid("give --seed or --seeds, not both"));
     }
     config.validate()?;
-    let cell = config.cell()?;
+    let domain = config.domain()?;
     let request = crate::app::solve::Request {
         config,
-        cell: &cell,
+        domain: &domain,
         method: &args.method,
         problem,
         contrasts: &args.contrast,
@@ -451,6 +452,32 @@ pub fn case_command<'a>(
     Some((case, problem))
 }
 
+/// Draws the plane cell `cell` titled `title` into the `--figure` file `path` (in the
+/// current folder when the path has none).
+fn draw_microstructure(
+    path: &std::path::Path,
+    cell: &crate::core::microstructure::PeriodicCell,
+    title: &str,
+) -> Result<()> {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
+        return Err(Error::invalid(format!(
+            "--figure {}: not a file path",
+            path.display()
+        )));
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        std::path::Path::new(".")
+    } else {
+        dir
+    };
+    let name = name.to_string_lossy();
+    crate::report::render::render(
+        &crate::studies::microstructure::figure(cell, &name, title),
+        dir,
+    )?;
+    Ok(())
+}
+
 /// Runs the command line; returns the process exit code.
 pub fn run(cli: Cli) -> Result<i32> {
     let mut config = load_config(&cli.config)?;
@@ -542,8 +569,43 @@ pub fn run(cli: Cli) -> Result<i32> {
             cell_args.apply(&mut config);
             let spec = &config.cell;
             let mut line = serde_json::Map::new();
+            if let crate::stages::microstructure::CellKind::Solid(_) = spec.microstructure {
+                let crate::core::case::Domain::Solid(solid) = spec.build_domain()? else {
+                    return Err(Error::invalid("a box kind builds a box"));
+                };
+                let geometry = &solid.geometry;
+                line.insert("source".into(), source.clone().into());
+                line.insert("dim".into(), 3.into());
+                line.insert("periods".into(), serde_json::json!(geometry.periods));
+                line.insert("spheres".into(), geometry.spheres.len().into());
+                line.insert("fraction".into(), solid.fraction().into());
+                if let Some(path) = &out {
+                    if path.extension().and_then(|e| e.to_str()) != Some("json") {
+                        return Err(Error::invalid(format!(
+                            "--out {}: write a box as .json",
+                            path.display()
+                        )));
+                    }
+                    let text = serde_json::to_string_pretty(&solid)
+                        .map_err(|e| Error::invalid(format!("box JSON: {e}")))?;
+                    crate::core::io::write_atomic(path, text.as_bytes())?;
+                }
+                if let Some(path) = &figure {
+                    let title = format!(
+                        "{source}: fraction {:.4}, the slice z = {:.4}",
+                        solid.fraction(),
+                        0.5 * geometry.periods[2]
+                    );
+                    draw_microstructure(path, &crate::app::suite::mid_slice(geometry), &title)?;
+                }
+                line.insert("seconds".into(), start.elapsed().as_secs_f64().into());
+                print_record(format, &serde_json::Value::Object(line));
+                return Ok(0);
+            }
             let cell = match spec.microstructure {
-                crate::core::microstructure::Microstructure::Random => {
+                crate::stages::microstructure::CellKind::Plane(
+                    crate::core::microstructure::Microstructure::Random,
+                ) => {
                     let fraction = spec.fraction.ok_or_else(|| {
                         Error::invalid(format!("microstructure {source} needs --fraction"))
                     })?;
@@ -585,25 +647,8 @@ pub fn run(cli: Cli) -> Result<i32> {
                 }
             }
             if let Some(path) = &figure {
-                let (dir, name) = match (path.parent(), path.file_name()) {
-                    (Some(d), Some(n)) => (d, n.to_string_lossy().into_owned()),
-                    _ => {
-                        return Err(crate::core::error::Error::invalid(format!(
-                            "--figure {}: not a file path",
-                            path.display()
-                        )))
-                    }
-                };
                 let title = format!("{source}: fraction {:.4}", cell.fraction());
-                let dir = if dir.as_os_str().is_empty() {
-                    std::path::Path::new(".")
-                } else {
-                    dir
-                };
-                crate::report::render::render(
-                    &crate::studies::microstructure::figure(&cell, &name, &title),
-                    dir,
-                )?;
+                draw_microstructure(path, &cell, &title)?;
             }
             line.insert("seconds".into(), start.elapsed().as_secs_f64().into());
             print_record(format, &serde_json::Value::Object(line));
@@ -617,11 +662,17 @@ pub fn run(cli: Cli) -> Result<i32> {
                     .filter(|p| m.supports(p))
                     .map(|p| p.name())
                     .collect();
+                let dims: Vec<String> = [2, 3]
+                    .into_iter()
+                    .filter(|&d| m.takes_dim(d))
+                    .map(|d| format!("{d}D"))
+                    .collect();
                 println!(
-                    "{:<14} {:<6} {:<50} {}",
+                    "{:<14} {:<6} {:<50} {:<8} {}",
                     m.id(),
                     m.row(),
                     m.description(),
+                    dims.join("+"),
                     problems.join(", ")
                 );
             }

@@ -142,6 +142,11 @@ impl Config {
         self.cell.build()
     }
 
+    /// The configured cell or box ([`crate::stages::microstructure::CellSpec::build_domain`]).
+    pub fn domain(&self) -> Result<crate::core::case::Domain> {
+        self.cell.build_domain()
+    }
+
     /// The matrix material.
     pub fn matrix(&self) -> Material {
         let m = &self.matrix;
@@ -156,13 +161,18 @@ impl Config {
 
     /// The case at `contrast` for `problem` on the configured cell.
     pub fn case(&self, problem: Problem, contrast: f64) -> Result<Case> {
-        self.case_on(&self.cell()?, problem, contrast)
+        self.case_on(self.domain()?, problem, contrast)
     }
 
     /// The case at `contrast` for `problem` on `cell`, with the configured phases.
-    pub fn case_on(&self, cell: &Cell, problem: Problem, contrast: f64) -> Result<Case> {
+    pub fn case_on(
+        &self,
+        domain: impl Into<crate::core::case::Domain>,
+        problem: Problem,
+        contrast: f64,
+    ) -> Result<Case> {
         Case::single_inclusion(
-            cell.clone(),
+            domain,
             self.matrix(),
             self.inclusion.poisson,
             contrast,
@@ -211,7 +221,7 @@ impl Config {
 
     /// Checks every section.
     pub fn validate(&self) -> Result<()> {
-        self.cell()?;
+        self.domain()?;
         self.matrix().validate("matrix")?;
         let mut inclusion = self.matrix();
         inclusion.poisson = self.inclusion.poisson;

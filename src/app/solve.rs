@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::app::config::Config;
-use crate::core::case::{Case, Cell, Effective, Problem, Property};
+use crate::core::case::{Case, Domain, Effective, Problem, Property};
 use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -22,8 +22,9 @@ use crate::core::method::Method;
 pub struct Request<'a> {
     /// The configuration the method is built from (its sections and the phases).
     pub config: &'a Config,
-    /// The cell (built once by the caller, from the configuration or given directly).
-    pub cell: &'a Cell,
+    /// The cell or box (built once by the caller, from the configuration or given
+    /// directly).
+    pub domain: &'a Domain,
     /// Method id (`demhom methods`).
     pub method: &'a str,
     pub problem: Problem,
@@ -103,9 +104,24 @@ pub fn prepare(request: &Request<'_>, config: &Config) -> Result<(Box<dyn Method
     } else {
         request.contrasts
     };
+    let dim = request.domain.dim();
+    if !method.takes_dim(dim) {
+        return Err(Error::invalid(format!(
+            "method '{}' does not model {dim}D cells (the {} cell is {dim}D; methods that \
+             take it: {})",
+            method.id(),
+            request.domain.kind_name(),
+            crate::app::registry::registry(config, request.context)
+                .iter()
+                .filter(|m| m.takes_dim(dim) && m.supports(&request.problem))
+                .map(|m| m.id())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
     let cases = contrasts
         .iter()
-        .map(|&c| config.case_on(request.cell, request.problem, c))
+        .map(|&c| config.case_on(request.domain, request.problem, c))
         .collect::<Result<Vec<_>>>()?;
     for case in &cases {
         case.validate_general()?;
@@ -167,6 +183,7 @@ pub fn answer_lines(
         };
         for (property, value) in &effective.values {
             let mut line = base_line(method, problem, *property, case.contrast, *value, seconds);
+            line.insert("dim".into(), case.dim().into());
             if let Ok(serde_json::Value::Object(info)) = serde_json::to_value(&effective.info) {
                 for (key, v) in info {
                     match (key.as_str(), v) {

@@ -82,6 +82,122 @@ impl CubicLattice {
     }
 }
 
+/// What kind of box a [`Cell3d`] is: its name on the command line, in the JSON and in
+/// suites. The kind says which exact reference applies (the multipole solution knows the
+/// cubic arrays) and how the box was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoxMicrostructure {
+    /// One cubic cell of the simple cubic array.
+    Sc,
+    /// One cubic cell of the body-centred cubic array (two spheres).
+    Bcc,
+    /// One cubic cell of the face-centred cubic array (four spheres).
+    Fcc,
+}
+
+impl crate::core::choice::Choice for BoxMicrostructure {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (BoxMicrostructure::Sc, "sc"),
+        (BoxMicrostructure::Bcc, "bcc"),
+        (BoxMicrostructure::Fcc, "fcc"),
+    ];
+}
+
+impl BoxMicrostructure {
+    /// Name in the JSON and on the command line.
+    pub fn name(&self) -> &'static str {
+        crate::core::choice::Choice::choice_name(*self)
+    }
+
+    /// The cubic lattice of an array kind.
+    pub fn lattice(&self) -> Option<CubicLattice> {
+        Some(match self {
+            BoxMicrostructure::Sc => CubicLattice::Simple,
+            BoxMicrostructure::Bcc => CubicLattice::BodyCentred,
+            BoxMicrostructure::Fcc => CubicLattice::FaceCentred,
+        })
+    }
+
+    /// The array kind of `lattice`.
+    pub fn of_lattice(lattice: CubicLattice) -> BoxMicrostructure {
+        match lattice {
+            CubicLattice::Simple => BoxMicrostructure::Sc,
+            CubicLattice::BodyCentred => BoxMicrostructure::Bcc,
+            CubicLattice::FaceCentred => BoxMicrostructure::Fcc,
+        }
+    }
+}
+
+/// The 3D cell of a case: what kind of box it is and its geometry. The geometry is
+/// shared (`Arc`), as the cases of a sweep differ only by contrast and problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cell3d {
+    /// The kind of box.
+    pub microstructure: BoxMicrostructure,
+    /// The periodic box and its spheres.
+    pub geometry: std::sync::Arc<BoxCell>,
+}
+
+impl Cell3d {
+    /// The cubic array `lattice` at volume fraction `fraction` in a cube of side `side`
+    /// (m), one cubic cell of the lattice ([`BoxCell::cubic_array`]).
+    pub fn cubic_array(lattice: CubicLattice, side: f64, fraction: f64) -> Result<Cell3d> {
+        Ok(Cell3d {
+            microstructure: BoxMicrostructure::of_lattice(lattice),
+            geometry: std::sync::Arc::new(BoxCell::cubic_array(lattice, side, fraction)?),
+        })
+    }
+
+    /// Checks the geometry ([`BoxCell::validate`]) and, for an array kind, that the box
+    /// is a cube holding that lattice's basis (so that the exact array solution is the
+    /// cell's).
+    pub fn validate(&self) -> Result<()> {
+        self.geometry.validate()?;
+        if let Some(lattice) = self.microstructure.lattice() {
+            if !self.is_translated_array(lattice) {
+                return Err(Error::invalid(format!(
+                    "a {} cell is one cubic cell of its array ({} equal spheres on the lattice's \
+                     basis in a cube); this box of periods {:?} with {} spheres is not",
+                    self.microstructure.name(),
+                    lattice.basis().len(),
+                    self.geometry.periods,
+                    self.geometry.spheres.len()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// True when the box is a cube whose spheres are equal and sit on `lattice`'s basis
+    /// up to one common periodic translation (to 1e-9 of the side).
+    fn is_translated_array(&self, lattice: CubicLattice) -> bool {
+        let g = &self.geometry;
+        let side = g.periods[0];
+        let tol = 1e-9 * side;
+        let cube = g.periods.iter().all(|p| (p - side).abs() <= tol);
+        let basis = lattice.basis();
+        if !cube || g.spheres.len() != basis.len() {
+            return false;
+        }
+        let first = g.spheres[0];
+        let shift: [f64; 3] = std::array::from_fn(|k| first.centre[k] - basis[0][k] * side);
+        g.spheres.iter().all(|s| {
+            (s.radius - first.radius).abs() <= tol
+                && basis.iter().any(|b| {
+                    let site: [f64; 3] = std::array::from_fn(|k| b[k] * side + shift[k]);
+                    g.distance(site, s.centre) <= tol
+                })
+        })
+    }
+
+    /// Inclusion volume fraction f.
+    pub fn fraction(&self) -> f64 {
+        self.geometry.fraction()
+    }
+}
+
 /// The periodic box and its spheres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

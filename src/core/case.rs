@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::error::{require_positive, Error, Result};
 
+use crate::core::box_cell::Cell3d;
 pub use crate::core::microstructure::Microstructure;
 use crate::core::microstructure::{Circle, PeriodicCell};
 
@@ -322,10 +323,98 @@ impl Property {
     }
 }
 
+/// Where a case lives: a plane cell (2D, the cross-section of aligned fibres, per unit
+/// thickness) or a box (3D). Its JSON is the `cell` or the `box` key of the case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Domain {
+    /// A periodic rectangle [0, Lx] x [0, Ly].
+    #[serde(rename = "cell")]
+    Plane(Cell),
+    /// A periodic box [0, Lx] x [0, Ly] x [0, Lz].
+    #[serde(rename = "box")]
+    Solid(Cell3d),
+}
+
+impl From<Cell> for Domain {
+    fn from(cell: Cell) -> Domain {
+        Domain::Plane(cell)
+    }
+}
+
+impl From<Cell3d> for Domain {
+    fn from(cell: Cell3d) -> Domain {
+        Domain::Solid(cell)
+    }
+}
+
+impl From<&Cell> for Domain {
+    fn from(cell: &Cell) -> Domain {
+        Domain::Plane(cell.clone())
+    }
+}
+
+impl From<&Domain> for Domain {
+    fn from(domain: &Domain) -> Domain {
+        domain.clone()
+    }
+}
+
+impl Domain {
+    /// The space dimension: 2 or 3.
+    pub fn dim(&self) -> usize {
+        match self {
+            Domain::Plane(_) => 2,
+            Domain::Solid(_) => 3,
+        }
+    }
+
+    /// The kind of cell, as named on the command line (`single`, `sc`, ..).
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Domain::Plane(c) => c.microstructure.name(),
+            Domain::Solid(c) => c.microstructure.name(),
+        }
+    }
+
+    /// Inclusion area (2D) or volume (3D) fraction f.
+    pub fn fraction(&self) -> f64 {
+        match self {
+            Domain::Plane(c) => c.fraction(),
+            Domain::Solid(c) => c.fraction(),
+        }
+    }
+
+    /// Checks the geometry.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Domain::Plane(c) => c.validate(),
+            Domain::Solid(c) => c.validate(),
+        }
+    }
+
+    /// The plane cell; an error for a box, for the methods that model the plane only.
+    pub fn plane(&self) -> Result<&Cell> {
+        match self {
+            Domain::Plane(c) => Ok(c),
+            Domain::Solid(c) => Err(Error::invalid(format!(
+                "this method models 2D cells only, and the case is the 3D {} box \
+                 (methods that take a box: {})",
+                c.microstructure.name(),
+                SOLID_METHODS
+            ))),
+        }
+    }
+}
+
+/// The methods that answer a 3D case, for the messages that refuse one.
+pub const SOLID_METHODS: &str = "fft, multipole, hashin, mori-tanaka, hs-lower, hs-upper";
+
 /// One question asked of a method: a cell, two phases, a contrast and a problem.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Case {
-    pub cell: Cell,
+    /// The cell (2D) or the box (3D).
+    #[serde(flatten)]
+    pub domain: Domain,
     pub matrix: Material,
     /// The fibre's material: the matrix's with the contrasted property scaled.
     pub inclusion: Material,
@@ -338,18 +427,28 @@ pub struct Case {
 impl Case {
     /// The same case on the transposed cell ([`Cell::transposed`]): its tests along y
     /// are this case's tests along x.
-    pub fn transposed(&self) -> Case {
-        Case {
-            cell: self.cell.transposed(),
+    pub fn transposed(&self) -> Result<Case> {
+        Ok(Case {
+            domain: Domain::Plane(self.plane()?.transposed()),
             ..self.clone()
-        }
+        })
+    }
+
+    /// The plane cell of a 2D case ([`Domain::plane`]): an error for a box.
+    pub fn plane(&self) -> Result<&Cell> {
+        self.domain.plane()
+    }
+
+    /// The space dimension of the case: 2 or 3.
+    pub fn dim(&self) -> usize {
+        self.domain.dim()
     }
 
     /// The single-inclusion case: the inclusion has the matrix's properties with the
     /// conductivity (thermal) or the Young modulus (elastic) multiplied by `contrast`;
     /// the inclusion's Poisson ratio is `inclusion_poisson`.
     pub fn single_inclusion(
-        cell: Cell,
+        domain: impl Into<Domain>,
         matrix: Material,
         inclusion_poisson: f64,
         contrast: f64,
@@ -362,7 +461,7 @@ impl Case {
             _ => inclusion.young *= contrast,
         }
         let case = Case {
-            cell,
+            domain: domain.into(),
             matrix,
             inclusion,
             contrast,
@@ -421,7 +520,7 @@ impl Case {
     /// (NaN and negative contrasts are refused): what every method checks first; the
     /// methods that take only finite contrasts then call [`Case::validate`].
     pub fn validate_general(&self) -> Result<()> {
-        self.cell.validate()?;
+        self.domain.validate()?;
         self.matrix.validate("matrix")?;
         if self.contrast.is_nan() || self.contrast < 0.0 {
             return Err(Error::invalid(format!(
@@ -442,12 +541,12 @@ impl Case {
 
     /// The material at point (x, y) (m): the inclusion's in the inclusion phase, the
     /// matrix's elsewhere.
-    pub fn material_at(&self, x: f64, y: f64) -> &Material {
-        if self.cell.inclusion_at(x, y) {
+    pub fn material_at(&self, x: f64, y: f64) -> Result<&Material> {
+        Ok(if self.plane()?.inclusion_at(x, y) {
             &self.inclusion
         } else {
             &self.matrix
-        }
+        })
     }
 
     /// An effective tensor in SI units (2x2 conductivity, W/(m K), or 3x3 plane-stress
@@ -550,9 +649,13 @@ impl Effective {
             .map(|(_, v)| *v)
     }
 
-    /// Builds the answer to `case` from a full 2x2 conductivity tensor (W/(m K)):
-    /// the normalized value is lambda_yy / lambda_m, the direction of the DEM and FE test.
-    pub fn from_conductivity_tensor(case: &Case, k: [[f64; 2]; 2]) -> Result<Effective> {
+    /// Builds the answer to `case` from a full 2x2 (plane) or 3x3 (box) conductivity
+    /// tensor (W/(m K)): the normalized value is lambda_yy / lambda_m, the direction of
+    /// the DEM and FE test.
+    pub fn from_conductivity_tensor<const N: usize>(
+        case: &Case,
+        k: [[f64; N]; N],
+    ) -> Result<Effective> {
         let mut eff = Effective::new(vec![(
             Property::Conductivity,
             case.normalize(Property::Conductivity, k[1][1]),
@@ -584,6 +687,56 @@ impl Effective {
             )],
         };
         let mut eff = Effective::new(values)?;
+        eff.tensor = Some(c.iter().map(|r| r.to_vec()).collect());
+        Ok(eff)
+    }
+}
+
+impl Effective {
+    /// Builds the answer to a box `case` from its 6x6 Voigt stiffness (Pa; order xx, yy,
+    /// zz, yz, xz, xy, engineering shear strains), S = C^-1 in full: for tension,
+    /// E_x = 1/S11 and nu_xy = -S12/S11 (uniaxial stress along x); for shear,
+    /// G_xy = 1/S66. The diagnostics add E_y, E_z, G_yz, G_xz and the bulk modulus
+    /// K = 1 / sum_{i,j<=3} S_ij (hydrostatic stress), each normalized by the matrix's
+    /// (`young_y`, `young_z`, `shear_yz`, `shear_xz`, `bulk`; K_m = E / (3 (1 - 2 nu))).
+    pub fn from_stiffness_3d(case: &Case, c: [[f64; 6]; 6]) -> Result<Effective> {
+        let s = nalgebra::Matrix6::from_fn(|i, j| c[i][j])
+            .try_inverse()
+            .ok_or_else(|| Error::numerical("singular 3D stiffness tensor"))?;
+        let young = |i: usize| case.normalize(Property::Young, 1.0 / s[(i, i)]);
+        let shear = |i: usize| case.normalize(Property::Shear, 1.0 / s[(i, i)]);
+        let values = match case.problem {
+            Problem::Thermal => {
+                return Err(Error::invalid("a stiffness answers an elastic problem"))
+            }
+            Problem::Tension { .. } => vec![
+                (Property::Young, young(0)),
+                (Property::Poisson, -s[(0, 1)] / s[(0, 0)]),
+            ],
+            Problem::Shear => vec![(Property::Shear, shear(5))],
+        };
+        let mut eff = Effective::new(values)?;
+        let compliance_sum: f64 = (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| s[(i, j)])
+            .sum();
+        let (e, nu) = (case.matrix.young, case.matrix.poisson);
+        let matrix_bulk = e / (3.0 * (1.0 - 2.0 * nu));
+        let extra = [
+            ("young_y", young(1)),
+            ("young_z", young(2)),
+            ("shear_yz", shear(3)),
+            ("shear_xz", shear(4)),
+            ("bulk", 1.0 / compliance_sum / matrix_bulk),
+        ];
+        for (name, value) in extra {
+            if !value.is_finite() {
+                return Err(Error::numerical(format!(
+                    "non-finite {name} from the 3D stiffness"
+                )));
+            }
+            eff.info.extra.insert(name.into(), value);
+        }
         eff.tensor = Some(c.iter().map(|r| r.to_vec()).collect());
         Ok(eff)
     }

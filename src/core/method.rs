@@ -27,6 +27,12 @@ pub trait Method: Send + Sync {
     fn is_exact(&self) -> bool {
         false
     }
+    /// Whether the method answers cells of space dimension `dim` (2: a plane cell, 3: a
+    /// box). The plane only by default; plans leave out the cases of the other
+    /// dimension, and asked anyway the method refuses them with a message.
+    fn takes_dim(&self, dim: usize) -> bool {
+        dim == 2
+    }
     /// Whether the method answers this problem.
     fn supports(&self, problem: &Problem) -> bool;
     /// Whether the method takes this contrast for `problem` with its settings: every
@@ -178,6 +184,9 @@ impl Method for OverSeeds {
     }
     fn is_exact(&self) -> bool {
         self.first().is_exact()
+    }
+    fn takes_dim(&self, dim: usize) -> bool {
+        self.first().takes_dim(dim)
     }
     fn supports(&self, problem: &Problem) -> bool {
         self.first().supports(problem)

@@ -172,17 +172,24 @@ impl ExternalMethod {
             serde_json::json!("inf")
         };
         let properties: Vec<&str> = case.problem.properties().iter().map(|p| p.name()).collect();
-        serde_json::json!({
+        let mut request = serde_json::json!({
             "protocol": PROTOCOL_VERSION,
             "method": self.id,
             "problem": case.problem.name(),
             "contrast": contrast,
             "properties": properties,
-            "cell": case.cell,
+            "dim": case.dim(),
             "matrix": case.matrix,
             "inclusion": case.inclusion,
             "settings": self.spec.settings,
-        })
+        });
+        // The geometry under its key: `cell` (2D) or `box` (3D).
+        if let (Some(object), Ok(serde_json::Value::Object(domain))) =
+            (request.as_object_mut(), serde_json::to_value(&case.domain))
+        {
+            object.extend(domain);
+        }
+        request
     }
 
     /// Runs the command on `request` and returns its stdout, or the failure.

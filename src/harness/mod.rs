@@ -192,11 +192,11 @@ pub fn plan(
                 continue;
             }
             for &contrast in contrasts {
-                specs.push(CaseSpec::new(
-                    index,
-                    method.as_ref(),
-                    case(problem, contrast)?,
-                )?);
+                let case = case(problem, contrast)?;
+                if !method.takes_dim(case.dim()) {
+                    continue;
+                }
+                specs.push(CaseSpec::new(index, method.as_ref(), case)?);
             }
         }
     }

@@ -16,12 +16,13 @@ pub struct MicrostructureInfo {
     pub id: String,
     /// Kind (`square-array`, `hexagonal`, `random`, ...).
     pub kind: String,
-    /// Cell periods (m).
+    /// Cell periods (m); `lz` for a box.
     pub lx: f64,
     pub ly: f64,
-    /// Fibre fraction of the first instance's cell.
+    pub lz: Option<f64>,
+    /// Fibre area (plane) or sphere volume (box) fraction of the first instance's cell.
     pub fraction: f64,
-    /// Number of fibres (`None` for an image).
+    /// Number of fibres or spheres (`None` for an image).
     pub fibres: Option<usize>,
     pub geometry_seeds: Vec<u64>,
     /// Its figure (PNG in the output folder).
@@ -363,14 +364,18 @@ pub fn render(input: &SuiteReportInput<'_>) -> String {
         let _ = writeln!(s, "## Microstructure `{}`\n", m.id);
         let _ = writeln!(
             s,
-            "{}, {} x {} m, {}fibre fraction f = {:.4}{}.\n\n![{}]({})\n",
+            "{}, {} m, {}{} fraction f = {:.4}{}.\n\n![{}]({})\n",
             m.kind,
-            m.lx,
-            m.ly,
-            match m.fibres {
-                Some(n) => format!("{n} fibre(s), "),
-                None => "a phase image, ".to_string(),
+            match m.lz {
+                Some(lz) => format!("{} x {} x {lz}", m.lx, m.ly),
+                None => format!("{} x {}", m.lx, m.ly),
             },
+            match (m.fibres, m.lz) {
+                (Some(n), Some(_)) => format!("{n} sphere(s), "),
+                (Some(n), None) => format!("{n} fibre(s), "),
+                (None, _) => "a phase image, ".to_string(),
+            },
+            if m.lz.is_some() { "volume" } else { "fibre" },
             m.fraction,
             if m.geometry_seeds.is_empty() {
                 String::new()

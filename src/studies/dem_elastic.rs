@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use rayon::prelude::*;
 
 use super::{Setup, StudyInput, StudyOutput};
-use crate::core::case::{Case, Problem, Property, TopEdge};
+use crate::core::case::{Cell, Problem, Property, TopEdge};
 use crate::core::choice::Choice;
 use crate::core::error::Result;
 use crate::core::figure::{series_colour, Axis, Corner, Figure, Layer, Marker, Panel, BLACK};
@@ -26,12 +26,12 @@ const FIELD_CONTRAST: f64 = 10.0;
 
 /// Fig. 7 as `file`: the discrete single-inclusion model, particles coloured by phase,
 /// the fibre boundary in black.
-fn model_figure(network: &Network, case: &Case, file: &str) -> Figure {
+fn model_figure(network: &Network, cell: &Cell, file: &str) -> Figure {
     let fills = network
         .centres
         .iter()
         .map(|c| {
-            if case.cell.inclusion_at(c[0], c[1]) {
+            if cell.inclusion_at(c[0], c[1]) {
                 [200, 60, 40]
             } else {
                 [70, 110, 190]
@@ -46,7 +46,7 @@ fn model_figure(network: &Network, case: &Case, file: &str) -> Figure {
         outline: None,
     }];
     layers.extend(crate::studies::microstructure::fibre_outlines(
-        &case.cell.geometry,
+        &cell.geometry,
         BLACK,
         2,
     ));
@@ -199,9 +199,11 @@ pub fn study_on(
         },
         10.0,
     )?;
-    output
-        .figures
-        .push(model_figure(network, &case10, "fig7_single_inclusion.png"));
+    output.figures.push(model_figure(
+        network,
+        case10.plane()?,
+        "fig7_single_inclusion.png",
+    ));
 
     // Sweeps: tension (plane) and shear, every interface rule, static solver.
     let problems = [Problem::Tension { top: cfg.top }, Problem::Shear];

@@ -146,7 +146,7 @@ pub fn cell_of(geometry: Geometry, fraction: f64, thickness: f64) -> Result<Cell
         Geometry::Walls => Microstructure::Single,
     };
     CellSpec {
-        microstructure,
+        microstructure: microstructure.into(),
         fraction: Some(fraction),
         thickness,
         ..CellSpec::default()

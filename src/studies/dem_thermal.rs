@@ -73,7 +73,7 @@ fn network_of(
     let h = &config.homogeneous_test;
     ThermalNetwork::build(
         net,
-        &bond_phases(net, case),
+        &bond_phases(net, case.plane()?),
         case,
         config.dem_thermal.interface,
         boundary,
@@ -260,7 +260,7 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
         &transient_settings(&config.dem_thermal, h.t_initial, h.profile_times.clone()),
     )?;
     let slab = SlabProblem {
-        length: case.cell.square_side("dem")?,
+        length: case.plane()?.square_side("dem")?,
         diffusivity: case.matrix.diffusivity(),
         t_bottom: h.t_bottom,
         t_top: h.t_top,
@@ -419,7 +419,7 @@ pub fn study_on(input: &StudyInput<'_>, network: &Network) -> Result<StudyOutput
                 Some(v) => v,
                 None => rule_value(network, &inc, rule, h)?,
             };
-            let d = v / perrins_conductivity(c, inc.cell.fraction()) - 1.0;
+            let d = v / perrins_conductivity(c, inc.domain.fraction()) - 1.0;
             worst = worst.max(d.abs());
             row.push(Entry::number(100.0 * d, Format::SignedFixed(3)));
         }
@@ -474,7 +474,7 @@ fn rule_value(
 ) -> Result<f64> {
     let tn = ThermalNetwork::build(
         network,
-        &bond_phases(network, case),
+        &bond_phases(network, case.plane()?),
         case,
         rule,
         BoundaryRule::WallFaces,

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use crate::app::config::Config;
-use crate::core::case::{Cell, Problem};
+use crate::core::case::{Domain, Problem};
 use crate::core::context::RunContext;
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -22,7 +22,8 @@ pub struct Instance {
     pub packing_seed: Option<u64>,
     /// (method id, rung index) of a ladder instance.
     pub rung: Option<(String, usize)>,
-    pub cell: Cell,
+    /// The cell (2D) or box (3D) of the instance.
+    pub domain: Domain,
     pub methods: Vec<Box<dyn Method>>,
     /// Every planned case.
     pub specs: Vec<CaseSpec>,
@@ -90,7 +91,7 @@ pub(super) fn instances(
             if let Some(g) = g {
                 spec.geometry_seed = g;
             }
-            let cell = spec.build().map_err(|e| {
+            let domain = spec.build_domain().map_err(|e| {
                 Error::invalid(format!("{what}, microstructure `{}`: {e}", micro.id))
             })?;
             // The methods at the first packing seed; the other seeds add only the methods
@@ -147,6 +148,9 @@ pub(super) fn instances(
                     let mut specs = Vec::new();
                     let mut declined = Vec::new();
                     for (index, method) in methods.iter().enumerate() {
+                        if !method.takes_dim(domain.dim()) {
+                            continue;
+                        }
                         for problem in &problems {
                             if !method.supports(problem) {
                                 continue;
@@ -162,7 +166,7 @@ pub(super) fn instances(
                                     });
                                     continue;
                                 }
-                                let case = base.case_on(&cell, *problem, c)?;
+                                let case = base.case_on(&domain, *problem, c)?;
                                 specs.push(CaseSpec::new(index, method.as_ref(), case)?);
                             }
                         }
@@ -173,7 +177,7 @@ pub(super) fn instances(
                         geometry_seed: g,
                         packing_seed: p,
                         rung,
-                        cell: cell.clone(),
+                        domain: domain.clone(),
                         methods,
                         specs,
                         declined,

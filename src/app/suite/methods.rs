@@ -40,6 +40,9 @@ impl Method for SuiteMethod {
     fn is_exact(&self) -> bool {
         self.inner.is_exact()
     }
+    fn takes_dim(&self, dim: usize) -> bool {
+        self.inner.takes_dim(dim)
+    }
     fn supports(&self, problem: &Problem) -> bool {
         self.inner.supports(problem) && self.problems.as_ref().is_none_or(|p| p.contains(problem))
     }

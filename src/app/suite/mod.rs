@@ -26,13 +26,15 @@ use config::{merge, merged_config};
 use expand::instances;
 use file::{effective, problems_of};
 use methods::{build_methods, Variant};
+pub(crate) use output::mid_slice;
 use output::write_suite_outputs;
 
 /// The suites shipped with demhom: (name, TOML text).
-pub const BUNDLED: [(&str, &str); 3] = [
+pub const BUNDLED: [(&str, &str); 4] = [
     ("paper", include_str!("../../../suites/paper.toml")),
     ("arrays", include_str!("../../../suites/arrays.toml")),
     ("random", include_str!("../../../suites/random.toml")),
+    ("arrays3d", include_str!("../../../suites/arrays3d.toml")),
 ];
 
 /// A suite and the folder its external commands run in.
@@ -137,7 +139,7 @@ pub fn run_suite(base: &Config, suite: &Suite, options: &SuiteOptions) -> Result
         std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
         let info = crate::harness::check::RunInfo {
             profile: profile.to_string(),
-            fraction: inst.cell.fraction(),
+            fraction: inst.domain.fraction(),
             contrasts: file.contrasts.clone(),
             poisson: Some((base.matrix.poisson, base.inclusion.poisson)),
             plan: Some(crate::harness::planned_cases(&inst.specs)),

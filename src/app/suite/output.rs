@@ -1,7 +1,7 @@
 //! What a suite run writes: each instance's results, the suite's tables, figures,
 //! `REPORT.md` and band check.
 
-use crate::core::case::Problem;
+use crate::core::case::{Domain, Problem};
 use crate::core::error::{Error, Result};
 use crate::core::io::write_atomic;
 use crate::harness::store::{self};
@@ -124,28 +124,48 @@ pub(super) fn write_suite_outputs(
         };
         let figure_file = format!("microstructure_{}.png", m.id);
         let seeds = &m.geometry_seeds;
-        let title = format!(
-            "{}: {}, f = {:.4}{}",
-            m.id,
-            inst.cell.microstructure.name(),
-            inst.cell.fraction(),
-            match inst.geometry_seed {
-                Some(g) => format!(", geometry seed {g}"),
-                None => String::new(),
+        let seed = match inst.geometry_seed {
+            Some(g) => format!(", geometry seed {g}"),
+            None => String::new(),
+        };
+        let f = inst.domain.fraction();
+        let kind = inst.domain.kind_name();
+        let (title, drawn, [lx, ly], lz, fibres) = match &inst.domain {
+            Domain::Plane(cell) => (
+                format!("{}: {kind}, f = {f:.4}{seed}", m.id),
+                cell.geometry.clone(),
+                [cell.lx(), cell.ly()],
+                None,
+                cell.geometry.circles().map(|c| c.len()),
+            ),
+            Domain::Solid(cell) => {
+                let [lx, ly, lz] = cell.geometry.periods;
+                (
+                    format!(
+                        "{}: {kind}, f = {f:.4}{seed}, the slice z = {:.4}",
+                        m.id,
+                        0.5 * lz
+                    ),
+                    std::sync::Arc::new(mid_slice(&cell.geometry)),
+                    [lx, ly],
+                    Some(lz),
+                    Some(cell.geometry.spheres.len()),
+                )
             }
-        );
+        };
         figures.push(crate::studies::microstructure::figure(
-            &inst.cell.geometry,
+            &drawn,
             &figure_file,
             &title,
         ));
         micros.push(crate::report::suite::MicrostructureInfo {
             id: m.id.clone(),
-            kind: inst.cell.microstructure.name().to_string(),
-            lx: inst.cell.lx(),
-            ly: inst.cell.ly(),
-            fraction: inst.cell.fraction(),
-            fibres: inst.cell.geometry.circles().map(|c| c.len()),
+            kind: kind.to_string(),
+            lx,
+            ly,
+            lz,
+            fraction: f,
+            fibres,
             geometry_seeds: seeds.clone(),
             figure: figure_file,
         });
@@ -217,4 +237,32 @@ pub(super) fn write_suite_outputs(
     write_atomic(&out.join("suite_log.json"), summary.as_bytes())?;
     log.check = Some(check);
     Ok(())
+}
+
+/// The plane section z = Lz / 2 of a box of spheres, as a plane cell of circles (the
+/// sections of the spheres and of their images through the z faces; disjoint balls have
+/// disjoint sections), for the figures of a box (suites, `demhom microstructure`).
+pub(crate) fn mid_slice(
+    cell: &crate::core::box_cell::BoxCell,
+) -> crate::core::microstructure::PeriodicCell {
+    use crate::core::microstructure::{Circle, PeriodicCell, Phases};
+    let [lx, ly, lz] = cell.periods;
+    let z = 0.5 * lz;
+    let circles = cell
+        .spheres
+        .iter()
+        .filter_map(|s| {
+            let dz = cell.offset(s.centre, [s.centre[0], s.centre[1], z])[2];
+            let r2 = s.radius * s.radius - dz * dz;
+            (r2 > 0.0).then(|| Circle {
+                centre: [s.centre[0], s.centre[1]],
+                radius: r2.sqrt(),
+            })
+        })
+        .collect();
+    PeriodicCell {
+        lx,
+        ly,
+        phases: Phases::Circles(circles),
+    }
 }

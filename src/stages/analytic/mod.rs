@@ -1,10 +1,13 @@
 //! Analytical models: Hashin (2D Maxwell-Garnett) conductivity, Mori-Tanaka
 //! plane-stress moduli, Hashin-Shtrikman bounds, the Perrins-McKenzie-McPhedran exact
 //! conductivity of the square array, the Rayleigh multipole solution of the square and
-//! hexagonal arrays ([`rayleigh`]), and the 1D transient series of case A.
+//! hexagonal arrays ([`rayleigh`]), and the 1D transient series of case A; in 3D
+//! ([`spheres`], [`sphere_arrays`]) Maxwell-Garnett, Mori-Tanaka of spheres, the 3D
+//! bounds and the multipole solution of the cubic sphere arrays.
 //!
-//! All moduli here are 2D: bulk K = E / (2 (1 - nu)) and shear G = E / (2 (1 + nu)) of
-//! plane stress; E = 4 K G / (K + G) and nu = (K - G) / (K + G).
+//! The 2D moduli are those of plane stress: bulk K = E / (2 (1 - nu)) and shear
+//! G = E / (2 (1 + nu)); E = 4 K G / (K + G) and nu = (K - G) / (K + G). The 3D ones are
+//! K = E / (3 (1 - 2 nu)) and the same G ([`spheres::Moduli3d`]).
 
 pub mod rayleigh;
 pub mod sphere_arrays;
@@ -164,6 +167,9 @@ pub enum Analytic {
     MoriTanaka,
     /// Hashin-Shtrikman bound (conductivity and moduli).
     HashinShtrikman(Bound),
+    /// Multipole solution of the simple, body-centred and face-centred cubic arrays of
+    /// spheres ([`sphere_arrays`]), converged to [`sphere_arrays::TOLERANCE`].
+    Multipole,
 }
 
 impl Method for Analytic {
@@ -178,6 +184,7 @@ impl Method for Analytic {
             Analytic::MoriTanaka => "mori-tanaka",
             Analytic::HashinShtrikman(Bound::Lower) => "hs-lower",
             Analytic::HashinShtrikman(Bound::Upper) => "hs-upper",
+            Analytic::Multipole => "multipole",
         }
     }
     fn row(&self) -> &'static str {
@@ -188,6 +195,7 @@ impl Method for Analytic {
             Analytic::MoriTanaka => "MT",
             Analytic::HashinShtrikman(Bound::Lower) => "HS-",
             Analytic::HashinShtrikman(Bound::Upper) => "HS+",
+            Analytic::Multipole => "MPL",
         }
     }
     fn description(&self) -> &'static str {
@@ -202,6 +210,9 @@ impl Method for Analytic {
             Analytic::MoriTanaka => "Mori-Tanaka 2D plane-stress moduli",
             Analytic::HashinShtrikman(Bound::Lower) => "Hashin-Shtrikman lower bound",
             Analytic::HashinShtrikman(Bound::Upper) => "Hashin-Shtrikman upper bound",
+            Analytic::Multipole => {
+                "multipole conductivity of the SC, BCC or FCC array of spheres (3D), to 1e-11"
+            }
         }
     }
     fn is_bound(&self) -> bool {
@@ -210,7 +221,19 @@ impl Method for Analytic {
     /// The multipole solution, converged to 1e-12, is the array's exact conductivity;
     /// the Perrins formula truncates the same expansion.
     fn is_exact(&self) -> bool {
-        matches!(self, Analytic::Rayleigh)
+        matches!(self, Analytic::Rayleigh | Analytic::Multipole)
+    }
+    /// The models in 2D and 3D (Hashin: Maxwell-Garnett of cylinders or of spheres;
+    /// Mori-Tanaka of fibres or of spheres; the bounds of either); the square and
+    /// hexagonal solutions in the plane, the sphere arrays in the box.
+    fn takes_dim(&self, dim: usize) -> bool {
+        match self {
+            Analytic::Perrins | Analytic::Rayleigh => dim == 2,
+            Analytic::Multipole => dim == 3,
+            Analytic::Hashin | Analytic::MoriTanaka | Analytic::HashinShtrikman(_) => {
+                dim == 2 || dim == 3
+            }
+        }
     }
     /// Every contrast in [0, inf], but the trivial bound (lower at 0, upper at inf).
     fn takes_contrast(&self, _problem: &Problem, contrast: f64) -> bool {
@@ -233,7 +256,9 @@ impl Method for Analytic {
     }
     fn supports(&self, problem: &Problem) -> bool {
         match self {
-            Analytic::Hashin | Analytic::Perrins | Analytic::Rayleigh => !problem.is_elastic(),
+            Analytic::Hashin | Analytic::Perrins | Analytic::Rayleigh | Analytic::Multipole => {
+                !problem.is_elastic()
+            }
             Analytic::MoriTanaka => problem.is_elastic(),
             Analytic::HashinShtrikman(_) => true,
         }
@@ -247,7 +272,18 @@ impl Method for Analytic {
                 case.problem.name()
             )));
         }
-        let f = case.cell.fraction();
+        if !self.takes_dim(case.dim()) {
+            return Err(Error::invalid(format!(
+                "method {} does not model {}D cells (the case is the {} cell)",
+                self.id(),
+                case.dim(),
+                case.domain.kind_name()
+            )));
+        }
+        if case.dim() == 3 {
+            return self.solve_box(case);
+        }
+        let f = case.plane()?.fraction();
         let c_thermal = case.inclusion.conductivity / case.matrix.conductivity;
         let conductivity = |v: f64| Effective::new(vec![(Property::Conductivity, v)]);
         match self {
@@ -255,39 +291,23 @@ impl Method for Analytic {
             Analytic::Perrins => {
                 use crate::core::microstructure::Microstructure;
                 if !matches!(
-                    case.cell.microstructure,
+                    case.plane()?.microstructure,
                     Microstructure::Single | Microstructure::SquareArray
                 ) {
                     return Err(Error::invalid(format!(
                         "method perrins models the square array only, not a {} cell",
-                        case.cell.microstructure.name()
+                        case.plane()?.microstructure.name()
                     )));
                 }
                 conductivity(perrins_conductivity(c_thermal, f))
             }
             Analytic::Rayleigh => rayleigh_effective(case),
+            Analytic::Multipole => unreachable!("the multipole method takes boxes only"),
             Analytic::MoriTanaka => {
                 elastic_values(case, mori_tanaka(&case.matrix, &case.inclusion, f))
             }
             Analytic::HashinShtrikman(bound) => {
-                // The bound whose reference phase is the limit's is trivial: zero (lower
-                // bound, insulating fibres or pores) or infinite (upper bound, perfect
-                // conductors or rigid fibres).
-                match (bound, case.contrast) {
-                    (Bound::Lower, 0.0) => {
-                        return Err(Error::invalid(format!(
-                            "the Hashin-Shtrikman lower bound is trivial (zero) for {}",
-                            case.limit_name()
-                        )))
-                    }
-                    (Bound::Upper, f64::INFINITY) => {
-                        return Err(Error::invalid(format!(
-                            "the Hashin-Shtrikman upper bound is trivial (infinite) for {}",
-                            case.limit_name()
-                        )))
-                    }
-                    _ => {}
-                }
+                refuse_trivial_bound(case, *bound)?;
                 let pick = |a: f64, b: f64| match bound {
                     Bound::Lower => a.min(b),
                     Bound::Upper => a.max(b),
@@ -309,12 +329,131 @@ impl Method for Analytic {
     }
 }
 
+impl Analytic {
+    /// The answer to a box case: Maxwell-Garnett of spheres (`hashin`), Mori-Tanaka of
+    /// spheres, the 3D Hashin-Shtrikman bounds, or the multipole solution of a cubic
+    /// array. Moduli are the 3D isotropic ones of E and nu; the elastic answers are E,
+    /// nu and G of the isotropic estimate, and `bulk` K*/K_m in the diagnostics.
+    fn solve_box(&self, case: &Case) -> Result<Effective> {
+        let f = case.domain.fraction();
+        let c_thermal = case.inclusion.conductivity / case.matrix.conductivity;
+        let conductivity = |v: f64| Effective::new(vec![(Property::Conductivity, v)]);
+        let moduli = |m: &Material| {
+            if m.young == f64::INFINITY {
+                Ok(spheres::Moduli3d {
+                    bulk: f64::INFINITY,
+                    shear: f64::INFINITY,
+                })
+            } else {
+                spheres::Moduli3d::from_young(m.young, m.poisson)
+            }
+        };
+        match self {
+            Analytic::Hashin => conductivity(spheres::maxwell_garnett_3d(c_thermal, f)),
+            Analytic::Multipole => {
+                let crate::core::case::Domain::Solid(cell) = &case.domain else {
+                    unreachable!("a 3D case is a box");
+                };
+                let lattice = cell.microstructure.lattice().ok_or_else(|| {
+                    Error::invalid(format!(
+                        "method multipole solves the sc, bcc and fcc arrays only, not a {} box",
+                        cell.microstructure.name()
+                    ))
+                })?;
+                let solution = sphere_arrays::sphere_array_conductivity(lattice, f, case.contrast)?;
+                let mut effective = conductivity(solution.conductivity)?;
+                let k = solution.conductivity * case.matrix.conductivity;
+                effective.tensor = Some(
+                    (0..3)
+                        .map(|i| (0..3).map(|j| if i == j { k } else { 0.0 }).collect())
+                        .collect(),
+                );
+                effective.info.solver = Some("sphere-array-multipole".into());
+                let extra = &mut effective.info.extra;
+                extra.insert("multipole_order".into(), solution.order as f64);
+                extra.insert("last_change".into(), solution.change);
+                Ok(effective)
+            }
+            Analytic::MoriTanaka => elastic_values_3d(
+                case,
+                spheres::mori_tanaka_spheres(moduli(&case.matrix)?, moduli(&case.inclusion)?, f),
+            ),
+            Analytic::HashinShtrikman(bound) => {
+                refuse_trivial_bound(case, *bound)?;
+                let pick = |a: f64, b: f64| match bound {
+                    Bound::Lower => a.min(b),
+                    Bound::Upper => a.max(b),
+                };
+                if case.problem.is_elastic() {
+                    let phases = [moduli(&case.matrix)?, moduli(&case.inclusion)?];
+                    let reference = spheres::Moduli3d {
+                        bulk: pick(phases[0].bulk, phases[1].bulk),
+                        shear: pick(phases[0].shear, phases[1].shear),
+                    };
+                    elastic_values_3d(
+                        case,
+                        spheres::hs_moduli_3d(&phases, &[1.0 - f, f], reference),
+                    )
+                } else {
+                    let k = [case.matrix.conductivity, case.inclusion.conductivity];
+                    let raw = spheres::hs_conductivity_3d(&k, &[1.0 - f, f], pick(k[0], k[1]));
+                    conductivity(case.normalize(Property::Conductivity, raw))
+                }
+            }
+            Analytic::Perrins | Analytic::Rayleigh => Err(Error::invalid(format!(
+                "method {} models 2D arrays only",
+                self.id()
+            ))),
+        }
+    }
+}
+
+/// Refuses the Hashin-Shtrikman bound that is trivial for the case's limit: zero (lower
+/// bound, insulating fibres or pores, c = 0) or infinite (upper bound, perfect
+/// conductors or rigid fibres, c = inf).
+fn refuse_trivial_bound(case: &Case, bound: Bound) -> Result<()> {
+    match (bound, case.contrast) {
+        (Bound::Lower, 0.0) => Err(Error::invalid(format!(
+            "the Hashin-Shtrikman lower bound is trivial (zero) for {}",
+            case.limit_name()
+        ))),
+        (Bound::Upper, f64::INFINITY) => Err(Error::invalid(format!(
+            "the Hashin-Shtrikman upper bound is trivial (infinite) for {}",
+            case.limit_name()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The values of an isotropic 3D estimate for the case's elastic problem, with the bulk
+/// modulus K*/K_m as `bulk` in the diagnostics.
+fn elastic_values_3d(case: &Case, m: spheres::Moduli3d) -> Result<Effective> {
+    let mut effective = match case.problem {
+        Problem::Tension { .. } => Effective::new(vec![
+            (Property::Young, case.normalize(Property::Young, m.young())),
+            (Property::Poisson, m.poisson()),
+        ])?,
+        Problem::Shear => Effective::new(vec![(
+            Property::Shear,
+            case.normalize(Property::Shear, m.shear),
+        )])?,
+        Problem::Thermal => return Err(Error::invalid("not an elastic problem")),
+    };
+    let matrix = spheres::Moduli3d::from_young(case.matrix.young, case.matrix.poisson)?;
+    let bulk = m.bulk / matrix.bulk;
+    if !bulk.is_finite() {
+        return Err(Error::numerical("non-finite 3D bulk modulus"));
+    }
+    effective.info.extra.insert("bulk".into(), bulk);
+    Ok(effective)
+}
+
 /// The `rayleigh` answer: the case's cell is the square array (`single`, `square-array`)
 /// or the hexagonal array; the contrast may be 0 or inf. The tensor is in W/(m K); the
 /// diagnostics carry the multipole order reached and the last relative change.
 fn rayleigh_effective(case: &Case) -> Result<Effective> {
     use crate::core::microstructure::Microstructure;
-    let lattice = match case.cell.microstructure {
+    let lattice = match case.plane()?.microstructure {
         Microstructure::Single | Microstructure::SquareArray => rayleigh::Lattice::Square,
         Microstructure::Hexagonal => rayleigh::Lattice::Hexagonal,
         other => {
@@ -324,7 +463,8 @@ fn rayleigh_effective(case: &Case) -> Result<Effective> {
             )))
         }
     };
-    let solution = rayleigh::rayleigh_conductivity(lattice, case.cell.fraction(), case.contrast)?;
+    let solution =
+        rayleigh::rayleigh_conductivity(lattice, case.plane()?.fraction(), case.contrast)?;
     let mut effective = Effective::new(vec![(Property::Conductivity, solution.conductivity())])?;
     let lm = case.matrix.conductivity;
     effective.tensor = Some(
@@ -350,6 +490,7 @@ pub fn methods() -> Vec<Box<dyn Method>> {
         Box::new(Analytic::Rayleigh),
         Box::new(Analytic::HashinShtrikman(Bound::Lower)),
         Box::new(Analytic::HashinShtrikman(Bound::Upper)),
+        Box::new(Analytic::Multipole),
     ]
 }
 

@@ -167,7 +167,7 @@ impl FemMethod {
             mesh,
             bvp,
             self.temperatures,
-            case.cell.thickness,
+            case.plane()?.thickness,
             self.config.ordering,
             FibreLimit::of(case)?,
         )
@@ -178,8 +178,8 @@ impl FemMethod {
     pub fn solve_fields(&self, case: &Case) -> Result<(Arc<Mesh>, Solution)> {
         case.validate_general()?;
         FibreLimit::of(case)?;
-        self.require_memory(&case.cell, &case.problem, 1)?;
-        let mesh = Arc::new(self.mesh(&case.cell)?);
+        self.require_memory(case.plane()?, &case.problem, 1)?;
+        let mesh = Arc::new(self.mesh(case.plane()?)?);
         let prepared = self.prepare(mesh.clone(), case)?;
         Ok((mesh, prepared.solve(&physics_of(case))?))
     }
@@ -328,7 +328,7 @@ impl FemMethod {
         // run context, so a contrast sweep meshes and analyses once.
         let mesh_key = format!(
             "fem-unstructured-mesh|{:?}|{:?}|{:?}|{:?}|n={}|{:?}",
-            case.cell.geometry,
+            case.plane()?.geometry,
             self.config.mesh,
             self.config.element,
             self.config.mesh_size,
@@ -342,15 +342,15 @@ impl FemMethod {
         let shift_allowed = bvp.is_periodic() && self.config.mesh == MeshKind::Conforming;
         let mesh_key = format!("{mesh_key}|shift={shift_allowed}");
         let meshed = self.context.get_or_compute(&mesh_key, || {
-            let (tri, mut extra) = match self.tri_mesh(&case.cell) {
+            let (tri, mut extra) = match self.tri_mesh(case.plane()?) {
                 Ok(meshed) => meshed,
                 Err(refused) if shift_allowed => {
                     let [dx, dy] =
-                        clearest_shift(&case.cell.geometry).ok_or(refused.duplicate())?;
+                        clearest_shift(&case.plane()?.geometry).ok_or(refused.duplicate())?;
                     let shifted = Cell::new(
-                        case.cell.microstructure,
-                        case.cell.geometry.shifted(dx, dy),
-                        case.cell.thickness,
+                        case.plane()?.microstructure,
+                        case.plane()?.geometry.shifted(dx, dy),
+                        case.plane()?.thickness,
                     );
                     let (tri, mut extra) = self.tri_mesh(&shifted).map_err(|_| refused)?;
                     extra.push(("cell_shift_x_m".into(), dx));
@@ -364,7 +364,7 @@ impl FemMethod {
                 .filter(|&e| mesh.phase[e] == 1)
                 .map(|e| mesh.area(e))
                 .sum();
-            let exact = case.cell.geometry.fraction() * case.cell.lx() * case.cell.ly();
+            let exact = case.plane()?.geometry.fraction() * case.plane()?.lx() * case.plane()?.ly();
             extra.push((
                 "element_inclusion_area_error".into(),
                 (area - exact) / exact,
@@ -385,14 +385,15 @@ impl FemMethod {
             self.context.get_or_compute(
                 &format!(
                     "{mesh_key}|{bvp:?}|{:?}|{:?}|{limit:?}",
-                    self.temperatures, case.cell.thickness
+                    self.temperatures,
+                    case.plane()?.thickness
                 ),
                 || {
                     unstructured::UnstructuredProblem::with_limit(
                         mesh.clone(),
                         bvp,
                         self.temperatures,
-                        case.cell.thickness,
+                        case.plane()?.thickness,
                         limit,
                     )
                 },
@@ -400,7 +401,7 @@ impl FemMethod {
         };
         let physics = physics_of(case);
         let solution = problem_of(bvp)?.solve(&physics)?;
-        let other_direction = match self.transverse_bvp(&case.cell, bvp) {
+        let other_direction = match self.transverse_bvp(case.plane()?, bvp) {
             Some(other) => Some(problem_of(other)?.solve(&physics)?.outcome),
             None => None,
         };
@@ -568,7 +569,7 @@ impl FemMethod {
     fn memo_key(&self, case: &Case, bvp: Bvp) -> String {
         format!(
             "{bvp:?}|{:?}|{:?}|n={}|{:?}|{:?}|{:?}|{:?}",
-            case.cell,
+            case.domain,
             physics_of(case),
             self.config.mesh_n,
             self.config.mesh,
@@ -696,14 +697,14 @@ impl Method for FemMethod {
         }
         if self.config.mesh_size.is_some() {
             let mut resolved = self.clone();
-            resolved.config.mesh_n = self.structured_n(&case.cell);
+            resolved.config.mesh_n = self.structured_n(case.plane()?);
             resolved.config.mesh_size = None;
             return resolved.solve(case);
         }
         self.memoized(case, |bvp| {
             let (mesh, solution) = self.solve_fields(case)?;
             let mut answer = Answer::new(&mesh, &solution);
-            if let Some(other) = self.transverse_bvp(&case.cell, bvp) {
+            if let Some(other) = self.transverse_bvp(case.plane()?, bvp) {
                 let prepared = self.prepare_bvp(mesh, case, other)?;
                 answer.other_direction = Some(prepared.solve(&physics_of(case))?.outcome);
             }
@@ -724,23 +725,27 @@ impl Method for FemMethod {
             }
             return;
         }
-        let mut groups: Vec<(Case, Vec<usize>)> = Vec::new();
+        // Per group: its cell, its first case and the indices of its cases.
+        let mut groups: Vec<(Cell, Case, Vec<usize>)> = Vec::new();
         for (k, case) in cases.iter().enumerate() {
-            if on_general_path(case) {
-                done(k, self.solve(case));
-                continue;
-            }
-            match groups.iter_mut().find(|(c, _)| {
-                c.cell == case.cell
-                    && c.problem == case.problem
-                    && FibreLimit::of(c).ok() == FibreLimit::of(case).ok()
+            let cell = match case.plane() {
+                Ok(cell) if !on_general_path(case) => cell,
+                _ => {
+                    done(k, self.solve(case));
+                    continue;
+                }
+            };
+            match groups.iter_mut().find(|(c, first, _)| {
+                c == cell
+                    && first.problem == case.problem
+                    && FibreLimit::of(first).ok() == FibreLimit::of(case).ok()
             }) {
-                Some((_, ks)) => ks.push(k),
-                None => groups.push((case.clone(), vec![k])),
+                Some((_, _, ks)) => ks.push(k),
+                None => groups.push((cell.clone(), case.clone(), vec![k])),
             }
         }
         let mut meshes: Vec<(Cell, Arc<Mesh>)> = Vec::new();
-        for (first, members) in groups {
+        for (first_cell, first, members) in groups {
             let solves = self.config.concurrent_solves.min(members.len()).max(1);
             let known = |k: &usize| {
                 let case = &cases[*k];
@@ -750,19 +755,19 @@ impl Method for FemMethod {
             let transverse = self
                 .bvp(&first.problem)
                 .ok()
-                .and_then(|bvp| self.transverse_bvp(&first.cell, bvp));
+                .and_then(|bvp| self.transverse_bvp(&first_cell, bvp));
             // Prepared on this thread before any solve starts, and only when needed: the
             // system of the paper's direction and, if any, the other direction's.
             type Systems = (Prepared, Option<Prepared>);
             let prepared: Option<Result<Systems>> = (!members.iter().all(known)).then(|| {
-                first.cell.validate()?;
+                first_cell.validate()?;
                 let factors = if transverse.is_some() { 2 } else { 1 };
-                self.require_memory(&first.cell, &first.problem, solves * factors)?;
-                let mesh = match meshes.iter().find(|(c, _)| *c == first.cell) {
+                self.require_memory(&first_cell, &first.problem, solves * factors)?;
+                let mesh = match meshes.iter().find(|(c, _)| *c == first_cell) {
                     Some((_, m)) => m.clone(),
                     None => {
-                        let m = Arc::new(self.mesh(&first.cell)?);
-                        meshes.push((first.cell.clone(), m.clone()));
+                        let m = Arc::new(self.mesh(&first_cell)?);
+                        meshes.push((first_cell.clone(), m.clone()));
                         m
                     }
                 };

@@ -130,6 +130,45 @@ pub struct FftConfig {
     /// Left out of the settings when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub refine_check: bool,
+    /// The voxel grid and scheme of a 3D box (`[fft.box]`); the tolerance, stopping rule
+    /// and iteration limit above serve both. Left out of the settings when default.
+    #[serde(rename = "box", skip_serializing_if = "BoxGridConfig::is_default")]
+    pub box_grid: BoxGridConfig,
+}
+
+/// How the FFT discretizes a 3D box.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoxGridConfig {
+    /// Voxels along x, >= 8 (the other axes follow the periods, as in 2D). Default 128.
+    pub resolution: usize,
+    /// Voxel map: `composite` (default: exact sphere volume per cut voxel, laminate law
+    /// along the radial normal) or `centre`.
+    pub voxels: PixelRule,
+    /// Iterative scheme: `cg` (default), `eyre-milton` or `basic`.
+    pub scheme: Scheme,
+    /// Also solve at N/2 and N/4 and state the Richardson estimate of the error of each
+    /// value (as `fft.refine_check` does in 2D). Default true: every 3D answer carries
+    /// its estimate, at about 1/7 more cost.
+    pub refine_check: bool,
+}
+
+impl Default for BoxGridConfig {
+    fn default() -> Self {
+        BoxGridConfig {
+            resolution: 128,
+            voxels: PixelRule::Composite,
+            scheme: Scheme::Cg,
+            refine_check: true,
+        }
+    }
+}
+
+impl BoxGridConfig {
+    /// True for the default settings.
+    pub fn is_default(&self) -> bool {
+        *self == BoxGridConfig::default()
+    }
 }
 
 impl Default for FftConfig {
@@ -144,6 +183,7 @@ impl Default for FftConfig {
             full_tensor: false,
             refine_check: false,
             discretization: Discretization::Fourier,
+            box_grid: BoxGridConfig::default(),
         }
     }
 }
@@ -170,6 +210,12 @@ impl FftConfig {
         crate::core::error::require_positive("fft tolerance", self.tolerance)?;
         if self.max_iterations == 0 {
             return Err(Error::invalid("fft max_iterations must be > 0"));
+        }
+        if self.box_grid.resolution < 8 {
+            return Err(Error::invalid(format!(
+                "fft box resolution must be >= 8, got {}",
+                self.box_grid.resolution
+            )));
         }
         if self.stopping == Stopping::Energy && self.scheme != Scheme::Cg {
             return Err(Error::invalid(format!(

@@ -137,7 +137,7 @@ fn check_percolation(case: &Case, geometry: &FibreGeometry, ids: &[u32]) -> Resu
         _ => "y",
     };
     if case.contrast == f64::INFINITY {
-        if let Some(gap) = case.cell.geometry.smallest_gap() {
+        if let Some(gap) = case.plane()?.geometry.smallest_gap() {
             if gap <= 0.0 {
                 return Err(Error::invalid(format!(
                     "fft: at contrast inf the fibres touch or overlap (smallest gap {gap:.3e} m): \
@@ -208,10 +208,10 @@ impl FftMethod {
         let n = cfg.resolution;
         let shape = self.checked_grid(case, Scheme::Cg, basis_bytes)?;
         let started = std::time::Instant::now();
-        let geometry = ws.geometry(&case.cell, n)?.clone();
+        let geometry = ws.geometry(case.plane()?, n)?.clone();
         let quadrants =
             if discretization == Discretization::Nodal && cfg.pixels == PixelRule::Composite {
-                Some(ws.quadrants(&case.cell, n)?.clone())
+                Some(ws.quadrants(case.plane()?, n)?.clone())
             } else {
                 None
             };

@@ -31,6 +31,7 @@ pub mod discrete;
 mod finite_difference;
 pub mod nodal;
 pub mod pixels;
+mod solid;
 pub mod solver;
 pub mod transform;
 pub mod voxels;
@@ -45,6 +46,7 @@ use crate::core::method::Method;
 pub use config::{Discretization, FftConfig, PixelRule, Scheme, SolveOptions, Stopping};
 pub use discrete::{DiscreteSolver, Formulation, GridLaws};
 pub use pixels::{FibreGeometry, Iso, PixelMap};
+pub use solid::box_memory_estimate;
 pub use solver::{mandel_to_voigt, LoadField, LoadSolution, Solver, TensorSolution};
 pub use voxels::{box_shape, laminate_law, VoxelGeometry};
 
@@ -171,7 +173,7 @@ fn stiffness_key(cfg: &FftConfig, case: &Case) -> String {
     format!(
         "fft-stiffness|{}|{:?}|{:?}|{:?}|{}",
         serde_json::to_string(cfg).unwrap_or_default(),
-        case.cell,
+        case.domain,
         case.matrix,
         case.inclusion,
         case.contrast
@@ -198,11 +200,46 @@ fn refine_estimate(fine: f64, coarse: f64) -> (f64, Option<f64>, bool) {
     (fine.abs() / (2f64.powf(order) - 1.0), Some(order), true)
 }
 
+/// Writes the refinement figures of `eff` (the answer at N) from the same solve at N/2
+/// (`half`) and, when it was solved, N/4 (`quarter`) into its diagnostics, per value:
+/// `refined_half_<property>`, `refined_quarter_<property>`, `error_estimate_<property>`,
+/// `observed_order_<property>` and `converged_<property>` ([`refine_estimate`]; with
+/// N/2 only, the estimate 2 |v_h - v_2h| and not converged), `refine_levels`, and the
+/// first value's estimate in [`crate::core::case::SolveInfo::error_estimate`].
+fn attach_refinement(eff: &mut Effective, half: &Effective, quarter: Option<&Effective>) {
+    let mut first = None;
+    for (k, (property, v)) in eff.values.clone().iter().enumerate() {
+        let name = property.name();
+        let w = half.values[k].1;
+        let fine = v - w;
+        let (estimate, order, converged) = match quarter {
+            Some(q) => refine_estimate(fine, w - q.values[k].1),
+            None => (2.0 * fine.abs(), None, false),
+        };
+        let extra = &mut eff.info.extra;
+        extra.insert(format!("refined_half_{name}"), w);
+        if let Some(q) = quarter {
+            extra.insert(format!("refined_quarter_{name}"), q.values[k].1);
+        }
+        extra.insert(format!("error_estimate_{name}"), estimate);
+        if let Some(p) = order {
+            extra.insert(format!("observed_order_{name}"), p);
+        }
+        extra.insert(format!("converged_{name}"), f64::from(u8::from(converged)));
+        first.get_or_insert(estimate);
+    }
+    eff.info.extra.insert(
+        "refine_levels".into(),
+        if quarter.is_some() { 3.0 } else { 2.0 },
+    );
+    eff.info.error_estimate = first;
+}
+
 /// Whether a solve of `case` under `cfg` solves every unit load: always but for the
 /// centred single fibre of a square cell, whose square symmetry gives the answer from one
 /// load (unless `full_tensor` is set).
 fn solves_full_tensor(cfg: &FftConfig, case: &Case) -> bool {
-    cfg.full_tensor || !case.cell.is_centred_fibre()
+    cfg.full_tensor || !case.plane().is_ok_and(|c| c.is_centred_fibre())
 }
 
 /// What one solve reports: its iterations, the residual its stopping rule compared with
@@ -243,7 +280,7 @@ fn record_solve(
     if let Some(e) = figures.energy_error {
         extra.insert("stopping_energy_error".into(), e);
     }
-    let grid = if nx == ny && case.cell.is_square() {
+    let grid = if nx == ny && case.plane().is_ok_and(|c| c.is_square()) {
         String::new()
     } else {
         format!(" grid={nx}x{ny}")
@@ -286,7 +323,7 @@ impl FftMethod {
         extra_bytes: impl Fn(usize, usize, usize) -> u64,
     ) -> Result<(usize, usize)> {
         let n = self.config.resolution;
-        let (nx, ny) = pixels::grid_shape(&case.cell, n)?;
+        let (nx, ny) = pixels::grid_shape(case.plane()?, n)?;
         let components = match case.problem {
             Problem::Thermal => 2,
             _ => 3,
@@ -306,6 +343,9 @@ impl FftMethod {
     }
 
     fn solve_in(&self, case: &Case, ws: &mut Workspace) -> Result<Effective> {
+        if let crate::core::case::Domain::Solid(cell) = &case.domain {
+            return self.solve_box(case, cell);
+        }
         if self.config.refine_check {
             return self.solve_refine_check(case, ws);
         }
@@ -347,35 +387,7 @@ impl FftMethod {
             ))
         })?;
         let quarter = at(n / 4, &mut Workspace::default()).ok();
-        let mut first = None;
-        for (k, (property, v)) in eff.values.clone().iter().enumerate() {
-            let name = property.name();
-            let w = half.values[k].1;
-            let fine = v - w;
-            let (estimate, order, converged) = match &quarter {
-                Some(q) => {
-                    let coarse = w - q.values[k].1;
-                    refine_estimate(fine, coarse)
-                }
-                None => (2.0 * fine.abs(), None, false),
-            };
-            let extra = &mut eff.info.extra;
-            extra.insert(format!("refined_half_{name}"), w);
-            if let Some(q) = &quarter {
-                extra.insert(format!("refined_quarter_{name}"), q.values[k].1);
-            }
-            extra.insert(format!("error_estimate_{name}"), estimate);
-            if let Some(p) = order {
-                extra.insert(format!("observed_order_{name}"), p);
-            }
-            extra.insert(format!("converged_{name}"), f64::from(u8::from(converged)));
-            first.get_or_insert(estimate);
-        }
-        eff.info.extra.insert(
-            "refine_levels".into(),
-            if quarter.is_some() { 3.0 } else { 2.0 },
-        );
-        eff.info.error_estimate = first;
+        attach_refinement(&mut eff, &half, quarter.as_ref());
         Ok(eff)
     }
 
@@ -409,7 +421,7 @@ impl FftMethod {
         };
         let shape = self.checked_grid(case, cfg.scheme, field_bytes)?;
         let started = std::time::Instant::now();
-        let geometry = ws.geometry(&case.cell, n)?.clone();
+        let geometry = ws.geometry(case.plane()?, n)?.clone();
         let full_tensor = solves_full_tensor(cfg, case);
         let mut field = None;
         let energy_error;
@@ -543,7 +555,7 @@ impl FftMethod {
             ],
         );
         eff.info.extra.insert("mixed_pixels".into(), mixed as f64);
-        if case.cell.geometry.image().is_some() {
+        if case.plane()?.geometry.image().is_some() {
             // 1 when the image was sampled at the grid's pixel centres, 0 when the grid
             // is the image itself.
             eff.info
@@ -568,8 +580,8 @@ impl FftMethod {
         }
         let (eff, field) = self.solve_fourier(case, &mut Workspace::default(), true)?;
         let field = field.ok_or_else(|| Error::numerical("fft: the solve kept no field"))?;
-        let (nx, ny) = pixels::grid_shape(&case.cell, self.config.resolution)?;
-        let fields = pixel_fields(case, (nx, ny), field);
+        let (nx, ny) = pixels::grid_shape(case.plane()?, self.config.resolution)?;
+        let fields = pixel_fields(case, (nx, ny), field)?;
         for f in &fields {
             f.validate()?;
         }
@@ -590,12 +602,13 @@ pub const FIELD_LOADS: [(&str, &[f64]); 3] = [
 /// [`FftMethod::fields`]); Mandel components become Voigt (engineering shear), and the
 /// shear load, solved as the Mandel strain (0, 0, 1) (gamma_xy = sqrt 2), is scaled to
 /// gamma_xy = 1 (the problem is linear).
-fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Vec<Fields> {
+fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Result<Vec<Fields>> {
+    let cell = case.plane()?;
     let kind = FieldKind::Grid {
         nx,
         ny,
-        lx: case.cell.lx(),
-        ly: case.cell.ly(),
+        lx: cell.lx(),
+        ly: cell.ly(),
     };
     let LoadField {
         mut gradient,
@@ -610,7 +623,7 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Vec<
         load: load.to_vec(),
         load_meaning: meaning,
     };
-    match case.problem {
+    Ok(match case.problem {
         Problem::Thermal => {
             let load = FIELD_LOADS[0].1;
             for q in &mut flux {
@@ -675,7 +688,7 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Vec<
                 ),
             ]
         }
-    }
+    })
 }
 
 impl Method for FftMethod {
@@ -693,6 +706,10 @@ impl Method for FftMethod {
             && self.config.scheme == Scheme::Cg
             && self.config.pixels == PixelRule::Centre
             && !(contrast == f64::INFINITY && self.config.discretization == Discretization::Nodal)
+    }
+    /// Plane cells and boxes.
+    fn takes_dim(&self, dim: usize) -> bool {
+        dim == 2 || dim == 3
     }
     fn id(&self) -> &'static str {
         "fft"

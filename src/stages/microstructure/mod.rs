@@ -15,7 +15,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::case::Cell;
+use crate::core::box_cell::{BoxMicrostructure, Cell3d};
+use crate::core::case::{Cell, Domain};
 use crate::core::error::{require_positive, Error, Result};
 use crate::core::microstructure::{Circle, Microstructure, PeriodicCell};
 use crate::stages::packing::events;
@@ -281,6 +282,61 @@ pub fn random(side: f64, spec: &RandomFibres) -> Result<RandomCell> {
     })
 }
 
+/// The kind of cell a [`CellSpec`] makes: a plane kind ([`Microstructure`]) or a box
+/// kind ([`BoxMicrostructure`]). Its name is the one of either (`single`, `sc`, ..).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CellKind {
+    Plane(Microstructure),
+    Solid(BoxMicrostructure),
+}
+
+impl Default for CellKind {
+    fn default() -> Self {
+        CellKind::Plane(Microstructure::Single)
+    }
+}
+
+impl From<Microstructure> for CellKind {
+    fn from(kind: Microstructure) -> CellKind {
+        CellKind::Plane(kind)
+    }
+}
+
+impl From<BoxMicrostructure> for CellKind {
+    fn from(kind: BoxMicrostructure) -> CellKind {
+        CellKind::Solid(kind)
+    }
+}
+
+impl crate::core::choice::Choice for CellKind {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (CellKind::Plane(Microstructure::Single), "single"),
+        (CellKind::Plane(Microstructure::SquareArray), "square-array"),
+        (CellKind::Plane(Microstructure::Hexagonal), "hexagonal"),
+        (CellKind::Plane(Microstructure::Random), "random"),
+        (CellKind::Plane(Microstructure::File), "file"),
+        (CellKind::Solid(BoxMicrostructure::Sc), "sc"),
+        (CellKind::Solid(BoxMicrostructure::Bcc), "bcc"),
+        (CellKind::Solid(BoxMicrostructure::Fcc), "fcc"),
+    ];
+}
+
+impl CellKind {
+    /// True for the default (`single`).
+    pub fn is_default(&self) -> bool {
+        *self == CellKind::default()
+    }
+
+    /// Name in the JSON and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CellKind::Plane(k) => k.name(),
+            CellKind::Solid(k) => k.name(),
+        }
+    }
+}
+
 /// How the cell of a run or of a suite entry is made: the `[cell]` section of the
 /// configuration. Lengths in m.
 ///
@@ -295,9 +351,10 @@ pub fn random(side: f64, spec: &RandomFibres) -> Result<RandomCell> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CellSpec {
-    /// The kind of cell.
-    #[serde(skip_serializing_if = "Microstructure::is_default")]
-    pub microstructure: Microstructure,
+    /// The kind of cell: a plane kind or a box kind (`sc`, `bcc`, `fcc`: one cubic cell
+    /// of the array, of side `side`, at volume fraction `fraction`).
+    #[serde(skip_serializing_if = "CellKind::is_default")]
+    pub microstructure: CellKind,
     /// Side L of the square cell, or spacing of the hexagonal array (m). Paper: 3.5 cm.
     pub side: f64,
     /// Fibre radius R_f (m) of `single`, `square-array` and `hexagonal` when `fraction`
@@ -330,7 +387,7 @@ pub struct CellSpec {
 impl Default for CellSpec {
     fn default() -> Self {
         CellSpec {
-            microstructure: Microstructure::Single,
+            microstructure: CellKind::default(),
             side: 0.035,
             fibre_radius: 0.25 * 0.035,
             fraction: None,
@@ -347,10 +404,44 @@ impl Default for CellSpec {
 }
 
 impl CellSpec {
-    /// Builds the cell (generating or reading its geometry) and validates it.
+    /// Builds the cell or the box and validates it.
+    pub fn build_domain(&self) -> Result<Domain> {
+        match self.microstructure {
+            CellKind::Plane(_) => Ok(Domain::Plane(self.build()?)),
+            CellKind::Solid(kind) => {
+                require_positive("cell side", self.side)?;
+                let lattice = kind.lattice().ok_or_else(|| {
+                    Error::invalid(format!("the {} box is not an array", kind.name()))
+                })?;
+                let fraction = self.fraction.ok_or_else(|| {
+                    Error::invalid(format!(
+                        "a {} sphere array needs its volume fraction (cell.fraction, --fraction)",
+                        kind.name()
+                    ))
+                })?;
+                let cell = Cell3d::cubic_array(lattice, self.side, fraction)?;
+                cell.validate()?;
+                Ok(Domain::Solid(cell))
+            }
+        }
+    }
+
+    /// Builds the plane cell (generating or reading its geometry) and validates it; a
+    /// box kind is refused (see [`CellSpec::build_domain`]).
     pub fn build(&self) -> Result<Cell> {
         require_positive("cell side", self.side)?;
-        let geometry = match self.microstructure {
+        let kind = match self.microstructure {
+            CellKind::Plane(kind) => kind,
+            CellKind::Solid(kind) => {
+                return Err(Error::invalid(format!(
+                    "the {} cell is a 3D box, and this command or method takes a plane cell \
+                     (3D: `thermal` and `elastic` with {})",
+                    kind.name(),
+                    crate::core::case::SOLID_METHODS
+                )))
+            }
+        };
+        let geometry = match kind {
             Microstructure::Single | Microstructure::SquareArray => match self.fraction {
                 Some(f) => square_array(self.side, f)?,
                 None => {
@@ -400,7 +491,7 @@ impl CellSpec {
                 files::read(path, reading.as_ref())?
             }
         };
-        let cell = Cell::new(self.microstructure, geometry, self.thickness);
+        let cell = Cell::new(kind, geometry, self.thickness);
         cell.validate()?;
         Ok(cell)
     }

@@ -199,7 +199,7 @@ pub fn solve_network(
     solver: ElasticSolver,
     prepared: Option<&(Constraints, StaticSolver)>,
 ) -> Result<ElasticSolution> {
-    let lattice = Lattice::new(network, &case.cell, params)?;
+    let lattice = Lattice::new(network, case.plane()?, params)?;
     // Pores and rigid fibres change the unknowns: the shared factorization is that of a
     // finite contrast.
     let limit = params.e_mu_inclusion == 0.0 || params.e_mu_inclusion == f64::INFINITY;
@@ -209,7 +209,7 @@ pub fn solve_network(
         None => {
             let c = Constraints::new(
                 case.problem,
-                config.strain * case.cell.lx(),
+                config.strain * case.plane()?.lx(),
                 lattice.len(),
                 Edges::new(network)?,
             )?;
@@ -326,8 +326,8 @@ impl DemElastic {
         let mut eff = sol.effective(case)?;
         // Tension along y too on any cell but the centred fibre: the tension test of the
         // transposed network and cell.
-        if matches!(case.problem, Problem::Tension { .. }) && !case.cell.is_centred_fibre() {
-            let transposed = case.transposed();
+        if matches!(case.problem, Problem::Tension { .. }) && !case.plane()?.is_centred_fibre() {
+            let transposed = case.transposed()?;
             let along_y = solve_network(
                 &network.transposed(),
                 &transposed,
@@ -434,11 +434,11 @@ impl DemElastic {
                 "the periodic DEM lattice is solved by the static solver only: use --solver static",
             ));
         }
-        let (packed, cal) = self.prepare_periodic(&case.cell, &case.matrix)?;
+        let (packed, cal) = self.prepare_periodic(case.plane()?, &case.matrix)?;
         let network = &packed.1;
         let params = case_parameters(case, &cal, self.config.interface)?;
-        let lattice = Lattice::new(network, &case.cell, &params)?;
-        let period = [case.cell.lx(), case.cell.ly()];
+        let lattice = Lattice::new(network, case.plane()?, &params)?;
+        let period = [case.plane()?.lx(), case.plane()?.ly()];
         let k = periodic_stiffness(&lattice, period)?;
         let moduli = crate::core::case::plane_stress_moduli(k.tensor)?;
         let mut eff = Effective::from_stiffness(case, k.tensor)?;
@@ -509,7 +509,7 @@ impl DemElastic {
             );
             (eff, vec![field])
         } else {
-            let (network, cal) = self.prepare(&case.cell, &case.matrix)?;
+            let (network, cal) = self.prepare(case.plane()?, &case.matrix)?;
             let (eff, sol) = self.solve_one_with_state(&network.1, &cal, case, None)?;
             let meaning = match case.problem {
                 Problem::Shear => {
@@ -589,7 +589,7 @@ impl Method for DemElastic {
         if self.is_periodic() {
             return self.solve_periodic(case);
         }
-        let (network, cal) = self.prepare(&case.cell, &case.matrix)?;
+        let (network, cal) = self.prepare(case.plane()?, &case.matrix)?;
         self.solve_one(&network.1, &cal, case, None)
     }
 
@@ -608,7 +608,9 @@ impl Method for DemElastic {
         // Cases of one sweep share the cell and matrix; group by problem so that each
         // group reuses one symbolic factorization.
         let first = &cases[0];
-        let prepared = self.prepare(&first.cell, &first.matrix);
+        let prepared = first
+            .plane()
+            .and_then(|cell| self.prepare(cell, &first.matrix));
         let (network, cal) = match prepared {
             Ok(p) => p,
             Err(e) => {
@@ -630,10 +632,10 @@ impl Method for DemElastic {
             }
             let setup = (|| {
                 let params = case_parameters(case, &cal, self.config.interface)?;
-                let lattice = Lattice::new(&network.1, &case.cell, &params)?;
+                let lattice = Lattice::new(&network.1, case.plane()?, &params)?;
                 let c = Constraints::new(
                     case.problem,
-                    self.config.strain * case.cell.lx(),
+                    self.config.strain * case.plane()?.lx(),
                     lattice.len(),
                     Edges::new(&network.1)?,
                 )?;
@@ -648,7 +650,8 @@ impl Method for DemElastic {
                     "the elastic DEM (dem) does not solve the {} problem",
                     case.problem.name()
                 )))
-            } else if case.cell != first.cell || case.matrix != first.matrix || case.is_limit() {
+            } else if case.domain != first.domain || case.matrix != first.matrix || case.is_limit()
+            {
                 self.solve(case)
             } else {
                 match by_problem.iter().find(|(p, _)| *p == case.problem) {

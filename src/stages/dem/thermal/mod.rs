@@ -95,7 +95,7 @@ impl DemThermal {
                 "the DEM thermal method answers the thermal problem only",
             ));
         }
-        let phases = bond_phases(network, case);
+        let phases = bond_phases(network, case.plane()?);
         ThermalNetwork::build(
             network,
             &phases,
@@ -172,9 +172,9 @@ impl DemThermal {
         steady: Option<&SteadySolver>,
     ) -> Result<(Effective, ThermalNetwork, Vec<f64>)> {
         let (mut along_y, net, temperatures) = self.solve_along_y(network, case, steady)?;
-        if !case.cell.is_centred_fibre() {
+        if !case.plane()?.is_centred_fibre() {
             let (along_x, _, _) =
-                self.solve_along_y(&network.transposed(), &case.transposed(), None)?;
+                self.solve_along_y(&network.transposed(), &case.transposed()?, None)?;
             let extra = &mut along_y.info.extra;
             extra.insert("conductivity_x".into(), along_x.values[0].1);
             extra.insert("conductivity_y".into(), along_y.values[0].1);
@@ -259,10 +259,10 @@ impl DemThermal {
                 "the periodic DEM solves the steady problem only: use --solver steady",
             ));
         }
-        let packed = self.periodic_network(&case.cell)?;
+        let packed = self.periodic_network(case.plane()?)?;
         let network = &packed.1;
-        crate::stages::dem::check_resolution(&case.cell, &network.radii)?;
-        let phases = bond_phases(network, case);
+        crate::stages::dem::check_resolution(case.plane()?, &network.radii)?;
+        let phases = bond_phases(network, case.plane()?);
         let k = periodic_conductivity(network, &phases, case, self.config.interface)?;
         let mut eff = Effective::from_conductivity_tensor(case, k.tensor)?;
         let info = &mut eff.info;
@@ -316,7 +316,7 @@ impl DemThermal {
             };
             (eff, vec![field])
         } else {
-            let network = self.network(case.cell.square_side(self.id())?)?;
+            let network = self.network(case.plane()?.square_side(self.id())?)?;
             let (eff, net, temperatures) = self.solve_on_with_state(&network.1, case, None)?;
             let flux = flux_summary(&net, &temperatures).particle_flux;
             let load = vec![self.t_bottom, self.t_top];
@@ -404,7 +404,7 @@ impl Method for DemThermal {
         if self.is_periodic() {
             return self.solve_periodic(case);
         }
-        let network = self.network(case.cell.square_side(self.id())?)?;
+        let network = self.network(case.plane()?.square_side(self.id())?)?;
         self.solve_on(&network.1, case, None)
     }
     /// One packing and tessellation for all cases, one symbolic factorization for all
@@ -423,11 +423,12 @@ impl Method for DemThermal {
         }
         let network = match cases
             .iter()
-            .find(|c| c.cell != first.cell)
+            .find(|c| c.domain != first.domain)
             .map_or(Ok(()), |_| {
                 Err(Error::invalid("a DEM sweep needs one cell for all cases"))
             })
-            .and_then(|_| first.cell.square_side(self.id()))
+            .and_then(|_| first.plane())
+            .and_then(|cell| cell.square_side(self.id()))
             .and_then(|side| self.network(side))
         {
             Ok(n) => n,

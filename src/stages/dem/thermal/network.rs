@@ -32,9 +32,8 @@ pub struct BondPhases {
 /// Fraction of a segment inside a circle (the stable-root crossing of the core geometry).
 pub use crate::core::geometry::segment_fraction_in_circle;
 
-/// The phase geometry of every bond of `network` for the fibre of `case`.
-pub fn bond_phases(network: &Network, case: &Case) -> Vec<BondPhases> {
-    let cell = &case.cell;
+/// The phase geometry of every bond of `network` in the phases of `cell`.
+pub fn bond_phases(network: &Network, cell: &crate::core::case::Cell) -> Vec<BondPhases> {
     network
         .bonds
         .iter()
@@ -209,15 +208,15 @@ impl ThermalNetwork {
                 "bond phases do not match the network's bonds",
             ));
         }
-        let side = case.cell.square_side("dem")?;
+        let side = case.plane()?.square_side("dem")?;
         if (network.side - side).abs() > 1e-12 * side {
             return Err(Error::invalid(format!(
                 "network side {} differs from the cell side {side}",
                 network.side
             )));
         }
-        crate::stages::dem::check_resolution(&case.cell, &network.radii)?;
-        let e = case.cell.thickness;
+        crate::stages::dem::check_resolution(case.plane()?, &network.radii)?;
+        let e = case.plane()?.thickness;
         let (lm, lf) = (case.matrix.conductivity, case.inclusion.conductivity);
         let mut particle_conductivity = Vec::with_capacity(n);
         let mut capacity = Vec::with_capacity(n);
@@ -229,7 +228,7 @@ impl ThermalNetwork {
                     cell.area
                 )));
             }
-            let m = case.material_at(c[0], c[1]);
+            let m = case.material_at(c[0], c[1])?;
             particle_conductivity.push(m.conductivity);
             capacity.push(m.specific_heat * m.density * cell.area * e);
             areas.push(cell.area);

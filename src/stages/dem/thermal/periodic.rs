@@ -72,7 +72,7 @@ pub fn periodic_conductivity(
             "the periodic network needs at least 2 particles and one phase record per bond",
         ));
     }
-    let e = case.cell.thickness;
+    let e = case.plane()?.thickness;
     let (lm, lf) = (case.matrix.conductivity, case.inclusion.conductivity);
     // Conductance of each bond (W/K): inf for a bond inside a perfect conductor.
     let conductance: Vec<f64> = network

@@ -1,0 +1,226 @@
+//! The `fft` method on a 3D box ([`crate::core::case::Domain::Solid`]): the voxel grid
+//! of `[fft.box]`, the same Lippmann-Schwinger solvers as the plane (written once over
+//! the grid's dimension), the full 3x3 conductivity or 6x6 stiffness, and by default the
+//! Richardson estimate of each value's discretization error from the solves at N/2 and
+//! N/4.
+//!
+//! The answers follow the plane's: the thermal value is lambda_yy / lambda_m; tension is
+//! the uniaxial stress E_x = 1/S11, nu_xy = -S12/S11; shear is G_xy = 1/S66 (Voigt order
+//! xx, yy, zz, yz, xz, xy, engineering shear), see
+//! [`crate::core::case::Effective::from_stiffness_3d`]. Every unit load is solved (3
+//! thermal, 6 elastic), and the tension and shear cases of one box share one stiffness
+//! solve through the run context.
+
+use crate::core::box_cell::Cell3d;
+use crate::core::case::{Case, Effective};
+use crate::core::choice::Choice;
+use crate::core::error::{Error, Result};
+
+use super::{
+    attach_refinement, voxels, FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver,
+    Stopping, TensorSolution, VoxelGeometry,
+};
+
+/// Bytes a box solve on `voxels` voxels holds with `components` unknowns per voxel
+/// (3 thermal, 6 elastic), slightly generous: per voxel and component the fields of the
+/// scheme (3 basic, 4 Eyre-Milton, 6 CG f64s: the grid's lines and half spectrum, the
+/// state and, for CG, the kept iterate of each load), the voxel geometry and law ids
+/// (48 bytes), plus 10 % and 64 MiB. Calibrated on the peak resident size of 256^3
+/// solves (97, 145 and 289 bytes per voxel for thermal Eyre-Milton, thermal CG and
+/// elastic CG).
+pub fn box_memory_estimate(voxels: usize, scheme: Scheme, components: usize) -> u64 {
+    let per_component = match scheme {
+        Scheme::Basic => 3,
+        Scheme::EyreMilton => 4,
+        Scheme::Cg => 6,
+    };
+    let per_voxel = 48 + 8 * per_component * components as u64;
+    let bytes = (voxels as u64).saturating_mul(per_voxel);
+    bytes.saturating_add(bytes / 10).saturating_add(64 << 20)
+}
+
+/// The full effective tensor of one box solve, Voigt form (SI units), with its figures.
+#[derive(Debug, Clone)]
+struct BoxSolve {
+    tensor: Vec<Vec<f64>>,
+    iterations: usize,
+    residual: f64,
+    energy_error: Option<f64>,
+    mixed_voxels: usize,
+}
+
+impl BoxSolve {
+    fn of<const D: usize>(t: TensorSolution<D>, mixed_voxels: usize, voigt: [f64; D]) -> Self {
+        BoxSolve {
+            tensor: (0..D)
+                .map(|i| {
+                    (0..D)
+                        .map(|j| voigt[i] * t.tensor[i][j] * voigt[j])
+                        .collect()
+                })
+                .collect(),
+            iterations: t.iterations,
+            residual: t.residual,
+            energy_error: t.energy_error(),
+            mixed_voxels,
+        }
+    }
+}
+
+impl FftMethod {
+    /// The answer to the box case `case` on `cell`: the solve at the `[fft.box]`
+    /// resolution N and, with `refine_check` (default), at N/2 and N/4 for the error
+    /// estimate (N/4 left out when its grid is refused, as in 2D).
+    pub(super) fn solve_box(&self, case: &Case, cell: &Cell3d) -> Result<Effective> {
+        case.validate_finite(
+            "in 3D the FFT answers finite contrasts only (the Fourier discretization); \
+             the analytic models and `multipole` take 0 and inf",
+        )?;
+        self.config.validate()?;
+        self.check_supported(&case.problem)?;
+        if !self.config.discretization.is_fourier() {
+            return Err(Error::invalid(format!(
+                "fft: a 3D box is solved with the Fourier discretization only, not {} \
+                 (use --discretization fourier)",
+                self.config.discretization.choice_name()
+            )));
+        }
+        let grid = &self.config.box_grid;
+        let n = grid.resolution;
+        let mut eff = self.box_level(case, cell, n)?;
+        if grid.refine_check {
+            let half = self.box_level(case, cell, n / 2).map_err(|e| {
+                Error::invalid(format!(
+                    "fft: the error estimate's solve at N/2 = {} failed ({e}); raise \
+                     --resolution or set fft.box.refine_check = false",
+                    n / 2
+                ))
+            })?;
+            let quarter = self.box_level(case, cell, n / 4).ok();
+            attach_refinement(&mut eff, &half, quarter.as_ref());
+        }
+        Ok(eff)
+    }
+
+    /// One box solve at resolution `n`.
+    fn box_level(&self, case: &Case, cell: &Cell3d, n: usize) -> Result<Effective> {
+        let cfg = &self.config;
+        let grid = &cfg.box_grid;
+        let stopping = cfg.stopping.resolve(grid.scheme);
+        if stopping == Stopping::Energy && grid.scheme != Scheme::Cg {
+            return Err(Error::invalid(format!(
+                "fft: the energy stopping rule needs the cg scheme, and the box scheme is {}",
+                grid.scheme.choice_name()
+            )));
+        }
+        let options = SolveOptions {
+            scheme: grid.scheme,
+            stopping,
+            tolerance: cfg.tolerance,
+            max_iterations: cfg.max_iterations,
+        };
+        let shape = voxels::box_shape(&cell.geometry, n)?;
+        let points: usize = shape.iter().product();
+        let components = if case.problem.is_elastic() { 6 } else { 3 };
+        let bytes = |points: usize| box_memory_estimate(points, grid.scheme, components);
+        if let Err(refused) = crate::core::memory::require_memory(
+            &format!("FFT at {} x {} x {} voxels", shape[0], shape[1], shape[2]),
+            bytes(points),
+            "lower --resolution",
+        ) {
+            // Name the largest resolution that fits, when the limit is known.
+            let available = crate::core::memory::available_memory().ok().flatten();
+            let fits = available.and_then(|limit| {
+                (8..n).rev().find(|&m| {
+                    voxels::box_shape(&cell.geometry, m)
+                        .is_ok_and(|s| bytes(s.iter().product()) <= limit)
+                })
+            });
+            return Err(match fits {
+                Some(m) => Error::invalid(format!("{refused} (--resolution {m} fits)")),
+                None => refused,
+            });
+        }
+        let solve = || -> Result<BoxSolve> {
+            let geometry = VoxelGeometry::new(&cell.geometry, n)?;
+            let (m, i) = (&case.matrix, &case.inclusion);
+            if case.problem.is_elastic() {
+                let map = PixelMap::<6, 3>::from_voxels(
+                    &geometry,
+                    Iso::elastic_3d(m.young, m.poisson),
+                    Iso::elastic_3d(i.young, i.poisson),
+                    grid.voxels,
+                )?;
+                let mut solver = Solver::<6, 3>::with_shape(shape, grid.scheme)?;
+                let t = solver.effective_tensor(&map, &options)?;
+                let r = std::f64::consts::FRAC_1_SQRT_2;
+                Ok(BoxSolve::of(t, map.mixed_pixels, [1.0, 1.0, 1.0, r, r, r]))
+            } else {
+                let map = PixelMap::<3, 3>::from_voxels(
+                    &geometry,
+                    Iso::conductor(m.conductivity),
+                    Iso::conductor(i.conductivity),
+                    grid.voxels,
+                )?;
+                let mut solver = Solver::<3, 3>::with_shape(shape, grid.scheme)?;
+                let t = solver.effective_tensor(&map, &options)?;
+                Ok(BoxSolve::of(t, map.mixed_pixels, [1.0; 3]))
+            }
+        };
+        let solved = if case.problem.is_elastic() {
+            // Tension and shear read one stiffness: solved once per box, phases, contrast.
+            let key = format!(
+                "fft-box-stiffness|{n}|{}|{:?}|{:?}|{:?}|{}",
+                serde_json::to_string(cfg).unwrap_or_default(),
+                cell,
+                case.matrix,
+                case.inclusion,
+                case.contrast
+            );
+            (*self.context.get_or_compute(&key, solve)?).clone()
+        } else {
+            solve()?
+        };
+        let mut eff = if case.problem.is_elastic() {
+            let c: [[f64; 6]; 6] =
+                std::array::from_fn(|i| std::array::from_fn(|j| solved.tensor[i][j]));
+            Effective::from_stiffness_3d(case, c)?
+        } else {
+            let k: [[f64; 3]; 3] =
+                std::array::from_fn(|i| std::array::from_fn(|j| solved.tensor[i][j]));
+            Effective::from_conductivity_tensor(case, k)?
+        };
+        eff.info.iterations = Some(solved.iterations);
+        eff.info.residual = Some(solved.energy_error.unwrap_or(solved.residual));
+        eff.info.dofs = Some(points);
+        let extra = &mut eff.info.extra;
+        extra.insert("stopping_tolerance".into(), cfg.tolerance);
+        extra.insert(
+            "stopping_energy_rule".into(),
+            f64::from(u8::from(solved.energy_error.is_some())),
+        );
+        if let Some(e) = solved.energy_error {
+            extra.insert("stopping_energy_error".into(), e);
+        }
+        extra.insert("mixed_voxels".into(), solved.mixed_voxels as f64);
+        let rule = if solved.energy_error.is_some() {
+            Stopping::Energy
+        } else {
+            Stopping::Equilibrium
+        };
+        let voxel_rule = match grid.voxels {
+            PixelRule::Centre => "centre",
+            PixelRule::Composite => "composite",
+        };
+        eff.info.solver = Some(format!(
+            "fft-box N={n} grid={}x{}x{} voxels={voxel_rule} scheme={} stopping={}:{:e}",
+            shape[0],
+            shape[1],
+            shape[2],
+            grid.scheme.choice_name(),
+            rule.choice_name(),
+            cfg.tolerance
+        ));
+        Ok(eff)
+    }
+}

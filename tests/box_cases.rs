@@ -1,0 +1,302 @@
+//! 3D cases through the harness's one interface: the cubic sphere arrays posed by the
+//! configuration (`--microstructure sc|bcc|fcc`), answered by the FFT, the exact
+//! multipole solution and the 3D models, with the result lines of the command line;
+//! the 2D methods refuse a box, and plans leave them out. Grids are CI sizes (<= 32^3).
+
+use demhom::app::config::Config;
+use demhom::app::solve::{solve, sweep_runner, Request};
+use demhom::core::box_cell::{BoxMicrostructure, Cell3d, CubicLattice, Sphere};
+use demhom::core::case::{Case, Domain, Problem, TopEdge};
+use demhom::core::context::RunContext;
+use demhom::core::method::Method;
+
+/// The configuration of the `kind` array at fraction `f`, the FFT box grid at `n`.
+fn config(kind: BoxMicrostructure, f: f64, n: usize) -> Config {
+    let mut config = Config::default();
+    config.cell.microstructure = kind.into();
+    config.cell.fraction = Some(f);
+    config.fft.box_grid.resolution = n;
+    config
+}
+
+/// The result lines of `method` on the configured cell at `contrasts`.
+fn lines(
+    config: &Config,
+    method: &str,
+    problem: Problem,
+    contrasts: &[f64],
+) -> Vec<serde_json::Value> {
+    let domain = config.domain().unwrap();
+    let request = Request {
+        config,
+        domain: &domain,
+        method,
+        problem,
+        contrasts,
+        seeds: &[],
+        context: &RunContext::shared(),
+    };
+    solve(&request, &mut sweep_runner)
+        .unwrap()
+        .into_result()
+        .unwrap()
+}
+
+fn number(line: &serde_json::Value, key: &str) -> f64 {
+    line[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no number `{key}` in {line}"))
+}
+
+/// On each cubic array, the FFT at 32^3 composite voxels is within 3e-3 of the exact
+/// multipole value (the O(h) error of the composite voxels at h = L/32: 1.0e-3, 1.7e-3
+/// and 2.2e-3 measured for SC, BCC and FCC), its tensor is isotropic to the solver tolerance, its
+/// Richardson estimate is within a factor 4 of its true error, and the line says
+/// `dim: 3` and carries the 3x3 tensor.
+#[test]
+fn the_fft_on_each_cubic_array_approaches_the_multipole_value_with_an_honest_estimate() {
+    for (kind, f) in [
+        (BoxMicrostructure::Sc, 0.3),
+        (BoxMicrostructure::Bcc, 0.4),
+        (BoxMicrostructure::Fcc, 0.4),
+    ] {
+        let config = config(kind, f, 32);
+        let exact = &lines(&config, "multipole", Problem::Thermal, &[10.0])[0];
+        let fft = &lines(&config, "fft", Problem::Thermal, &[10.0])[0];
+        let (v, e) = (number(fft, "value"), number(exact, "value"));
+        let error = (v - e).abs();
+        assert!(error < 3e-3 * e, "{}: fft {v} vs exact {e}", kind.name());
+        let estimate = number(fft, "error_estimate");
+        assert!(
+            estimate > error / 4.0 && estimate < 4.0 * error,
+            "{}: estimate {estimate:e} vs error {error:e}",
+            kind.name()
+        );
+        assert_eq!(fft["dim"], 3);
+        let tensor = fft["tensor"].as_array().unwrap();
+        assert_eq!(tensor.len(), 3);
+        for (i, row) in tensor.iter().enumerate() {
+            for (j, t) in row.as_array().unwrap().iter().enumerate() {
+                let expected = if i == j { v } else { 0.0 };
+                assert!((t.as_f64().unwrap() - expected).abs() < 1e-5 * v, "{fft}");
+            }
+        }
+        // The exact value lies between the 3D Hashin-Shtrikman bounds, and the lower
+        // bound (matrix reference, c > 1) is Maxwell-Garnett, the `hashin` row.
+        let lower = number(
+            &lines(&config, "hs-lower", Problem::Thermal, &[10.0])[0],
+            "value",
+        );
+        let upper = number(
+            &lines(&config, "hs-upper", Problem::Thermal, &[10.0])[0],
+            "value",
+        );
+        let hashin = number(
+            &lines(&config, "hashin", Problem::Thermal, &[10.0])[0],
+            "value",
+        );
+        assert!(lower < e && e < upper, "{lower} < {e} < {upper}");
+        assert!((hashin - lower).abs() < 1e-14 * lower);
+    }
+}
+
+/// The elastic answers of a cubic array: the 6x6 stiffness of the FFT has cubic
+/// symmetry, tension and shear read one solve (the same tensor), E, nu, G and K lie
+/// within the 3D Hashin-Shtrikman bounds, and the FFT's values converge under refinement
+/// (estimate below 1 %).
+#[test]
+fn the_elastic_fft_on_a_bcc_array_is_cubic_and_within_the_bounds() {
+    let config = config(BoxMicrostructure::Bcc, 0.3, 32);
+    let tension = &lines(
+        &config,
+        "fft",
+        Problem::Tension {
+            top: TopEdge::Plane,
+        },
+        &[10.0],
+    );
+    let shear = &lines(&config, "fft", Problem::Shear, &[10.0])[0];
+    assert_eq!(tension.len(), 2, "E and nu");
+    assert_eq!(tension[0]["tensor"], shear["tensor"]);
+    let c: Vec<Vec<f64>> = shear["tensor"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    let scale = c[0][0];
+    for i in 0..6 {
+        for j in 0..6 {
+            let expected = match (i < 3, j < 3, i == j) {
+                (true, true, true) => c[0][0],
+                (true, true, false) => c[0][1],
+                (false, false, true) => c[3][3],
+                _ => 0.0,
+            };
+            assert!(
+                (c[i][j] - expected).abs() < 1e-6 * scale,
+                "C[{i}][{j}] = {}",
+                c[i][j]
+            );
+        }
+    }
+    let bound = |method: &str, problem: Problem, key: &str| {
+        number(&lines(&config, method, problem, &[10.0])[0], key)
+    };
+    let shear_g = number(shear, "value");
+    let bulk = number(shear, "bulk");
+    let (g_lo, g_hi) = (
+        bound("hs-lower", Problem::Shear, "value"),
+        bound("hs-upper", Problem::Shear, "value"),
+    );
+    let (k_lo, k_hi) = (
+        bound("hs-lower", Problem::Shear, "bulk"),
+        bound("hs-upper", Problem::Shear, "bulk"),
+    );
+    assert!(
+        g_lo < shear_g && shear_g < g_hi,
+        "G {g_lo} < {shear_g} < {g_hi}"
+    );
+    assert!(k_lo < bulk && bulk < k_hi, "K {k_lo} < {bulk} < {k_hi}");
+    // Mori-Tanaka of spheres is the lower bound for stiff spheres.
+    let mt = bound("mori-tanaka", Problem::Shear, "value");
+    assert!((mt - g_lo).abs() < 1e-12 * g_lo);
+    assert!(number(shear, "error_estimate") < 1e-2 * shear_g);
+    // E_x = 1/S11 and nu_xy of the tension line, from the same cubic tensor:
+    // E = (C11 - C12)(C11 + 2 C12)/(C11 + C12), nu = C12/(C11 + C12).
+    let (c11, c12) = (c[0][0], c[0][1]);
+    let young = (c11 - c12) * (c11 + 2.0 * c12) / (c11 + c12);
+    assert!((number(&tension[0], "value") - young).abs() < 1e-9 * young);
+    assert!((number(&tension[1], "value") - c12 / (c11 + c12)).abs() < 1e-9);
+}
+
+/// The 2D-only methods refuse a box with a message naming the methods that take one;
+/// the multipole method refuses a plane cell; a plan leaves out what a method does not
+/// model.
+#[test]
+fn methods_refuse_the_dimension_they_do_not_model() {
+    let config = config(BoxMicrostructure::Sc, 0.2, 16);
+    let domain = config.domain().unwrap();
+    for method in ["dem", "fem", "rayleigh", "perrins"] {
+        let request = Request {
+            config: &config,
+            domain: &domain,
+            method,
+            problem: Problem::Thermal,
+            contrasts: &[10.0],
+            seeds: &[],
+            context: &RunContext::shared(),
+        };
+        let message = match solve(&request, &mut sweep_runner) {
+            Err(e) => e.to_string(),
+            Ok(outcome) => panic!("{method} answered a box: {:?}", outcome.lines),
+        };
+        assert!(
+            message.contains("3D") && message.contains("multipole") && message.contains("fft"),
+            "{method}: {message}"
+        );
+    }
+    let plane = Config::default();
+    let case = plane.case(Problem::Thermal, 10.0).unwrap();
+    let multipole = demhom::stages::analytic::Analytic::Multipole;
+    assert!(multipole.solve(&case).is_err());
+    // A plan over the registry on a box keeps only the methods that model it.
+    let methods = demhom::app::registry::registry(&config, &RunContext::shared());
+    let specs = demhom::harness::plan(&methods, &[], &[10.0], |p, c| config.case_on(&domain, p, c))
+        .unwrap();
+    let mut planned: Vec<&str> = specs.iter().map(|s| s.method).collect();
+    planned.dedup();
+    assert_eq!(
+        planned,
+        [
+            "fft",
+            "hashin",
+            "mori-tanaka",
+            "hs-lower",
+            "hs-upper",
+            "multipole"
+        ],
+        "planned methods on a box"
+    );
+}
+
+/// The case JSON: a plane case keeps its `cell` key (so stored 2D records keep their
+/// keys), a box case has `box`, and both read back to the same case.
+#[test]
+fn case_json_names_the_cell_or_the_box_and_round_trips() {
+    let plane = Config::default().case(Problem::Thermal, 10.0).unwrap();
+    let json = serde_json::to_value(&plane).unwrap();
+    assert!(
+        json.get("cell").is_some() && json.get("box").is_none(),
+        "{json}"
+    );
+    let back: Case = serde_json::from_value(json).unwrap();
+    assert_eq!(back, plane);
+    let config = config(BoxMicrostructure::Fcc, 0.5, 16);
+    let solid = config.case(Problem::Shear, 10.0).unwrap();
+    let json = serde_json::to_value(&solid).unwrap();
+    assert!(
+        json.get("box").is_some() && json.get("cell").is_none(),
+        "{json}"
+    );
+    let back: Case = serde_json::from_value(json).unwrap();
+    assert_eq!(back, solid);
+    assert_eq!(back.dim(), 3);
+}
+
+/// Bad boxes get clear errors: an array kind whose spheres are not on the lattice, a
+/// fraction at or past touching, a missing fraction, and a grid that cannot fit in
+/// memory (the message names a resolution that fits).
+#[test]
+fn bad_boxes_and_oversized_grids_are_refused() {
+    let mut cell = Cell3d::cubic_array(CubicLattice::BodyCentred, 1.0, 0.3).unwrap();
+    let mut geometry = (*cell.geometry).clone();
+    geometry.spheres[1] = Sphere {
+        centre: [0.7, 0.75, 0.75],
+        ..geometry.spheres[1]
+    };
+    cell.geometry = std::sync::Arc::new(geometry);
+    let message = cell.validate().unwrap_err().to_string();
+    assert!(message.contains("bcc"), "{message}");
+    let touching = CubicLattice::FaceCentred.touching_fraction();
+    let at_touching = config(BoxMicrostructure::Fcc, touching, 16);
+    assert!(at_touching
+        .domain()
+        .unwrap_err()
+        .to_string()
+        .contains("touching"));
+    let mut no_fraction = config(BoxMicrostructure::Sc, 0.3, 16);
+    no_fraction.cell.fraction = None;
+    assert!(no_fraction
+        .domain()
+        .unwrap_err()
+        .to_string()
+        .contains("--fraction"));
+    // 4096^3 elastic voxels need terabytes.
+    let huge = config(BoxMicrostructure::Sc, 0.3, 4096);
+    let domain = huge.domain().unwrap();
+    let request = Request {
+        config: &huge,
+        domain: &domain,
+        method: "fft",
+        problem: Problem::Shear,
+        contrasts: &[10.0],
+        seeds: &[],
+        context: &RunContext::shared(),
+    };
+    let outcome = solve(&request, &mut sweep_runner).unwrap();
+    let message = outcome.into_result().unwrap_err().to_string();
+    assert!(
+        message.contains("needs about") && message.contains("--resolution"),
+        "{message}"
+    );
+    // A plane case is not a box: asking the plane cell of a box case is an error.
+    let solid = Domain::Solid(Cell3d::cubic_array(CubicLattice::Simple, 1.0, 0.2).unwrap());
+    assert!(solid.plane().is_err());
+}
