@@ -402,6 +402,13 @@ pub struct CellArgs {
     /// Width of the cell (m) of an image (instead of --pixel-size).
     #[arg(long)]
     pub cell_side: Option<f64>,
+    /// Extrude the plane cell (any 2D kind or file) along z into the 3D box of aligned
+    /// fibres; solved by the 3D methods.
+    #[arg(long)]
+    pub extrude: bool,
+    /// Period Lz (m) of the extruded box along the fibres (default: the cell's Lx).
+    #[arg(long, requires = "extrude", allow_negative_numbers = true)]
+    pub extrude_length: Option<f64>,
 }
 
 impl CellArgs {
@@ -449,6 +456,12 @@ impl CellArgs {
         if self.cell_side.is_some() {
             cell.cell_side = self.cell_side;
             cell.pixel_size = None;
+        }
+        if self.extrude {
+            cell.extrude = true;
+        }
+        if self.extrude_length.is_some() {
+            cell.extrude_length = self.extrude_length;
         }
     }
 }

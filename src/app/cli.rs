@@ -569,15 +569,21 @@ pub fn run(cli: Cli) -> Result<i32> {
             cell_args.apply(&mut config);
             let spec = &config.cell;
             let mut line = serde_json::Map::new();
-            if let crate::stages::microstructure::CellKind::Solid(_) = spec.microstructure {
+            if spec.is_solid() {
                 let crate::core::case::Domain::Solid(solid) = spec.build_domain()? else {
                     return Err(Error::invalid("a box kind builds a box"));
                 };
                 let geometry = &solid.geometry;
                 line.insert("source".into(), source.clone().into());
                 line.insert("dim".into(), 3.into());
-                line.insert("periods".into(), serde_json::json!(geometry.periods));
-                line.insert("spheres".into(), geometry.spheres.len().into());
+                line.insert("periods".into(), serde_json::json!(geometry.periods()));
+                let what = match **geometry {
+                    crate::core::box_cell::BoxGeometry::Spheres(_) => "spheres",
+                    crate::core::box_cell::BoxGeometry::Prism(_) => "fibres",
+                };
+                if let Some(count) = geometry.inclusions() {
+                    line.insert(what.into(), count.into());
+                }
                 line.insert("fraction".into(), solid.fraction().into());
                 if let Some(path) = &out {
                     if path.extension().and_then(|e| e.to_str()) != Some("json") {
@@ -594,7 +600,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                     let title = format!(
                         "{source}: fraction {:.4}, the slice z = {:.4}",
                         solid.fraction(),
-                        0.5 * geometry.periods[2]
+                        0.5 * geometry.periods()[2]
                     );
                     draw_microstructure(path, &crate::app::suite::mid_slice(geometry), &title)?;
                 }

@@ -41,6 +41,9 @@ pub fn registry(config: &Config, context: &Arc<RunContext>) -> Vec<Box<dyn Metho
     methods.push(Box::new(
         FftMethod::new(config.fft.clone()).in_context(context),
     ));
+    methods.push(Box::new(
+        FftMethod::voxel_elements(config.fft.clone()).in_context(context),
+    ));
     methods.extend(crate::stages::analytic::methods());
     methods
 }

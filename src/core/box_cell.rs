@@ -1,4 +1,5 @@
-//! The 3D periodic cell: a box Lx x Ly x Lz of spherical inclusions in a matrix.
+//! The 3D periodic cell: a box Lx x Ly x Lz of inclusions in a matrix, either spheres
+//! ([`BoxCell`]) or the aligned fibres of a plane section extruded along z ([`Prism`]).
 //!
 //! A box cell is its own type, not a plane cell with a flag: nothing here has a
 //! thickness, and nothing of the plane cell has a z period. Lengths are in m (or any
@@ -8,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::core::error::{Error, Result};
+use crate::core::microstructure::{Microstructure, PeriodicCell};
 
 /// A spherical inclusion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -94,6 +96,8 @@ pub enum BoxMicrostructure {
     Bcc,
     /// One cubic cell of the face-centred cubic array (four spheres).
     Fcc,
+    /// A plane cell extruded along z: aligned fibres ([`Prism`]).
+    Extruded,
 }
 
 impl crate::core::choice::Choice for BoxMicrostructure {
@@ -101,6 +105,7 @@ impl crate::core::choice::Choice for BoxMicrostructure {
         (BoxMicrostructure::Sc, "sc"),
         (BoxMicrostructure::Bcc, "bcc"),
         (BoxMicrostructure::Fcc, "fcc"),
+        (BoxMicrostructure::Extruded, "extruded"),
     ];
 }
 
@@ -116,6 +121,7 @@ impl BoxMicrostructure {
             BoxMicrostructure::Sc => CubicLattice::Simple,
             BoxMicrostructure::Bcc => CubicLattice::BodyCentred,
             BoxMicrostructure::Fcc => CubicLattice::FaceCentred,
+            BoxMicrostructure::Extruded => return None,
         })
     }
 
@@ -136,8 +142,8 @@ impl BoxMicrostructure {
 pub struct Cell3d {
     /// The kind of box.
     pub microstructure: BoxMicrostructure,
-    /// The periodic box and its spheres.
-    pub geometry: std::sync::Arc<BoxCell>,
+    /// The periodic box and its inclusions.
+    pub geometry: std::sync::Arc<BoxGeometry>,
 }
 
 impl Cell3d {
@@ -146,55 +152,172 @@ impl Cell3d {
     pub fn cubic_array(lattice: CubicLattice, side: f64, fraction: f64) -> Result<Cell3d> {
         Ok(Cell3d {
             microstructure: BoxMicrostructure::of_lattice(lattice),
-            geometry: std::sync::Arc::new(BoxCell::cubic_array(lattice, side, fraction)?),
+            geometry: std::sync::Arc::new(BoxGeometry::Spheres(BoxCell::cubic_array(
+                lattice, side, fraction,
+            )?)),
         })
     }
 
-    /// Checks the geometry ([`BoxCell::validate`]) and, for an array kind, that the box
-    /// is a cube holding that lattice's basis (so that the exact array solution is the
-    /// cell's).
+    /// The plane cell `section` of kind `kind` extruded along z over the length `length`
+    /// (m): its fibres become aligned cylinders, its image pixels columns.
+    pub fn extruded(kind: Microstructure, section: &PeriodicCell, length: f64) -> Result<Cell3d> {
+        let prism = Prism {
+            microstructure: kind,
+            section: std::sync::Arc::new(section.clone()),
+            length,
+        };
+        prism.validate()?;
+        Ok(Cell3d {
+            microstructure: BoxMicrostructure::Extruded,
+            geometry: std::sync::Arc::new(BoxGeometry::Prism(prism)),
+        })
+    }
+
+    /// Checks the geometry ([`BoxGeometry::validate`]), that the kind matches it and, for
+    /// an array kind, that the box is a cube holding that lattice's basis (so that the
+    /// exact array solution is the cell's).
     pub fn validate(&self) -> Result<()> {
         self.geometry.validate()?;
+        let spheres = match (&*self.geometry, self.microstructure) {
+            (BoxGeometry::Prism(_), BoxMicrostructure::Extruded) => return Ok(()),
+            (BoxGeometry::Spheres(spheres), kind) if kind != BoxMicrostructure::Extruded => {
+                spheres
+            }
+            _ => {
+                return Err(Error::invalid(format!(
+                    "a {} box holds {}",
+                    self.microstructure.name(),
+                    if self.microstructure == BoxMicrostructure::Extruded {
+                        "an extruded plane section, not spheres"
+                    } else {
+                        "spheres, not an extruded plane section"
+                    }
+                )))
+            }
+        };
         if let Some(lattice) = self.microstructure.lattice() {
-            if !self.is_translated_array(lattice) {
+            if !is_translated_array(spheres, lattice) {
                 return Err(Error::invalid(format!(
                     "a {} cell is one cubic cell of its array ({} equal spheres on the lattice's \
                      basis in a cube); this box of periods {:?} with {} spheres is not",
                     self.microstructure.name(),
                     lattice.basis().len(),
-                    self.geometry.periods,
-                    self.geometry.spheres.len()
+                    spheres.periods,
+                    spheres.spheres.len()
                 )));
             }
         }
         Ok(())
     }
 
-    /// True when the box is a cube whose spheres are equal and sit on `lattice`'s basis
-    /// up to one common periodic translation (to 1e-9 of the side).
-    fn is_translated_array(&self, lattice: CubicLattice) -> bool {
-        let g = &self.geometry;
-        let side = g.periods[0];
-        let tol = 1e-9 * side;
-        let cube = g.periods.iter().all(|p| (p - side).abs() <= tol);
-        let basis = lattice.basis();
-        if !cube || g.spheres.len() != basis.len() {
-            return false;
+    /// Inclusion volume fraction f.
+    pub fn fraction(&self) -> f64 {
+        self.geometry.fraction()
+    }
+}
+
+/// True when the box is a cube whose spheres are equal and sit on `lattice`'s basis up
+/// to one common periodic translation (to 1e-9 of the side).
+fn is_translated_array(g: &BoxCell, lattice: CubicLattice) -> bool {
+    let side = g.periods[0];
+    let tol = 1e-9 * side;
+    let cube = g.periods.iter().all(|p| (p - side).abs() <= tol);
+    let basis = lattice.basis();
+    if !cube || g.spheres.len() != basis.len() {
+        return false;
+    }
+    let first = g.spheres[0];
+    let shift: [f64; 3] = std::array::from_fn(|k| first.centre[k] - basis[0][k] * side);
+    g.spheres.iter().all(|s| {
+        (s.radius - first.radius).abs() <= tol
+            && basis.iter().any(|b| {
+                let site: [f64; 3] = std::array::from_fn(|k| b[k] * side + shift[k]);
+                g.distance(site, s.centre) <= tol
+            })
+    })
+}
+
+/// The geometry of a box: spheres, or an extruded plane section. In the JSON, the
+/// fields of either (`periods` and `spheres`, or `section` and `length`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum BoxGeometry {
+    Spheres(BoxCell),
+    Prism(Prism),
+}
+
+impl BoxGeometry {
+    /// Periods (Lx, Ly, Lz) (m).
+    pub fn periods(&self) -> [f64; 3] {
+        match self {
+            BoxGeometry::Spheres(b) => b.periods,
+            BoxGeometry::Prism(p) => p.periods(),
         }
-        let first = g.spheres[0];
-        let shift: [f64; 3] = std::array::from_fn(|k| first.centre[k] - basis[0][k] * side);
-        g.spheres.iter().all(|s| {
-            (s.radius - first.radius).abs() <= tol
-                && basis.iter().any(|b| {
-                    let site: [f64; 3] = std::array::from_fn(|k| b[k] * side + shift[k]);
-                    g.distance(site, s.centre) <= tol
-                })
-        })
     }
 
     /// Inclusion volume fraction f.
     pub fn fraction(&self) -> f64 {
-        self.geometry.fraction()
+        match self {
+            BoxGeometry::Spheres(b) => b.fraction(),
+            BoxGeometry::Prism(p) => p.section.fraction(),
+        }
+    }
+
+    /// Checks the geometry ([`BoxCell::validate`], [`Prism::validate`]).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            BoxGeometry::Spheres(b) => b.validate(),
+            BoxGeometry::Prism(p) => p.validate(),
+        }
+    }
+
+    /// The number of inclusions: spheres, or the fibres of an extruded section of
+    /// circles (none for an image section).
+    pub fn inclusions(&self) -> Option<usize> {
+        match self {
+            BoxGeometry::Spheres(b) => Some(b.spheres.len()),
+            BoxGeometry::Prism(p) => p.section.circles().map(|c| c.len()),
+        }
+    }
+
+    /// The box of spheres, if it is one.
+    pub fn spheres(&self) -> Option<&BoxCell> {
+        match self {
+            BoxGeometry::Spheres(b) => Some(b),
+            BoxGeometry::Prism(_) => None,
+        }
+    }
+}
+
+/// A plane cell extruded along z: the box Lx x Ly x `length` whose every section z =
+/// const is `section` (its fibres aligned cylinders, its image pixels columns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Prism {
+    /// The kind of the plane section (`single`, `random`, `file`, ..).
+    #[serde(default, skip_serializing_if = "Microstructure::is_default")]
+    pub microstructure: Microstructure,
+    /// The plane section (m).
+    pub section: std::sync::Arc<PeriodicCell>,
+    /// The period Lz along the fibres (m), finite and > 0.
+    pub length: f64,
+}
+
+impl Prism {
+    /// Periods (Lx, Ly, Lz) (m).
+    pub fn periods(&self) -> [f64; 3] {
+        [self.section.lx, self.section.ly, self.length]
+    }
+
+    /// Checks the section and the length.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.length.is_finite() && self.length > 0.0) {
+            return Err(Error::invalid(format!(
+                "extruded cell: the length along z must be finite and > 0 (m), got {}",
+                self.length
+            )));
+        }
+        self.section.validate()
     }
 }
 

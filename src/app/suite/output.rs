@@ -139,17 +139,17 @@ pub(super) fn write_suite_outputs(
                 cell.geometry.circles().map(|c| c.len()),
             ),
             Domain::Solid(cell) => {
-                let [lx, ly, lz] = cell.geometry.periods;
+                let [lx, ly, lz] = cell.geometry.periods();
                 (
                     format!(
                         "{}: {kind}, f = {f:.4}{seed}, the slice z = {:.4}",
                         m.id,
                         0.5 * lz
                     ),
-                    std::sync::Arc::new(mid_slice(&cell.geometry)),
+                    mid_slice(&cell.geometry),
                     [lx, ly],
                     Some(lz),
-                    Some(cell.geometry.spheres.len()),
+                    cell.geometry.inclusions(),
                 )
             }
         };
@@ -239,13 +239,19 @@ pub(super) fn write_suite_outputs(
     Ok(())
 }
 
-/// The plane section z = Lz / 2 of a box of spheres, as a plane cell of circles (the
-/// sections of the spheres and of their images through the z faces; disjoint balls have
-/// disjoint sections), for the figures of a box (suites, `demhom microstructure`).
+/// The plane section z = Lz / 2 of a box, as a plane cell: an extruded cell's own
+/// section, or for spheres the circles of the sections of the spheres and of their
+/// images through the z faces (disjoint balls have disjoint sections), for the figures
+/// of a box (suites, `demhom microstructure`).
 pub(crate) fn mid_slice(
-    cell: &crate::core::box_cell::BoxCell,
-) -> crate::core::microstructure::PeriodicCell {
+    geometry: &crate::core::box_cell::BoxGeometry,
+) -> std::sync::Arc<crate::core::microstructure::PeriodicCell> {
+    use crate::core::box_cell::BoxGeometry;
     use crate::core::microstructure::{Circle, PeriodicCell, Phases};
+    let cell = match geometry {
+        BoxGeometry::Prism(prism) => return prism.section.clone(),
+        BoxGeometry::Spheres(cell) => cell,
+    };
     let [lx, ly, lz] = cell.periods;
     let z = 0.5 * lz;
     let circles = cell
@@ -260,9 +266,9 @@ pub(crate) fn mid_slice(
             })
         })
         .collect();
-    PeriodicCell {
+    std::sync::Arc::new(PeriodicCell {
         lx,
         ly,
         phases: Phases::Circles(circles),
-    }
+    })
 }

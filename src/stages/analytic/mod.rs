@@ -335,6 +335,16 @@ impl Analytic {
     /// array. Moduli are the 3D isotropic ones of E and nu; the elastic answers are E,
     /// nu and G of the isotropic estimate, and `bulk` K*/K_m in the diagnostics.
     fn solve_box(&self, case: &Case) -> Result<Effective> {
+        if let crate::core::case::Domain::Solid(cell) = &case.domain {
+            if cell.geometry.spheres().is_none() {
+                return Err(Error::invalid(format!(
+                    "method {}: the 3D models and solutions are those of spheres, and an \
+                     extruded cell holds aligned fibres (its transverse plane is the plane \
+                     cell's: solve that without --extrude)",
+                    self.id()
+                )));
+            }
+        }
         let f = case.domain.fraction();
         let c_thermal = case.inclusion.conductivity / case.matrix.conductivity;
         let conductivity = |v: f64| Effective::new(vec![(Property::Conductivity, v)]);

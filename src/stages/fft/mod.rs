@@ -53,6 +53,9 @@ pub use voxels::{box_shape, laminate_law, VoxelGeometry};
 /// The FFT method of the harness.
 pub struct FftMethod {
     config: FftConfig,
+    /// True for the `fem-voxel` method: the same solver held to the nodal discretization
+    /// (the voxel or pixel finite elements), under its own name.
+    voxel_elements: bool,
     /// Where the full stiffness of a cell is kept once solved: the tension and shear
     /// tests of a cell without the square's symmetry both read it, so it is solved once
     /// per cell, phases and contrast.
@@ -74,7 +77,22 @@ impl FftMethod {
     pub fn new(config: FftConfig) -> FftMethod {
         FftMethod {
             config,
+            voxel_elements: false,
             context: crate::core::context::RunContext::shared(),
+        }
+    }
+
+    /// The `fem-voxel` method: multilinear finite elements on the pixel or voxel grid
+    /// (bilinear quadrilaterals in 2D, trilinear hexahedra in 3D) solved by CG with the
+    /// FFT preconditioner ([`nodal`]), with the grid, pixel rule, tolerance and error
+    /// estimate of `config` and its discretization and schemes set to the nodal one and CG.
+    pub fn voxel_elements(mut config: FftConfig) -> FftMethod {
+        config.discretization = Discretization::Nodal;
+        config.scheme = Scheme::Cg;
+        config.box_grid.scheme = Scheme::Cg;
+        FftMethod {
+            voxel_elements: true,
+            ..FftMethod::new(config)
         }
     }
 
@@ -373,6 +391,7 @@ impl FftMethod {
         let at = |m: usize, ws: &mut Workspace| {
             let mut level = FftMethod {
                 config: self.config.clone(),
+                voxel_elements: self.voxel_elements,
                 context: self.context.clone(),
             };
             level.config.refine_check = false;
@@ -712,12 +731,25 @@ impl Method for FftMethod {
         dim == 2 || dim == 3
     }
     fn id(&self) -> &'static str {
-        "fft"
+        if self.voxel_elements {
+            "fem-voxel"
+        } else {
+            "fft"
+        }
     }
     fn row(&self) -> &'static str {
-        "FFT"
+        if self.voxel_elements {
+            "FEV"
+        } else {
+            "FFT"
+        }
     }
     fn description(&self) -> &'static str {
+        if self.voxel_elements {
+            return "voxel finite elements: bilinear quadrilaterals on the pixels (2D) or \
+                    trilinear hexahedra on the voxels (3D), periodic fluctuations, solved by \
+                    CG preconditioned with the FFT inverse of the homogeneous reference operator";
+        }
         "FFT-based periodic homogenization (Eyre-Milton / Moulinec-Suquet / CG; Fourier, rotated or staggered gradient, or bilinear elements on the pixels) on a pixel grid of the periodic cell"
     }
     fn supports(&self, problem: &Problem) -> bool {

@@ -51,6 +51,7 @@ use super::discrete::Discretization;
 use super::pixels::{law_kind, mandel_pair, reference_law, FibreGeometry, Iso, LawKind, PixelMap};
 use super::solver::{check_solve_input, equilibrated, CgStopping, LoadSolution, TensorSolution};
 use super::transform::{Grid, SUMS};
+use super::voxels::VoxelGeometry;
 use super::{PixelRule, SolveOptions};
 
 type Mat<const D: usize> = [[f64; D]; D];
@@ -178,24 +179,91 @@ impl<const D: usize> NodalLaws<D, 2> {
                     )));
                 }
                 let map = PixelMap::<D>::from_geometry(fine, phases[0], phases[1], rule)?;
-                let mut ids = Vec::with_capacity(4 * nx * ny);
-                for j in 0..ny {
-                    for i in 0..nx {
-                        for q in 0..4 {
-                            let (a, b) = (q % 2, q / 2);
-                            ids.push(map.ids[(2 * j + b) * 2 * nx + 2 * i + a]);
-                        }
-                    }
-                }
-                Ok(NodalLaws {
-                    shape: [nx, ny],
-                    periods: geometry.periods,
-                    ids,
-                    tensors: map.tensors,
-                    reference,
-                })
+                Self::from_quadrants(map, reference)
             }
         }
+    }
+}
+
+impl<const D: usize> NodalLaws<D, 3> {
+    /// The laws of a box's voxel geometry, as [`NodalLaws::from_geometry`] in 2D: with
+    /// centre voxels every point of a voxel takes the phase of its centre; with composite
+    /// voxels every point takes the law of its own octant, the sub-voxel of the box's
+    /// grid at 2N (`octants`, the laminate of its exact fraction and interface normal
+    /// where it is cut).
+    pub fn from_voxels(
+        geometry: &VoxelGeometry,
+        octants: Option<&VoxelGeometry>,
+        phases: &[Iso; 2],
+        rule: PixelRule,
+    ) -> Result<NodalLaws<D, 3>> {
+        let reference = reference_law::<D, 3>(phases)?;
+        match rule {
+            PixelRule::Centre => {
+                let ids: Vec<u32> = geometry
+                    .centre_inside
+                    .iter()
+                    .map(|&b| u32::from(b))
+                    .collect();
+                Self::from_phase_ids(geometry.shape, geometry.periods, phases, &ids)
+            }
+            PixelRule::Composite => {
+                let fine = octants.ok_or_else(|| {
+                    Error::invalid("fft: nodal composite laws need the grid at 2N")
+                })?;
+                if fine.shape != geometry.shape.map(|m| 2 * m) {
+                    return Err(Error::invalid(format!(
+                        "fft: the voxel elements with composite voxels need the box's grid at \
+                         2N to be {:?}, got {:?}; use --pixels centre or another --resolution",
+                        geometry.shape.map(|m| 2 * m),
+                        fine.shape
+                    )));
+                }
+                let map = PixelMap::<D, 3>::from_voxels(fine, phases[0], phases[1], rule)?;
+                Self::from_quadrants(map, reference)
+            }
+        }
+    }
+}
+
+impl<const D: usize, const S: usize> NodalLaws<D, S> {
+    /// The laws of the grid whose elements are the 2 x 2 (x 2) blocks of `fine`, the map
+    /// of the grid at 2N: Gauss point q of element e takes the law of the sub-element
+    /// (2 i_s + bit s of q) along each axis s, the one it stands in.
+    fn from_quadrants(fine: PixelMap<D, S>, reference: Iso) -> Result<NodalLaws<D, S>> {
+        if fine.shape.iter().any(|m| m % 2 != 0) {
+            return Err(Error::invalid(format!(
+                "fft: the grid at 2N must have even counts, got {:?}",
+                fine.shape
+            )));
+        }
+        let shape = fine.shape.map(|m| m / 2);
+        let elements: usize = shape.iter().product();
+        let corners = 1 << S;
+        let mut ids = Vec::with_capacity(elements * corners);
+        for e in 0..elements {
+            let mut rest = e;
+            let index: [usize; S] = std::array::from_fn(|s| {
+                let i = rest % shape[s];
+                rest /= shape[s];
+                i
+            });
+            for q in 0..corners {
+                let (mut at, mut stride) = (0, 1);
+                for s in 0..S {
+                    at += (2 * index[s] + ((q >> s) & 1)) * stride;
+                    stride *= fine.shape[s];
+                }
+                ids.push(fine.ids[at]);
+            }
+        }
+        Ok(NodalLaws {
+            shape,
+            periods: fine.periods,
+            ids,
+            tensors: fine.tensors,
+            reference,
+        })
     }
 }
 

@@ -16,9 +16,10 @@ use crate::core::case::{Case, Effective};
 use crate::core::choice::Choice;
 use crate::core::error::{Error, Result};
 
+use super::nodal::{NodalLaws, NodalSolver};
 use super::{
-    attach_refinement, voxels, FftMethod, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver,
-    Stopping, TensorSolution, VoxelGeometry,
+    attach_refinement, voxels, Discretization, FftMethod, Iso, PixelMap, PixelRule, Scheme,
+    SolveOptions, Solver, Stopping, TensorSolution, VoxelGeometry,
 };
 
 /// Bytes a box solve on `voxels` voxels holds with `components` unknowns per voxel
@@ -39,10 +40,34 @@ pub fn box_memory_estimate(voxels: usize, scheme: Scheme, components: usize) -> 
     bytes.saturating_add(bytes / 10).saturating_add(64 << 20)
 }
 
-/// The full effective tensor of one box solve, Voigt form (SI units), with its figures.
+/// Bytes a voxel-element box solve on `voxels` voxels holds with `components` unknowns
+/// per node's law vector (3 thermal, 6 elastic), slightly generous: per voxel the voxel
+/// geometry (33 bytes), the laws of its 8 Gauss points (32 bytes) and, with composite
+/// voxels, the geometry and map of the grid at 2N (8 x 37 bytes); per node and
+/// displacement (temperature) component the five CG fields, the kept iterate of each
+/// load and the transform's lines and half spectrum (8 bytes each); plus 10 % and
+/// 64 MiB.
+pub fn nodal_box_memory_estimate(voxels: usize, components: usize, rule: PixelRule) -> u64 {
+    let unknowns = if components == 6 { 3 } else { 1 };
+    let octants = if rule == PixelRule::Composite { 8 * 37 } else { 0 };
+    let per_voxel = 33 + 32 + octants + 8 * unknowns * (5 + components as u64 + 3);
+    let bytes = (voxels as u64).saturating_mul(per_voxel);
+    bytes.saturating_add(bytes / 10).saturating_add(64 << 20)
+}
+
+/// Elements of `laws` with a mixed (laminate) law at one of their Gauss points.
+fn mixed_elements<const D: usize>(laws: &NodalLaws<D, 3>) -> usize {
+    laws.ids
+        .chunks(8)
+        .filter(|points| points.iter().any(|&id| id >= 2))
+        .count()
+}
+
+/// The full effective tensor of one box solve, Voigt form (SI units; the 3x3
+/// conductivity in the leading block of a thermal solve), with its figures.
 #[derive(Debug, Clone)]
 struct BoxSolve {
-    tensor: Vec<Vec<f64>>,
+    tensor: [[f64; 6]; 6],
     iterations: usize,
     residual: f64,
     energy_error: Option<f64>,
@@ -51,14 +76,14 @@ struct BoxSolve {
 
 impl BoxSolve {
     fn of<const D: usize>(t: TensorSolution<D>, mixed_voxels: usize, voigt: [f64; D]) -> Self {
+        let mut tensor = [[0.0; 6]; 6];
+        for i in 0..D {
+            for j in 0..D {
+                tensor[i][j] = voigt[i] * t.tensor[i][j] * voigt[j];
+            }
+        }
         BoxSolve {
-            tensor: (0..D)
-                .map(|i| {
-                    (0..D)
-                        .map(|j| voigt[i] * t.tensor[i][j] * voigt[j])
-                        .collect()
-                })
-                .collect(),
+            tensor,
             iterations: t.iterations,
             residual: t.residual,
             energy_error: t.energy_error(),
@@ -78,11 +103,19 @@ impl FftMethod {
         )?;
         self.config.validate()?;
         self.check_supported(&case.problem)?;
-        if !self.config.discretization.is_fourier() {
+        let discretization = self.config.discretization;
+        if !matches!(discretization, Discretization::Fourier | Discretization::Nodal) {
             return Err(Error::invalid(format!(
-                "fft: a 3D box is solved with the Fourier discretization only, not {} \
-                 (use --discretization fourier)",
-                self.config.discretization.choice_name()
+                "fft: a 3D box is solved with the Fourier discretization or the voxel \
+                 elements (nodal), not {} (use --discretization fourier|nodal)",
+                discretization.choice_name()
+            )));
+        }
+        if discretization == Discretization::Nodal && self.config.box_grid.scheme != Scheme::Cg {
+            return Err(Error::invalid(format!(
+                "fft: the voxel elements are solved by conjugate gradient, not {} (use \
+                 --scheme cg)",
+                self.config.box_grid.scheme.choice_name()
             )));
         }
         let grid = &self.config.box_grid;
@@ -119,10 +152,17 @@ impl FftMethod {
             tolerance: cfg.tolerance,
             max_iterations: cfg.max_iterations,
         };
-        let shape = voxels::box_shape(&cell.geometry, n)?;
+        let shape = voxels::box_shape(cell.geometry.periods(), n)?;
         let points: usize = shape.iter().product();
         let components = if case.problem.is_elastic() { 6 } else { 3 };
-        let bytes = |points: usize| box_memory_estimate(points, grid.scheme, components);
+        let nodal = cfg.discretization == Discretization::Nodal;
+        let bytes = |points: usize| {
+            if nodal {
+                nodal_box_memory_estimate(points, components, grid.voxels)
+            } else {
+                box_memory_estimate(points, grid.scheme, components)
+            }
+        };
         if let Err(refused) = crate::core::memory::require_memory(
             &format!("FFT at {} x {} x {} voxels", shape[0], shape[1], shape[2]),
             bytes(points),
@@ -132,36 +172,73 @@ impl FftMethod {
             let available = crate::core::memory::available_memory().ok().flatten();
             let fits = available.and_then(|limit| {
                 (8..n).rev().find(|&m| {
-                    voxels::box_shape(&cell.geometry, m)
+                    voxels::box_shape(cell.geometry.periods(), m)
                         .is_ok_and(|s| bytes(s.iter().product()) <= limit)
                 })
             });
             return Err(match fits {
-                Some(m) => Error::invalid(format!("{refused} (--resolution {m} fits)")),
+                Some(m) => match refused {
+                    Error::InvalidInput(message) => {
+                        Error::invalid(format!("{message} (--resolution {m} fits)"))
+                    }
+                    other => other,
+                },
                 None => refused,
             });
         }
         let solve = || -> Result<BoxSolve> {
-            let geometry = VoxelGeometry::new(&cell.geometry, n)?;
+            let geometry = VoxelGeometry::of_box(&cell.geometry, n)?;
+            let octants = if nodal && grid.voxels == PixelRule::Composite {
+                Some(VoxelGeometry::of_box(&cell.geometry, 2 * n)?)
+            } else {
+                None
+            };
             let (m, i) = (&case.matrix, &case.inclusion);
+            let r = std::f64::consts::FRAC_1_SQRT_2;
             if case.problem.is_elastic() {
-                let map = PixelMap::<6, 3>::from_voxels(
-                    &geometry,
+                let phases = [
                     Iso::elastic_3d(m.young, m.poisson),
                     Iso::elastic_3d(i.young, i.poisson),
-                    grid.voxels,
-                )?;
+                ];
+                let voigt = [1.0, 1.0, 1.0, r, r, r];
+                if nodal {
+                    let laws = NodalLaws::<6, 3>::from_voxels(
+                        &geometry,
+                        octants.as_ref(),
+                        &phases,
+                        grid.voxels,
+                    )?;
+                    drop(octants);
+                    let mixed = mixed_elements(&laws);
+                    let t = NodalSolver::<6, 3, 3>::with_shape(shape)?
+                        .effective_tensor(&laws, &options)?;
+                    return Ok(BoxSolve::of(t, mixed, voigt));
+                }
+                let map =
+                    PixelMap::<6, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
                 let mut solver = Solver::<6, 3>::with_shape(shape, grid.scheme)?;
                 let t = solver.effective_tensor(&map, &options)?;
-                let r = std::f64::consts::FRAC_1_SQRT_2;
-                Ok(BoxSolve::of(t, map.mixed_pixels, [1.0, 1.0, 1.0, r, r, r]))
+                Ok(BoxSolve::of(t, map.mixed_pixels, voigt))
             } else {
-                let map = PixelMap::<3, 3>::from_voxels(
-                    &geometry,
+                let phases = [
                     Iso::conductor(m.conductivity),
                     Iso::conductor(i.conductivity),
-                    grid.voxels,
-                )?;
+                ];
+                if nodal {
+                    let laws = NodalLaws::<3, 3>::from_voxels(
+                        &geometry,
+                        octants.as_ref(),
+                        &phases,
+                        grid.voxels,
+                    )?;
+                    drop(octants);
+                    let mixed = mixed_elements(&laws);
+                    let t = NodalSolver::<3, 1, 3>::with_shape(shape)?
+                        .effective_tensor(&laws, &options)?;
+                    return Ok(BoxSolve::of(t, mixed, [1.0; 3]));
+                }
+                let map =
+                    PixelMap::<3, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
                 let mut solver = Solver::<3, 3>::with_shape(shape, grid.scheme)?;
                 let t = solver.effective_tensor(&map, &options)?;
                 Ok(BoxSolve::of(t, map.mixed_pixels, [1.0; 3]))
@@ -169,14 +246,7 @@ impl FftMethod {
         };
         let solved = if case.problem.is_elastic() {
             // Tension and shear read one stiffness: solved once per box, phases, contrast.
-            let key = format!(
-                "fft-box-stiffness|{n}|{}|{:?}|{:?}|{:?}|{}",
-                serde_json::to_string(cfg).unwrap_or_default(),
-                cell,
-                case.matrix,
-                case.inclusion,
-                case.contrast
-            );
+            let key = format!("{}|box N={n}", super::stiffness_key(cfg, case));
             (*self.context.get_or_compute(&key, solve)?).clone()
         } else {
             solve()?
@@ -213,7 +283,8 @@ impl FftMethod {
             PixelRule::Composite => "composite",
         };
         eff.info.solver = Some(format!(
-            "fft-box N={n} grid={}x{}x{} voxels={voxel_rule} scheme={} stopping={}:{:e}",
+            "{} N={n} grid={}x{}x{} voxels={voxel_rule} scheme={} stopping={}:{:e}",
+            if nodal { "voxel-elements" } else { "fft-box" },
             shape[0],
             shape[1],
             shape[2],

@@ -12,11 +12,12 @@
 
 use rayon::prelude::*;
 
-use crate::core::box_cell::BoxCell;
+use crate::core::box_cell::{BoxCell, BoxGeometry, Prism};
+use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 use crate::core::quadrature::gauss_legendre;
 
-use super::pixels::{rows_for, Iso, PixelMap, MIN_PIXELS_ACROSS_FIBRE};
+use super::pixels::{rows_for, FibreGeometry, Iso, PixelMap, MIN_PIXELS_ACROSS_FIBRE};
 use super::PixelRule;
 
 /// Gauss-Legendre points per smooth piece of the slice-area integral.
@@ -25,14 +26,14 @@ const SLICE_POINTS: usize = 24;
 /// The voxel grid of the box at resolution `n` (>= 8 voxels along each axis): nx = n and
 /// the nearest 7-smooth counts for the other axes. An error names `--resolution` when an
 /// axis gets fewer than 8 voxels.
-pub fn box_shape(cell: &BoxCell, n: usize) -> Result<[usize; 3]> {
-    let [lx, ly, lz] = cell.periods;
+pub fn box_shape(periods: [f64; 3], n: usize) -> Result<[usize; 3]> {
+    let [lx, ly, lz] = periods;
     let shape = [n, rows_for(n, lx, ly), rows_for(n, lx, lz)];
     if shape.iter().any(|&m| m < 8) {
         return Err(Error::invalid(format!(
             "fft: the box of periods {:?} at --resolution {n} has {shape:?} voxels; every axis \
              needs >= 8 (raise --resolution)",
-            cell.periods
+            periods
         )));
     }
     Ok(shape)
@@ -53,12 +54,56 @@ pub struct VoxelGeometry {
 }
 
 impl VoxelGeometry {
+    /// The geometry of the box `geometry` on the grid of resolution `n`: of its spheres
+    /// ([`VoxelGeometry::new`]) or of its extruded section ([`VoxelGeometry::of_prism`]).
+    pub fn of_box(geometry: &BoxGeometry, n: usize) -> Result<VoxelGeometry> {
+        match geometry {
+            BoxGeometry::Spheres(cell) => VoxelGeometry::new(cell, n),
+            BoxGeometry::Prism(prism) => VoxelGeometry::of_prism(prism, n),
+        }
+    }
+
+    /// The geometry of an extruded plane section: every z plane of voxels is the pixel
+    /// geometry of the section on its grid of resolution `n` ([`FibreGeometry::new`],
+    /// the same nx x ny as in 2D), the normal of a cut voxel the section's normal with a
+    /// zero z component.
+    pub fn of_prism(prism: &Prism, n: usize) -> Result<VoxelGeometry> {
+        prism.validate()?;
+        let periods = prism.periods();
+        let shape = box_shape(periods, n)?;
+        let section = Cell {
+            microstructure: prism.microstructure,
+            geometry: prism.section.clone(),
+            thickness: 1.0,
+        };
+        let pixels = FibreGeometry::new(&section, n)?;
+        if [pixels.nx, pixels.ny] != [shape[0], shape[1]] {
+            return Err(Error::numerical(format!(
+                "fft: the section's pixel grid {} x {} differs from the box's {shape:?}",
+                pixels.nx, pixels.ny
+            )));
+        }
+        let nz = shape[2];
+        Ok(VoxelGeometry {
+            shape,
+            periods,
+            centre_inside: pixels.centre_inside.repeat(nz),
+            fraction: pixels.fraction.repeat(nz),
+            normal: pixels
+                .normal
+                .iter()
+                .map(|&[x, y]| [x, y, 0.0])
+                .collect::<Vec<_>>()
+                .repeat(nz),
+        })
+    }
+
     /// The geometry of `cell` on the grid of resolution `n` ([`box_shape`]). Refuses a
     /// grid with fewer than [`MIN_PIXELS_ACROSS_FIBRE`] voxels across the smallest
     /// sphere, naming the resolution that would do.
     pub fn new(cell: &BoxCell, n: usize) -> Result<VoxelGeometry> {
         cell.validate()?;
-        let shape = box_shape(cell, n)?;
+        let shape = box_shape(cell.periods, n)?;
         let h: [f64; 3] = std::array::from_fn(|a| cell.periods[a] / shape[a] as f64);
         let coarsest = h.iter().cloned().fold(0.0, f64::max);
         if let Some(smallest) = cell.spheres.iter().map(|s| s.radius).reduce(f64::min) {

@@ -382,6 +382,12 @@ pub struct CellSpec {
     /// Width (m) of the cell of an image (instead of `pixel_size`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
+    /// Extrude the plane cell along z into the 3D box of aligned fibres (`--extrude`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub extrude: bool,
+    /// Period Lz (m) of an extruded cell along the fibres (default: the cell's Lx).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub extrude_length: Option<f64>,
 }
 
 impl Default for CellSpec {
@@ -399,19 +405,49 @@ impl Default for CellSpec {
             threshold: 0.5,
             pixel_size: None,
             cell_side: None,
+            extrude: false,
+            extrude_length: None,
         }
     }
 }
 
 impl CellSpec {
+    /// True when the spec makes a 3D box: a box kind, or an extruded plane cell.
+    pub fn is_solid(&self) -> bool {
+        self.extrude || matches!(self.microstructure, CellKind::Solid(_))
+    }
+
     /// Builds the cell or the box and validates it.
     pub fn build_domain(&self) -> Result<Domain> {
+        if self.extrude_length.is_some() && !self.extrude {
+            return Err(Error::invalid(
+                "cell.extrude_length (--extrude-length) sets the length of an extruded cell; \
+                 add cell.extrude = true (--extrude)",
+            ));
+        }
         match self.microstructure {
+            CellKind::Plane(kind) if self.extrude => {
+                let plane = self.build()?;
+                let length = self.extrude_length.unwrap_or(plane.lx());
+                require_positive("length of the extruded cell (--extrude-length)", length)?;
+                let cell = Cell3d::extruded(kind, &plane.geometry, length)?;
+                cell.validate()?;
+                Ok(Domain::Solid(cell))
+            }
+            CellKind::Solid(kind) if self.extrude => Err(Error::invalid(format!(
+                "--extrude turns a plane cell into a box; the {} cell is already one",
+                kind.name()
+            ))),
             CellKind::Plane(_) => Ok(Domain::Plane(self.build()?)),
             CellKind::Solid(kind) => {
                 require_positive("cell side", self.side)?;
                 let lattice = kind.lattice().ok_or_else(|| {
-                    Error::invalid(format!("the {} box is not an array", kind.name()))
+                    Error::invalid(format!(
+                        "an {} box is made from a plane cell: give its plane kind with \
+                         cell.extrude = true (--microstructure single|square-array|hexagonal|\
+                         random|FILE --extrude)",
+                        kind.name()
+                    ))
                 })?;
                 let fraction = self.fraction.ok_or_else(|| {
                     Error::invalid(format!(
