@@ -5,7 +5,7 @@
 
 use demhom::app::config::Config;
 use demhom::app::solve::{solve, sweep_runner, Request};
-use demhom::core::box_cell::{BoxMicrostructure, Cell3d, CubicLattice, Sphere};
+use demhom::core::box_cell::{BoxGeometry, BoxMicrostructure, Cell3d, CubicLattice, Sphere};
 use demhom::core::case::{Case, Domain, Problem, TopEdge};
 use demhom::core::context::RunContext;
 use demhom::core::method::Method;
@@ -256,14 +256,27 @@ fn case_json_names_the_cell_or_the_box_and_round_trips() {
 #[test]
 fn bad_boxes_and_oversized_grids_are_refused() {
     let mut cell = Cell3d::cubic_array(CubicLattice::BodyCentred, 1.0, 0.3).unwrap();
-    let mut geometry = (*cell.geometry).clone();
+    let mut geometry = cell.geometry.spheres().unwrap().clone();
     geometry.spheres[1] = Sphere {
         centre: [0.7, 0.75, 0.75],
         ..geometry.spheres[1]
     };
-    cell.geometry = std::sync::Arc::new(geometry);
+    cell.geometry = std::sync::Arc::new(BoxGeometry::Spheres(geometry));
     let message = cell.validate().unwrap_err().to_string();
     assert!(message.contains("bcc"), "{message}");
+    // An extruded kind holds a plane section, and a plane section is no array.
+    let mut mislabelled = cell.clone();
+    mislabelled.microstructure = BoxMicrostructure::Extruded;
+    let message = mislabelled.validate().unwrap_err().to_string();
+    assert!(message.contains("extruded"), "{message}");
+    let mut extruded = config(BoxMicrostructure::Sc, 0.3, 16);
+    extruded.cell.extrude = true;
+    let message = extruded.domain().unwrap_err().to_string();
+    assert!(message.contains("already"), "{message}");
+    let mut length_only = Config::default();
+    length_only.cell.extrude_length = Some(1.0);
+    let message = length_only.domain().unwrap_err().to_string();
+    assert!(message.contains("--extrude"), "{message}");
     let touching = CubicLattice::FaceCentred.touching_fraction();
     let at_touching = config(BoxMicrostructure::Fcc, touching, 16);
     assert!(at_touching

@@ -417,6 +417,60 @@ fn the_command_line_poses_a_sphere_array() {
     );
 }
 
+/// `--extrude` on the command line: the hexagonal cell extruded to Lz = 0.02 m is a box
+/// (`dim: 3`, periods Lx x Ly x 0.02) whose FFT conductivity is the plane cell's to
+/// 1e-9 at the same in-plane resolution; the sphere models refuse it, and
+/// `--extrude-length` alone is refused.
+#[test]
+fn the_command_line_extrudes_a_plane_cell() {
+    let base = [
+        "thermal",
+        "--microstructure",
+        "hexagonal",
+        "--fraction",
+        "0.5",
+        "--contrast",
+        "10",
+        "--resolution",
+        "16",
+        "--pixels",
+        "composite",
+        "--scheme",
+        "cg",
+        "--format",
+        "json",
+    ];
+    let value = |extra: &[&str]| -> serde_json::Value {
+        let out = demhom(&[&base[..], extra].concat());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap()
+    };
+    let plane = value(&["--method", "fft"]);
+    let solid = value(&[
+        "--method",
+        "fft",
+        "--extrude",
+        "--extrude-length",
+        "0.02",
+    ]);
+    assert_eq!(solid["dim"], 3);
+    let (p, s) = (
+        plane["value"].as_f64().unwrap(),
+        solid["value"].as_f64().unwrap(),
+    );
+    assert!((p - s).abs() < 1e-9 * p, "plane {p} vs extruded {s}");
+    let out = demhom(&[&base[..], &["--method", "hashin", "--extrude"]].concat());
+    assert!(!out.status.success());
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(message.contains("aligned fibres"), "{message}");
+    let out = demhom(&[&base[..], &["--method", "fft", "--extrude-length", "1"]].concat());
+    assert!(!out.status.success());
+}
+
 /// `demhom microstructure bcc` writes the box as JSON (which reads back as a valid box of
 /// the fraction asked for) and draws its mid-plane section; a .csv box is refused.
 #[test]

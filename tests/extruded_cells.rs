@@ -16,8 +16,7 @@ use demhom::core::context::RunContext;
 use demhom::core::microstructure::Microstructure;
 use demhom::stages::fft::nodal::{NodalLaws, NodalSolver};
 use demhom::stages::fft::{
-    FibreGeometry, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver, Stopping,
-    VoxelGeometry,
+    FibreGeometry, Iso, PixelMap, PixelRule, Scheme, SolveOptions, Solver, Stopping, VoxelGeometry,
 };
 
 /// The configuration of the plane cell `kind` at fraction `f`, extruded or not, with

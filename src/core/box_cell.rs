@@ -180,9 +180,7 @@ impl Cell3d {
         self.geometry.validate()?;
         let spheres = match (&*self.geometry, self.microstructure) {
             (BoxGeometry::Prism(_), BoxMicrostructure::Extruded) => return Ok(()),
-            (BoxGeometry::Spheres(spheres), kind) if kind != BoxMicrostructure::Extruded => {
-                spheres
-            }
+            (BoxGeometry::Spheres(spheres), kind) if kind != BoxMicrostructure::Extruded => spheres,
             _ => {
                 return Err(Error::invalid(format!(
                     "a {} box holds {}",

@@ -200,14 +200,18 @@ impl Method for Analytic {
     }
     fn description(&self) -> &'static str {
         match self {
-            Analytic::Hashin => "Hashin 2D (Maxwell-Garnett) conductivity",
+            Analytic::Hashin => {
+                "Hashin (Maxwell-Garnett) conductivity of circular fibres (2D) or spheres (3D)"
+            }
             Analytic::Perrins => {
                 "exact conductivity of the square array (Perrins, McKenzie, McPhedran 1979)"
             }
             Analytic::Rayleigh => {
                 "Rayleigh multipole conductivity of the square or hexagonal array, to 1e-12"
             }
-            Analytic::MoriTanaka => "Mori-Tanaka 2D plane-stress moduli",
+            Analytic::MoriTanaka => {
+                "Mori-Tanaka moduli of circular fibres (2D, plane stress) or spheres (3D)"
+            }
             Analytic::HashinShtrikman(Bound::Lower) => "Hashin-Shtrikman lower bound",
             Analytic::HashinShtrikman(Bound::Upper) => "Hashin-Shtrikman upper bound",
             Analytic::Multipole => {

@@ -250,9 +250,9 @@ impl<const D: usize, const S: usize> NodalLaws<D, S> {
             });
             for q in 0..corners {
                 let (mut at, mut stride) = (0, 1);
-                for s in 0..S {
-                    at += (2 * index[s] + ((q >> s) & 1)) * stride;
-                    stride *= fine.shape[s];
+                for (s, (&i, &m)) in index.iter().zip(&fine.shape).enumerate() {
+                    at += (2 * i + ((q >> s) & 1)) * stride;
+                    stride *= m;
                 }
                 ids.push(fine.ids[at]);
             }

@@ -49,7 +49,11 @@ pub fn box_memory_estimate(voxels: usize, scheme: Scheme, components: usize) -> 
 /// 64 MiB.
 pub fn nodal_box_memory_estimate(voxels: usize, components: usize, rule: PixelRule) -> u64 {
     let unknowns = if components == 6 { 3 } else { 1 };
-    let octants = if rule == PixelRule::Composite { 8 * 37 } else { 0 };
+    let octants = if rule == PixelRule::Composite {
+        8 * 37
+    } else {
+        0
+    };
     let per_voxel = 33 + 32 + octants + 8 * unknowns * (5 + components as u64 + 3);
     let bytes = (voxels as u64).saturating_mul(per_voxel);
     bytes.saturating_add(bytes / 10).saturating_add(64 << 20)
@@ -104,7 +108,10 @@ impl FftMethod {
         self.config.validate()?;
         self.check_supported(&case.problem)?;
         let discretization = self.config.discretization;
-        if !matches!(discretization, Discretization::Fourier | Discretization::Nodal) {
+        if !matches!(
+            discretization,
+            Discretization::Fourier | Discretization::Nodal
+        ) {
             return Err(Error::invalid(format!(
                 "fft: a 3D box is solved with the Fourier discretization or the voxel \
                  elements (nodal), not {} (use --discretization fourier|nodal)",
