@@ -212,10 +212,21 @@ fn methods_refuse_the_dimension_they_do_not_model() {
         .unwrap();
     let mut planned: Vec<&str> = specs.iter().map(|s| s.method).collect();
     planned.dedup();
+    // The methods the refusals name are the registry's that take a box.
+    let mut named: Vec<&str> = demhom::core::case::SOLID_METHODS.split(", ").collect();
+    let mut taking: Vec<&str> = methods
+        .iter()
+        .filter(|m| m.takes_dim(3))
+        .map(|m| m.id())
+        .collect();
+    named.sort_unstable();
+    taking.sort_unstable();
+    assert_eq!(named, taking, "SOLID_METHODS against the registry");
     assert_eq!(
         planned,
         [
             "fft",
+            "fem-voxel",
             "hashin",
             "mori-tanaka",
             "hs-lower",
@@ -312,4 +323,68 @@ fn bad_boxes_and_oversized_grids_are_refused() {
     // A plane case is not a box: asking the plane cell of a box case is an error.
     let solid = Domain::Solid(Cell3d::cubic_array(CubicLattice::Simple, 1.0, 0.2).unwrap());
     assert!(solid.plane().is_err());
+}
+
+/// Random sphere boxes (`--microstructure spheres`, 16 spheres at f = 0.25, FFT at 24^3
+/// composite voxels, c = 10): over four geometry seeds the conductivity tensor is
+/// isotropic within its seed scatter (the mean of each difference of two diagonal terms
+/// within three standard errors of zero), and a shift of the spheres by whole voxels
+/// (3, 5 and 7 along x, y, z) leaves the tensor unchanged to 1e-9.
+#[test]
+fn random_sphere_boxes_are_isotropic_within_their_scatter_and_shift_by_voxels() {
+    use demhom::stages::fft::FftMethod;
+    let n = 24;
+    let mut config = config(BoxMicrostructure::Spheres, 0.25, n);
+    config.cell.spheres = 16;
+    config.fft.box_grid.refine_check = false;
+    let fft = FftMethod::new(config.fft.clone());
+    let phases = config.clone();
+    let tensor_of = |domain: Domain| -> Vec<Vec<f64>> {
+        let case = phases.case_on(domain, Problem::Thermal, 10.0).unwrap();
+        fft.solve(&case).unwrap().tensor.unwrap()
+    };
+    let mut differences = vec![Vec::new(); 3];
+    for seed in 1..=4 {
+        config.cell.geometry_seed = seed;
+        let t = tensor_of(config.domain().unwrap());
+        for (k, (a, b)) in [(0, 1), (1, 2), (0, 2)].into_iter().enumerate() {
+            differences[k].push(t[a][a] - t[b][b]);
+        }
+    }
+    for d in &differences {
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (d.len() - 1) as f64;
+        let standard_error = (var / d.len() as f64).sqrt();
+        assert!(
+            mean.abs() <= 3.0 * standard_error,
+            "anisotropy {d:?}: mean {mean:e}, standard error {standard_error:e}"
+        );
+    }
+    config.cell.geometry_seed = 1;
+    let Domain::Solid(cell) = config.domain().unwrap() else {
+        panic!("a spheres box is a box");
+    };
+    let reference = tensor_of(Domain::Solid(cell.clone()));
+    let mut shifted = cell.geometry.spheres().unwrap().clone();
+    let side = shifted.periods[0];
+    let h = side / n as f64;
+    for s in &mut shifted.spheres {
+        for (k, steps) in [3.0, 5.0, 7.0].into_iter().enumerate() {
+            let x = s.centre[k] + steps * h;
+            s.centre[k] = if x >= side { x - side } else { x };
+        }
+    }
+    let moved = Cell3d {
+        geometry: std::sync::Arc::new(BoxGeometry::Spheres(shifted)),
+        ..cell
+    };
+    let t = tensor_of(Domain::Solid(moved));
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!(
+                (t[i][j] - reference[i][j]).abs() <= 1e-9 * reference[0][0],
+                "shifted {t:?} vs {reference:?}"
+            );
+        }
+    }
 }

@@ -450,13 +450,7 @@ fn the_command_line_extrudes_a_plane_cell() {
         serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap()
     };
     let plane = value(&["--method", "fft"]);
-    let solid = value(&[
-        "--method",
-        "fft",
-        "--extrude",
-        "--extrude-length",
-        "0.02",
-    ]);
+    let solid = value(&["--method", "fft", "--extrude", "--extrude-length", "0.02"]);
     assert_eq!(solid["dim"], 3);
     let (p, s) = (
         plane["value"].as_f64().unwrap(),

@@ -370,7 +370,8 @@ pub struct CellArgs {
     /// The cell: `single` (the paper's), `square-array`, `hexagonal`, `random`, or a
     /// file: .csv or .json (the cell size and circles), or a segmented image (.png,
     /// .pgm and other grey-level formats); or the 3D box of a sphere array, `sc`, `bcc`
-    /// or `fcc` (one cubic cell of side --side, at volume fraction --fraction).
+    /// or `fcc` (one cubic cell of side --side, at volume fraction --fraction), or
+    /// `spheres` (--spheres equal spheres at random in the cube of side --side).
     #[arg(long, value_name = "NAME|FILE")]
     pub microstructure: Option<String>,
     /// Fibre area fraction f (sets the radius of the arrays; required by `random`), or
@@ -387,10 +388,14 @@ pub struct CellArgs {
     /// Number of fibres of a `random` cell.
     #[arg(long)]
     pub fibres: Option<usize>,
-    /// Smallest gap between two fibres of a `random` cell, in fibre radii.
+    /// Number of spheres of a `spheres` box.
+    #[arg(long)]
+    pub spheres: Option<usize>,
+    /// Smallest gap between two fibres of a `random` cell (or two spheres of a
+    /// `spheres` box), in radii.
     #[arg(long, allow_negative_numbers = true)]
     pub min_gap: Option<f64>,
-    /// Seed of a `random` geometry.
+    /// Seed of a `random` or `spheres` geometry.
     #[arg(long)]
     pub geometry_seed: Option<u64>,
     /// Grey level in (0, 1] from which an image pixel is inclusion.
@@ -445,6 +450,9 @@ impl CellArgs {
         set(&mut cell.threshold, self.threshold);
         if let Some(n) = self.fibres {
             cell.fibres = n;
+        }
+        if let Some(n) = self.spheres {
+            cell.spheres = n;
         }
         if let Some(s) = self.geometry_seed {
             cell.geometry_seed = s;

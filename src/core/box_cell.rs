@@ -98,6 +98,8 @@ pub enum BoxMicrostructure {
     Fcc,
     /// A plane cell extruded along z: aligned fibres ([`Prism`]).
     Extruded,
+    /// Equal spheres placed at random in a periodic cube.
+    Spheres,
 }
 
 impl crate::core::choice::Choice for BoxMicrostructure {
@@ -106,6 +108,7 @@ impl crate::core::choice::Choice for BoxMicrostructure {
         (BoxMicrostructure::Bcc, "bcc"),
         (BoxMicrostructure::Fcc, "fcc"),
         (BoxMicrostructure::Extruded, "extruded"),
+        (BoxMicrostructure::Spheres, "spheres"),
     ];
 }
 
@@ -121,7 +124,7 @@ impl BoxMicrostructure {
             BoxMicrostructure::Sc => CubicLattice::Simple,
             BoxMicrostructure::Bcc => CubicLattice::BodyCentred,
             BoxMicrostructure::Fcc => CubicLattice::FaceCentred,
-            BoxMicrostructure::Extruded => return None,
+            BoxMicrostructure::Extruded | BoxMicrostructure::Spheres => return None,
         })
     }
 

@@ -407,7 +407,8 @@ impl Domain {
 }
 
 /// The methods that answer a 3D case, for the messages that refuse one.
-pub const SOLID_METHODS: &str = "fft, multipole, hashin, mori-tanaka, hs-lower, hs-upper";
+pub const SOLID_METHODS: &str =
+    "fft, fem-voxel, multipole, hashin, mori-tanaka, hs-lower, hs-upper";
 
 /// One question asked of a method: a cell, two phases, a contrast and a problem.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

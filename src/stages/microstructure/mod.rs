@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::box_cell::{BoxMicrostructure, Cell3d};
+use crate::core::box_cell::{BoxGeometry, BoxMicrostructure, Cell3d};
 use crate::core::case::{Cell, Domain};
 use crate::core::error::{require_positive, Error, Result};
 use crate::core::microstructure::{Circle, Microstructure, PeriodicCell};
@@ -23,6 +23,7 @@ use crate::stages::packing::events;
 use crate::stages::packing::radii::Rng;
 
 pub mod files;
+pub mod spheres;
 
 /// Fibre fraction at which neighbouring fibres of the square array touch: pi/4.
 pub const SQUARE_TOUCHING_FRACTION: f64 = std::f64::consts::FRAC_PI_4;
@@ -319,6 +320,7 @@ impl crate::core::choice::Choice for CellKind {
         (CellKind::Solid(BoxMicrostructure::Sc), "sc"),
         (CellKind::Solid(BoxMicrostructure::Bcc), "bcc"),
         (CellKind::Solid(BoxMicrostructure::Fcc), "fcc"),
+        (CellKind::Solid(BoxMicrostructure::Spheres), "spheres"),
     ];
 }
 
@@ -367,6 +369,8 @@ pub struct CellSpec {
     pub thickness: f64,
     /// Number of fibres of a `random` cell.
     pub fibres: usize,
+    /// Number of spheres of a `spheres` box.
+    pub spheres: usize,
     /// Smallest gap between two fibres of a `random` cell, in fibre radii.
     pub min_gap: f64,
     /// Seed of a `random` geometry.
@@ -399,6 +403,7 @@ impl Default for CellSpec {
             fraction: None,
             thickness: 1.0,
             fibres: 30,
+            spheres: 30,
             min_gap: 0.0,
             geometry_seed: 1,
             file: None,
@@ -439,6 +444,26 @@ impl CellSpec {
                 kind.name()
             ))),
             CellKind::Plane(_) => Ok(Domain::Plane(self.build()?)),
+            CellKind::Solid(BoxMicrostructure::Spheres) => {
+                let fraction = self.fraction.ok_or_else(|| {
+                    Error::invalid(
+                        "a random sphere box needs its volume fraction (cell.fraction, --fraction)",
+                    )
+                })?;
+                let spec = spheres::RandomSpheres {
+                    fraction,
+                    spheres: self.spheres,
+                    min_gap: self.min_gap,
+                    seed: self.geometry_seed,
+                };
+                let grown = spheres::random_spheres(self.side, &spec)?;
+                let cell = Cell3d {
+                    microstructure: BoxMicrostructure::Spheres,
+                    geometry: std::sync::Arc::new(BoxGeometry::Spheres(grown.cell)),
+                };
+                cell.validate()?;
+                Ok(Domain::Solid(cell))
+            }
             CellKind::Solid(kind) => {
                 require_positive("cell side", self.side)?;
                 let lattice = kind.lattice().ok_or_else(|| {
