@@ -417,8 +417,8 @@ fn the_command_line_poses_a_sphere_array() {
     );
 }
 
-/// `--extrude` on the command line: the hexagonal cell extruded to Lz = 0.02 m is a box
-/// (`dim: 3`, periods Lx x Ly x 0.02) whose FFT conductivity is the plane cell's to
+/// `--extrude` on the command line: the hexagonal cell extruded to Lz = 0.05 m is a box
+/// (`dim: 3`) whose FFT conductivity is the plane cell's to
 /// 1e-9 at the same in-plane resolution; the sphere models refuse it, and
 /// `--extrude-length` alone is refused.
 #[test]
@@ -450,7 +450,7 @@ fn the_command_line_extrudes_a_plane_cell() {
         serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap()
     };
     let plane = value(&["--method", "fft"]);
-    let solid = value(&["--method", "fft", "--extrude", "--extrude-length", "0.02"]);
+    let solid = value(&["--method", "fft", "--extrude", "--extrude-length", "0.05"]);
     assert_eq!(solid["dim"], 3);
     let (p, s) = (
         plane["value"].as_f64().unwrap(),
