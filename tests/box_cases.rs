@@ -388,3 +388,66 @@ fn random_sphere_boxes_are_isotropic_within_their_scatter_and_shift_by_voxels() 
         }
     }
 }
+
+/// A voxel image file (`--microstructure scan.npy`) is a box: the centre voxels of the
+/// SC array at 24^3 written as a `.npy` of labels give, through the configuration, the
+/// FFT tensor of the SC array solved on centre voxels at 24^3 to 1e-12; its three
+/// mid-plane sections are the image's planes; a plane method refuses it.
+#[test]
+fn a_voxel_image_file_is_the_box_of_its_voxels() {
+    use demhom::core::box_cell::{BoxCell, VoxelImage};
+    use demhom::stages::fft::{FftMethod, PixelRule, VoxelGeometry};
+    let n = 24;
+    let voxels = VoxelGeometry::new(
+        &BoxCell::cubic_array(CubicLattice::Simple, 1.0, 0.3).unwrap(),
+        n,
+    )
+    .unwrap();
+    let image = VoxelImage {
+        shape: [n; 3],
+        labels: voxels.centre_inside.iter().map(|&b| u8::from(b)).collect(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sc.npy");
+    demhom::stages::microstructure::volumes::write_npy(&path, &image).unwrap();
+    let mut from_file = config(BoxMicrostructure::Sc, 0.3, n);
+    from_file.cell.microstructure = demhom::core::microstructure::Microstructure::File.into();
+    from_file.cell.file = Some(path);
+    from_file.cell.cell_side = Some(1.0);
+    from_file.fft.box_grid.voxels = PixelRule::Centre;
+    from_file.fft.box_grid.refine_check = false;
+    let mut array = config(BoxMicrostructure::Sc, 0.3, n);
+    array.cell.side = 1.0;
+    array.fft = from_file.fft.clone();
+    let tensor = |config: &Config| {
+        let case = config.case(Problem::Thermal, 10.0).unwrap();
+        FftMethod::new(config.fft.clone())
+            .solve(&case)
+            .unwrap()
+            .tensor
+            .unwrap()
+    };
+    let (a, b) = (tensor(&from_file), tensor(&array));
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!(
+                (a[i][j] - b[i][j]).abs() <= 1e-12 * b[0][0],
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+    let Domain::Solid(cell) = from_file.domain().unwrap() else {
+        panic!("a voxel image is a box");
+    };
+    assert_eq!(cell.microstructure, BoxMicrostructure::Voxels);
+    let slice = cell.geometry.slice(0);
+    let plane = slice.image().unwrap();
+    assert_eq!((plane.nx, plane.ny), (n, n));
+    for k in 0..n {
+        for j in 0..n {
+            assert_eq!(plane.label(j, k), image.labels[(k * n + j) * n + n / 2]);
+        }
+    }
+    let message = from_file.cell.build().unwrap_err().to_string();
+    assert!(message.contains("3D box"), "{message}");
+}

@@ -459,6 +459,17 @@ fn draw_microstructure(
     cell: &crate::core::microstructure::PeriodicCell,
     title: &str,
 ) -> Result<()> {
+    draw_figure(path, |name| {
+        crate::studies::microstructure::figure(cell, name, title)
+    })
+}
+
+/// Renders the figure `make(file name)` into the `--figure` file `path` (in the current
+/// folder when the path has none).
+fn draw_figure(
+    path: &std::path::Path,
+    make: impl FnOnce(&str) -> crate::core::figure::Figure,
+) -> Result<()> {
     let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
         return Err(Error::invalid(format!(
             "--figure {}: not a file path",
@@ -470,11 +481,7 @@ fn draw_microstructure(
     } else {
         dir
     };
-    let name = name.to_string_lossy();
-    crate::report::render::render(
-        &crate::studies::microstructure::figure(cell, &name, title),
-        dir,
-    )?;
+    crate::report::render::render(&make(&name.to_string_lossy()), dir)?;
     Ok(())
 }
 
@@ -579,7 +586,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 line.insert("periods".into(), serde_json::json!(geometry.periods()));
                 let what = match **geometry {
                     crate::core::box_cell::BoxGeometry::Spheres(_) => "spheres",
-                    crate::core::box_cell::BoxGeometry::Prism(_) => "fibres",
+                    _ => "fibres",
                 };
                 if let Some(count) = geometry.inclusions() {
                     line.insert(what.into(), count.into());
@@ -598,11 +605,12 @@ pub fn run(cli: Cli) -> Result<i32> {
                 }
                 if let Some(path) = &figure {
                     let title = format!(
-                        "{source}: fraction {:.4}, the slice z = {:.4}",
-                        solid.fraction(),
-                        0.5 * geometry.periods()[2]
+                        "{source}: volume fraction {:.4}, the three mid-plane sections",
+                        solid.fraction()
                     );
-                    draw_microstructure(path, &crate::app::suite::mid_slice(geometry), &title)?;
+                    draw_figure(path, |name| {
+                        crate::studies::microstructure::slices_figure(geometry, name, &title)
+                    })?;
                 }
                 line.insert("seconds".into(), start.elapsed().as_secs_f64().into());
                 print_record(format, &serde_json::Value::Object(line));

@@ -100,6 +100,8 @@ pub enum BoxMicrostructure {
     Extruded,
     /// Equal spheres placed at random in a periodic cube.
     Spheres,
+    /// A segmented voxel image ([`VoxelBox`]).
+    Voxels,
 }
 
 impl crate::core::choice::Choice for BoxMicrostructure {
@@ -109,6 +111,7 @@ impl crate::core::choice::Choice for BoxMicrostructure {
         (BoxMicrostructure::Fcc, "fcc"),
         (BoxMicrostructure::Extruded, "extruded"),
         (BoxMicrostructure::Spheres, "spheres"),
+        (BoxMicrostructure::Voxels, "voxels"),
     ];
 }
 
@@ -124,7 +127,9 @@ impl BoxMicrostructure {
             BoxMicrostructure::Sc => CubicLattice::Simple,
             BoxMicrostructure::Bcc => CubicLattice::BodyCentred,
             BoxMicrostructure::Fcc => CubicLattice::FaceCentred,
-            BoxMicrostructure::Extruded | BoxMicrostructure::Spheres => return None,
+            BoxMicrostructure::Extruded
+            | BoxMicrostructure::Spheres
+            | BoxMicrostructure::Voxels => return None,
         })
     }
 
@@ -182,17 +187,21 @@ impl Cell3d {
     pub fn validate(&self) -> Result<()> {
         self.geometry.validate()?;
         let spheres = match (&*self.geometry, self.microstructure) {
-            (BoxGeometry::Prism(_), BoxMicrostructure::Extruded) => return Ok(()),
-            (BoxGeometry::Spheres(spheres), kind) if kind != BoxMicrostructure::Extruded => spheres,
-            _ => {
+            (BoxGeometry::Prism(_), BoxMicrostructure::Extruded)
+            | (BoxGeometry::Voxels(_), BoxMicrostructure::Voxels) => return Ok(()),
+            (BoxGeometry::Spheres(spheres), kind)
+                if !matches!(
+                    kind,
+                    BoxMicrostructure::Extruded | BoxMicrostructure::Voxels
+                ) =>
+            {
+                spheres
+            }
+            (geometry, kind) => {
                 return Err(Error::invalid(format!(
-                    "a {} box holds {}",
-                    self.microstructure.name(),
-                    if self.microstructure == BoxMicrostructure::Extruded {
-                        "an extruded plane section, not spheres"
-                    } else {
-                        "spheres, not an extruded plane section"
-                    }
+                    "a {} box does not hold {}",
+                    kind.name(),
+                    geometry.what()
                 )))
             }
         };
@@ -245,14 +254,25 @@ fn is_translated_array(g: &BoxCell, lattice: CubicLattice) -> bool {
 pub enum BoxGeometry {
     Spheres(BoxCell),
     Prism(Prism),
+    Voxels(VoxelBox),
 }
 
 impl BoxGeometry {
+    /// What the geometry is, in words.
+    pub fn what(&self) -> &'static str {
+        match self {
+            BoxGeometry::Spheres(_) => "spheres",
+            BoxGeometry::Prism(_) => "an extruded plane section",
+            BoxGeometry::Voxels(_) => "a voxel image",
+        }
+    }
+
     /// Periods (Lx, Ly, Lz) (m).
     pub fn periods(&self) -> [f64; 3] {
         match self {
             BoxGeometry::Spheres(b) => b.periods,
             BoxGeometry::Prism(p) => p.periods(),
+            BoxGeometry::Voxels(v) => v.periods,
         }
     }
 
@@ -261,6 +281,7 @@ impl BoxGeometry {
         match self {
             BoxGeometry::Spheres(b) => b.fraction(),
             BoxGeometry::Prism(p) => p.section.fraction(),
+            BoxGeometry::Voxels(v) => v.image.fraction(),
         }
     }
 
@@ -269,6 +290,7 @@ impl BoxGeometry {
         match self {
             BoxGeometry::Spheres(b) => b.validate(),
             BoxGeometry::Prism(p) => p.validate(),
+            BoxGeometry::Voxels(v) => v.validate(),
         }
     }
 
@@ -278,6 +300,98 @@ impl BoxGeometry {
         match self {
             BoxGeometry::Spheres(b) => Some(b.spheres.len()),
             BoxGeometry::Prism(p) => p.section.circles().map(|c| c.len()),
+            BoxGeometry::Voxels(_) => None,
+        }
+    }
+
+    /// The mid-plane section normal to axis `normal` (0, 1, 2 for x, y, z) as a plane
+    /// cell over the two other axes in order ((y, z), (x, z) or (x, y)): the circles of
+    /// the spheres (and of their images through the two faces normal to the axis) cut by
+    /// the plane, an extruded cell's own section along z and its stripes across (the
+    /// section sampled at 512 points along the in-plane axis, one pixel along z), or a
+    /// voxel image's middle plane of voxels.
+    pub fn slice(&self, normal: usize) -> PeriodicCell {
+        use crate::core::microstructure::{Circle, PhaseImage};
+        let axes: [usize; 2] = match normal {
+            0 => [1, 2],
+            1 => [0, 2],
+            _ => [0, 1],
+        };
+        let periods = self.periods();
+        let [la, lb] = axes.map(|a| periods[a]);
+        match self {
+            BoxGeometry::Spheres(cell) => {
+                let mid = 0.5 * periods[normal];
+                let circles = cell
+                    .spheres
+                    .iter()
+                    .filter_map(|s| {
+                        let mut at = s.centre;
+                        at[normal] = mid;
+                        let d = cell.offset(s.centre, at)[normal];
+                        let r2 = s.radius * s.radius - d * d;
+                        (r2 > 0.0).then(|| Circle {
+                            centre: axes.map(|a| s.centre[a]),
+                            radius: r2.sqrt(),
+                        })
+                    })
+                    .collect();
+                PeriodicCell::with_circles(la, lb, circles)
+            }
+            BoxGeometry::Prism(prism) if normal == 2 => (*prism.section).clone(),
+            BoxGeometry::Prism(prism) => {
+                let samples = 512;
+                let along = if normal == 0 {
+                    prism.section.ly
+                } else {
+                    prism.section.lx
+                };
+                let labels = (0..samples)
+                    .map(|i| {
+                        let t = (i as f64 + 0.5) / samples as f64 * along;
+                        let (x, y) = if normal == 0 {
+                            (0.5 * prism.section.lx, t)
+                        } else {
+                            (t, 0.5 * prism.section.ly)
+                        };
+                        u8::from(prism.section.inclusion_at(x, y))
+                    })
+                    .collect();
+                PeriodicCell::with_image(
+                    la,
+                    lb,
+                    PhaseImage {
+                        nx: samples,
+                        ny: 1,
+                        labels,
+                    },
+                )
+            }
+            BoxGeometry::Voxels(voxels) => {
+                let shape = voxels.image.shape;
+                let [na, nb] = axes.map(|a| shape[a]);
+                let mid = shape[normal] / 2;
+                let mut labels = Vec::with_capacity(na * nb);
+                for b in 0..nb {
+                    for a in 0..na {
+                        let mut index = [0; 3];
+                        index[axes[0]] = a;
+                        index[axes[1]] = b;
+                        index[normal] = mid;
+                        let [i, j, k] = index;
+                        labels.push(voxels.image.labels[(k * shape[1] + j) * shape[0] + i]);
+                    }
+                }
+                PeriodicCell::with_image(
+                    la,
+                    lb,
+                    PhaseImage {
+                        nx: na,
+                        ny: nb,
+                        labels,
+                    },
+                )
+            }
         }
     }
 
@@ -285,7 +399,7 @@ impl BoxGeometry {
     pub fn spheres(&self) -> Option<&BoxCell> {
         match self {
             BoxGeometry::Spheres(b) => Some(b),
-            BoxGeometry::Prism(_) => None,
+            _ => None,
         }
     }
 }
@@ -319,6 +433,67 @@ impl Prism {
             )));
         }
         self.section.validate()
+    }
+}
+
+/// A segmented voxel image: one phase label per voxel, `labels[(k ny + j) nx + i]` for
+/// voxel (i, j, k) (x fastest), 0 matrix and 1 inclusion.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VoxelImage {
+    /// Voxels along x, y and z.
+    pub shape: [usize; 3],
+    pub labels: Vec<u8>,
+}
+
+impl VoxelImage {
+    /// Inclusion voxel fraction.
+    pub fn fraction(&self) -> f64 {
+        let inclusion = self.labels.iter().filter(|&&l| l == 1).count();
+        inclusion as f64 / self.labels.len().max(1) as f64
+    }
+}
+
+/// A periodic box filled by a voxel image: voxel (i, j, k) is the cube
+/// [i h, (i+1) h] x [j h, (j+1) h] x [k h, (k+1) h], h = Lx / nx.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VoxelBox {
+    /// Periods (Lx, Ly, Lz) (m): the image's voxel counts times the voxel side.
+    pub periods: [f64; 3],
+    pub image: VoxelImage,
+}
+
+impl VoxelBox {
+    /// Checks the periods, one label (0 or 1) per voxel and cubic voxels.
+    pub fn validate(&self) -> Result<()> {
+        let shape = self.image.shape;
+        if !self.periods.iter().all(|p| p.is_finite() && *p > 0.0) {
+            return Err(Error::invalid(format!(
+                "voxel box: periods must be finite and > 0, got {:?}",
+                self.periods
+            )));
+        }
+        let count = shape.iter().try_fold(1usize, |n, &m| n.checked_mul(m));
+        if shape.contains(&0) || count != Some(self.image.labels.len()) {
+            return Err(Error::invalid(format!(
+                "voxel box: {} labels for a {shape:?} image",
+                self.image.labels.len()
+            )));
+        }
+        if self.image.labels.iter().any(|&l| l > 1) {
+            return Err(Error::invalid(
+                "voxel box: labels are 0 (matrix) or 1 (inclusion)",
+            ));
+        }
+        let h = self.periods[0] / shape[0] as f64;
+        if (0..3).any(|a| (self.periods[a] / shape[a] as f64 - h).abs() > 1e-9 * h) {
+            return Err(Error::invalid(format!(
+                "voxel box: periods {:?} over {shape:?} voxels are not cubic voxels",
+                self.periods
+            )));
+        }
+        Ok(())
     }
 }
 

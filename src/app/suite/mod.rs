@@ -26,7 +26,6 @@ use config::{merge, merged_config};
 use expand::instances;
 use file::{effective, problems_of};
 use methods::{build_methods, Variant};
-pub(crate) use output::mid_slice;
 use output::write_suite_outputs;
 
 /// The suites shipped with demhom: (name, TOML text).

@@ -239,36 +239,12 @@ pub(super) fn write_suite_outputs(
     Ok(())
 }
 
-/// The plane section z = Lz / 2 of a box, as a plane cell: an extruded cell's own
-/// section, or for spheres the circles of the sections of the spheres and of their
-/// images through the z faces (disjoint balls have disjoint sections), for the figures
-/// of a box (suites, `demhom microstructure`).
+/// The plane section z = Lz / 2 of a box ([`BoxGeometry::slice`] normal to z), for
+/// the figures of a box in suites.
+///
+/// [`BoxGeometry::slice`]: crate::core::box_cell::BoxGeometry::slice
 pub(crate) fn mid_slice(
     geometry: &crate::core::box_cell::BoxGeometry,
 ) -> std::sync::Arc<crate::core::microstructure::PeriodicCell> {
-    use crate::core::box_cell::BoxGeometry;
-    use crate::core::microstructure::{Circle, PeriodicCell, Phases};
-    let cell = match geometry {
-        BoxGeometry::Prism(prism) => return prism.section.clone(),
-        BoxGeometry::Spheres(cell) => cell,
-    };
-    let [lx, ly, lz] = cell.periods;
-    let z = 0.5 * lz;
-    let circles = cell
-        .spheres
-        .iter()
-        .filter_map(|s| {
-            let dz = cell.offset(s.centre, [s.centre[0], s.centre[1], z])[2];
-            let r2 = s.radius * s.radius - dz * dz;
-            (r2 > 0.0).then(|| Circle {
-                centre: [s.centre[0], s.centre[1]],
-                radius: r2.sqrt(),
-            })
-        })
-        .collect();
-    std::sync::Arc::new(PeriodicCell {
-        lx,
-        ly,
-        phases: Phases::Circles(circles),
-    })
+    std::sync::Arc::new(geometry.slice(2))
 }

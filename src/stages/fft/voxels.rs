@@ -12,7 +12,7 @@
 
 use rayon::prelude::*;
 
-use crate::core::box_cell::{BoxCell, BoxGeometry, Prism};
+use crate::core::box_cell::{BoxCell, BoxGeometry, Prism, VoxelBox};
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 use crate::core::quadrature::gauss_legendre;
@@ -60,7 +60,44 @@ impl VoxelGeometry {
         match geometry {
             BoxGeometry::Spheres(cell) => VoxelGeometry::new(cell, n),
             BoxGeometry::Prism(prism) => VoxelGeometry::of_prism(prism, n),
+            BoxGeometry::Voxels(voxels) => VoxelGeometry::of_voxels(voxels, n),
         }
+    }
+
+    /// The geometry of a voxel image on the grid of resolution `n`: the image itself when
+    /// the grid is the image's, else each voxel takes the label of the image voxel that
+    /// holds its centre (resampling). Every voxel is pure: fraction 0 or 1, no normal.
+    pub fn of_voxels(voxels: &VoxelBox, n: usize) -> Result<VoxelGeometry> {
+        voxels.validate()?;
+        let shape = box_shape(voxels.periods, n)?;
+        let image = &voxels.image;
+        let labels: Vec<u8> = if shape == image.shape {
+            image.labels.clone()
+        } else {
+            let [nx, ny, nz] = shape;
+            let [mx, my, _] = image.shape;
+            // The image voxel of the centre of voxel i along an axis of `m` image voxels.
+            let source = |i: usize, count: usize, m: usize| ((2 * i + 1) * m) / (2 * count);
+            let mut labels = Vec::with_capacity(nx * ny * nz);
+            for k in 0..nz {
+                let kk = source(k, nz, image.shape[2]);
+                for j in 0..ny {
+                    let jj = source(j, ny, my);
+                    for i in 0..nx {
+                        let ii = source(i, nx, mx);
+                        labels.push(image.labels[(kk * my + jj) * mx + ii]);
+                    }
+                }
+            }
+            labels
+        };
+        Ok(VoxelGeometry {
+            shape,
+            periods: voxels.periods,
+            centre_inside: labels.iter().map(|&l| l == 1).collect(),
+            fraction: labels.iter().map(|&l| f64::from(l)).collect(),
+            normal: vec![[0.0; 3]; labels.len()],
+        })
     }
 
     /// The geometry of an extruded plane section: every z plane of voxels is the pixel

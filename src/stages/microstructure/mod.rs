@@ -24,6 +24,7 @@ use crate::stages::packing::radii::Rng;
 
 pub mod files;
 pub mod spheres;
+pub mod volumes;
 
 /// Fibre fraction at which neighbouring fibres of the square array touch: pi/4.
 pub const SQUARE_TOUCHING_FRACTION: f64 = std::f64::consts::FRAC_PI_4;
@@ -417,9 +418,16 @@ impl Default for CellSpec {
 }
 
 impl CellSpec {
-    /// True when the spec makes a 3D box: a box kind, or an extruded plane cell.
+    /// True when the spec makes a 3D box: a box kind, an extruded plane cell, or a
+    /// voxel image file.
     pub fn is_solid(&self) -> bool {
-        self.extrude || matches!(self.microstructure, CellKind::Solid(_))
+        self.extrude || matches!(self.microstructure, CellKind::Solid(_)) || self.is_volume()
+    }
+
+    /// True for a file cell whose file is a voxel image ([`volumes::is_volume`]).
+    fn is_volume(&self) -> bool {
+        self.microstructure == CellKind::Plane(Microstructure::File)
+            && self.file.as_deref().is_some_and(volumes::is_volume)
     }
 
     /// Builds the cell or the box and validates it.
@@ -429,6 +437,30 @@ impl CellSpec {
                 "cell.extrude_length (--extrude-length) sets the length of an extruded cell; \
                  add cell.extrude = true (--extrude)",
             ));
+        }
+        if self.is_volume() {
+            if self.extrude {
+                return Err(Error::invalid(
+                    "--extrude turns a plane cell into a box; a voxel image is already one",
+                ));
+            }
+            let path = self.file.as_deref().expect("a volume has a file");
+            let reading = volumes::VolumeReading {
+                threshold: self.threshold,
+                scale: match (self.pixel_size, self.cell_side) {
+                    (Some(s), _) => Some(files::PixelScale::PixelSize(s)),
+                    (None, Some(l)) => Some(files::PixelScale::CellWidth(l)),
+                    (None, None) => None,
+                },
+            };
+            let cell = Cell3d {
+                microstructure: BoxMicrostructure::Voxels,
+                geometry: std::sync::Arc::new(BoxGeometry::Voxels(volumes::read_volume(
+                    path, &reading,
+                )?)),
+            };
+            cell.validate()?;
+            return Ok(Domain::Solid(cell));
         }
         match self.microstructure {
             CellKind::Plane(kind) if self.extrude => {
@@ -491,6 +523,17 @@ impl CellSpec {
     /// box kind is refused (see [`CellSpec::build_domain`]).
     pub fn build(&self) -> Result<Cell> {
         require_positive("cell side", self.side)?;
+        if self.is_volume() {
+            return Err(Error::invalid(format!(
+                "the voxel image {} is a 3D box, and this command or method takes a plane \
+                 cell (3D: `thermal` and `elastic` with {})",
+                self.file
+                    .as_deref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+                crate::core::case::SOLID_METHODS
+            )));
+        }
         let kind = match self.microstructure {
             CellKind::Plane(kind) => kind,
             CellKind::Solid(kind) => {
