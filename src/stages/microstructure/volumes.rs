@@ -424,14 +424,13 @@ fn read_vtk(bytes: &[u8]) -> Result<RawVolume> {
         match words.first().map(|w| w.to_ascii_uppercase()).as_deref() {
             Some("ASCII") => binary = Some(false),
             Some("BINARY") => binary = Some(true),
-            Some("DATASET") => {
+            Some("DATASET")
                 if words.get(1).map(|w| w.to_ascii_uppercase()).as_deref()
-                    != Some("STRUCTURED_POINTS")
-                {
-                    return Err(Error::invalid(format!(
-                        "a VTK voxel image is DATASET STRUCTURED_POINTS, not '{line}'"
-                    )));
-                }
+                    != Some("STRUCTURED_POINTS") =>
+            {
+                return Err(Error::invalid(format!(
+                    "a VTK voxel image is DATASET STRUCTURED_POINTS, not '{line}'"
+                )));
             }
             Some("DIMENSIONS") => {
                 dims = Some([number(1)?, number(2)?, number(3)?].map(|v| v as usize))
