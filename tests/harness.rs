@@ -76,7 +76,7 @@ fn quick_profile_writes_tables_figures_report_and_passes_its_bands() {
     // Today's code recomputes every stored record, case and study, to the last digit.
     let verified = ok(&["reproduce", "--quick", "--out", out, "--verify"]);
     assert!(
-        verified.contains("verified 364 cases and 10 studies")
+        verified.contains("verified 403 cases and 10 studies")
             && verified.contains(": 0 values differ"),
         "{verified}"
     );
