@@ -53,6 +53,7 @@ __all__ = [
     "solve",
     "square_array",
     "suites",
+    "volume",
 ]
 
 PROBLEMS = ("thermal", "tension", "shear")
@@ -163,13 +164,7 @@ def image(
     fibre; floats (grey levels in [0, 1]): fibre where >= ``threshold``. The cell is
     ``lx`` x ``ly`` (m; ``ly`` defaults to square pixels, lx ny / nx), or give the side
     ``pixel_size`` (m) of square pixels instead."""
-    phases = np.asarray(phases)
-    if phases.ndim != 2:
-        raise ValueError(f"invalid input: a phase image is 2D (ny, nx), got shape {phases.shape}")
-    if np.issubdtype(phases.dtype, np.floating):
-        labels = phases >= threshold
-    else:
-        labels = phases != 0
+    labels = _labels(phases, threshold, 2, "a phase image is 2D (ny, nx)")
     ny, nx = labels.shape
     if (pixel_size is None) == (lx is None):
         raise ValueError("invalid input: give the cell width lx or the pixel_size (m), not both")
@@ -179,9 +174,49 @@ def image(
         lx, ly = nx * pixel_size, ny * pixel_size
     elif ly is None:
         ly = lx * ny / nx
-    return _demhom.microstructure_from_image(
-        np.ascontiguousarray(labels, dtype=np.uint8), float(lx), float(ly), thickness
-    )
+    return _demhom.microstructure_from_image(labels, float(lx), float(ly), thickness)
+
+
+def volume(phases: Any, voxel_size: float, *, threshold: float = 0.5) -> Microstructure:
+    """A periodic box from a segmented voxel image: ``phases`` of shape (nz, ny, nx),
+    ``phases[k, j, i]`` the voxel (i, j, k) at ((i + 1/2) h, (j + 1/2) h, (k + 1/2) h)
+    with h = ``voxel_size`` (m). Booleans and integers: non-zero is inclusion; floats
+    (grey levels in [0, 1]): inclusion where >= ``threshold``."""
+    labels = _labels(phases, threshold, 3, "a voxel image is 3D (nz, ny, nx)")
+    return _demhom.microstructure_from_volume(labels, float(voxel_size))
+
+
+def _labels(phases: Any, threshold: float, rank: int, shape_rule: str) -> Any:
+    """0/1 bytes of an image of phases: booleans and integers non-zero, floats at or
+    above ``threshold``; an array not of rank ``rank`` is refused with ``shape_rule``."""
+    phases = np.asarray(phases)
+    if phases.ndim != rank:
+        raise ValueError(f"invalid input: {shape_rule}, got shape {phases.shape}")
+    if np.issubdtype(phases.dtype, np.floating):
+        labels = phases >= threshold
+    else:
+        labels = phases != 0
+    return np.ascontiguousarray(labels, dtype=np.uint8)
+
+
+def _microstructure(microstructure: Any, settings: Dict[str, Any]):
+    """The cell argument of :func:`solve` and :func:`fields`: a file or name goes into
+    the settings; a numpy array of phases becomes an image (2D, with ``pixel_size``)
+    or a voxel box (3D, with ``voxel_size``), with ``threshold`` for grey levels."""
+    if isinstance(microstructure, (str, os.PathLike)):
+        settings["microstructure"] = os.fspath(microstructure)
+        return None
+    if isinstance(microstructure, (np.ndarray, list)):
+        phases = np.asarray(microstructure)
+        threshold = settings.pop("threshold", 0.5)
+        if phases.ndim == 3:
+            if "voxel_size" not in settings:
+                raise ValueError("invalid input: a 3D array of phases needs voxel_size (m)")
+            return volume(phases, settings.pop("voxel_size"), threshold=threshold)
+        if "pixel_size" not in settings:
+            raise ValueError("invalid input: a 2D array of phases needs pixel_size (m)")
+        return image(phases, pixel_size=settings.pop("pixel_size"), threshold=threshold)
+    return microstructure
 
 
 def _option_words(settings: Dict[str, Any]) -> List[str]:
@@ -245,9 +280,12 @@ def solve(
 ) -> List[Dict[str, Any]]:
     """Solves ``problem`` (``"thermal"``, ``"tension"`` or ``"shear"``) with ``method``
     (``methods()`` lists them) at ``contrast`` (a number or a sequence; None: the paper's
-    13 contrasts) on ``microstructure``: a :class:`Microstructure`, or the command
-    line's ``--microstructure`` (``"square-array"``, ``"hexagonal"``, ``"random"`` or a
-    file) completed by settings such as ``fraction=0.5``; None: the paper's cell.
+    13 contrasts) on ``microstructure``: a :class:`Microstructure`, a numpy array of
+    phases (2D (ny, nx) with ``pixel_size``, or 3D (nz, ny, nx) with ``voxel_size``, m),
+    or the command line's ``--microstructure`` (``"square-array"``, ``"hexagonal"``,
+    ``"random"``, ``"sc"``, ``"spheres"`` or a file) completed by settings such as
+    ``fraction=0.5``; None: the paper's cell. A box (3D) answers with the 3x3 or 6x6
+    ``tensor`` and ``dim`` 3.
 
     Returns one dict per result line, with the keys of ``demhom thermal|elastic --format
     json``: ``method``, ``row``, ``problem``, ``property``, ``contrast`` (a float,
@@ -261,9 +299,7 @@ def solve(
     numerical failure (both ``RuntimeError``). The solve releases the GIL; Ctrl-C stops
     it between cases.
     """
-    if isinstance(microstructure, (str, os.PathLike)):
-        settings = {"microstructure": os.fspath(microstructure), **settings}
-        microstructure = None
+    microstructure = _microstructure(microstructure, settings)
     config_file, overrides, words = _split(config, settings)
     lines = _demhom.solve(
         problem,
@@ -301,9 +337,7 @@ def fields(
     arrays own the library's buffers: nothing is copied. Methods without fields (the
     FE and the analytical models) raise ``ValueError``.
     """
-    if isinstance(microstructure, (str, os.PathLike)):
-        settings = {"microstructure": os.fspath(microstructure), **settings}
-        microstructure = None
+    microstructure = _microstructure(microstructure, settings)
     config_file, overrides, words = _split(config, settings)
     return _demhom.fields(problem, method, float(contrast), microstructure, config_file, overrides, words)
 

@@ -19,14 +19,16 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use clap::Parser;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use demhom::app::cli::{case_command, Cli};
 use demhom::app::config::Config;
 use demhom::app::solve::{Answers, Request};
-use demhom::core::case::{Case, Cell};
+use demhom::core::case::{Case, Cell, Domain};
 use demhom::core::context::RunContext;
 use demhom::core::method::Method;
 use demhom::core::microstructure::{Circle, Microstructure as Kind, PeriodicCell, PhaseImage};
@@ -95,43 +97,69 @@ fn clear_cache() {
 /// Centres (n, 2) and radii (n,) of circles, in m.
 type CircleArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
-/// A cell: its periods, thickness and inclusions (circles or a phase image).
+/// A cell: a plane cell (its periods, thickness and inclusions: circles or a phase
+/// image) or a 3D box (spheres, an extruded plane cell or a voxel image).
 #[pyclass(frozen, module = "demhom._demhom")]
 struct Microstructure {
-    cell: Cell,
+    domain: Domain,
+}
+
+impl Microstructure {
+    /// The plane cell, or None for a box.
+    fn plane(&self) -> Option<&Cell> {
+        self.domain.plane().ok()
+    }
+
+    /// The box's periods, or the plane cell's (Lx, Ly).
+    fn periods(&self) -> Vec<f64> {
+        match &self.domain {
+            Domain::Plane(c) => vec![c.lx(), c.ly()],
+            Domain::Solid(c) => c.geometry.periods().to_vec(),
+        }
+    }
 }
 
 #[pymethods]
 impl Microstructure {
+    /// 2 for a plane cell, 3 for a box.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.domain.dim()
+    }
     /// Period along x (m).
     #[getter]
     fn lx(&self) -> f64 {
-        self.cell.lx()
+        self.periods()[0]
     }
     /// Period along y (m).
     #[getter]
     fn ly(&self) -> f64 {
-        self.cell.ly()
+        self.periods()[1]
     }
-    /// Out-of-plane thickness (m).
+    /// Period along z (m) of a box; None for a plane cell.
     #[getter]
-    fn thickness(&self) -> f64 {
-        self.cell.thickness
+    fn lz(&self) -> Option<f64> {
+        self.periods().get(2).copied()
     }
-    /// Inclusion area fraction.
+    /// Out-of-plane thickness (m) of a plane cell; None for a box.
+    #[getter]
+    fn thickness(&self) -> Option<f64> {
+        self.plane().map(|c| c.thickness)
+    }
+    /// Inclusion area (plane) or volume (box) fraction.
     #[getter]
     fn fraction(&self) -> f64 {
-        self.cell.fraction()
+        self.domain.fraction()
     }
     /// `single`, `square-array`, `hexagonal`, `random` or `file` (circles or an image
-    /// given as arrays).
+    /// given as arrays); for a box `sc`, `bcc`, `fcc`, `spheres`, `extruded` or `voxels`.
     #[getter]
     fn kind(&self) -> &'static str {
-        self.cell.microstructure.name()
+        self.domain.kind_name()
     }
-    /// The circles as (centres (n, 2) m, radii (n,) m), or None for an image.
+    /// The circles as (centres (n, 2) m, radii (n,) m), or None for an image or a box.
     fn circles<'py>(&self, py: Python<'py>) -> Option<CircleArrays<'py>> {
-        let circles = self.cell.geometry.circles()?;
+        let circles = self.plane()?.geometry.circles()?;
         let centres: Vec<[f64; 2]> = circles.iter().map(|c| c.centre).collect();
         let radii: Vec<f64> = circles.iter().map(|c| c.radius).collect();
         let centres =
@@ -141,7 +169,7 @@ impl Microstructure {
     /// The phase image (ny, nx) of 0 (matrix) and 1 (inclusion), top row first (as an
     /// image is displayed), or None for circles.
     fn image<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<u8>>> {
-        let image = self.cell.geometry.image()?;
+        let image = self.plane()?.geometry.image()?;
         let (nx, ny) = (image.nx, image.ny);
         let top_down = numpy::ndarray::Array2::from_shape_fn((ny, nx), |(row, i)| {
             image.label(i, ny - 1 - row)
@@ -160,11 +188,12 @@ impl Microstructure {
         ny: Option<usize>,
     ) -> PyResult<Bound<'py, PyArray2<u8>>> {
         let image = guarded(|| {
+            let cell = self.domain.plane()?;
             let ny = match ny {
                 Some(ny) => ny,
-                None => demhom::stages::fft::pixels::grid_shape(&self.cell, nx)?.1,
+                None => demhom::stages::fft::pixels::grid_shape(cell, nx)?.1,
             };
-            self.cell.geometry.pixelate(nx, ny)
+            cell.geometry.pixelate(nx, ny)
         })
         .map_err(to_py)?;
         let ny = image.ny;
@@ -175,12 +204,16 @@ impl Microstructure {
     }
     /// The geometry as the JSON of `demhom microstructure --out FILE.json`.
     fn to_json(&self) -> PyResult<String> {
-        serde_json::to_string(&*self.cell.geometry)
-            .map_err(|e| PyValueError::new_err(e.to_string()))
+        match &self.domain {
+            Domain::Plane(c) => serde_json::to_string(&*c.geometry),
+            Domain::Solid(c) => serde_json::to_string(c),
+        }
+        .map_err(|e| PyValueError::new_err(e.to_string()))
     }
     fn __repr__(&self) -> String {
+        let lz = self.lz().map(|z| format!(", lz={z}")).unwrap_or_default();
         format!(
-            "Microstructure(kind='{}', lx={}, ly={}, fraction={:.6})",
+            "Microstructure(kind='{}', lx={}, ly={}{lz}, fraction={:.6})",
             self.kind(),
             self.lx(),
             self.ly(),
@@ -193,13 +226,44 @@ impl Microstructure {
 /// `demhom config --print-default`).
 #[pyfunction]
 fn microstructure_from_spec(spec_json: &str) -> PyResult<Microstructure> {
-    let cell = guarded(|| {
+    let domain = guarded(|| {
         let spec: demhom::stages::microstructure::CellSpec =
             serde_json::from_str(spec_json).map_err(|e| Error::invalid(format!("cell: {e}")))?;
-        spec.build()
+        spec.build_domain()
     })
     .map_err(to_py)?;
-    Ok(Microstructure { cell })
+    Ok(Microstructure { domain })
+}
+
+/// A box from a voxel image `labels` (nz, ny, nx), 0 matrix and 1 inclusion, of cubic
+/// voxels of side `voxel_size` (m).
+#[pyfunction]
+fn microstructure_from_volume(
+    labels: PyReadonlyArray3<'_, u8>,
+    voxel_size: f64,
+) -> PyResult<Microstructure> {
+    use demhom::core::box_cell::{BoxGeometry, BoxMicrostructure, Cell3d, VoxelBox, VoxelImage};
+    let labels = labels.as_array();
+    let (nz, ny, nx) = labels.dim();
+    let domain = guarded(|| {
+        demhom::core::error::require_positive("voxel size", voxel_size)?;
+        // Standard (C) order of (nz, ny, nx) is x fastest, the box's order.
+        let image = VoxelImage {
+            shape: [nx, ny, nz],
+            labels: labels.iter().copied().collect(),
+        };
+        let cell = Cell3d {
+            microstructure: BoxMicrostructure::Voxels,
+            geometry: Arc::new(BoxGeometry::Voxels(VoxelBox {
+                periods: [nx, ny, nz].map(|m| m as f64 * voxel_size),
+                image,
+            })),
+        };
+        cell.validate()?;
+        Ok(Domain::Solid(cell))
+    })
+    .map_err(to_py)?;
+    Ok(Microstructure { domain })
 }
 
 /// A cell of circles: `centres` (n, 2) and `radii` (n,) in m, periods `lx`, `ly` (m).
@@ -258,15 +322,15 @@ fn microstructure_from_image(
 }
 
 fn cell_of(geometry: PeriodicCell, thickness: f64) -> PyResult<Microstructure> {
-    let cell = guarded(|| {
+    let domain = guarded(|| {
         demhom::core::error::require_positive("cell lx", geometry.lx)?;
         demhom::core::error::require_positive("cell ly", geometry.ly)?;
         demhom::core::error::require_positive("thickness", thickness)?;
         geometry.validate()?;
-        Ok(Cell::new(Kind::File, geometry, thickness))
+        Ok(Domain::Plane(Cell::new(Kind::File, geometry, thickness)))
     })
     .map_err(to_py)?;
-    Ok(Microstructure { cell })
+    Ok(Microstructure { domain })
 }
 
 /// Merges `overrides` into `base` key by key (objects recursively, anything else
@@ -362,20 +426,20 @@ fn setup(
     config_file: Option<PathBuf>,
     overrides: Option<String>,
     options: &[String],
-) -> demhom::Result<(Config, demhom::core::case::Problem, Vec<u64>, Cell)> {
+) -> demhom::Result<(Config, demhom::core::case::Problem, Vec<u64>, Domain)> {
     let mut config = configuration(config_file, overrides.as_deref())?;
     let file_cell = config.cell.clone();
     let (problem, seeds) = apply_options(problem, method, options, &mut config)?;
-    let cell = match microstructure {
+    let domain = match microstructure {
         Some(_) if config.cell != file_cell => {
             return Err(Error::invalid(
                 "the cell is given twice: as a Microstructure and by cell settings",
             ))
         }
-        Some(m) => m.cell.clone(),
-        None => guarded(|| config.cell())?,
+        Some(m) => m.domain.clone(),
+        None => guarded(|| config.domain())?,
     };
-    Ok((config, problem, seeds, cell))
+    Ok((config, problem, seeds, domain))
 }
 
 /// Solves `problem` with `method` at `contrasts` (empty: the configuration's sweep) on
@@ -394,7 +458,7 @@ fn solve(
     overrides: Option<String>,
     options: Vec<String>,
 ) -> PyResult<Vec<String>> {
-    let (config, problem, seeds, cell) = setup(
+    let (config, problem, seeds, domain) = setup(
         problem,
         method,
         microstructure.as_deref(),
@@ -404,7 +468,6 @@ fn solve(
     )
     .map_err(to_py)?;
     let context = context();
-    let domain = demhom::core::case::Domain::Plane(cell.clone());
     let request = Request {
         config: &config,
         domain: &domain,
@@ -466,7 +529,7 @@ fn fields<'py>(
 ) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
     use demhom::core::fields::FieldKind;
     use pyo3::types::PyDict;
-    let (config, problem, seeds, cell) = setup(
+    let (config, problem, seeds, domain) = setup(
         problem,
         method,
         microstructure.as_deref(),
@@ -482,7 +545,6 @@ fn fields<'py>(
     }
     let context = context();
     let contrasts = [contrast];
-    let domain = demhom::core::case::Domain::Plane(cell.clone());
     let request = Request {
         config: &config,
         domain: &domain,
@@ -702,6 +764,7 @@ fn _demhom(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(microstructure_from_spec, m)?)?;
     m.add_function(wrap_pyfunction!(microstructure_from_circles, m)?)?;
     m.add_function(wrap_pyfunction!(microstructure_from_image, m)?)?;
+    m.add_function(wrap_pyfunction!(microstructure_from_volume, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(fields, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;

@@ -314,3 +314,23 @@ def test_a_suite_stops_between_instances_on_interrupt(tmp_path):
     summary = demhom.run_suite(str(suite), tmp_path / "out")
     assert summary["failed"] == []
     assert 1 <= summary["reused"] < 6 and summary["reused"] + summary["computed"] == 6
+
+
+def test_a_voxel_array_is_the_box_of_its_voxels():
+    # The centre voxels of the simple cubic array at 16^3, given as a numpy array of
+    # phases, are the box the FFT solves for `sc` on centre voxels: the same tensor.
+    n, f = 16, 0.3
+    radius = (3 * f / (4 * math.pi)) ** (1 / 3)
+    centres = (np.arange(n) + 0.5) / n - 0.5
+    z, y, x = np.meshgrid(centres, centres, centres, indexing="ij")
+    inside = x**2 + y**2 + z**2 < radius**2
+    box = demhom.volume(inside, 1.0 / n)
+    assert box.dim == 3 and box.lz == pytest.approx(1.0) and box.thickness is None
+    assert box.fraction == pytest.approx(inside.mean(), abs=1e-15)
+    settings = dict(resolution=n, pixels="centre", fft={"box": {"refine_check": False}})
+    voxels = demhom.solve("thermal", "fft", 10, inside, voxel_size=1.0 / n, **settings)[0]
+    array = demhom.solve("thermal", "fft", 10, "sc", fraction=f, side=1.0, **settings)[0]
+    assert voxels["dim"] == 3
+    assert np.allclose(voxels["tensor"], array["tensor"], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError):
+        demhom.solve("thermal", "fft", 10, inside)
