@@ -90,15 +90,21 @@ fn arrays3d_quick_profile_agrees_with_the_multipole_solution() {
                 assert!(estimate > 0.0 && estimate < band * num(r, "mean"), "{r:?}");
             }
         }
+        // The voxel elements at 32 voxels: above the exact value (a conforming element),
+        // within 3.2e-2 of it (measured at most 2.5e-2, FCC).
+        let voxel = base_rows(&rows, micro, "fem-voxel", "thermal");
+        assert_eq!(voxel.len(), 1, "{micro} fem-voxel");
+        let err = num(voxel[0], "rel_error");
+        assert!(err > 0.0 && err < 3.2e-2, "{micro} fem-voxel: {err}");
         let shear = base_rows(&rows, micro, "fft", "shear");
         assert_eq!(shear.len(), 1, "{micro} shear");
         assert_eq!(shear[0]["reference"], "fft-fine");
         assert!(num(shear[0], "rel_error").abs() < 1e-2, "{:?}", shear[0]);
         assert!(
             base_rows(&rows, micro, "hashin", "thermal").len() == 1
-                && rows
-                    .iter()
-                    .all(|r| !r["method"].starts_with("dem") && !r["method"].starts_with("fem")),
+                && rows.iter().all(|r| !r["method"].starts_with("dem")
+                    && !r["method"].starts_with("fem-p")
+                    && r["method"] != "fem"),
             "the models are planned, the 2D methods are not"
         );
     }
