@@ -5,7 +5,7 @@
 CARGO ?= cargo
 OUT ?= reports
 
-SUITES ?= paper arrays random arrays3d
+SUITES ?= paper arrays random arrays3d spheres
 
 PYTHON ?= python3
 # The folder cargo builds into (CARGO_TARGET_DIR and cargo's configuration included),

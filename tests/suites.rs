@@ -112,6 +112,35 @@ fn arrays3d_quick_profile_agrees_with_the_multipole_solution() {
     assert!(report.contains("multipole"), "{report}");
 }
 
+/// The `spheres` suite's quick profile (two random boxes of 20 spheres at f = 0.2,
+/// c = 10): the FFT at 32 voxels and the voxel elements at 32 within their quick bands of
+/// the FFT at 48 (the reference, with its estimate), the conductivity between the
+/// Hashin-Shtrikman bounds, and the box of each seed drawn.
+#[test]
+fn spheres_quick_profile_agrees_with_the_finer_fft_within_the_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let run = demhom(&["reproduce", "--suite", "spheres", "--quick", "--out", out]);
+    assert!(run.status.success(), "{}", text(&run));
+    let rows = values(dir.path());
+    for (method, band) in [("fft", 6e-3), ("fem-voxel", 5e-2)] {
+        let thermal = base_rows(&rows, "spheres-0.2", method, "thermal");
+        assert_eq!(thermal.len(), 1, "{method}: one ensemble row");
+        let r = thermal[0];
+        assert_eq!(r["reference"], "fft-fine");
+        assert_eq!(num(r, "n"), 2.0, "{r:?}");
+        assert!(num(r, "rel_error").abs() < band, "{method}: {r:?}");
+    }
+    let mean = |method: &str| {
+        num(
+            base_rows(&rows, "spheres-0.2", method, "thermal")[0],
+            "mean",
+        )
+    };
+    assert!(mean("hs-lower") <= mean("fft") && mean("fft") <= mean("hs-upper"));
+    assert!(dir.path().join("microstructure_spheres-0.2.png").exists());
+}
+
 #[test]
 fn arrays_quick_profile_agrees_with_the_exact_array_conductivity() {
     let dir = tempfile::tempdir().unwrap();
@@ -503,7 +532,7 @@ fn the_paper_suite_is_the_plain_reproduction() {
     }
     let listed = demhom(&["suites"]);
     let listed = String::from_utf8_lossy(&listed.stdout).to_string();
-    for name in ["paper", "arrays", "random", "arrays3d"] {
+    for name in ["paper", "arrays", "random", "arrays3d", "spheres"] {
         assert!(listed.lines().any(|l| l.starts_with(name)), "{listed}");
     }
     let listed = demhom(&["reproduce", "--list-suites"]);

@@ -29,11 +29,12 @@ use methods::{build_methods, Variant};
 use output::write_suite_outputs;
 
 /// The suites shipped with demhom: (name, TOML text).
-pub const BUNDLED: [(&str, &str); 4] = [
+pub const BUNDLED: [(&str, &str); 5] = [
     ("paper", include_str!("../../../suites/paper.toml")),
     ("arrays", include_str!("../../../suites/arrays.toml")),
     ("random", include_str!("../../../suites/random.toml")),
     ("arrays3d", include_str!("../../../suites/arrays3d.toml")),
+    ("spheres", include_str!("../../../suites/spheres.toml")),
 ];
 
 /// A suite and the folder its external commands run in.
