@@ -120,8 +120,9 @@ pub fn random_spheres(side: f64, spec: &RandomSpheres) -> Result<RandomBox> {
     let mut centres: Vec<[f64; 3]> = (0..n)
         .map(|_| [0; 3].map(|_| length * rng.uniform()))
         .collect();
-    let radius_box =
-        length * (3.0 * spec.fraction / (4.0 * std::f64::consts::PI * n as f64)).cbrt();
+    // The radius in units of the box side, shared by the box units and the metres.
+    let unit_radius = (3.0 * spec.fraction / (4.0 * std::f64::consts::PI * n as f64)).cbrt();
+    let radius_box = length * unit_radius;
     let target = 2.0 * radius_box * (1.0 + 0.5 * spec.min_gap) * (1.0 + HARD_CORE_MARGIN);
     let offset = |a: [f64; 3], b: [f64; 3]| -> f64 {
         let mut sum = 0.0;
@@ -194,7 +195,7 @@ pub fn random_spheres(side: f64, spec: &RandomSpheres) -> Result<RandomBox> {
         }
     }
     let to_metres = side / length;
-    let radius = side * (3.0 * spec.fraction / (4.0 * std::f64::consts::PI * n as f64)).cbrt();
+    let radius = side * unit_radius;
     let spheres = centres
         .iter()
         .map(|c| Sphere {

@@ -527,9 +527,16 @@ fn read_vtk(bytes: &[u8]) -> Result<RawVolume> {
 /// shape (nz, ny, nx) in C order: it reads back as the same labels.
 pub fn write_npy(path: &Path, image: &VoxelImage) -> Result<()> {
     let [nx, ny, nz] = image.shape;
-    let mut header =
+    let header =
         format!("{{'descr': '|u1', 'fortran_order': False, 'shape': ({nz}, {ny}, {nx}), }}");
-    // Magic (6) + version (2) + length (2) + header + newline, padded to 64 bytes.
+    crate::core::io::write_atomic(path, &npy_bytes(&header, &image.labels))
+}
+
+/// A version 1.0 `.npy` file of the header dictionary `header` and the array bytes
+/// `data`: magic (6) + version (2) + length (2) + header padded with spaces and ended by
+/// a newline so that the data start at a multiple of 64 bytes.
+fn npy_bytes(header: &str, data: &[u8]) -> Vec<u8> {
+    let mut header = header.to_string();
     while (10 + header.len() + 1) % 64 != 0 {
         header.push(' ');
     }
@@ -537,8 +544,8 @@ pub fn write_npy(path: &Path, image: &VoxelImage) -> Result<()> {
     let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
     bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
     bytes.extend_from_slice(header.as_bytes());
-    bytes.extend_from_slice(&image.labels);
-    crate::core::io::write_atomic(path, &bytes)
+    bytes.extend_from_slice(data);
+    bytes
 }
 
 #[cfg(test)]
@@ -632,23 +639,16 @@ mod tests {
         assert_eq!(c, a);
         // Float64 .npy in Fortran order (z fastest), voxel size from the reading.
         let npy = dir.path().join("scan.npy");
-        let mut header =
-            String::from("{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3, 4), }");
-        while (10 + header.len() + 1) % 64 != 0 {
-            header.push(' ');
-        }
-        header.push('\n');
-        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-        bytes.extend_from_slice(header.as_bytes());
+        let mut data = Vec::new();
         for x in 0..nx {
             for y in 0..ny {
                 for z in 0..nz {
-                    bytes.extend_from_slice(&grey(x, y, z).to_le_bytes());
+                    data.extend_from_slice(&grey(x, y, z).to_le_bytes());
                 }
             }
         }
-        std::fs::write(&npy, bytes).unwrap();
+        let header = "{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3, 4), }";
+        std::fs::write(&npy, npy_bytes(header, &data)).unwrap();
         let d = read_volume(
             &npy,
             &VolumeReading {
@@ -685,17 +685,8 @@ mod tests {
         let message = read_volume(&raw, &reading(0.5)).unwrap_err().to_string();
         assert!(message.contains("labels"), "{message}");
         let npy = dir.path().join("flat.npy");
-        let mut header =
-            String::from("{'descr': '|u1', 'fortran_order': False, 'shape': (3, 4), }");
-        while (10 + header.len() + 1) % 64 != 0 {
-            header.push(' ');
-        }
-        header.push('\n');
-        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-        bytes.extend_from_slice(header.as_bytes());
-        bytes.extend_from_slice(&[0u8; 12]);
-        std::fs::write(&npy, bytes).unwrap();
+        let header = "{'descr': '|u1', 'fortran_order': False, 'shape': (3, 4), }";
+        std::fs::write(&npy, npy_bytes(header, &[0u8; 12])).unwrap();
         let message = read_volume(&npy, &reading(0.5)).unwrap_err().to_string();
         assert!(message.contains("3D array"), "{message}");
         let labels = dir.path().join("labels.npy");
