@@ -8,9 +8,11 @@
 //! Failures are reported to every waiting caller and are not kept, so a later request
 //! tries again.
 //!
-//! Safe under rayon: a worker that computes a value and, through work stealing inside a
-//! nested parallel loop, meets a request for the same value on its own stack computes
-//! it directly instead of waiting for itself (the same inputs give the same bits).
+//! Safe under rayon: a rayon worker never blocks on a value another thread is
+//! computing. Through work stealing, the request may sit on top of a job the owner's
+//! nested parallel loop is waiting for, so the worker computes the value itself and the
+//! first finished value is kept (the same inputs give the same bits). Threads outside
+//! rayon wait for the owner.
 
 use std::any::{Any, TypeId};
 use std::collections::HashMap;
@@ -30,6 +32,19 @@ struct SlotState {
 }
 
 type Slot = Arc<SlotState>;
+
+/// Clears the owner of a slot when its computation ends, even by a panic.
+struct Release<'a>(&'a SlotState);
+
+impl Drop for Release<'_> {
+    fn drop(&mut self) {
+        *self
+            .0
+            .computing
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner()) = None;
+    }
+}
 
 /// The shared intermediate results of one run (see the module documentation). Cheap to
 /// create; share one per run through an [`Arc`].
@@ -68,27 +83,70 @@ impl RunContext {
             .entry(slot_key.clone())
             .or_default()
             .clone();
-        let me = std::thread::current().id();
-        let computing_here = *slot
-            .computing
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner())
-            == Some(me);
-        if computing_here {
-            return compute().map(Arc::new);
+        if let Some(outcome) = slot.value.get() {
+            return self.finish(&slot_key, &slot, outcome);
         }
-        let outcome = slot.value.get_or_init(|| {
-            let set = |who| {
-                *slot
+        let me = std::thread::current().id();
+        let owner = {
+            let mut computing = slot
+                .computing
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+            let owner = *computing;
+            if owner.is_none() {
+                *computing = Some(me);
+            }
+            owner
+        };
+        let outcome = match owner {
+            None => {
+                // This thread owns the computation (unless the previous owner finished
+                // between the check above and the claim).
+                let _release = Release(&slot);
+                if slot.value.get().is_none() {
+                    let value = compute().map(|v| Arc::new(v) as Value);
+                    let _ = slot.value.set(value);
+                }
+                slot.value.get().expect("the owner has filled the slot")
+            }
+            // On the owner's own stack, or on a rayon worker: compute here rather than
+            // wait. A rayon worker must never block on a value computed under rayon,
+            // since the owner may be waiting for a job that sits below this request on
+            // the worker's stack. The first finished value is kept; the same inputs
+            // give the same bits.
+            Some(id) if id == me || rayon::current_thread_index().is_some() => {
+                let value = compute().map(|v| Arc::new(v) as Value);
+                let _ = slot.value.set(value);
+                slot.value.get().expect("the slot has been filled")
+            }
+            // Any other thread holds no rayon job and can wait for the owner, and takes
+            // over if the owner gave up (a panic).
+            Some(_) => loop {
+                if let Some(outcome) = slot.value.get() {
+                    break outcome;
+                }
+                let abandoned = slot
                     .computing
                     .lock()
-                    .unwrap_or_else(|poisoned| poisoned.into_inner()) = who;
-            };
-            set(Some(me));
-            let value = compute().map(|v| Arc::new(v) as Value);
-            set(None);
-            value
-        });
+                    .unwrap_or_else(|poisoned| poisoned.into_inner())
+                    .is_none();
+                if abandoned && slot.value.get().is_none() {
+                    return self.get_or_compute(key, compute);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            },
+        };
+        self.finish(&slot_key, &slot, outcome)
+    }
+
+    /// The typed value of a filled slot; a failure also empties the slot, so that a
+    /// later request tries again.
+    fn finish<T: Any + Send + Sync>(
+        &self,
+        slot_key: &SlotKey,
+        slot: &Slot,
+        outcome: &Result<Value>,
+    ) -> Result<Arc<T>> {
         match outcome {
             Ok(value) => Ok(value
                 .clone()
@@ -99,8 +157,8 @@ impl RunContext {
                     .slots
                     .lock()
                     .unwrap_or_else(|poisoned| poisoned.into_inner());
-                if slots.get(&slot_key).is_some_and(|s| Arc::ptr_eq(s, &slot)) {
-                    slots.remove(&slot_key);
+                if slots.get(slot_key).is_some_and(|s| Arc::ptr_eq(s, slot)) {
+                    slots.remove(slot_key);
                 }
                 Err(e.duplicate())
             }
@@ -182,5 +240,45 @@ mod tests {
         assert!(values.iter().all(|&v| v == 499_500));
         assert!(calls.load(Ordering::SeqCst) >= 1);
         assert_eq!(ctx.count::<u64>(), 1);
+    }
+
+    /// The owner's nested join waits for a job that a second worker stole and that asks
+    /// for the same value: the worker must compute it rather than wait (which would
+    /// block both threads for ever).
+    #[test]
+    fn a_stolen_job_asking_for_the_value_being_computed_does_not_deadlock() {
+        use std::sync::atomic::AtomicBool;
+        let (done, outcome) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(2)
+                .build()
+                .expect("a pool of two threads");
+            let ctx = RunContext::default();
+            let value = pool.install(|| {
+                ctx.get_or_compute("v", || {
+                    let stolen = AtomicBool::new(false);
+                    // The first half spins until the second half has been stolen by the
+                    // other worker, which then asks for the value being computed.
+                    let ((), inner) = rayon::join(
+                        || {
+                            while !stolen.load(Ordering::SeqCst) {
+                                std::hint::spin_loop();
+                            }
+                        },
+                        || {
+                            stolen.store(true, Ordering::SeqCst);
+                            *ctx.get_or_compute("v", || Ok(5_u32)).unwrap()
+                        },
+                    );
+                    Ok(inner)
+                })
+            });
+            let _ = done.send(value.map(|v| *v));
+        });
+        let value = outcome
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("the request finished within a minute (no deadlock)");
+        assert_eq!(value.unwrap(), 5);
     }
 }
