@@ -1,9 +1,13 @@
 //! Readers of segmented 3D voxel images ([`VoxelBox`]): numpy `.npy`, raw `.raw` with a
-//! JSON sidecar, and legacy VTK structured points `.vtk`.
+//! JSON sidecar, legacy VTK structured points `.vtk`, and multi-page TIFF stacks
+//! `.tif`/`.tiff`.
 //!
 //! Axes: voxel (i, j, k) sits at ((i + 1/2) h, (j + 1/2) h, (k + 1/2) h) with x fastest
 //! in the files' flat order; a numpy array is indexed `[z][y][x]` (shape `(nz, ny, nx)`,
-//! C order, or the same axes in Fortran order).
+//! C order, or the same axes in Fortran order). A TIFF stack holds one z slice per page,
+//! page k at z index k, and row j of a page at y index j: the array `tifffile.imread`
+//! gives, so a stack and its `.npy` read as the same box. (A single 2D image is drawn top
+//! row first, y up; the rows of a stack are not flipped.)
 //!
 //! Values. An image whose values are all 0 or 1 (any type) is a label image: 1 is
 //! inclusion. Otherwise the values are grey levels: 8- and 16-bit integers over their
@@ -36,9 +40,13 @@ pub struct VolumeReading {
     pub scale: Option<PixelScale>,
 }
 
-/// True when `path` names a voxel image by its extension (`.npy`, `.raw`, `.vtk`).
+/// True when `path` names a voxel image by its extension (`.npy`, `.raw`, `.vtk`,
+/// `.tif`, `.tiff`).
 pub fn is_volume(path: &Path) -> bool {
-    matches!(extension(path).as_str(), "npy" | "raw" | "vtk")
+    matches!(
+        extension(path).as_str(),
+        "npy" | "raw" | "vtk" | "tif" | "tiff"
+    )
 }
 
 fn extension(path: &Path) -> String {
@@ -120,9 +128,10 @@ pub fn read_volume(path: &Path, reading: &VolumeReading) -> Result<VoxelBox> {
         "npy" => read_npy(&bytes),
         "raw" => read_raw(path, &bytes),
         "vtk" => read_vtk(&bytes),
+        "tif" | "tiff" => read_tiff(&bytes),
         other => Err(Error::invalid(format!(
-            "unknown voxel image kind '.{other}': expected .npy, .raw (with a JSON sidecar) \
-             or .vtk"
+            "unknown voxel image kind '.{other}': expected .npy, .raw (with a JSON sidecar), \
+             .vtk or a .tif stack"
         ))),
     }
     .map_err(|e| match e {
@@ -523,6 +532,78 @@ fn read_vtk(bytes: &[u8]) -> Result<RawVolume> {
     })
 }
 
+/// A multi-page TIFF stack of grey pages (8, 16, 32 or 64-bit integers or floats, one
+/// sample per pixel, uncompressed, deflate or LZW): page k is the z slice k, all pages of
+/// one size. TIFF resolution tags are not read: the voxel size comes from the options.
+fn read_tiff(bytes: &[u8]) -> Result<RawVolume> {
+    use tiff::decoder::{Decoder, DecodingResult};
+    let bad = |e: tiff::TiffError| Error::invalid(format!("not a readable TIFF stack: {e}"));
+    let mut decoder = Decoder::new(std::io::Cursor::new(bytes)).map_err(bad)?;
+    let (nx, ny) = decoder.dimensions().map_err(bad)?;
+    let (nx, ny) = (nx as usize, ny as usize);
+    let mut values = Vec::new();
+    let mut sample = None;
+    let mut nz = 0;
+    loop {
+        let page = decoder.dimensions().map_err(bad)?;
+        if page != (nx as u32, ny as u32) {
+            return Err(Error::invalid(format!(
+                "page {nz} is {} x {} pixels, page 0 {nx} x {ny}: a stack has pages of one size",
+                page.0, page.1
+            )));
+        }
+        let colour = decoder.colortype().map_err(bad)?;
+        if !matches!(colour, tiff::ColorType::Gray(8 | 16 | 32 | 64)) {
+            return Err(Error::invalid(format!(
+                "page {nz} is {colour:?}: a voxel stack has grey pages of 8, 16, 32 or 64 bits"
+            )));
+        }
+        let (kind, page_values): (Sample, Vec<f64>) = match decoder.read_image().map_err(bad)? {
+            DecodingResult::U8(v) => (Sample::U8, v.into_iter().map(f64::from).collect()),
+            DecodingResult::I8(v) => (Sample::I8, v.into_iter().map(f64::from).collect()),
+            DecodingResult::U16(v) => (Sample::U16, v.into_iter().map(f64::from).collect()),
+            DecodingResult::I16(v) => (Sample::I16, v.into_iter().map(f64::from).collect()),
+            DecodingResult::U32(v) => (Sample::U32, v.into_iter().map(f64::from).collect()),
+            DecodingResult::I32(v) => (Sample::I32, v.into_iter().map(f64::from).collect()),
+            DecodingResult::U64(v) => (Sample::U64, v.into_iter().map(|x| x as f64).collect()),
+            DecodingResult::I64(v) => (Sample::I64, v.into_iter().map(|x| x as f64).collect()),
+            DecodingResult::F32(v) => (Sample::F32, v.into_iter().map(f64::from).collect()),
+            DecodingResult::F64(v) => (Sample::F64, v),
+            DecodingResult::F16(v) => (
+                Sample::F32,
+                v.into_iter().map(|x| f64::from(f32::from(x))).collect(),
+            ),
+        };
+        if sample.is_some_and(|s| s != kind) {
+            return Err(Error::invalid(format!(
+                "page {nz} holds {kind:?} samples, page 0 {:?}: a stack has one sample type",
+                sample.unwrap_or(kind)
+            )));
+        }
+        if page_values.len() != nx * ny {
+            return Err(Error::invalid(format!(
+                "page {nz} holds {} samples for {nx} x {ny} pixels (one sample per pixel)",
+                page_values.len()
+            )));
+        }
+        sample = Some(kind);
+        values.extend(page_values);
+        nz += 1;
+        if !decoder.more_images() {
+            break;
+        }
+        decoder.next_image().map_err(bad)?;
+    }
+    let shape = [nx, ny, nz];
+    check_shape(shape)?;
+    Ok(RawVolume {
+        shape,
+        values,
+        sample: sample.unwrap_or(Sample::U8),
+        voxel_size: None,
+    })
+}
+
 /// Writes `image` as a numpy `.npy` file of unsigned bytes (0 matrix, 1 inclusion),
 /// shape (nz, ny, nx) in C order: it reads back as the same labels.
 pub fn write_npy(path: &Path, image: &VoxelImage) -> Result<()> {
@@ -658,6 +739,28 @@ mod tests {
         )
         .unwrap();
         assert_eq!(d, a);
+        // A TIFF stack of 16-bit pages, one z slice per page, y the row index.
+        let tif = dir.path().join("scan.tif");
+        let mut file = std::fs::File::create(&tif).unwrap();
+        let mut encoder = tiff::encoder::TiffEncoder::new(&mut file).unwrap();
+        for z in 0..nz {
+            let page: Vec<u16> = (0..ny)
+                .flat_map(|y| (0..nx).map(move |x| (grey(x, y, z) * 65535.0).round() as u16))
+                .collect();
+            encoder
+                .write_image::<tiff::encoder::colortype::Gray16>(nx as u32, ny as u32, &page)
+                .unwrap();
+        }
+        drop(file);
+        let e = read_volume(
+            &tif,
+            &VolumeReading {
+                threshold: 0.4,
+                scale: Some(PixelScale::PixelSize(0.25)),
+            },
+        )
+        .unwrap();
+        assert_eq!(e, a);
     }
 
     /// Bad files get clear errors: no sidecar, a size mismatch, a 2D array, no voxel
