@@ -451,3 +451,89 @@ fn a_voxel_image_file_is_the_box_of_its_voxels() {
     let message = from_file.cell.build().unwrap_err().to_string();
     assert!(message.contains("3D box"), "{message}");
 }
+
+/// The voxel fields of a box (`Method::fields`, FFT on the SC array at 16^3, c = 10):
+/// shape (nz, ny, nx, components); the mean gradient or strain is the unit load to
+/// 1e-10; the mean flux is -Lambda G and the mean stress C E, Lambda and C the answer's
+/// tensor (to the solver tolerance, relative 1e-6); the fields obey the cubic symmetry
+/// of the array (the heat flux along y is even in x and z about the sphere's centre, to
+/// 1e-9 relative). The VTK file holds the same values: binary structured points of
+/// 17^3 points, each component as a big-endian double array.
+#[test]
+fn box_fields_have_the_voxel_shape_the_load_as_mean_and_the_answer_as_mean_flux() {
+    use demhom::core::fields::{vtk_bytes, FieldKind};
+    use demhom::stages::fft::FftMethod;
+    let n = 16;
+    let mut config = config(BoxMicrostructure::Sc, 0.3, n);
+    config.fft.box_grid.refine_check = false;
+    config.fft.tolerance = 1e-10;
+    let fft = FftMethod::new(config.fft.clone());
+    let domain = config.domain().unwrap();
+    let mean = |data: &[f64], width: usize, c: usize| {
+        data.iter().skip(c).step_by(width).sum::<f64>() / (data.len() / width) as f64
+    };
+    for (problem, load, column) in [
+        (Problem::Thermal, vec![0.0, 1.0, 0.0], 1),
+        (Problem::Shear, vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0], 5),
+    ] {
+        let case = config.case_on(domain.clone(), problem, 10.0).unwrap();
+        let answer = fft.solve(&case).unwrap();
+        let fields = fft.fields(&case).unwrap();
+        let (gradient, flux) = (&fields[0], &fields[1]);
+        let width = load.len();
+        assert_eq!(gradient.shape(), vec![n, n, n, width]);
+        assert!(matches!(gradient.kind, FieldKind::Voxels { nz: 16, .. }));
+        for (c, applied) in load.iter().enumerate() {
+            assert!((mean(&gradient.data, width, c) - applied).abs() < 1e-10);
+        }
+        // The answer's tensor column of the load, in the field's sign and units.
+        let tensor = answer.tensor.clone().unwrap();
+        let sign = if problem == Problem::Thermal {
+            -1.0
+        } else {
+            1.0
+        };
+        let scale = tensor[column][column].abs();
+        for (c, row) in tensor.iter().enumerate() {
+            let expected = sign * row[column];
+            let got = mean(&flux.data, width, c);
+            assert!(
+                (got - expected).abs() < 1e-6 * scale,
+                "{problem:?} component {c}: mean {got} against {expected}"
+            );
+        }
+        if problem == Problem::Thermal {
+            // The sphere sits at the box centre (voxel faces at k h, centre at n/2 h):
+            // voxel i and n-1-i are mirror images in x and in z.
+            let at = |x: usize, y: usize, z: usize| flux.data[((z * n + y) * n + x) * 3 + 1];
+            let scale = at(n / 2, n / 2, n / 2).abs();
+            for (x, y, z) in [(0, 3, 5), (2, 7, 1), (6, 11, 4)] {
+                assert!((at(x, y, z) - at(n - 1 - x, y, z)).abs() < 1e-9 * scale);
+                assert!((at(x, y, z) - at(x, y, n - 1 - z)).abs() < 1e-9 * scale);
+            }
+            let bytes = vtk_bytes(&fields, "sc").unwrap();
+            let text = String::from_utf8_lossy(&bytes);
+            assert!(text.contains("DIMENSIONS 17 17 17") && text.contains("CELL_DATA 4096"));
+            let head = b"SCALARS heat_flux_qy double 1\nLOOKUP_TABLE default\n";
+            let at_data = bytes
+                .windows(head.len())
+                .position(|w| w == head)
+                .expect("the qy array")
+                + head.len();
+            let read: Vec<f64> = bytes[at_data..at_data + 8 * n * n * n]
+                .chunks_exact(8)
+                .map(|b| f64::from_be_bytes(b.try_into().unwrap()))
+                .collect();
+            let written: Vec<f64> = flux.data.iter().skip(1).step_by(3).copied().collect();
+            assert_eq!(read, written);
+            assert!(text.contains("VECTORS heat_flux double"));
+        }
+    }
+    // The voxel elements keep no fields: a clear refusal.
+    let mut nodal = config.fft.clone();
+    nodal.discretization = demhom::stages::fft::Discretization::Nodal;
+    nodal.box_grid.scheme = demhom::stages::fft::Scheme::Cg;
+    let case = config.case_on(domain, Problem::Thermal, 10.0).unwrap();
+    let message = FftMethod::new(nodal).fields(&case).unwrap_err().to_string();
+    assert!(message.contains("fourier"), "{message}");
+}

@@ -512,3 +512,53 @@ fn microstructure_writes_and_draws_a_box() {
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains(".json"));
 }
+
+/// `--fields DIR` writes, per contrast, the VTK file of the fields and a PNG map of each
+/// field (plane cell and box alike); a method without fields says so and fails.
+#[test]
+fn fields_are_written_as_vtk_and_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    for (cell, resolution) in [("square-array", "32"), ("bcc", "16")] {
+        let run = demhom(&[
+            "elastic",
+            "--test",
+            "shear",
+            "--method",
+            "fft",
+            "--microstructure",
+            cell,
+            "--resolution",
+            resolution,
+            "--fraction",
+            "0.3",
+            "--contrast",
+            "5",
+            "--fields",
+            out,
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let vtk = std::fs::read(dir.path().join("fft_shear_c5.vtk")).unwrap();
+        assert!(vtk.starts_with(b"# vtk DataFile Version 3.0"));
+        for field in ["strain", "stress"] {
+            let png = std::fs::read(dir.path().join(format!("fft_shear_c5_{field}.png"))).unwrap();
+            assert!(png.starts_with(b"\x89PNG"));
+        }
+    }
+    assert_clean_error(
+        &[
+            "thermal",
+            "--method",
+            "hashin",
+            "--contrast",
+            "5",
+            "--fields",
+            out,
+        ],
+        "gives no fields",
+    );
+}

@@ -51,7 +51,7 @@ fn by_name<'a>(fields: &'a [Fields], name: &str) -> &'a Fields {
 fn centres(f: &Fields) -> &[[f64; 2]] {
     match &f.kind {
         FieldKind::Particles { centres, .. } => centres,
-        FieldKind::Grid { .. } => panic!("{}: not a particle field", f.name),
+        _ => panic!("{}: not a particle field", f.name),
     }
 }
 

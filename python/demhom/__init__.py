@@ -324,16 +324,17 @@ def fields(
 ) -> List[Dict[str, Any]]:
     """The solution fields of one solve (same arguments as :func:`solve`, one contrast):
     the FFT's pixel fields (``temperature_gradient`` K/m and ``heat_flux`` W/m^2, or
-    ``strain`` and ``stress`` Pa, Voigt order xx, yy, xy with the engineering shear
-    strain) and the DEM's particle fields (``temperature`` K, or ``displacement`` m with
-    the rotation rad).
+    ``strain`` and ``stress`` Pa, Voigt order xx, yy, xy, or xx, yy, zz, yz, xz, xy on a
+    box, with the engineering shear strain) and the DEM's particle fields
+    (``temperature`` K, or ``displacement`` m with the rotation rad).
 
     Each field is a dict: ``name``, ``components`` (names in storage order), ``units``,
     ``data`` (numpy, float64: shape (ny, nx, components) on the pixel grid, row 0 at
-    y = 0, i.e. bottom-up unlike an image; shape (particles, components) on particles),
-    ``load`` and ``load_meaning`` (the macroscopic gradient or strain the field answers,
-    or the imposed boundary values of a test between walls), and ``lx``, ``ly``, ``nx``,
-    ``ny`` (grid) or ``centres`` (particles, 2) and ``radii`` (particles,) in m. The
+    y = 0, i.e. bottom-up unlike an image; shape (nz, ny, nx, components) on the voxels of
+    a box; shape (particles, components) on particles), ``load`` and ``load_meaning``
+    (the macroscopic gradient or strain the field answers, or the imposed boundary values
+    of a test between walls), and ``lx``, ``ly``, ``nx``, ``ny`` (grid; with ``lz``,
+    ``nz`` on a box) or ``centres`` (particles, 2) and ``radii`` (particles,) in m. The
     arrays own the library's buffers: nothing is copied. Methods without fields (the
     FE and the analytical models) raise ``ValueError``.
     """

@@ -579,6 +579,21 @@ fn fields<'py>(
                 dict.set_item("lx", lx)?;
                 dict.set_item("ly", ly)?;
             }
+            FieldKind::Voxels {
+                nx,
+                ny,
+                nz,
+                lx,
+                ly,
+                lz,
+            } => {
+                dict.set_item("nx", nx)?;
+                dict.set_item("ny", ny)?;
+                dict.set_item("nz", nz)?;
+                dict.set_item("lx", lx)?;
+                dict.set_item("ly", ly)?;
+                dict.set_item("lz", lz)?;
+            }
             FieldKind::Particles { centres, radii } => {
                 let flat: Vec<f64> = centres.iter().flatten().copied().collect();
                 let centres = numpy::ndarray::Array2::from_shape_vec((centres.len(), 2), flat)

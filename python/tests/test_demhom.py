@@ -280,6 +280,30 @@ def test_fft_fields_have_the_documented_shapes_and_the_applied_means():
     assert np.allclose(strain["data"].reshape(-1, 3).mean(axis=0), strain["load"], rtol=0, atol=1e-10)
 
 
+def test_box_fields_are_voxel_arrays_with_the_applied_means():
+    # A 3D array of phases in, numpy fields of shape (nz, ny, nx, components) out.
+    n = 12
+    centres = (np.arange(n) + 0.5) / n - 0.5
+    z, y, x = np.meshgrid(centres, centres, centres, indexing="ij")
+    inside = (x**2 + (y / 0.8) ** 2 + (z / 1.2) ** 2) < 0.35**2
+    gradient, flux = demhom.fields("thermal", "fft", 10, inside, voxel_size=1.0 / n, resolution=n)
+    assert gradient["data"].shape == (n, n, n, 3) and (gradient["nz"], gradient["lz"]) == (n, pytest.approx(1.0))
+    assert gradient["components"] == ["dT/dx", "dT/dy", "dT/dz"]
+    mean = gradient["data"].reshape(-1, 3).mean(axis=0)
+    assert np.allclose(mean, [0.0, 1.0, 0.0], rtol=0, atol=1e-9)
+    # Heat flows down the gradient: the mean flux along y is -lambda_yy, above the matrix's
+    # conductivity (30 W/(m K)) with conducting inclusions.
+    assert -flux["data"][..., 1].mean() > 30.0
+    # The same voxels as the index order says: the inclusion (y squeezed) is where the
+    # flux is strongest, at the centre of the box.
+    centre = flux["data"][n // 2, n // 2, n // 2, 1]
+    corner = flux["data"][0, 0, 0, 1]
+    assert -centre > -corner
+    strain, stress = demhom.fields("shear", "fft", 10, inside, voxel_size=1.0 / n, resolution=n)
+    assert strain["data"].shape == (n, n, n, 6) and stress["components"][5] == "sxy"
+    assert np.allclose(strain["data"].reshape(-1, 6).mean(axis=0), [0, 0, 0, 0, 0, 1], rtol=0, atol=1e-9)
+
+
 def test_dem_fields_are_particle_arrays_within_the_imposed_values():
     (temperature,) = [f for f in demhom.fields("thermal", "dem", 10, particles=300) if f["name"] == "temperature"]
     n = temperature["centres"].shape[0]

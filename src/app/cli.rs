@@ -64,6 +64,12 @@ pub struct CaseArgs {
     pub fft: crate::app::args::FftArgs,
     #[command(flatten)]
     pub fem: crate::app::args::FemArgs,
+    /// Also write the solution fields of each contrast into DIR (the FFT's pixel or voxel
+    /// fields, the DEM's particle fields; one more solve at the method's resolution): a
+    /// VTK file for ParaView, `<method>_<problem>_c<contrast>.vtk`, and a PNG map per
+    /// field of its component along the load (the mid z section of a box).
+    #[arg(long, value_name = "DIR")]
+    pub fields: Option<PathBuf>,
 }
 
 /// The subcommands.
@@ -264,7 +270,63 @@ fn run_cases(config: &Config, args: &CaseArgs, problem: Problem) -> Result<()> {
     for (at, e) in &outcome.errors {
         eprintln!("error: {at}: {e}");
     }
-    outcome.into_result().map(|_| ())
+    outcome.into_result()?;
+    match &args.fields {
+        Some(dir) => write_fields(&request, config, dir),
+        None => Ok(()),
+    }
+}
+
+/// Writes the fields of every case of `request` into `dir` (see `--fields`).
+fn write_fields(
+    request: &crate::app::solve::Request<'_>,
+    config: &Config,
+    dir: &std::path::Path,
+) -> Result<()> {
+    use crate::core::fields::{slice_figure, vtk_bytes};
+    if !request.seeds.is_empty() {
+        return Err(Error::invalid(
+            "--fields: fields belong to one packing: give --seed, not --seeds",
+        ));
+    }
+    let (method, cases) = crate::app::solve::prepare(request, config)?;
+    for case in &cases {
+        let fields = method.fields(case)?;
+        let stem = format!(
+            "{}_{}_c{}",
+            method.id(),
+            case.problem.name(),
+            if case.contrast.is_finite() {
+                case.contrast.to_string()
+            } else {
+                "inf".to_string()
+            }
+        );
+        let title = format!(
+            "demhom {} {} c = {}",
+            method.id(),
+            case.problem.name(),
+            case.contrast
+        );
+        let vtk = dir.join(format!("{stem}.vtk"));
+        crate::core::io::write_atomic(&vtk, &vtk_bytes(&fields, &title)?)?;
+        eprintln!("wrote {}", vtk.display());
+        for field in &fields {
+            // The component along the load (the unit macroscopic gradient or strain),
+            // else the first.
+            let component = if field.load.len() == field.width() {
+                (0..field.width())
+                    .max_by(|&a, &b| field.load[a].abs().total_cmp(&field.load[b].abs()))
+                    .unwrap_or(0)
+            } else {
+                0
+            };
+            let file = format!("{stem}_{}.png", field.name);
+            crate::report::render::render(&slice_figure(field, component, &file)?, dir)?;
+            eprintln!("wrote {}", dir.join(&file).display());
+        }
+    }
+    Ok(())
 }
 
 /// Prints result lines as JSON lines or as a table (with the seed columns `std` and

@@ -7,13 +7,20 @@
 //! - on a pixel grid ([`FieldKind::Grid`]): `(ny, nx, components)`, y the slow index;
 //!   pixel (ix, iy) covers [ix hx, (ix + 1) hx] x [iy hy, (iy + 1) hy] with hx = Lx / nx,
 //!   hy = Ly / ny (m), so value `data[(iy * nx + ix) * components + c]`;
+//! - on a voxel grid ([`FieldKind::Voxels`]): `(nz, ny, nx, components)`, z the slowest
+//!   index, value `data[((iz * ny + iy) * nx + ix) * components + c]`;
 //! - on particles ([`FieldKind::Particles`]): `(particles, components)`, particle k at
 //!   `centres[k]` with radius `radii[k]`, value `data[k * components + c]`.
 //!
-//! Conventions are the crate's: SI units, Voigt order (xx, yy, xy) with the engineering
-//! shear strain gamma_xy = 2 eps_xy, heat flux phi = -lambda grad T.
+//! Conventions are the crate's: SI units, Voigt order (xx, yy, xy) in 2D and
+//! (xx, yy, zz, yz, xz, xy) in 3D with the engineering shear strain gamma_xy = 2 eps_xy,
+//! heat flux phi = -lambda grad T.
+//!
+//! [`vtk_bytes`] writes the fields of one solve for ParaView, [`slice_figure`] draws one
+//! component over a plane (the grid, or the mid z section of a box).
 
 use crate::core::error::{Error, Result};
+use crate::core::figure::{Axis, ColourBar, ColourScale, Corner, Figure, Layer, Panel};
 
 /// Where the values of a field live.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +32,15 @@ pub enum FieldKind {
         lx: f64,
         ly: f64,
     },
+    /// The nx x ny x nz voxel grid of the periodic box [0, Lx] x [0, Ly] x [0, Lz] (m).
+    Voxels {
+        nx: usize,
+        ny: usize,
+        nz: usize,
+        lx: f64,
+        ly: f64,
+        lz: f64,
+    },
     /// The particles of a packing: centres (m) and radii (m), one per particle.
     Particles {
         centres: Vec<[f64; 2]>,
@@ -33,10 +49,11 @@ pub enum FieldKind {
 }
 
 impl FieldKind {
-    /// Values per component: nx ny pixels or the particle count.
+    /// Values per component: nx ny pixels, nx ny nz voxels or the particle count.
     pub fn points(&self) -> usize {
         match self {
             FieldKind::Grid { nx, ny, .. } => nx * ny,
+            FieldKind::Voxels { nx, ny, nz, .. } => nx * ny * nz,
             FieldKind::Particles { centres, .. } => centres.len(),
         }
     }
@@ -71,11 +88,12 @@ impl Fields {
         self.components.len()
     }
 
-    /// The shape of `data`: `[ny, nx, components]` on a grid, `[particles, components]`
-    /// on particles.
+    /// The shape of `data`: `[ny, nx, components]` on a grid, `[nz, ny, nx, components]`
+    /// on voxels, `[particles, components]` on particles.
     pub fn shape(&self) -> Vec<usize> {
         match &self.kind {
             FieldKind::Grid { nx, ny, .. } => vec![*ny, *nx, self.width()],
+            FieldKind::Voxels { nx, ny, nz, .. } => vec![*nz, *ny, *nx, self.width()],
             FieldKind::Particles { centres, .. } => vec![centres.len(), self.width()],
         }
     }
@@ -133,6 +151,222 @@ impl Fields {
 /// The names of a list of components.
 pub fn names(components: &[&str]) -> Vec<String> {
     components.iter().map(|c| c.to_string()).collect()
+}
+
+/// A VTK array name: letters, digits and `_` only (`dT/dx` becomes `dT_dx`).
+fn vtk_name(text: &str) -> String {
+    text.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// The legacy VTK file (ParaView) of the fields of one solve, which share one kind:
+/// - on pixels or voxels, binary structured points (big-endian doubles) with the values
+///   as cell data (a pixel is a cell one pixel thick in z);
+/// - on particles, an ASCII unstructured grid of vertex cells at the centres, with the
+///   radius and the values as point data.
+///
+/// Every component is a scalar array `<field>_<component>`; a field with one component
+/// per axis (a gradient or a flux) is also a vector array `<field>` (z = 0 in 2D).
+pub fn vtk_bytes(fields: &[Fields], title: &str) -> Result<Vec<u8>> {
+    let first = fields
+        .first()
+        .ok_or_else(|| Error::invalid("no field to write"))?;
+    for f in fields {
+        f.validate()?;
+        if f.kind != first.kind {
+            return Err(Error::invalid(format!(
+                "fields {} and {} live on different points: one file holds one solve",
+                first.name, f.name
+            )));
+        }
+    }
+    let title = title.replace('\n', " ");
+    match &first.kind {
+        FieldKind::Particles { centres, radii } => {
+            use crate::core::io::{cell_type, Field, UnstructuredGrid};
+            let mut grid = UnstructuredGrid {
+                points: centres.iter().map(|c| [c[0], c[1], 0.0]).collect(),
+                ..UnstructuredGrid::default()
+            };
+            for k in 0..centres.len() {
+                grid.push_cell(cell_type::VERTEX, vec![k]);
+            }
+            grid.point_data
+                .push(("radius".into(), Field::Scalar(radii.clone())));
+            for f in fields {
+                for (c, component) in f.components.iter().enumerate() {
+                    let name = format!("{}_{}", vtk_name(&f.name), vtk_name(component));
+                    grid.point_data
+                        .push((name, Field::Scalar(f.component(c).collect())));
+                }
+                if f.width() == 2 {
+                    let vectors = f.data.chunks(2).map(|v| [v[0], v[1], 0.0]).collect();
+                    grid.point_data
+                        .push((vtk_name(&f.name), Field::Vector(vectors)));
+                }
+            }
+            Ok(grid.to_vtk(&title)?.into_bytes())
+        }
+        kind => {
+            let (cells, periods, dim) = match *kind {
+                FieldKind::Grid { nx, ny, lx, ly } => ([nx, ny, 1], [lx, ly, lx / nx as f64], 2),
+                FieldKind::Voxels {
+                    nx,
+                    ny,
+                    nz,
+                    lx,
+                    ly,
+                    lz,
+                } => ([nx, ny, nz], [lx, ly, lz], 3),
+                FieldKind::Particles { .. } => unreachable!("handled above"),
+            };
+            let spacing: Vec<f64> = (0..3).map(|a| periods[a] / cells[a] as f64).collect();
+            let mut bytes = format!(
+                "# vtk DataFile Version 3.0\n{title}\nBINARY\nDATASET STRUCTURED_POINTS\n\
+                 DIMENSIONS {} {} {}\nORIGIN 0 0 0\nSPACING {:e} {:e} {:e}\nCELL_DATA {}\n",
+                cells[0] + 1,
+                cells[1] + 1,
+                cells[2] + 1,
+                spacing[0],
+                spacing[1],
+                spacing[2],
+                first.kind.points()
+            )
+            .into_bytes();
+            let mut push = |head: String, values: &mut dyn Iterator<Item = f64>| {
+                bytes.extend_from_slice(head.as_bytes());
+                for v in values {
+                    bytes.extend_from_slice(&v.to_be_bytes());
+                }
+                bytes.push(b'\n');
+            };
+            for f in fields {
+                for (c, component) in f.components.iter().enumerate() {
+                    let name = format!("{}_{}", vtk_name(&f.name), vtk_name(component));
+                    push(
+                        format!("SCALARS {name} double 1\nLOOKUP_TABLE default\n"),
+                        &mut f.component(c),
+                    );
+                }
+                if f.width() == dim {
+                    let mut vectors = f.data.chunks(dim).flat_map(|v| {
+                        let mut xyz = [0.0; 3];
+                        xyz[..dim].copy_from_slice(v);
+                        xyz
+                    });
+                    push(
+                        format!("VECTORS {} double\n", vtk_name(&f.name)),
+                        &mut vectors,
+                    );
+                }
+            }
+            Ok(bytes)
+        }
+    }
+}
+
+/// A map of component `component` of `field` as `file` (a PNG name): every pixel of a
+/// grid; the voxels of the mid z section (iz = nz / 2) of a box; the particles of a
+/// packing as disks to scale. Colours run blue (minimum) to red (maximum), with a colour
+/// bar; coordinates in m.
+pub fn slice_figure(field: &Fields, component: usize, file: &str) -> Result<Figure> {
+    field.validate()?;
+    let label = field.components.get(component).ok_or_else(|| {
+        Error::invalid(format!(
+            "field {} has {} components, not {}",
+            field.name,
+            field.width(),
+            component + 1
+        ))
+    })?;
+    let width = field.width();
+    let scale = ColourScale::BlueWhiteRed;
+    let (values, layer_of, extent, caption): (Vec<f64>, Box<dyn Fn(Vec<_>) -> Layer>, _, _) =
+        match &field.kind {
+            FieldKind::Grid { nx, ny, lx, ly } | FieldKind::Voxels { nx, ny, lx, ly, .. } => {
+                let (nx, ny) = (*nx, *ny);
+                let (offset, caption) = match field.kind {
+                    FieldKind::Voxels { nz, lz, .. } => {
+                        let iz = nz / 2;
+                        (
+                            iz * nx * ny,
+                            format!(
+                                "{} {label} ({}), section z = {:.4e} m",
+                                field.name,
+                                field.units,
+                                (iz as f64 + 0.5) * lz / nz as f64
+                            ),
+                        )
+                    }
+                    _ => (0, format!("{} {label} ({})", field.name, field.units)),
+                };
+                let values = (0..nx * ny)
+                    .map(|p| field.data[(offset + p) * width + component])
+                    .collect();
+                let (hx, hy) = (lx / nx as f64, ly / ny as f64);
+                let rings: Vec<Vec<[f64; 2]>> = (0..nx * ny)
+                    .map(|p| {
+                        let (ix, iy) = ((p % nx) as f64, (p / nx) as f64);
+                        crate::core::figure::rectangle(
+                            ix * hx,
+                            iy * hy,
+                            (ix + 1.0) * hx,
+                            (iy + 1.0) * hy,
+                        )
+                    })
+                    .collect();
+                let layer = move |fills| Layer::Polygons {
+                    rings: rings.clone(),
+                    fills,
+                    outline: None,
+                };
+                (values, Box::new(layer), [*lx, *ly], caption)
+            }
+            FieldKind::Particles { centres, radii } => {
+                let values = field.component(component).collect();
+                let (centres, radii) = (centres.clone(), radii.clone());
+                let (mut lx, mut ly) = (0.0_f64, 0.0_f64);
+                for (c, r) in centres.iter().zip(&radii) {
+                    lx = lx.max(c[0] + r);
+                    ly = ly.max(c[1] + r);
+                }
+                let layer = move |fills| Layer::Disks {
+                    centres: centres.clone(),
+                    radii: radii.clone(),
+                    fills,
+                    outline: None,
+                };
+                let caption = format!("{} {label} ({})", field.name, field.units);
+                (values, Box::new(layer), [lx, ly], caption)
+            }
+        };
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let fills = values
+        .iter()
+        .map(|v| scale.colour((v - lo) / span))
+        .collect();
+    let panel = Panel {
+        colour_bar: Some(ColourBar {
+            label: format!("{label} ({})", field.units),
+            lo,
+            hi: lo + span,
+            scale,
+        }),
+        legend: None,
+        ..Panel::chart(
+            &caption,
+            Axis::linear("x (m)", 0.0, extent[0]),
+            Axis::linear("y (m)", 0.0, extent[1]),
+            vec![layer_of(fills)],
+            Corner::UpperLeft,
+        )
+    };
+    let aspect = extent[1] / extent[0].max(f64::MIN_POSITIVE);
+    let height = (140.0 + 760.0 * aspect.clamp(0.3, 3.0)).round() as u32;
+    Ok(Figure::new(file, 940, height, vec![panel]))
 }
 
 #[cfg(test)]

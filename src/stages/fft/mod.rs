@@ -590,6 +590,9 @@ impl FftMethod {
     /// The answer to `case` and its solution fields, by the code path of
     /// [`Method::solve`] (the answer is the one `solve` returns): see [`FftMethod::fields`].
     pub fn solve_with_fields(&self, case: &Case) -> Result<(Effective, Vec<Fields>)> {
+        if let crate::core::case::Domain::Solid(cell) = &case.domain {
+            return self.box_with_fields(case, cell);
+        }
         if !self.config.discretization.is_fourier() {
             return Err(Error::invalid(format!(
                 "fft: fields are given for the fourier discretization only, not {} \
@@ -599,8 +602,15 @@ impl FftMethod {
         }
         let (eff, field) = self.solve_fourier(case, &mut Workspace::default(), true)?;
         let field = field.ok_or_else(|| Error::numerical("fft: the solve kept no field"))?;
-        let (nx, ny) = pixels::grid_shape(case.plane()?, self.config.resolution)?;
-        let fields = pixel_fields(case, (nx, ny), field)?;
+        let cell = case.plane()?;
+        let (nx, ny) = pixels::grid_shape(cell, self.config.resolution)?;
+        let kind = FieldKind::Grid {
+            nx,
+            ny,
+            lx: cell.lx(),
+            ly: cell.ly(),
+        };
+        let fields = grid_fields(case, kind, field)?;
         for f in &fields {
             f.validate()?;
         }
@@ -608,26 +618,48 @@ impl FftMethod {
     }
 }
 
-/// The unit macroscopic load of each problem's fields: the gradient (0, 1) K/m (heat
-/// along y, the direction of the DEM and FE tests and of the reported lambda_yy), the
-/// Voigt strain (1, 0, 0) (tension) and (0, 0, 1) (shear, gamma_xy = 1).
+/// The unit macroscopic load of each problem's fields on a plane cell: the gradient
+/// (0, 1) K/m (heat along y, the direction of the DEM and FE tests and of the reported
+/// lambda_yy), the Voigt strain (1, 0, 0) (tension) and (0, 0, 1) (shear, gamma_xy = 1).
 pub const FIELD_LOADS: [(&str, &[f64]); 3] = [
     ("thermal", &[0.0, 1.0]),
     ("tension", &[1.0, 0.0, 0.0]),
     ("shear", &[0.0, 0.0, 1.0]),
 ];
 
-/// The [`Fields`] of one solved load of `case` on the `nx` x `ny` grid (see
+/// The same loads on a box: the gradient (0, 1, 0) K/m, the Voigt strains
+/// (1, 0, 0, 0, 0, 0) and (0, 0, 0, 0, 0, 1) (gamma_xy = 1; order xx, yy, zz, yz, xz, xy).
+pub const BOX_FIELD_LOADS: [(&str, &[f64]); 3] = [
+    ("thermal", &[0.0, 1.0, 0.0]),
+    ("tension", &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    ("shear", &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
+];
+
+/// The unit load (component index of the solver's Mandel or gradient vector) whose
+/// fields [`FftMethod::fields`] returns: y for heat, xx for tension, xy for shear.
+fn field_load_index(problem: &Problem, dim: usize) -> usize {
+    match problem {
+        Problem::Thermal => 1,
+        Problem::Shear if dim == 3 => 5,
+        Problem::Shear => 2,
+        _ => 0,
+    }
+}
+
+/// The [`Fields`] of one solved load of `case` on the pixel or voxel grid `kind` (see
 /// [`FftMethod::fields`]); Mandel components become Voigt (engineering shear), and the
-/// shear load, solved as the Mandel strain (0, 0, 1) (gamma_xy = sqrt 2), is scaled to
-/// gamma_xy = 1 (the problem is linear).
-fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Result<Vec<Fields>> {
-    let cell = case.plane()?;
-    let kind = FieldKind::Grid {
-        nx,
-        ny,
-        lx: cell.lx(),
-        ly: cell.ly(),
+/// shear load, solved as the Mandel strain of unit xy component (gamma_xy = sqrt 2), is
+/// scaled to gamma_xy = 1 (the problem is linear).
+fn grid_fields(case: &Case, kind: FieldKind, field: LoadField) -> Result<Vec<Fields>> {
+    let dim = if matches!(kind, FieldKind::Voxels { .. }) {
+        3
+    } else {
+        2
+    };
+    let loads = if dim == 3 {
+        BOX_FIELD_LOADS
+    } else {
+        FIELD_LOADS
     };
     let LoadField {
         mut gradient,
@@ -644,17 +676,22 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Resu
     };
     Ok(match case.problem {
         Problem::Thermal => {
-            let load = FIELD_LOADS[0].1;
+            let load = loads[0].1;
             for q in &mut flux {
                 *q = -*q;
             }
             let meaning = "the macroscopic temperature gradient G (K/m): the field is \
                            periodic with mean G, heat flowing along -y"
                 .to_string();
+            let (gradients, fluxes): (&[&str], &[&str]) = if dim == 3 {
+                (&["dT/dx", "dT/dy", "dT/dz"], &["qx", "qy", "qz"])
+            } else {
+                (&["dT/dx", "dT/dy"], &["qx", "qy"])
+            };
             vec![
                 make(
                     "temperature_gradient",
-                    &["dT/dx", "dT/dy"],
+                    gradients,
                     "K/m",
                     gradient,
                     load,
@@ -662,7 +699,7 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Resu
                 ),
                 make(
                     "heat_flux",
-                    &["qx", "qy"],
+                    fluxes,
                     "W/m^2",
                     flux,
                     load,
@@ -672,38 +709,57 @@ fn pixel_fields(case: &Case, (nx, ny): (usize, usize), field: LoadField) -> Resu
         }
         _ => {
             let shear = matches!(case.problem, Problem::Shear);
-            let load = FIELD_LOADS[if shear { 2 } else { 1 }].1;
+            let load = loads[if shear { 2 } else { 1 }].1;
             let scale = if shear {
                 std::f64::consts::FRAC_1_SQRT_2
             } else {
                 1.0
             };
             let sqrt2 = std::f64::consts::SQRT_2;
+            // Voigt width and the first shear component: (xx, yy, xy) or
+            // (xx, yy, zz, yz, xz, xy).
+            let (width, first_shear) = if dim == 3 { (6, 3) } else { (3, 2) };
             for (k, v) in gradient.iter_mut().enumerate() {
-                *v *= if k % 3 == 2 { scale * sqrt2 } else { scale };
+                *v *= if k % width >= first_shear {
+                    scale * sqrt2
+                } else {
+                    scale
+                };
             }
             for (k, v) in flux.iter_mut().enumerate() {
-                *v *= if k % 3 == 2 { scale / sqrt2 } else { scale };
+                *v *= if k % width >= first_shear {
+                    scale / sqrt2
+                } else {
+                    scale
+                };
             }
-            let meaning = "the macroscopic Voigt strain E (exx, eyy, gxy), strain-controlled: \
-                           the strain is periodic with mean E"
-                .to_string();
-            vec![
-                make(
-                    "strain",
+            let (strains, stresses, law): (&[&str], &[&str], &str) = if dim == 3 {
+                (
+                    &["exx", "eyy", "ezz", "gyz", "gxz", "gxy"],
+                    &["sxx", "syy", "szz", "syz", "sxz", "sxy"],
+                    "",
+                )
+            } else {
+                (
                     &["exx", "eyy", "gxy"],
-                    "1",
-                    gradient,
-                    load,
-                    meaning.clone(),
-                ),
+                    &["sxx", "syy", "sxy"],
+                    " (plane stress)",
+                )
+            };
+            let meaning = format!(
+                "the macroscopic Voigt strain E ({}), strain-controlled: the strain is \
+                 periodic with mean E",
+                strains.join(", ")
+            );
+            vec![
+                make("strain", strains, "1", gradient, load, meaning.clone()),
                 make(
                     "stress",
-                    &["sxx", "syy", "sxy"],
+                    stresses,
                     "Pa",
                     flux,
                     load,
-                    format!("{meaning}; mean(stress) = C E (plane stress)"),
+                    format!("{meaning}; mean(stress) = C E{law}"),
                 ),
             ]
         }
@@ -763,7 +819,9 @@ impl Method for FftMethod {
     }
     /// The pixel fields of the load the answer reads ([`FIELD_LOADS`]), on the
     /// `(ny, nx, components)` grid of the solve (Fourier discretization, every scheme and
-    /// pixel rule):
+    /// pixel rule); on a box the voxel fields `(nz, ny, nx, components)` of the
+    /// [`BOX_FIELD_LOADS`] at the `[fft.box]` resolution, with three gradient or six Voigt
+    /// components (xx, yy, zz, yz, xz, xy):
     /// - thermal, macroscopic gradient G = (0, 1) K/m: `temperature_gradient`
     ///   (dT/dx, dT/dy; K/m, mean G) and `heat_flux` (qx, qy = -lambda grad T; W/m^2,
     ///   mean -Lambda G, so qy < 0 and -mean(qy) = lambda_yy);

@@ -15,11 +15,12 @@ use crate::core::box_cell::Cell3d;
 use crate::core::case::{Case, Effective};
 use crate::core::choice::Choice;
 use crate::core::error::{Error, Result};
+use crate::core::fields::{FieldKind, Fields};
 
 use super::nodal::{NodalLaws, NodalSolver};
 use super::{
-    attach_refinement, voxels, Discretization, FftMethod, Iso, PixelMap, PixelRule, Scheme,
-    SolveOptions, Solver, Stopping, TensorSolution, VoxelGeometry,
+    attach_refinement, voxels, Discretization, FftMethod, Iso, LoadField, PixelMap, PixelRule,
+    Scheme, SolveOptions, Solver, Stopping, TensorSolution, VoxelGeometry,
 };
 
 /// Bytes a box solve on `voxels` voxels holds with `components` unknowns per voxel
@@ -76,10 +77,16 @@ struct BoxSolve {
     residual: f64,
     energy_error: Option<f64>,
     mixed_voxels: usize,
+    /// The voxel fields of the kept unit load, when asked for.
+    field: Option<LoadField>,
 }
 
 impl BoxSolve {
-    fn of<const D: usize>(t: TensorSolution<D>, mixed_voxels: usize, voigt: [f64; D]) -> Self {
+    fn of<const D: usize>(
+        (t, field): (TensorSolution<D>, Option<LoadField>),
+        mixed_voxels: usize,
+        voigt: [f64; D],
+    ) -> Self {
         let mut tensor = [[0.0; 6]; 6];
         for i in 0..D {
             for j in 0..D {
@@ -92,6 +99,7 @@ impl BoxSolve {
             residual: t.residual,
             energy_error: t.energy_error(),
             mixed_voxels,
+            field,
         }
     }
 }
@@ -101,6 +109,27 @@ impl FftMethod {
     /// resolution N and, with `refine_check` (default), at N/2 and N/4 for the error
     /// estimate (N/4 left out when its grid is refused, as in 2D).
     pub(super) fn solve_box(&self, case: &Case, cell: &Cell3d) -> Result<Effective> {
+        self.check_box(case)?;
+        let grid = &self.config.box_grid;
+        let n = grid.resolution;
+        let mut eff = self.box_level(case, cell, n)?;
+        if grid.refine_check {
+            let half = self.box_level(case, cell, n / 2).map_err(|e| {
+                Error::invalid(format!(
+                    "fft: the error estimate's solve at N/2 = {} failed ({e}); raise \
+                     --resolution or set fft.box.refine_check = false",
+                    n / 2
+                ))
+            })?;
+            let quarter = self.box_level(case, cell, n / 4).ok();
+            attach_refinement(&mut eff, &half, quarter.as_ref());
+        }
+        Ok(eff)
+    }
+
+    /// Refuses what a box solve does not take: infinite or zero contrasts, the rotated
+    /// and staggered discretizations, the voxel elements with another scheme than CG.
+    fn check_box(&self, case: &Case) -> Result<()> {
         case.validate_finite(
             "in 3D the FFT answers finite contrasts only (the Fourier discretization); \
              the analytic models and `multipole` take 0 and inf",
@@ -125,25 +154,59 @@ impl FftMethod {
                 self.config.box_grid.scheme.choice_name()
             )));
         }
-        let grid = &self.config.box_grid;
-        let n = grid.resolution;
-        let mut eff = self.box_level(case, cell, n)?;
-        if grid.refine_check {
-            let half = self.box_level(case, cell, n / 2).map_err(|e| {
-                Error::invalid(format!(
-                    "fft: the error estimate's solve at N/2 = {} failed ({e}); raise \
-                     --resolution or set fft.box.refine_check = false",
-                    n / 2
-                ))
-            })?;
-            let quarter = self.box_level(case, cell, n / 4).ok();
-            attach_refinement(&mut eff, &half, quarter.as_ref());
+        Ok(())
+    }
+
+    /// The answer to the box case `case` at the `[fft.box]` resolution N (no error
+    /// estimate) and the voxel fields of the load it reads, `(nz, ny, nx, components)`:
+    /// see [`FftMethod::fields`] (Fourier discretization only).
+    pub(super) fn box_with_fields(
+        &self,
+        case: &Case,
+        cell: &Cell3d,
+    ) -> Result<(Effective, Vec<Fields>)> {
+        self.check_box(case)?;
+        if self.config.discretization != Discretization::Fourier {
+            return Err(Error::invalid(
+                "fft: fields of a box are given for the fourier discretization only, not \
+                 the voxel elements (use --method fft)",
+            ));
         }
-        Ok(eff)
+        let n = self.config.box_grid.resolution;
+        let keep = super::field_load_index(&case.problem, 3);
+        let (eff, field) = self.box_level_keeping(case, cell, n, Some(keep))?;
+        let field = field.ok_or_else(|| Error::numerical("fft: the box solve kept no field"))?;
+        let shape = voxels::box_shape(cell.geometry.periods(), n)?;
+        let [lx, ly, lz] = cell.geometry.periods();
+        let kind = FieldKind::Voxels {
+            nx: shape[0],
+            ny: shape[1],
+            nz: shape[2],
+            lx,
+            ly,
+            lz,
+        };
+        let fields = super::grid_fields(case, kind, field)?;
+        for f in &fields {
+            f.validate()?;
+        }
+        Ok((eff, fields))
     }
 
     /// One box solve at resolution `n`.
     fn box_level(&self, case: &Case, cell: &Cell3d, n: usize) -> Result<Effective> {
+        Ok(self.box_level_keeping(case, cell, n, None)?.0)
+    }
+
+    /// One box solve at resolution `n`, with the voxel fields of the unit load `keep`
+    /// (component index of the solver's load vector), if given.
+    fn box_level_keeping(
+        &self,
+        case: &Case,
+        cell: &Cell3d,
+        n: usize,
+        keep: Option<usize>,
+    ) -> Result<(Effective, Option<LoadField>)> {
         let cfg = &self.config;
         let grid = &cfg.box_grid;
         let stopping = cfg.stopping.resolve(grid.scheme);
@@ -163,12 +226,16 @@ impl FftMethod {
         let points: usize = shape.iter().product();
         let components = if case.problem.is_elastic() { 6 } else { 3 };
         let nodal = cfg.discretization == Discretization::Nodal;
+        // The kept fields: the gradient and the flux, 8 bytes per component each.
+        let field_bytes =
+            |points: usize| u64::from(keep.is_some()) * 16 * (points * components) as u64;
         let bytes = |points: usize| {
-            if nodal {
-                nodal_box_memory_estimate(points, components, grid.voxels)
-            } else {
-                box_memory_estimate(points, grid.scheme, components)
-            }
+            field_bytes(points)
+                + if nodal {
+                    nodal_box_memory_estimate(points, components, grid.voxels)
+                } else {
+                    box_memory_estimate(points, grid.scheme, components)
+                }
         };
         if let Err(refused) = crate::core::memory::require_memory(
             &format!("FFT at {} x {} x {} voxels", shape[0], shape[1], shape[2]),
@@ -219,12 +286,12 @@ impl FftMethod {
                     let mixed = mixed_elements(&laws);
                     let t = NodalSolver::<6, 3, 3>::with_shape(shape)?
                         .effective_tensor(&laws, &options)?;
-                    return Ok(BoxSolve::of(t, mixed, voigt));
+                    return Ok(BoxSolve::of((t, None), mixed, voigt));
                 }
                 let map =
                     PixelMap::<6, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
                 let mut solver = Solver::<6, 3>::with_shape(shape, grid.scheme)?;
-                let t = solver.effective_tensor(&map, &options)?;
+                let t = solver.effective_tensor_keeping(&map, &options, keep)?;
                 Ok(BoxSolve::of(t, map.mixed_pixels, voigt))
             } else {
                 let phases = [
@@ -242,22 +309,23 @@ impl FftMethod {
                     let mixed = mixed_elements(&laws);
                     let t = NodalSolver::<3, 1, 3>::with_shape(shape)?
                         .effective_tensor(&laws, &options)?;
-                    return Ok(BoxSolve::of(t, mixed, [1.0; 3]));
+                    return Ok(BoxSolve::of((t, None), mixed, [1.0; 3]));
                 }
                 let map =
                     PixelMap::<3, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
                 let mut solver = Solver::<3, 3>::with_shape(shape, grid.scheme)?;
-                let t = solver.effective_tensor(&map, &options)?;
+                let t = solver.effective_tensor_keeping(&map, &options, keep)?;
                 Ok(BoxSolve::of(t, map.mixed_pixels, [1.0; 3]))
             }
         };
-        let solved = if case.problem.is_elastic() {
+        let mut solved = if case.problem.is_elastic() && keep.is_none() {
             // Tension and shear read one stiffness: solved once per box, phases, contrast.
             let key = format!("{}|box N={n}", super::stiffness_key(cfg, case));
             (*self.context.get_or_compute(&key, solve)?).clone()
         } else {
             solve()?
         };
+        let field = solved.field.take();
         let mut eff = if case.problem.is_elastic() {
             let c: [[f64; 6]; 6] =
                 std::array::from_fn(|i| std::array::from_fn(|j| solved.tensor[i][j]));
@@ -299,6 +367,6 @@ impl FftMethod {
             rule.choice_name(),
             cfg.tolerance
         ));
-        Ok(eff)
+        Ok((eff, field))
     }
 }
