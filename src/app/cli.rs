@@ -21,6 +21,10 @@ pub struct Cli {
     /// paper's values.
     #[arg(long, global = true, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Report long FFT and voxel-element solves on stderr: every 5 s of a load's solve,
+    /// its iteration, residual and the time left at its rate so far.
+    #[arg(long, global = true)]
+    pub progress: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -549,6 +553,7 @@ fn draw_figure(
 
 /// Runs the command line; returns the process exit code.
 pub fn run(cli: Cli) -> Result<i32> {
+    crate::stages::fft::progress::report_progress(cli.progress);
     let mut config = load_config(&cli.config)?;
     match cli.command {
         Command::Thermal { .. } | Command::Elastic { .. } => {

@@ -31,6 +31,7 @@ pub mod discrete;
 mod finite_difference;
 pub mod nodal;
 pub mod pixels;
+pub mod progress;
 mod solid;
 pub mod solver;
 pub mod transform;

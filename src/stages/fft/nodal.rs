@@ -667,6 +667,17 @@ impl<const D: usize, const U: usize, const S: usize> NodalSolver<D, U, S> {
         let zero = [0.0; D];
         let mut iterations = 0;
         let mut history = Vec::new();
+        let label_shape = self.grid.shape;
+        let mut progress = super::progress::Progress::new(
+            || {
+                super::solver::load_label(
+                    "fft conjugate gradient (voxel elements)",
+                    &label_shape,
+                    &load,
+                )
+            },
+            options.tolerance,
+        );
         let mut start_energy = None;
         let not_converged = |iterations: usize, residual: f64| {
             if !residual.is_finite() {
@@ -699,6 +710,7 @@ impl<const D: usize, const U: usize, const S: usize> NodalSolver<D, U, S> {
             }
             let error = (rz.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
             history.push(error);
+            progress.step(iterations, error);
             let answer = |stopping: &CgStopping, history| LoadSolution {
                 energy_error: stopping.energy_error(),
                 ..equilibrated(mean, iterations, history)
@@ -735,6 +747,7 @@ impl<const D: usize, const U: usize, const S: usize> NodalSolver<D, U, S> {
                 let rz_next = self.precondition(laws, &r, &mut z);
                 let error = (rz_next.max(0.0) / w0.abs().max(f64::MIN_POSITIVE)).sqrt();
                 history.push(error);
+                progress.step(iterations, error);
                 if !rz_next.is_finite() {
                     return Err(not_converged(iterations, f64::NAN));
                 }

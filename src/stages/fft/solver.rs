@@ -718,6 +718,19 @@ fn dims_text(shape: &[usize]) -> String {
     dims.join(" x ")
 }
 
+/// The name of one load's solve in a progress report: the scheme, the grid and the unit
+/// load's component (or the load vector).
+pub(crate) fn load_label(scheme: &str, shape: &[usize], load: &[f64]) -> String {
+    let component = match load.iter().filter(|v| **v != 0.0).count() {
+        1 => format!(
+            "load {}",
+            load.iter().position(|v| *v != 0.0).unwrap_or(0) + 1
+        ),
+        _ => format!("load {load:?}"),
+    };
+    format!("{scheme} on {} voxels, {component}", dims_text(shape))
+}
+
 /// A solver for one grid size and scheme: plans and buffers are made once and reused by
 /// every load and every map of that size (whatever the cell periods of the map).
 pub struct Solver<const D: usize, const S: usize = 2> {
@@ -844,6 +857,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
         reference: &Iso,
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
+        let (label_shape, label_scheme) = (self.dims(), self.scheme_name());
         let g = &mut self.grid;
         let (nx, lines) = (g.nx, g.lines);
         // e = E everywhere.
@@ -855,6 +869,10 @@ impl<const D: usize, const S: usize> Solver<D, S> {
         let scale = 1.0 / (nx * lines) as f64;
         let ids = &map.ids;
         let laws = &map.tensors;
+        let mut progress = super::progress::Progress::new(
+            || load_label(&label_scheme, &label_shape, &load),
+            options.tolerance,
+        );
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         for iteration in 1..=options.max_iterations {
             g.forward_rows(|y0, rows, state, out| {
@@ -870,6 +888,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
             mean.copy_from_slice(&sums[1..1 + D]);
             let error = sums[0].sqrt() / (norm(&mean) / scale);
             history.push(error);
+            progress.step(iteration, error);
             if error < options.tolerance {
                 return Ok(equilibrated(mean, iteration, history));
             }
@@ -898,6 +917,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
         reference: &Iso,
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
+        let (label_shape, label_scheme) = (self.dims(), self.scheme_name());
         let c0 = reference.law::<D, S>();
         let c0_inv = inverse_iso::<D, S>(reference).law::<D, S>();
         let c0m = to_dmatrix(&c0);
@@ -933,6 +953,10 @@ impl<const D: usize, const S: usize> Solver<D, S> {
             [0.0; SUMS]
         });
         g.columns(false, |_, v, store, _| store.copy_from_slice(&v[..]));
+        let mut progress = super::progress::Progress::new(
+            || load_label(&label_scheme, &label_shape, &load),
+            options.tolerance,
+        );
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         let load_norm = norm(&load);
         for iteration in 1..=options.max_iterations {
@@ -976,6 +1000,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
             let compatibility = sums[1].sqrt() / (load_norm / scale);
             let error = equilibrium.max(compatibility);
             history.push(error);
+            progress.step(iteration, error);
             if error < options.tolerance {
                 return Ok(LoadSolution {
                     mean,
@@ -1009,6 +1034,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
         reference: &Iso,
         options: &SolveOptions,
     ) -> Result<LoadSolution<D>> {
+        let (label_shape, label_scheme) = (self.dims(), self.scheme_name());
         let c0 = reference.law::<D, S>();
         let g = &mut self.grid;
         let (nx, lines) = (g.nx, g.lines);
@@ -1018,6 +1044,10 @@ impl<const D: usize, const S: usize> Solver<D, S> {
         const F: usize = 3;
         let at = move |r: usize, f: usize, c: usize, x: usize| ((r * F + f) * D + c) * nx + x;
         g.state.fill(0.0);
+        let mut progress = super::progress::Progress::new(
+            || load_label(&label_scheme, &label_shape, &load),
+            options.tolerance,
+        );
         let mut history = Vec::with_capacity(options.max_iterations.min(1 << 16));
         let mut iteration = 0;
         // <r, C0 r> of one pixel, added term by term.
@@ -1047,6 +1077,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
             });
             let (mean, error) = mean_and_error::<D>(&sums, scale);
             history.push(error);
+            progress.step(iteration, error);
             let flux_energy = dot(&mean, &load) / scale;
             let answer = |stopping: &CgStopping, history| LoadSolution {
                 energy_error: stopping.energy_error(),
@@ -1095,6 +1126,7 @@ impl<const D: usize, const S: usize> Solver<D, S> {
                 // The mean is taken at the restart that follows convergence.
                 let (_, error) = mean_and_error::<D>(&sums, scale);
                 history.push(error);
+                progress.step(iteration, error);
                 // x += alpha p; r -= alpha q; <r, C0 r>.
                 let rr_next = cg_update_rows(g, alpha, add_c0_norm);
                 if !error.is_finite() || !rr_next.is_finite() {
