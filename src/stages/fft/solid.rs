@@ -104,6 +104,51 @@ impl BoxSolve {
     }
 }
 
+/// One box solve on the voxel grid, for either law size: `D` = 3 (conductivity) or 6
+/// (Mandel stiffness).
+struct VoxelSolve<'a> {
+    geometry: &'a VoxelGeometry,
+    /// The grid at 2N of the composite Gauss-point laws of the voxel elements (dropped
+    /// once the laws are made, before the solve).
+    octants: Option<VoxelGeometry>,
+    rule: PixelRule,
+    scheme: Scheme,
+    shape: [usize; 3],
+    options: &'a SolveOptions,
+    keep: Option<usize>,
+}
+
+impl VoxelSolve<'_> {
+    /// The Fourier (Lippmann-Schwinger) solve of the `D` unit loads, keeping the fields
+    /// of `keep`; `voigt` scales the Mandel tensor to Voigt.
+    fn fourier<const D: usize>(&self, phases: [Iso; 2], voigt: [f64; D]) -> Result<BoxSolve> {
+        let map = PixelMap::<D, 3>::from_voxels(self.geometry, phases[0], phases[1], self.rule)?;
+        let mut solver = Solver::<D, 3>::with_shape(self.shape, self.scheme)?;
+        let t = solver.effective_tensor_keeping(&map, self.options, self.keep)?;
+        Ok(BoxSolve::of(t, map.mixed_pixels, voigt))
+    }
+
+    /// The voxel-element solve (`U` unknowns per node: 1 temperature or 3 displacements)
+    /// of the `D` unit loads; it keeps no fields.
+    fn elements<const D: usize, const U: usize>(
+        mut self,
+        phases: [Iso; 2],
+        voigt: [f64; D],
+    ) -> Result<BoxSolve> {
+        let laws = NodalLaws::<D, 3>::from_voxels(
+            self.geometry,
+            self.octants.as_ref(),
+            &phases,
+            self.rule,
+        )?;
+        self.octants = None;
+        let mixed = mixed_elements(&laws);
+        let t = NodalSolver::<D, U, 3>::with_shape(self.shape)?
+            .effective_tensor(&laws, self.options)?;
+        Ok(BoxSolve::of((t, None), mixed, voigt))
+    }
+}
+
 impl FftMethod {
     /// The answer to the box case `case` on `cell`: the solve at the `[fft.box]`
     /// resolution N and, with `refine_check` (default), at N/2 and N/4 for the error
@@ -269,6 +314,15 @@ impl FftMethod {
             };
             let (m, i) = (&case.matrix, &case.inclusion);
             let r = std::f64::consts::FRAC_1_SQRT_2;
+            let voxels = VoxelSolve {
+                geometry: &geometry,
+                octants,
+                rule: grid.voxels,
+                scheme: grid.scheme,
+                shape,
+                options: &options,
+                keep,
+            };
             if case.problem.is_elastic() {
                 let phases = [
                     Iso::elastic_3d(m.young, m.poisson),
@@ -276,46 +330,20 @@ impl FftMethod {
                 ];
                 let voigt = [1.0, 1.0, 1.0, r, r, r];
                 if nodal {
-                    let laws = NodalLaws::<6, 3>::from_voxels(
-                        &geometry,
-                        octants.as_ref(),
-                        &phases,
-                        grid.voxels,
-                    )?;
-                    drop(octants);
-                    let mixed = mixed_elements(&laws);
-                    let t = NodalSolver::<6, 3, 3>::with_shape(shape)?
-                        .effective_tensor(&laws, &options)?;
-                    return Ok(BoxSolve::of((t, None), mixed, voigt));
+                    voxels.elements::<6, 3>(phases, voigt)
+                } else {
+                    voxels.fourier::<6>(phases, voigt)
                 }
-                let map =
-                    PixelMap::<6, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
-                let mut solver = Solver::<6, 3>::with_shape(shape, grid.scheme)?;
-                let t = solver.effective_tensor_keeping(&map, &options, keep)?;
-                Ok(BoxSolve::of(t, map.mixed_pixels, voigt))
             } else {
                 let phases = [
                     Iso::conductor(m.conductivity),
                     Iso::conductor(i.conductivity),
                 ];
                 if nodal {
-                    let laws = NodalLaws::<3, 3>::from_voxels(
-                        &geometry,
-                        octants.as_ref(),
-                        &phases,
-                        grid.voxels,
-                    )?;
-                    drop(octants);
-                    let mixed = mixed_elements(&laws);
-                    let t = NodalSolver::<3, 1, 3>::with_shape(shape)?
-                        .effective_tensor(&laws, &options)?;
-                    return Ok(BoxSolve::of((t, None), mixed, [1.0; 3]));
+                    voxels.elements::<3, 1>(phases, [1.0; 3])
+                } else {
+                    voxels.fourier::<3>(phases, [1.0; 3])
                 }
-                let map =
-                    PixelMap::<3, 3>::from_voxels(&geometry, phases[0], phases[1], grid.voxels)?;
-                let mut solver = Solver::<3, 3>::with_shape(shape, grid.scheme)?;
-                let t = solver.effective_tensor_keeping(&map, &options, keep)?;
-                Ok(BoxSolve::of(t, map.mixed_pixels, [1.0; 3]))
             }
         };
         let mut solved = if case.problem.is_elastic() && keep.is_none() {
