@@ -129,6 +129,11 @@ impl<const D: usize, const S: usize> NodalLaws<D, S> {
     }
 }
 
+/// The phase (0 matrix, 1 inclusion) of each pixel or voxel from its centre.
+fn centre_phase_ids(centre_inside: &[bool]) -> Vec<u32> {
+    centre_inside.iter().map(|&b| u32::from(b)).collect()
+}
+
 impl<const D: usize> NodalLaws<D, 2> {
     /// Pure-phase pixels of an `nx` x `ny` grid ([`NodalLaws::from_phase_ids`]).
     pub fn from_pixels(
@@ -155,14 +160,13 @@ impl<const D: usize> NodalLaws<D, 2> {
         let (nx, ny) = (geometry.nx, geometry.ny);
         let reference = reference_law::<D, 2>(phases)?;
         match rule {
-            PixelRule::Centre => {
-                let ids: Vec<u32> = geometry
-                    .centre_inside
-                    .iter()
-                    .map(|&b| u32::from(b))
-                    .collect();
-                Self::from_pixels(nx, ny, geometry.periods, phases, &ids)
-            }
+            PixelRule::Centre => Self::from_pixels(
+                nx,
+                ny,
+                geometry.periods,
+                phases,
+                &centre_phase_ids(&geometry.centre_inside),
+            ),
             PixelRule::Composite => {
                 let fine = quadrants.ok_or_else(|| {
                     Error::invalid("fft: nodal composite laws need the grid at 2N")
@@ -199,14 +203,12 @@ impl<const D: usize> NodalLaws<D, 3> {
     ) -> Result<NodalLaws<D, 3>> {
         let reference = reference_law::<D, 3>(phases)?;
         match rule {
-            PixelRule::Centre => {
-                let ids: Vec<u32> = geometry
-                    .centre_inside
-                    .iter()
-                    .map(|&b| u32::from(b))
-                    .collect();
-                Self::from_phase_ids(geometry.shape, geometry.periods, phases, &ids)
-            }
+            PixelRule::Centre => Self::from_phase_ids(
+                geometry.shape,
+                geometry.periods,
+                phases,
+                &centre_phase_ids(&geometry.centre_inside),
+            ),
             PixelRule::Composite => {
                 let fine = octants.ok_or_else(|| {
                     Error::invalid("fft: nodal composite laws need the grid at 2N")
