@@ -562,3 +562,73 @@ fn fields_are_written_as_vtk_and_png() {
         "gives no fields",
     );
 }
+
+/// A box written as a voxel image (`microstructure fcc --out box.vtk|.tif|.npy`) is the
+/// box the FFT solves on centre voxels: the same tensor to 1e-12 (the VTK carries its
+/// voxel size; the TIFF and npy take it from --pixel-size). A box that is not a whole
+/// number of cubic voxels is refused.
+#[test]
+fn a_box_written_as_a_voxel_image_solves_as_the_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let tensor = |microstructure: &[&str]| -> Vec<f64> {
+        let mut args = vec!["thermal", "--method", "fft", "--resolution", "16"];
+        args.extend_from_slice(&["--pixels", "centre", "--contrast", "10", "--format", "json"]);
+        args.extend_from_slice(microstructure);
+        let run = demhom(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let line: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        line["tensor"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+            .collect()
+    };
+    let reference = tensor(&["--microstructure", "fcc", "--fraction", "0.4"]);
+    let side = (0.035 / 16.0).to_string();
+    for name in ["box.vtk", "box.tif", "box.npy"] {
+        let path = dir.path().join(name);
+        let path = path.to_str().unwrap();
+        let write = demhom(&[
+            "microstructure",
+            "fcc",
+            "--fraction",
+            "0.4",
+            "--out",
+            path,
+            "--voxels",
+            "16",
+        ]);
+        assert!(
+            write.status.success(),
+            "{}",
+            String::from_utf8_lossy(&write.stderr)
+        );
+        let got = tensor(&["--microstructure", path, "--pixel-size", &side]);
+        for (a, b) in got.iter().zip(&reference) {
+            assert!(
+                (a - b).abs() < 1e-12,
+                "{name}: {got:?} against {reference:?}"
+            );
+        }
+    }
+    let out = dir.path().join("hexagonal.npy");
+    assert_clean_error(
+        &[
+            "microstructure",
+            "hexagonal",
+            "--fraction",
+            "0.4",
+            "--extrude",
+            "--out",
+            out.to_str().unwrap(),
+            "--voxels",
+            "16",
+        ],
+        "cubic voxels",
+    );
+}

@@ -137,9 +137,14 @@ pub enum Command {
         source: String,
         #[command(flatten)]
         cell: crate::app::args::CellArgs,
-        /// Write the microstructure to FILE (.csv or .json).
+        /// Write the microstructure to FILE (.csv or .json); a box also as a voxel image
+        /// (.npy, .tif or .vtk) of its centre voxels, `--voxels` along x.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Voxels along x of a box written as an image (default: a voxel image's own, else
+        /// 64); the voxels are cubes, so every period must be a whole number of them.
+        #[arg(long)]
+        voxels: Option<usize>,
         /// Draw it into FILE (.png).
         #[arg(long)]
         figure: Option<PathBuf>,
@@ -551,6 +556,31 @@ fn draw_figure(
     Ok(())
 }
 
+/// The centre voxels of a box, `n` cubic voxels along x, and the voxel side (m).
+fn box_voxel_image(
+    geometry: &crate::core::box_cell::BoxGeometry,
+    n: usize,
+) -> Result<(crate::core::box_cell::VoxelImage, f64)> {
+    let voxels = crate::stages::fft::VoxelGeometry::of_box(geometry, n)?;
+    let sides: Vec<f64> = (0..3)
+        .map(|a| voxels.periods[a] / voxels.shape[a] as f64)
+        .collect();
+    if sides.iter().any(|h| (h - sides[0]).abs() > 1e-9 * sides[0]) {
+        return Err(Error::invalid(format!(
+            "--voxels {n}: the box of periods {:?} is not a whole number of cubic voxels              ({:?} voxels of sides {sides:?}); write it as .json, or choose --voxels so that              every period is a multiple of the voxel side",
+            voxels.periods, voxels.shape
+        )));
+    }
+    let labels = voxels.centre_inside.iter().map(|&b| u8::from(b)).collect();
+    Ok((
+        crate::core::box_cell::VoxelImage {
+            shape: voxels.shape,
+            labels,
+        },
+        sides[0],
+    ))
+}
+
 /// Runs the command line; returns the process exit code.
 pub fn run(cli: Cli) -> Result<i32> {
     crate::stages::fft::progress::report_progress(cli.progress);
@@ -633,6 +663,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             source,
             cell: cell_args,
             out,
+            voxels,
             figure,
             format,
         } => {
@@ -660,15 +691,20 @@ pub fn run(cli: Cli) -> Result<i32> {
                 }
                 line.insert("fraction".into(), solid.fraction().into());
                 if let Some(path) = &out {
-                    if path.extension().and_then(|e| e.to_str()) != Some("json") {
-                        return Err(Error::invalid(format!(
-                            "--out {}: write a box as .json",
-                            path.display()
-                        )));
+                    if path.extension().and_then(|e| e.to_str()) == Some("json") {
+                        let text = serde_json::to_string_pretty(&solid)
+                            .map_err(|e| Error::invalid(format!("box JSON: {e}")))?;
+                        crate::core::io::write_atomic(path, text.as_bytes())?;
+                    } else {
+                        let n = voxels.unwrap_or(match &**geometry {
+                            crate::core::box_cell::BoxGeometry::Voxels(v) => v.image.shape[0],
+                            _ => 64,
+                        });
+                        let (image, side) = box_voxel_image(geometry, n)?;
+                        line.insert("voxels".into(), serde_json::json!(image.shape));
+                        line.insert("voxel_fraction".into(), image.fraction().into());
+                        generate::volumes::write_volume(path, &image, side)?;
                     }
-                    let text = serde_json::to_string_pretty(&solid)
-                        .map_err(|e| Error::invalid(format!("box JSON: {e}")))?;
-                    crate::core::io::write_atomic(path, text.as_bytes())?;
                 }
                 if let Some(path) = &figure {
                     let title = format!(

@@ -613,6 +613,58 @@ pub fn write_npy(path: &Path, image: &VoxelImage) -> Result<()> {
     crate::core::io::write_atomic(path, &npy_bytes(&header, &image.labels))
 }
 
+/// Writes `image` (voxel side `voxel_size`, m) by the extension of `path`: a numpy
+/// `.npy` ([`write_npy`]), a multi-page TIFF stack `.tif`/`.tiff` (8-bit pages, one per z
+/// slice, rows at their y index) or a binary VTK structured-points `.vtk` (cell data,
+/// unsigned char, with the voxel size as its spacing). Labels are 0 (matrix) and 1
+/// (inclusion): each file reads back as the same image.
+pub fn write_volume(path: &Path, image: &VoxelImage, voxel_size: f64) -> Result<()> {
+    require_positive("voxel size", voxel_size)?;
+    let [nx, ny, nz] = image.shape;
+    if check_shape(image.shape)? != image.labels.len() {
+        return Err(Error::invalid(format!(
+            "a voxel image of shape {:?} holds {} labels",
+            image.shape,
+            image.labels.len()
+        )));
+    }
+    match extension(path).as_str() {
+        "npy" => write_npy(path, image),
+        "tif" | "tiff" => {
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            let failed = |e: tiff::TiffError| Error::numerical(format!("TIFF encoding: {e}"));
+            let mut encoder = tiff::encoder::TiffEncoder::new(&mut bytes).map_err(failed)?;
+            for page in image.labels.chunks(nx * ny) {
+                encoder
+                    .write_image::<tiff::encoder::colortype::Gray8>(nx as u32, ny as u32, page)
+                    .map_err(failed)?;
+            }
+            drop(encoder);
+            crate::core::io::write_atomic(path, bytes.get_ref())
+        }
+        "vtk" => {
+            let mut bytes = format!(
+                "# vtk DataFile Version 3.0\ndemhom voxel image (0 matrix, 1 inclusion)\n\
+                 BINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS {} {} {}\nORIGIN 0 0 0\n\
+                 SPACING {voxel_size:e} {voxel_size:e} {voxel_size:e}\nCELL_DATA {}\n\
+                 SCALARS phase unsigned_char 1\nLOOKUP_TABLE default\n",
+                nx + 1,
+                ny + 1,
+                nz + 1,
+                image.labels.len()
+            )
+            .into_bytes();
+            bytes.extend_from_slice(&image.labels);
+            bytes.push(b'\n');
+            crate::core::io::write_atomic(path, &bytes)
+        }
+        other => Err(Error::invalid(format!(
+            "{}: a voxel image is written as .npy, .tif or .vtk, not '.{other}'",
+            path.display()
+        ))),
+    }
+}
+
 /// A version 1.0 `.npy` file of the header dictionary `header` and the array bytes
 /// `data`: magic (6) + version (2) + length (2) + header padded with spaces and ended by
 /// a newline so that the data start at a multiple of 64 bytes.
@@ -761,6 +813,34 @@ mod tests {
         )
         .unwrap();
         assert_eq!(e, a);
+    }
+
+    /// Every written format reads back as the same box: labels, shape and (VTK) size.
+    #[test]
+    fn written_volumes_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let image = image();
+        let sized = VolumeReading {
+            threshold: 0.5,
+            scale: Some(PixelScale::PixelSize(0.5)),
+        };
+        for name in ["box.npy", "box.tif", "box.vtk"] {
+            let path = dir.path().join(name);
+            write_volume(&path, &image, 0.5).unwrap();
+            let back = read_volume(&path, &sized).unwrap();
+            assert_eq!(back.image, image, "{name}");
+            assert_eq!(back.periods, [2.5, 2.0, 1.5], "{name}");
+        }
+        let own_size = VolumeReading {
+            threshold: 0.5,
+            scale: None,
+        };
+        let vtk = read_volume(&dir.path().join("box.vtk"), &own_size).unwrap();
+        assert_eq!(vtk.periods, [2.5, 2.0, 1.5]);
+        let message = write_volume(&dir.path().join("box.png"), &image, 0.5)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains(".npy, .tif or .vtk"), "{message}");
     }
 
     /// Bad files get clear errors: no sidecar, a size mismatch, a 2D array, no voxel
