@@ -639,7 +639,6 @@ pub fn write_volume(path: &Path, image: &VoxelImage, voxel_size: f64) -> Result<
                     .write_image::<tiff::encoder::colortype::Gray8>(nx as u32, ny as u32, page)
                     .map_err(failed)?;
             }
-            drop(encoder);
             crate::core::io::write_atomic(path, bytes.get_ref())
         }
         "vtk" => {
