@@ -691,7 +691,19 @@ pub fn run(cli: Cli) -> Result<i32> {
                 }
                 line.insert("fraction".into(), solid.fraction().into());
                 if let Some(path) = &out {
-                    if path.extension().and_then(|e| e.to_str()) == Some("json") {
+                    let extension = path
+                        .extension()
+                        .and_then(|e| e.to_str())
+                        .map(str::to_ascii_lowercase)
+                        .unwrap_or_default();
+                    if !matches!(extension.as_str(), "json" | "npy" | "tif" | "tiff" | "vtk") {
+                        return Err(Error::invalid(format!(
+                            "--out {}: write a box as .json, or as a voxel image (.npy, .tif \
+                             or .vtk)",
+                            path.display()
+                        )));
+                    }
+                    if extension == "json" {
                         let text = serde_json::to_string_pretty(&solid)
                             .map_err(|e| Error::invalid(format!("box JSON: {e}")))?;
                         crate::core::io::write_atomic(path, text.as_bytes())?;
