@@ -567,7 +567,9 @@ fn box_voxel_image(
         .collect();
     if sides.iter().any(|h| (h - sides[0]).abs() > 1e-9 * sides[0]) {
         return Err(Error::invalid(format!(
-            "--voxels {n}: the box of periods {:?} is not a whole number of cubic voxels              ({:?} voxels of sides {sides:?}); write it as .json, or choose --voxels so that              every period is a multiple of the voxel side",
+            "--voxels {n}: the box of periods {:?} is not a whole number of cubic voxels \
+             ({:?} voxels of sides {sides:?}); write it as .json, or choose --voxels so that \
+             every period is a multiple of the voxel side",
             voxels.periods, voxels.shape
         )));
     }
