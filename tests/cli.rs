@@ -513,6 +513,104 @@ fn microstructure_writes_and_draws_a_box() {
     assert!(String::from_utf8_lossy(&refused.stderr).contains(".json"));
 }
 
+/// `--microstructure short-fibres` poses a box of spherocylinders: `microstructure`
+/// reports its fibre count and fraction, the FFT and the voxel elements solve it (their
+/// transverse conductivities within 2 % of each other at 48^3, first-order voxel
+/// elements against composite voxels: 1.0 % measured), the sphere models refuse it by
+/// name, and a bad
+/// orientation or aspect ratio is one clear error.
+#[test]
+fn the_command_line_poses_a_short_fibre_box() {
+    let base = [
+        "--microstructure",
+        "short-fibres",
+        "--fraction",
+        "0.1",
+        "--fibres",
+        "8",
+        "--aspect",
+        "3",
+        "--orientation",
+        "planar",
+    ];
+    let out = demhom(&[&["microstructure"][..], &base[1..], &["--format", "json"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert_eq!(line["fibres"], 8);
+    assert!((line["fraction"].as_f64().unwrap() - 0.1).abs() < 1e-12);
+    let mut values = Vec::new();
+    for method in ["fft", "fem-voxel"] {
+        let run = demhom(
+            &[
+                &[
+                    "thermal",
+                    "--method",
+                    method,
+                    "--resolution",
+                    "48",
+                    "--contrast",
+                    "10",
+                ][..],
+                &base,
+                &["--format", "json"],
+            ]
+            .concat(),
+        );
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let line: serde_json::Value = serde_json::from_str(
+            String::from_utf8_lossy(&run.stdout)
+                .trim()
+                .lines()
+                .last()
+                .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(line["dim"], 3);
+        values.push(line["value"].as_f64().unwrap());
+    }
+    assert!(
+        (values[0] - values[1]).abs() < 0.02 * values[0],
+        "{values:?}"
+    );
+    assert_clean_error(
+        &[
+            &["thermal", "--method", "hashin", "--contrast", "10"][..],
+            &base,
+        ]
+        .concat(),
+        "short fibres",
+    );
+    let bad = demhom(&[
+        "microstructure",
+        "short-fibres",
+        "--orientation",
+        "diagonal",
+    ]);
+    let message = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && !message.contains("panicked"));
+    assert!(message.contains("diagonal") && message.contains("aligned, planar, random"));
+    assert_clean_error(
+        &[
+            "microstructure",
+            "short-fibres",
+            "--fraction",
+            "0.1",
+            "--aspect",
+            "0.5",
+        ],
+        "aspect",
+    );
+}
+
 /// `--fields DIR` writes, per contrast, the VTK file of the fields and a PNG map of each
 /// field (plane cell and box alike); a method without fields says so and fails.
 #[test]

@@ -48,9 +48,12 @@ __all__ = [
     "methods",
     "paper_cell",
     "random_cell",
+    "random_spheres",
     "read_results",
     "run_suite",
+    "short_fibres",
     "solve",
+    "sphere_array",
     "square_array",
     "suites",
     "volume",
@@ -132,6 +135,47 @@ def random_cell(
         min_gap=min_gap,
         geometry_seed=seed,
         thickness=thickness,
+    )
+
+
+def sphere_array(lattice: str, fraction: float, side: float = _PAPER_SIDE) -> Microstructure:
+    """One cubic cell of side ``side`` (m) of the ``"sc"``, ``"bcc"`` or ``"fcc"`` array of
+    spheres at volume ``fraction`` (below touching)."""
+    return _cell(microstructure=lattice, side=side, fraction=fraction)
+
+
+def random_spheres(
+    fraction: float, spheres: int = 30, min_gap: float = 0.0, seed: int = 1, side: float = _PAPER_SIDE
+) -> Microstructure:
+    """A periodic cube of side ``side`` (m) with ``spheres`` equal spheres at volume
+    ``fraction``, grown at random (seed ``seed``) at least ``min_gap`` radii apart."""
+    return _cell(
+        microstructure="spheres", side=side, fraction=fraction, spheres=spheres, min_gap=min_gap, geometry_seed=seed
+    )
+
+
+def short_fibres(
+    fraction: float,
+    fibres: int = 30,
+    aspect: float = 5.0,
+    orientation: str = "random",
+    min_gap: float = 0.0,
+    seed: int = 1,
+    side: float = _PAPER_SIDE,
+) -> Microstructure:
+    """A periodic cube of side ``side`` (m) with ``fibres`` equal spherocylinders of
+    ``aspect`` (tip-to-tip length over diameter) at volume ``fraction``, placed by random
+    sequential addition (seed ``seed``) at least ``min_gap`` radii apart, their axes
+    ``"aligned"`` (along z), ``"planar"`` (uniform in the x-y plane) or ``"random"``."""
+    return _cell(
+        microstructure="short-fibres",
+        side=side,
+        fraction=fraction,
+        fibres=fibres,
+        aspect=aspect,
+        orientation=orientation,
+        min_gap=min_gap,
+        geometry_seed=seed,
     )
 
 
@@ -283,7 +327,7 @@ def solve(
     13 contrasts) on ``microstructure``: a :class:`Microstructure`, a numpy array of
     phases (2D (ny, nx) with ``pixel_size``, or 3D (nz, ny, nx) with ``voxel_size``, m),
     or the command line's ``--microstructure`` (``"square-array"``, ``"hexagonal"``,
-    ``"random"``, ``"sc"``, ``"spheres"`` or a file) completed by settings such as
+    ``"random"``, ``"sc"``, ``"spheres"``, ``"short-fibres"`` or a file) completed by settings such as
     ``fraction=0.5``; None: the paper's cell. A box (3D) answers with the 3x3 or 6x6
     ``tensor`` and ``dim`` 3.
 

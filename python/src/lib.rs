@@ -152,7 +152,8 @@ impl Microstructure {
         self.domain.fraction()
     }
     /// `single`, `square-array`, `hexagonal`, `random` or `file` (circles or an image
-    /// given as arrays); for a box `sc`, `bcc`, `fcc`, `spheres`, `extruded` or `voxels`.
+    /// given as arrays); for a box `sc`, `bcc`, `fcc`, `spheres`, `short-fibres`, `extruded` or
+    /// `voxels`.
     #[getter]
     fn kind(&self) -> &'static str {
         self.domain.kind_name()

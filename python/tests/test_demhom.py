@@ -340,6 +340,23 @@ def test_a_suite_stops_between_instances_on_interrupt(tmp_path):
     assert 1 <= summary["reused"] < 6 and summary["reused"] + summary["computed"] == 6
 
 
+def test_box_helpers_pose_the_boxes_of_the_command_line(cli):
+    # Aligned short fibres conduct best along them (z), and every direction lies within
+    # the Wiener bounds; the sphere array is isotropic to the solver tolerance.
+    box = demhom.short_fibres(0.1, fibres=8, aspect=3, orientation="aligned")
+    assert (box.kind, box.fraction) == ("short-fibres", pytest.approx(0.1, abs=1e-12))
+    (line,) = demhom.solve("thermal", "fft", 10, box, resolution=32, fft={"box": {"refine_check": False}})
+    diagonal = np.diag(np.array(line["tensor"])) / 30.0
+    assert 1 / (0.9 + 0.1 / 10) < diagonal.min() and diagonal.max() < 0.9 + 0.1 * 10
+    assert diagonal[2] > 1.05 * max(diagonal[0], diagonal[1])
+    (line,) = demhom.solve("thermal", "fft", 10, demhom.sphere_array("bcc", 0.3), resolution=24, fft={"box": {"refine_check": False}})
+    diagonal = np.diag(np.array(line["tensor"]))
+    assert np.allclose(diagonal, diagonal[0], rtol=1e-6)
+    assert demhom.random_spheres(0.2, spheres=10).kind == "spheres"
+    with pytest.raises(ValueError, match="aspect"):
+        demhom.short_fibres(0.1, aspect=0.5)
+
+
 def test_a_voxel_array_is_the_box_of_its_voxels():
     # The centre voxels of the simple cubic array at 16^3, given as a numpy array of
     # phases, are the box the FFT solves for `sc` on centre voxels: the same tensor.

@@ -9,6 +9,7 @@ use crate::stages::fem::mesh::{Diagonal, MeshKind};
 use crate::stages::fem::ordering::FillOrdering;
 use crate::stages::fem::ElementKind;
 use crate::stages::fft::{Discretization, PixelRule, Scheme, Stopping};
+use crate::stages::microstructure::fibres::FibreOrientation;
 use crate::stages::packing::PackingBoundary;
 use clap::builder::TypedValueParser as _;
 
@@ -371,7 +372,9 @@ pub struct CellArgs {
     /// file: .csv or .json (the cell size and circles), or a segmented image (.png,
     /// .pgm and other grey-level formats); or the 3D box of a sphere array, `sc`, `bcc`
     /// or `fcc` (one cubic cell of side --side, at volume fraction --fraction), or
-    /// `spheres` (--spheres equal spheres at random in the cube of side --side).
+    /// `spheres` (--spheres equal spheres at random in the cube of side --side), or
+    /// `short-fibres` (--fibres spherocylinders of --aspect by random sequential
+    /// addition, --orientation aligned|planar|random).
     #[arg(long, value_name = "NAME|FILE")]
     pub microstructure: Option<String>,
     /// Fibre area fraction f (sets the radius of the arrays; required by `random`), or
@@ -385,9 +388,16 @@ pub struct CellArgs {
     /// the hexagonal array.
     #[arg(long, allow_negative_numbers = true)]
     pub side: Option<f64>,
-    /// Number of fibres of a `random` cell.
+    /// Number of fibres of a `random` cell or of a `short-fibres` box.
     #[arg(long)]
     pub fibres: Option<usize>,
+    /// Aspect ratio of short fibres: tip-to-tip length over diameter, >= 1 (default 5).
+    #[arg(long, allow_negative_numbers = true)]
+    pub aspect: Option<f64>,
+    /// Axes of short fibres: along z (`aligned`), uniform in the x-y plane (`planar`)
+    /// or uniform on the sphere (`random`, the default).
+    #[arg(long, value_parser = choice::<FibreOrientation>())]
+    pub orientation: Option<FibreOrientation>,
     /// Number of spheres of a `spheres` box.
     #[arg(long)]
     pub spheres: Option<usize>,
@@ -395,7 +405,7 @@ pub struct CellArgs {
     /// `spheres` box), in radii.
     #[arg(long, allow_negative_numbers = true)]
     pub min_gap: Option<f64>,
-    /// Seed of a `random` or `spheres` geometry.
+    /// Seed of a `random`, `spheres` or `short-fibres` geometry.
     #[arg(long)]
     pub geometry_seed: Option<u64>,
     /// Grey level in (0, 1] from which an image pixel is inclusion.
@@ -447,6 +457,10 @@ impl CellArgs {
         };
         set(&mut cell.side, self.side);
         set(&mut cell.min_gap, self.min_gap);
+        set(&mut cell.aspect, self.aspect);
+        if let Some(o) = self.orientation {
+            cell.orientation = o;
+        }
         set(&mut cell.threshold, self.threshold);
         if let Some(n) = self.fibres {
             cell.fibres = n;

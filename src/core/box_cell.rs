@@ -1,5 +1,6 @@
-//! The 3D periodic cell: a box Lx x Ly x Lz of inclusions in a matrix, either spheres
-//! ([`BoxCell`]) or the aligned fibres of a plane section extruded along z ([`Prism`]).
+//! The 3D periodic cell: a box Lx x Ly x Lz of inclusions in a matrix: spheres
+//! ([`BoxCell`]), short fibres ([`FibreBox`] of [`Spherocylinder`]s), the aligned fibres
+//! of a plane section extruded along z ([`Prism`]), or a voxel image ([`VoxelBox`]).
 //!
 //! A box cell is its own type, not a plane cell with a flag: nothing here has a
 //! thickness, and nothing of the plane cell has a z period. Lengths are in m (or any
@@ -100,6 +101,9 @@ pub enum BoxMicrostructure {
     Extruded,
     /// Equal spheres placed at random in a periodic cube.
     Spheres,
+    /// Equal short fibres (spherocylinders) placed at random in a periodic cube
+    /// ([`FibreBox`]).
+    ShortFibres,
     /// A segmented voxel image ([`VoxelBox`]).
     Voxels,
 }
@@ -111,6 +115,7 @@ impl crate::core::choice::Choice for BoxMicrostructure {
         (BoxMicrostructure::Fcc, "fcc"),
         (BoxMicrostructure::Extruded, "extruded"),
         (BoxMicrostructure::Spheres, "spheres"),
+        (BoxMicrostructure::ShortFibres, "short-fibres"),
         (BoxMicrostructure::Voxels, "voxels"),
     ];
 }
@@ -129,6 +134,7 @@ impl BoxMicrostructure {
             BoxMicrostructure::Fcc => CubicLattice::FaceCentred,
             BoxMicrostructure::Extruded
             | BoxMicrostructure::Spheres
+            | BoxMicrostructure::ShortFibres
             | BoxMicrostructure::Voxels => return None,
         })
     }
@@ -188,11 +194,14 @@ impl Cell3d {
         self.geometry.validate()?;
         let spheres = match (&*self.geometry, self.microstructure) {
             (BoxGeometry::Prism(_), BoxMicrostructure::Extruded)
+            | (BoxGeometry::Fibres(_), BoxMicrostructure::ShortFibres)
             | (BoxGeometry::Voxels(_), BoxMicrostructure::Voxels) => return Ok(()),
             (BoxGeometry::Spheres(spheres), kind)
                 if !matches!(
                     kind,
-                    BoxMicrostructure::Extruded | BoxMicrostructure::Voxels
+                    BoxMicrostructure::Extruded
+                        | BoxMicrostructure::ShortFibres
+                        | BoxMicrostructure::Voxels
                 ) =>
             {
                 spheres
@@ -247,12 +256,14 @@ fn is_translated_array(g: &BoxCell, lattice: CubicLattice) -> bool {
     })
 }
 
-/// The geometry of a box: spheres, or an extruded plane section. In the JSON, the
-/// fields of either (`periods` and `spheres`, or `section` and `length`).
+/// The geometry of a box: spheres, short fibres, an extruded plane section or a voxel
+/// image. In the JSON, the fields of one of them (`periods` and `spheres`, `periods` and
+/// `fibres`, `section` and `length`, or `periods` and `image`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum BoxGeometry {
     Spheres(BoxCell),
+    Fibres(FibreBox),
     Prism(Prism),
     Voxels(VoxelBox),
 }
@@ -262,6 +273,7 @@ impl BoxGeometry {
     pub fn what(&self) -> &'static str {
         match self {
             BoxGeometry::Spheres(_) => "spheres",
+            BoxGeometry::Fibres(_) => "short fibres",
             BoxGeometry::Prism(_) => "an extruded plane section",
             BoxGeometry::Voxels(_) => "a voxel image",
         }
@@ -271,6 +283,7 @@ impl BoxGeometry {
     pub fn periods(&self) -> [f64; 3] {
         match self {
             BoxGeometry::Spheres(b) => b.periods,
+            BoxGeometry::Fibres(b) => b.periods,
             BoxGeometry::Prism(p) => p.periods(),
             BoxGeometry::Voxels(v) => v.periods,
         }
@@ -280,25 +293,29 @@ impl BoxGeometry {
     pub fn fraction(&self) -> f64 {
         match self {
             BoxGeometry::Spheres(b) => b.fraction(),
+            BoxGeometry::Fibres(b) => b.fraction(),
             BoxGeometry::Prism(p) => p.section.fraction(),
             BoxGeometry::Voxels(v) => v.image.fraction(),
         }
     }
 
-    /// Checks the geometry ([`BoxCell::validate`], [`Prism::validate`]).
+    /// Checks the geometry ([`BoxCell::validate`], [`FibreBox::validate`],
+    /// [`Prism::validate`], [`VoxelBox::validate`]).
     pub fn validate(&self) -> Result<()> {
         match self {
             BoxGeometry::Spheres(b) => b.validate(),
+            BoxGeometry::Fibres(b) => b.validate(),
             BoxGeometry::Prism(p) => p.validate(),
             BoxGeometry::Voxels(v) => v.validate(),
         }
     }
 
-    /// The number of inclusions: spheres, or the fibres of an extruded section of
-    /// circles (none for an image section).
+    /// The number of inclusions: spheres, short fibres, or the fibres of an extruded
+    /// section of circles (none for an image section).
     pub fn inclusions(&self) -> Option<usize> {
         match self {
             BoxGeometry::Spheres(b) => Some(b.spheres.len()),
+            BoxGeometry::Fibres(b) => Some(b.fibres.len()),
             BoxGeometry::Prism(p) => p.section.circles().map(|c| c.len()),
             BoxGeometry::Voxels(_) => None,
         }
@@ -308,8 +325,9 @@ impl BoxGeometry {
     /// cell over the two other axes in order ((y, z), (x, z) or (x, y)): the circles of
     /// the spheres (and of their images through the two faces normal to the axis) cut by
     /// the plane, an extruded cell's own section along z and its stripes across (the
-    /// section sampled at 512 points along the in-plane axis, one pixel along z), or a
-    /// voxel image's middle plane of voxels.
+    /// section sampled at 512 points along the in-plane axis, one pixel along z), short
+    /// fibres sampled at the centres of [`SLICE_SAMPLES`] pixels along the longer
+    /// in-plane axis, or a voxel image's middle plane of voxels.
     pub fn slice(&self, normal: usize) -> PeriodicCell {
         use crate::core::microstructure::{Circle, PhaseImage};
         let axes: [usize; 2] = match normal {
@@ -337,6 +355,28 @@ impl BoxGeometry {
                     })
                     .collect();
                 PeriodicCell::with_circles(la, lb, circles)
+            }
+            BoxGeometry::Fibres(fibres) => {
+                let h = la.max(lb) / SLICE_SAMPLES as f64;
+                let [na, nb] = [la, lb].map(|l| ((l / h).round() as usize).max(1));
+                let mut labels = Vec::with_capacity(na * nb);
+                for b in 0..nb {
+                    for a in 0..na {
+                        let mut at = [0.5 * periods[normal]; 3];
+                        at[axes[0]] = (a as f64 + 0.5) * la / na as f64;
+                        at[axes[1]] = (b as f64 + 0.5) * lb / nb as f64;
+                        labels.push(u8::from(fibres.inclusion_at(at)));
+                    }
+                }
+                PeriodicCell::with_image(
+                    la,
+                    lb,
+                    PhaseImage {
+                        nx: na,
+                        ny: nb,
+                        labels,
+                    },
+                )
             }
             BoxGeometry::Prism(prism) if normal == 2 => (*prism.section).clone(),
             BoxGeometry::Prism(prism) => {
@@ -403,6 +443,10 @@ impl BoxGeometry {
         }
     }
 }
+
+/// Pixels along the longer axis of a sampled section of short fibres
+/// ([`BoxGeometry::slice`]).
+pub const SLICE_SAMPLES: usize = 400;
 
 /// A plane cell extruded along z: the box Lx x Ly x `length` whose every section z =
 /// const is `section` (its fibres aligned cylinders, its image pixels columns).
@@ -614,6 +658,252 @@ impl BoxCell {
     }
 }
 
+/// A short fibre: the spherocylinder (capsule) of the points within `radius` of its axis
+/// segment, from `centre - half_length axis` to `centre + half_length axis`. A cylinder
+/// of length 2 `half_length` with a hemispherical cap at each end; tip to tip it is
+/// 2 (`half_length` + `radius`) long, and `half_length` = 0 is a sphere.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spherocylinder {
+    /// Centre (m), each coordinate in [0, L_a).
+    pub centre: [f64; 3],
+    /// Unit direction of the axis (its sign is irrelevant).
+    pub axis: [f64; 3],
+    /// Half the length of the cylindrical part (m), >= 0.
+    pub half_length: f64,
+    /// Radius (m), > 0.
+    pub radius: f64,
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The open interval of t where a t^2 + 2 b t + c < 0 (a > 0), if not empty.
+fn below_zero(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
+    let discriminant = b * b - a * c;
+    if discriminant <= 0.0 {
+        return None;
+    }
+    let root = discriminant.sqrt();
+    // Stable roots: q = -(b + sign(b) root), t = q / a and c / q.
+    let q = -(b + if b >= 0.0 { root } else { -root });
+    if q == 0.0 {
+        return Some((0.0, 0.0));
+    }
+    let (t1, t2) = (q / a, c / q);
+    Some((t1.min(t2), t1.max(t2)))
+}
+
+impl Spherocylinder {
+    /// Volume pi r^2 (2 h) + 4/3 pi r^3 (m^3).
+    pub fn volume(&self) -> f64 {
+        let r = self.radius;
+        std::f64::consts::PI * r * r * (2.0 * self.half_length + 4.0 / 3.0 * r)
+    }
+
+    /// Tip-to-tip length over diameter, (h + r) / r.
+    pub fn aspect(&self) -> f64 {
+        (self.half_length + self.radius) / self.radius
+    }
+
+    /// The point of the axis segment nearest to the point at offset `offset` from the
+    /// centre, as its offset from the centre.
+    pub fn nearest_on_axis(&self, offset: [f64; 3]) -> [f64; 3] {
+        let s = dot(offset, self.axis).clamp(-self.half_length, self.half_length);
+        self.axis.map(|a| s * a)
+    }
+
+    /// Distance from the point at offset `offset` from the centre to the axis segment.
+    pub fn axis_distance(&self, offset: [f64; 3]) -> f64 {
+        let on = self.nearest_on_axis(offset);
+        let d: [f64; 3] = std::array::from_fn(|k| offset[k] - on[k]);
+        dot(d, d).sqrt()
+    }
+
+    /// The chord of the line through the point at offset `origin` from the centre along
+    /// the coordinate axis `direction` (0, 1, 2): the open interval (t0, t1) of the points
+    /// origin + t e_direction inside the fibre, or `None` when the line misses it or only
+    /// touches it. The fibre is convex, so the chord is the hull of the chords of its
+    /// cylinder and its two end balls.
+    pub fn chord(&self, origin: [f64; 3], direction: usize) -> Option<(f64, f64)> {
+        let r2 = self.radius * self.radius;
+        let a = self.axis;
+        let along = a[direction];
+        let mut hull: Option<(f64, f64)> = None;
+        let mut join = |piece: Option<(f64, f64)>| {
+            if let Some((lo, hi)) = piece.filter(|(lo, hi)| hi > lo) {
+                hull = Some(hull.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
+            }
+        };
+        // The cylinder: radial distance below r and the axial coordinate within +-h.
+        let axial0 = dot(origin, a);
+        let radial0: [f64; 3] = std::array::from_fn(|k| origin[k] - axial0 * a[k]);
+        let mut radial_dir = a.map(|ak| -along * ak);
+        radial_dir[direction] += 1.0;
+        let quad = dot(radial_dir, radial_dir);
+        let radial = if quad <= 1e-24 {
+            (dot(radial0, radial0) < r2).then_some((f64::NEG_INFINITY, f64::INFINITY))
+        } else {
+            below_zero(quad, dot(radial0, radial_dir), dot(radial0, radial0) - r2)
+        };
+        let axial = if along.abs() <= 1e-12 {
+            (axial0.abs() <= self.half_length).then_some((f64::NEG_INFINITY, f64::INFINITY))
+        } else {
+            let t1 = (-self.half_length - axial0) / along;
+            let t2 = (self.half_length - axial0) / along;
+            Some((t1.min(t2), t1.max(t2)))
+        };
+        if let (Some(r), Some(x)) = (radial, axial) {
+            join(Some((r.0.max(x.0), r.1.min(x.1))));
+        }
+        // The end balls.
+        for sign in [-1.0, 1.0] {
+            let o: [f64; 3] = std::array::from_fn(|k| origin[k] - sign * self.half_length * a[k]);
+            join(below_zero(1.0, o[direction], dot(o, o) - r2));
+        }
+        hull
+    }
+}
+
+/// Distance between the axis segments of two fibres whose centres are `offset` apart
+/// (from the first to the second): the minimum of |w + s a - t b| over s in [-h_a, h_a],
+/// t in [-h_b, h_b], with w = -offset, by clamping the unconstrained minimizer onto the
+/// rectangle one parameter after the other (exact for two segments).
+pub fn axis_distance(first: &Spherocylinder, second: &Spherocylinder, offset: [f64; 3]) -> f64 {
+    let (a, b) = (first.axis, second.axis);
+    let (ha, hb) = (first.half_length, second.half_length);
+    let w = offset.map(|o| -o);
+    let cosine = dot(a, b);
+    let (d, e) = (dot(a, w), dot(b, w));
+    let denominator = 1.0 - cosine * cosine;
+    let mut s = if denominator > 1e-12 {
+        ((cosine * e - d) / denominator).clamp(-ha, ha)
+    } else {
+        0.0
+    };
+    let mut t = cosine * s + e;
+    if t.abs() > hb {
+        t = t.clamp(-hb, hb);
+        s = (cosine * t - d).clamp(-ha, ha);
+    }
+    let gap: [f64; 3] = std::array::from_fn(|k| w[k] + s * a[k] - t * b[k]);
+    dot(gap, gap).sqrt()
+}
+
+/// The periodic box and its short fibres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FibreBox {
+    /// Periods (Lx, Ly, Lz) (m), finite and > 0.
+    pub periods: [f64; 3],
+    /// The fibres; they may not overlap, also through the periodic faces.
+    pub fibres: Vec<Spherocylinder>,
+}
+
+impl FibreBox {
+    /// Checks the periods, the fibres (centres in the box, unit axes, radii > 0, half
+    /// lengths >= 0, tip-to-tip lengths below the smallest period, so that a fibre never
+    /// meets its own copies) and that no two fibres overlap, through the faces too.
+    pub fn validate(&self) -> Result<()> {
+        if !self.periods.iter().all(|p| p.is_finite() && *p > 0.0) {
+            return Err(Error::invalid(format!(
+                "fibre box: periods must be finite and > 0, got {:?}",
+                self.periods
+            )));
+        }
+        let smallest = self.periods.iter().cloned().fold(f64::INFINITY, f64::min);
+        for (i, f) in self.fibres.iter().enumerate() {
+            let inside = f
+                .centre
+                .iter()
+                .zip(&self.periods)
+                .all(|(c, p)| c.is_finite() && *c >= 0.0 && c < p);
+            if !inside {
+                return Err(Error::invalid(format!(
+                    "fibre box: fibre {i} centre {:?} is not in the box [0, L)",
+                    f.centre
+                )));
+            }
+            let unit = (dot(f.axis, f.axis) - 1.0).abs() <= 1e-9;
+            if !unit {
+                return Err(Error::invalid(format!(
+                    "fibre box: fibre {i} axis {:?} is not a unit vector",
+                    f.axis
+                )));
+            }
+            let length = 2.0 * (f.half_length + f.radius);
+            let sized =
+                f.radius.is_finite() && f.radius > 0.0 && f.half_length >= 0.0 && length < smallest;
+            if !sized {
+                return Err(Error::invalid(format!(
+                    "fibre box: fibre {i} (radius {}, half length {}) must have a radius > 0, a \
+                     half length >= 0 and a tip-to-tip length below the smallest period {smallest}",
+                    f.radius, f.half_length
+                )));
+            }
+        }
+        for (i, a) in self.fibres.iter().enumerate() {
+            for (j, b) in self.fibres.iter().enumerate().skip(i + 1) {
+                let d = self.distance(a, b);
+                if d < a.radius + b.radius {
+                    return Err(Error::invalid(format!(
+                        "fibre box: fibres {i} and {j} overlap (axis distance {d:e} < {:e})",
+                        a.radius + b.radius
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Box volume Lx Ly Lz (m^3).
+    pub fn volume(&self) -> f64 {
+        self.periods.iter().product()
+    }
+
+    /// Inclusion volume fraction f.
+    pub fn fraction(&self) -> f64 {
+        self.fibres.iter().map(Spherocylinder::volume).sum::<f64>() / self.volume()
+    }
+
+    /// The shortest periodic offset from `a` to `b` (each component in [-L/2, L/2]).
+    pub fn offset(&self, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|k| {
+            let p = self.periods[k];
+            let d = b[k] - a[k];
+            d - p * (d / p).round()
+        })
+    }
+
+    /// The periodic distance between the axis segments of `a` and `b`: the smallest over
+    /// the nearest image of b's centre and its 26 neighbours (enough for fibres shorter
+    /// than the smallest period). Fibres overlap when it is below the sum of the radii.
+    pub fn distance(&self, a: &Spherocylinder, b: &Spherocylinder) -> f64 {
+        let nearest = self.offset(a.centre, b.centre);
+        let reach = a.half_length + b.half_length;
+        let mut smallest = f64::INFINITY;
+        for shift in 0..27 {
+            let image = [shift % 3, (shift / 3) % 3, shift / 9];
+            let offset: [f64; 3] =
+                std::array::from_fn(|k| nearest[k] + (image[k] as f64 - 1.0) * self.periods[k]);
+            // Each axis point lies within its half length of its centre.
+            if dot(offset, offset).sqrt() - reach >= smallest {
+                continue;
+            }
+            smallest = smallest.min(axis_distance(a, b, offset));
+        }
+        smallest
+    }
+
+    /// True when the point `p` lies inside a fibre (periodic images included).
+    pub fn inclusion_at(&self, p: [f64; 3]) -> bool {
+        self.fibres
+            .iter()
+            .any(|f| f.axis_distance(self.offset(f.centre, p)) < f.radius)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -673,5 +963,127 @@ mod tests {
         }
         .validate()
         .is_err());
+    }
+
+    fn fibre(centre: [f64; 3], axis: [f64; 3], half_length: f64, radius: f64) -> Spherocylinder {
+        let norm = dot(axis, axis).sqrt();
+        Spherocylinder {
+            centre,
+            axis: axis.map(|a| a / norm),
+            half_length,
+            radius,
+        }
+    }
+
+    /// The segment distance is the minimum over 2001 x 2001 sampled pairs of axis points
+    /// (to the sampling's half spacing), for crossing, skew, parallel and collinear pairs.
+    #[test]
+    fn axis_distance_is_the_sampled_minimum() {
+        let pairs = [
+            (
+                fibre([0.0; 3], [1.0, 0.0, 0.0], 1.0, 0.1),
+                fibre([0.0, 0.0, 0.5], [0.0, 1.0, 0.0], 1.0, 0.1),
+            ),
+            (
+                fibre([0.0; 3], [1.0, 2.0, 0.5], 0.7, 0.1),
+                fibre([1.5, 0.2, 0.3], [0.3, -1.0, 0.2], 0.4, 0.1),
+            ),
+            (
+                fibre([0.0; 3], [0.0, 0.0, 1.0], 0.5, 0.1),
+                fibre([0.3, 0.0, 0.2], [0.0, 0.0, 1.0], 0.5, 0.1),
+            ),
+            (
+                fibre([0.0; 3], [0.0, 0.0, 1.0], 0.5, 0.1),
+                fibre([0.0, 0.0, 1.7], [0.0, 0.0, -1.0], 0.5, 0.1),
+            ),
+        ];
+        for (a, b) in pairs {
+            let offset: [f64; 3] = std::array::from_fn(|k| b.centre[k] - a.centre[k]);
+            let point = |f: &Spherocylinder, i: usize| -> [f64; 3] {
+                let s = f.half_length * (i as f64 / 1000.0 - 1.0);
+                std::array::from_fn(|k| f.centre[k] + s * f.axis[k])
+            };
+            let mut brute = f64::INFINITY;
+            for i in 0..=2000 {
+                let p = point(&a, i);
+                for j in 0..=2000 {
+                    let q = point(&b, j);
+                    let d: [f64; 3] = std::array::from_fn(|k| q[k] - p[k]);
+                    brute = brute.min(dot(d, d).sqrt());
+                }
+            }
+            let exact = axis_distance(&a, &b, offset);
+            let spacing = a.half_length.max(b.half_length) / 1000.0;
+            assert!(
+                exact <= brute + 1e-12 && brute <= exact + spacing,
+                "{exact} {brute}"
+            );
+        }
+    }
+
+    /// A chord's ends lie on the fibre's surface and its midpoint inside; lines that
+    /// miss the fibre have no chord.
+    #[test]
+    fn chords_end_on_the_surface() {
+        let f = fibre([0.0; 3], [0.3, 0.5, 0.8], 0.6, 0.2);
+        for direction in 0..3 {
+            let mut hits = 0;
+            for i in 0..41 {
+                for j in 0..41 {
+                    let mut origin = [-2.0; 3];
+                    let others: Vec<usize> = (0..3).filter(|&k| k != direction).collect();
+                    origin[others[0]] = -1.0 + i as f64 * 0.05;
+                    origin[others[1]] = -1.0 + j as f64 * 0.05;
+                    let at = |t: f64| {
+                        let mut p = origin;
+                        p[direction] += t;
+                        p
+                    };
+                    match f.chord(origin, direction) {
+                        Some((t0, t1)) => {
+                            hits += 1;
+                            for t in [t0, t1] {
+                                assert!((f.axis_distance(at(t)) - f.radius).abs() < 1e-12);
+                            }
+                            assert!(f.axis_distance(at(0.5 * (t0 + t1))) < f.radius);
+                        }
+                        None => {
+                            let nearest = (0..=4000)
+                                .map(|k| f.axis_distance(at(k as f64 * 0.001)))
+                                .fold(f64::INFINITY, f64::min);
+                            assert!(nearest >= f.radius - 1e-6, "{nearest}");
+                        }
+                    }
+                }
+            }
+            assert!(hits > 50, "{hits}");
+        }
+    }
+
+    /// Fibre boxes refuse overlaps through a face, fibres as long as the box and axes
+    /// that are not unit vectors; the fraction counts the cylinder and both caps.
+    #[test]
+    fn invalid_fibre_boxes_are_refused() {
+        let along_x = |x: f64| fibre([x, 0.5, 0.5], [1.0, 0.0, 0.0], 0.1, 0.05);
+        let through_face = FibreBox {
+            periods: [1.0; 3],
+            fibres: vec![along_x(0.05), along_x(0.8)],
+        };
+        assert!(through_face.validate().is_err());
+        let apart = FibreBox {
+            periods: [1.0; 3],
+            fibres: vec![along_x(0.05), along_x(0.6)],
+        };
+        apart.validate().unwrap();
+        let expected = 2.0 * std::f64::consts::PI * 0.05f64.powi(2) * (0.2 + 4.0 / 3.0 * 0.05);
+        assert!((apart.fraction() - expected).abs() < 1e-15);
+        let long = FibreBox {
+            periods: [1.0; 3],
+            fibres: vec![fibre([0.5; 3], [0.0, 0.0, 1.0], 0.46, 0.05)],
+        };
+        assert!(long.validate().is_err());
+        let mut skewed = apart.clone();
+        skewed.fibres[0].axis = [1.0, 1.0, 0.0];
+        assert!(skewed.validate().is_err());
     }
 }

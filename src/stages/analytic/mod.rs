@@ -14,6 +14,7 @@ pub mod sphere_arrays;
 pub mod spheres;
 pub mod transient;
 
+use crate::core::box_cell::BoxGeometry;
 use crate::core::case::{Case, Effective, Material, Problem, Property};
 use crate::core::error::{Error, Result};
 use crate::core::method::Method;
@@ -341,11 +342,17 @@ impl Analytic {
     fn solve_box(&self, case: &Case) -> Result<Effective> {
         if let crate::core::case::Domain::Solid(cell) = &case.domain {
             if cell.geometry.spheres().is_none() {
+                let hint = if matches!(*cell.geometry, BoxGeometry::Prism(_)) {
+                    " (an extruded cell holds aligned fibres, and its transverse plane is \
+                     the plane cell's: solve that without --extrude)"
+                } else {
+                    ""
+                };
                 return Err(Error::invalid(format!(
-                    "method {}: the 3D models and solutions are those of spheres, and an \
-                     extruded cell holds aligned fibres (its transverse plane is the plane \
-                     cell's: solve that without --extrude)",
-                    self.id()
+                    "method {}: the 3D models and solutions are those of spheres, and this \
+                     box holds {}{hint}; solve it with fft or fem-voxel",
+                    self.id(),
+                    cell.geometry.what()
                 )));
             }
         }

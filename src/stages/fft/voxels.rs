@@ -8,11 +8,13 @@
 //! - composite: a voxel cut by a sphere gets the laminate of the two phases
 //!   ([`laminate_law`]) with the sphere's volume fraction in the voxel
 //!   ([`sphere_box_volume`], exact to round-off) and the lamination normal along the
-//!   radial direction of the sphere that covers most of the voxel.
+//!   radial direction of the sphere that covers most of the voxel. A voxel cut by short
+//!   fibres gets their fraction from exact chords along x averaged over a grid of lines
+//!   ([`VoxelGeometry::of_fibres`]), and the normal radial from the nearest fibre axis.
 
 use rayon::prelude::*;
 
-use crate::core::box_cell::{BoxCell, BoxGeometry, Prism, VoxelBox};
+use crate::core::box_cell::{BoxCell, BoxGeometry, FibreBox, Prism, VoxelBox};
 use crate::core::case::Cell;
 use crate::core::error::{Error, Result};
 use crate::core::quadrature::gauss_legendre;
@@ -22,6 +24,10 @@ use super::PixelRule;
 
 /// Gauss-Legendre points per smooth piece of the slice-area integral.
 const SLICE_POINTS: usize = 24;
+
+/// Lines along x per voxel edge over which the fibre fraction of a voxel is averaged
+/// ([`VoxelGeometry::of_fibres`]).
+pub const FIBRE_LINES: usize = 24;
 
 /// The voxel grid of the box at resolution `n` (>= 8 voxels along each axis): nx = n and
 /// the nearest 7-smooth counts for the other axes. An error names `--resolution` when an
@@ -59,6 +65,7 @@ impl VoxelGeometry {
     pub fn of_box(geometry: &BoxGeometry, n: usize) -> Result<VoxelGeometry> {
         match geometry {
             BoxGeometry::Spheres(cell) => VoxelGeometry::new(cell, n),
+            BoxGeometry::Fibres(cell) => VoxelGeometry::of_fibres(cell, n),
             BoxGeometry::Prism(prism) => VoxelGeometry::of_prism(prism, n),
             BoxGeometry::Voxels(voxels) => VoxelGeometry::of_voxels(voxels, n),
         }
@@ -209,6 +216,118 @@ impl VoxelGeometry {
                     }
                 }
                 // Round-off may leave a covered voxel a hair above 1.
+                for f in frac.iter_mut() {
+                    *f = f.min(1.0);
+                }
+            });
+        Ok(VoxelGeometry {
+            shape,
+            periods: cell.periods,
+            centre_inside,
+            fraction,
+            normal,
+        })
+    }
+
+    /// The geometry of a box of short fibres on the grid of resolution `n`
+    /// ([`box_shape`]). A voxel's fibre fraction is the mean over
+    /// [`FIBRE_LINES`]^2 lines along x through it (at the midpoints of a regular grid
+    /// of its y-z face) of the exact length of the fibre chords on the line within the
+    /// voxel ([`crate::core::box_cell::Spherocylinder::chord`]); its centre is inside when it lies within a
+    /// radius of a fibre axis; its normal is radial from the axis of the fibre whose
+    /// surface passes nearest to its centre (zero farther than a voxel diagonal from
+    /// every surface). Refuses a grid with fewer than [`MIN_PIXELS_ACROSS_FIBRE`]
+    /// voxels across a fibre.
+    pub fn of_fibres(cell: &FibreBox, n: usize) -> Result<VoxelGeometry> {
+        cell.validate()?;
+        let shape = box_shape(cell.periods, n)?;
+        let h: [f64; 3] = std::array::from_fn(|a| cell.periods[a] / shape[a] as f64);
+        let coarsest = h.iter().cloned().fold(0.0, f64::max);
+        if let Some(smallest) = cell.fibres.iter().map(|f| f.radius).reduce(f64::min) {
+            let across = 2.0 * smallest / coarsest;
+            if across < MIN_PIXELS_ACROSS_FIBRE {
+                let needed = (n as f64 * MIN_PIXELS_ACROSS_FIBRE / across).ceil();
+                return Err(Error::invalid(format!(
+                    "fft: {across:.2} voxels across the thinnest fibre at --resolution {n}; \
+                     at least {MIN_PIXELS_ACROSS_FIBRE} are needed (--resolution {needed} or more)"
+                )));
+            }
+        }
+        let [nx, ny, nz] = shape;
+        let plane = nx * ny;
+        let diagonal = h.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let lines = FIBRE_LINES;
+        let weight = 1.0 / (lines * lines) as f64 / h[0];
+        let mut centre_inside = vec![false; plane * nz];
+        let mut fraction = vec![0.0; plane * nz];
+        let mut normal = vec![[0.0; 3]; plane * nz];
+        // One task per z plane; each fibre's voxel box is walked in unwrapped indices
+        // (a fibre through a face reaches the plane from both sides).
+        centre_inside
+            .par_chunks_mut(plane)
+            .zip(fraction.par_chunks_mut(plane))
+            .zip(normal.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(iz, ((inside, frac), norm))| {
+                let mut nearest_surface = vec![f64::INFINITY; plane];
+                for f in &cell.fibres {
+                    let range = |a: usize| {
+                        let reach = f.half_length * f.axis[a].abs() + f.radius;
+                        let lo = ((f.centre[a] - reach) / h[a]).floor() as i64;
+                        let hi = ((f.centre[a] + reach) / h[a]).floor() as i64;
+                        lo..=hi
+                    };
+                    for uz in range(2) {
+                        if uz.rem_euclid(nz as i64) as usize != iz {
+                            continue;
+                        }
+                        for uy in range(1) {
+                            let iy = uy.rem_euclid(ny as i64) as usize;
+                            let row = iy * nx;
+                            for q in 0..lines {
+                                let z = (uz as f64 + (q as f64 + 0.5) / lines as f64) * h[2];
+                                for p in 0..lines {
+                                    let y = (uy as f64 + (p as f64 + 0.5) / lines as f64) * h[1];
+                                    let origin = [-f.centre[0], y - f.centre[1], z - f.centre[2]];
+                                    let Some((t0, t1)) = f.chord(origin, 0) else {
+                                        continue;
+                                    };
+                                    // The line starts at x = 0: t is x itself.
+                                    let (x0, x1) = (t0, t1);
+                                    let (first, last) =
+                                        ((x0 / h[0]).floor() as i64, (x1 / h[0]).floor() as i64);
+                                    for ux in first..=last {
+                                        let cut = x1.min((ux + 1) as f64 * h[0])
+                                            - x0.max(ux as f64 * h[0]);
+                                        if cut > 0.0 {
+                                            let ix = ux.rem_euclid(nx as i64) as usize;
+                                            frac[row + ix] += cut * weight;
+                                        }
+                                    }
+                                }
+                            }
+                            for ux in range(0) {
+                                let at = row + ux.rem_euclid(nx as i64) as usize;
+                                let centre = [ux, uy, uz].map(|u| u as f64 + 0.5);
+                                let offset: [f64; 3] =
+                                    std::array::from_fn(|a| centre[a] * h[a] - f.centre[a]);
+                                let on = f.nearest_on_axis(offset);
+                                let radial: [f64; 3] = std::array::from_fn(|a| offset[a] - on[a]);
+                                let distance = radial.iter().map(|r| r * r).sum::<f64>().sqrt();
+                                if distance < f.radius {
+                                    inside[at] = true;
+                                }
+                                let surface = (distance - f.radius).abs();
+                                if surface < diagonal && surface < nearest_surface[at] {
+                                    nearest_surface[at] = surface;
+                                    if distance > 0.0 {
+                                        norm[at] = radial.map(|r| r / distance);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
                 for f in frac.iter_mut() {
                     *f = f.min(1.0);
                 }

@@ -22,6 +22,7 @@ use crate::core::microstructure::{Circle, Microstructure, PeriodicCell};
 use crate::stages::packing::events;
 use crate::stages::packing::radii::Rng;
 
+pub mod fibres;
 pub mod files;
 pub mod spheres;
 pub mod volumes;
@@ -322,6 +323,10 @@ impl crate::core::choice::Choice for CellKind {
         (CellKind::Solid(BoxMicrostructure::Bcc), "bcc"),
         (CellKind::Solid(BoxMicrostructure::Fcc), "fcc"),
         (CellKind::Solid(BoxMicrostructure::Spheres), "spheres"),
+        (
+            CellKind::Solid(BoxMicrostructure::ShortFibres),
+            "short-fibres",
+        ),
     ];
 }
 
@@ -368,10 +373,17 @@ pub struct CellSpec {
     pub fraction: Option<f64>,
     /// Out-of-plane thickness e (m).
     pub thickness: f64,
-    /// Number of fibres of a `random` cell.
+    /// Number of fibres of a `random` cell or of a `short-fibres` box.
     pub fibres: usize,
     /// Number of spheres of a `spheres` box.
     pub spheres: usize,
+    /// Aspect ratio of the fibres of a `short-fibres` box: tip-to-tip length over
+    /// diameter, >= 1.
+    #[serde(skip_serializing_if = "is_default_aspect")]
+    pub aspect: f64,
+    /// Axis distribution of the fibres of a `short-fibres` box.
+    #[serde(skip_serializing_if = "fibres::FibreOrientation::is_default")]
+    pub orientation: fibres::FibreOrientation,
     /// Smallest gap between two fibres of a `random` cell, in fibre radii.
     pub min_gap: f64,
     /// Seed of a `random` geometry.
@@ -395,6 +407,13 @@ pub struct CellSpec {
     pub extrude_length: Option<f64>,
 }
 
+/// Default aspect ratio of short fibres.
+pub const DEFAULT_ASPECT: f64 = 5.0;
+
+fn is_default_aspect(aspect: &f64) -> bool {
+    *aspect == DEFAULT_ASPECT
+}
+
 impl Default for CellSpec {
     fn default() -> Self {
         CellSpec {
@@ -405,6 +424,8 @@ impl Default for CellSpec {
             thickness: 1.0,
             fibres: 30,
             spheres: 30,
+            aspect: DEFAULT_ASPECT,
+            orientation: fibres::FibreOrientation::default(),
             min_gap: 0.0,
             geometry_seed: 1,
             file: None,
@@ -492,6 +513,28 @@ impl CellSpec {
                 let cell = Cell3d {
                     microstructure: BoxMicrostructure::Spheres,
                     geometry: std::sync::Arc::new(BoxGeometry::Spheres(grown.cell)),
+                };
+                cell.validate()?;
+                Ok(Domain::Solid(cell))
+            }
+            CellKind::Solid(BoxMicrostructure::ShortFibres) => {
+                let fraction = self.fraction.ok_or_else(|| {
+                    Error::invalid(
+                        "a short-fibre box needs its volume fraction (cell.fraction, --fraction)",
+                    )
+                })?;
+                let spec = fibres::RandomShortFibres {
+                    fraction,
+                    fibres: self.fibres,
+                    aspect: self.aspect,
+                    orientation: self.orientation,
+                    min_gap: self.min_gap,
+                    seed: self.geometry_seed,
+                };
+                let made = fibres::random_short_fibres(self.side, &spec)?;
+                let cell = Cell3d {
+                    microstructure: BoxMicrostructure::ShortFibres,
+                    geometry: std::sync::Arc::new(BoxGeometry::Fibres(made.cell)),
                 };
                 cell.validate()?;
                 Ok(Domain::Solid(cell))
