@@ -516,8 +516,8 @@ fn microstructure_writes_and_draws_a_box() {
 /// `--microstructure short-fibres` poses a box of spherocylinders: `microstructure`
 /// reports its fibre count and fraction, the FFT and the voxel elements solve it (their
 /// transverse conductivities within 2 % of each other at 48^3, first-order voxel
-/// elements against composite voxels: 1.0 % measured), the sphere models refuse it by
-/// name, and a bad
+/// elements against composite voxels: 1.0 % measured), the bounds of isotropic
+/// composites refuse it by name, and a bad
 /// orientation or aspect ratio is one clear error.
 #[test]
 fn the_command_line_poses_a_short_fibre_box() {
@@ -583,7 +583,7 @@ fn the_command_line_poses_a_short_fibre_box() {
     );
     assert_clean_error(
         &[
-            &["thermal", "--method", "hashin", "--contrast", "10"][..],
+            &["thermal", "--method", "hs-upper", "--contrast", "10"][..],
             &base,
         ]
         .concat(),

@@ -11,6 +11,7 @@ use demhom::core::box_cell::{
 };
 use demhom::core::case::{Domain, Problem};
 use demhom::core::method::Method;
+use demhom::stages::analytic::Analytic;
 use demhom::stages::fft::voxels::VoxelGeometry;
 use demhom::stages::fft::FftMethod;
 use demhom::stages::microstructure::fibres::FibreOrientation;
@@ -21,20 +22,26 @@ fn tensor(kind: BoxMicrostructure, geometry: BoxGeometry, n: usize, c: f64) -> V
     let mut config = Config::default();
     config.fft.box_grid.resolution = n;
     config.fft.box_grid.refine_check = false;
+    tensor_by(&FftMethod::new(config.fft.clone()), kind, geometry, c)
+}
+
+/// The thermal tensor of `method` on `geometry` at contrast `c`, over k_m.
+fn tensor_by(
+    method: &dyn Method,
+    kind: BoxMicrostructure,
+    geometry: BoxGeometry,
+    c: f64,
+) -> Vec<Vec<f64>> {
     let cell = Cell3d {
         microstructure: kind,
         geometry: Arc::new(geometry),
     };
     cell.validate().unwrap();
-    let case = config
+    let case = Config::default()
         .case_on(Domain::Solid(cell), Problem::Thermal, c)
         .unwrap();
     let k_m = case.matrix.conductivity;
-    let tensor = FftMethod::new(config.fft.clone())
-        .solve(&case)
-        .unwrap()
-        .tensor
-        .unwrap();
+    let tensor = method.solve(&case).unwrap().tensor.unwrap();
     tensor
         .iter()
         .map(|row| row.iter().map(|v| v / k_m).collect())
@@ -184,6 +191,9 @@ fn a_rotated_fibre_box_gives_the_rotated_tensor_and_json_round_trips() {
 /// best along z, by more than 10 %; planar fibres conduct better in the x-y plane than
 /// across it; the random box is nearly isotropic (each diagonal within 10 % of the
 /// mean, the scatter of 40 fibres); the three orientations hold the same fraction.
+/// Maxwell-Garnett of spheroids of the fibres' aspect and axes (`hashin`) is within 5 %
+/// of the FFT along every axis (at most 2.6 % measured: a model, and spherocylinders
+/// are not spheroids).
 #[test]
 fn fibre_orientation_sets_the_anisotropy_within_the_wiener_bounds() {
     let c = 10.0;
@@ -203,6 +213,15 @@ fn fibre_orientation_sets_the_anisotropy_within_the_wiener_bounds() {
             c,
         );
         let d = [k[0][0], k[1][1], k[2][2]];
+        let mg = tensor_by(
+            &Analytic::Hashin,
+            BoxMicrostructure::ShortFibres,
+            (*cell.geometry).clone(),
+            c,
+        );
+        for a in 0..3 {
+            assert!((mg[a][a] - d[a]).abs() < 0.05 * d[a], "{mg:?} vs {d:?}");
+        }
         assert!(d.iter().all(|&v| v > harmonic && v < arithmetic), "{d:?}");
         let mean = d.iter().sum::<f64>() / 3.0;
         match orientation {

@@ -573,28 +573,13 @@ fn fields<'py>(
         dict.set_item("units", &field.units)?;
         dict.set_item("load", &field.load)?;
         dict.set_item("load_meaning", &field.load_meaning)?;
+        if let Some((cells, lengths)) = field.kind.grid_extent() {
+            for ((axis, n), l) in ["x", "y", "z"].iter().zip(&cells).zip(&lengths) {
+                dict.set_item(format!("n{axis}"), n)?;
+                dict.set_item(format!("l{axis}"), l)?;
+            }
+        }
         match &field.kind {
-            FieldKind::Grid { nx, ny, lx, ly } => {
-                dict.set_item("nx", nx)?;
-                dict.set_item("ny", ny)?;
-                dict.set_item("lx", lx)?;
-                dict.set_item("ly", ly)?;
-            }
-            FieldKind::Voxels {
-                nx,
-                ny,
-                nz,
-                lx,
-                ly,
-                lz,
-            } => {
-                dict.set_item("nx", nx)?;
-                dict.set_item("ny", ny)?;
-                dict.set_item("nz", nz)?;
-                dict.set_item("lx", lx)?;
-                dict.set_item("ly", ly)?;
-                dict.set_item("lz", lz)?;
-            }
             FieldKind::Particles { centres, radii } => {
                 let flat: Vec<f64> = centres.iter().flatten().copied().collect();
                 let centres = numpy::ndarray::Array2::from_shape_vec((centres.len(), 2), flat)
@@ -602,6 +587,7 @@ fn fields<'py>(
                 dict.set_item("centres", centres.into_pyarray(py))?;
                 dict.set_item("radii", radii.clone().into_pyarray(py))?;
             }
+            FieldKind::Grid { .. } | FieldKind::Voxels { .. } => {}
         }
         // The Vec moves into the array: no copy.
         let data = numpy::ndarray::ArrayD::from_shape_vec(shape, field.data)

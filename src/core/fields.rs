@@ -57,6 +57,23 @@ impl FieldKind {
             FieldKind::Particles { centres, .. } => centres.len(),
         }
     }
+
+    /// The cell counts and the lengths (m) along x, y and, for voxels, z of a grid
+    /// field (two or three of each); `None` on particles.
+    pub fn grid_extent(&self) -> Option<(Vec<usize>, Vec<f64>)> {
+        match *self {
+            FieldKind::Grid { nx, ny, lx, ly } => Some((vec![nx, ny], vec![lx, ly])),
+            FieldKind::Voxels {
+                nx,
+                ny,
+                nz,
+                lx,
+                ly,
+                lz,
+            } => Some((vec![nx, ny, nz], vec![lx, ly, lz])),
+            FieldKind::Particles { .. } => None,
+        }
+    }
 }
 
 /// One solution field of one solve.
@@ -209,18 +226,13 @@ pub fn vtk_bytes(fields: &[Fields], title: &str) -> Result<Vec<u8>> {
             Ok(grid.to_vtk(&title)?.into_bytes())
         }
         kind => {
-            let (cells, periods, dim) = match *kind {
-                FieldKind::Grid { nx, ny, lx, ly } => ([nx, ny, 1], [lx, ly, lx / nx as f64], 2),
-                FieldKind::Voxels {
-                    nx,
-                    ny,
-                    nz,
-                    lx,
-                    ly,
-                    lz,
-                } => ([nx, ny, nz], [lx, ly, lz], 3),
-                FieldKind::Particles { .. } => unreachable!("handled above"),
-            };
+            let (mut cells, mut periods) = kind.grid_extent().expect("a grid field");
+            let dim = cells.len();
+            if dim == 2 {
+                // One layer of cells, as thick as a pixel is wide.
+                cells.push(1);
+                periods.push(periods[0] / cells[0] as f64);
+            }
             let spacing: Vec<f64> = (0..3).map(|a| periods[a] / cells[a] as f64).collect();
             let mut bytes = format!(
                 "# vtk DataFile Version 3.0\n{title}\nBINARY\nDATASET STRUCTURED_POINTS\n\
@@ -282,65 +294,39 @@ pub fn slice_figure(field: &Fields, component: usize, file: &str) -> Result<Figu
     })?;
     let width = field.width();
     let scale = ColourScale::BlueWhiteRed;
-    let (values, layer_of, extent, caption): (Vec<f64>, Box<dyn Fn(Vec<_>) -> Layer>, _, _) =
-        match &field.kind {
-            FieldKind::Grid { nx, ny, lx, ly } | FieldKind::Voxels { nx, ny, lx, ly, .. } => {
-                let (nx, ny) = (*nx, *ny);
-                let (offset, caption) = match field.kind {
-                    FieldKind::Voxels { nz, lz, .. } => {
-                        let iz = nz / 2;
-                        (
-                            iz * nx * ny,
-                            format!(
-                                "{} {label} ({}), section z = {:.4e} m",
-                                field.name,
-                                field.units,
-                                (iz as f64 + 0.5) * lz / nz as f64
-                            ),
-                        )
-                    }
-                    _ => (0, format!("{} {label} ({})", field.name, field.units)),
-                };
-                let values = (0..nx * ny)
-                    .map(|p| field.data[(offset + p) * width + component])
-                    .collect();
-                let (hx, hy) = (lx / nx as f64, ly / ny as f64);
-                let rings: Vec<Vec<[f64; 2]>> = (0..nx * ny)
-                    .map(|p| {
-                        let (ix, iy) = ((p % nx) as f64, (p / nx) as f64);
-                        crate::core::figure::rectangle(
-                            ix * hx,
-                            iy * hy,
-                            (ix + 1.0) * hx,
-                            (iy + 1.0) * hy,
-                        )
-                    })
-                    .collect();
-                let layer = move |fills| Layer::Polygons {
-                    rings: rings.clone(),
-                    fills,
-                    outline: None,
-                };
-                (values, Box::new(layer), [*lx, *ly], caption)
-            }
-            FieldKind::Particles { centres, radii } => {
-                let values = field.component(component).collect();
-                let (centres, radii) = (centres.clone(), radii.clone());
-                let (mut lx, mut ly) = (0.0_f64, 0.0_f64);
-                for (c, r) in centres.iter().zip(&radii) {
-                    lx = lx.max(c[0] + r);
-                    ly = ly.max(c[1] + r);
+    let (values, extent, caption): (Vec<f64>, [f64; 2], String) = match &field.kind {
+        FieldKind::Grid { nx, ny, lx, ly } | FieldKind::Voxels { nx, ny, lx, ly, .. } => {
+            let plane = nx * ny;
+            let (offset, caption) = match field.kind {
+                FieldKind::Voxels { nz, lz, .. } => {
+                    let iz = nz / 2;
+                    (
+                        iz * plane,
+                        format!(
+                            "{} {label} ({}), section z = {:.4e} m",
+                            field.name,
+                            field.units,
+                            (iz as f64 + 0.5) * lz / nz as f64
+                        ),
+                    )
                 }
-                let layer = move |fills| Layer::Disks {
-                    centres: centres.clone(),
-                    radii: radii.clone(),
-                    fills,
-                    outline: None,
-                };
-                let caption = format!("{} {label} ({})", field.name, field.units);
-                (values, Box::new(layer), [lx, ly], caption)
+                _ => (0, format!("{} {label} ({})", field.name, field.units)),
+            };
+            let values = (0..plane)
+                .map(|p| field.data[(offset + p) * width + component])
+                .collect();
+            (values, [*lx, *ly], caption)
+        }
+        FieldKind::Particles { centres, radii } => {
+            let (mut lx, mut ly) = (0.0_f64, 0.0_f64);
+            for (c, r) in centres.iter().zip(radii) {
+                lx = lx.max(c[0] + r);
+                ly = ly.max(c[1] + r);
             }
-        };
+            let caption = format!("{} {label} ({})", field.name, field.units);
+            (field.component(component).collect(), [lx, ly], caption)
+        }
+    };
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let span = if hi > lo { hi - lo } else { 1.0 };
@@ -348,6 +334,33 @@ pub fn slice_figure(field: &Fields, component: usize, file: &str) -> Result<Figu
         .iter()
         .map(|v| scale.colour((v - lo) / span))
         .collect();
+    let layer = match &field.kind {
+        FieldKind::Grid { nx, ny, lx, ly } | FieldKind::Voxels { nx, ny, lx, ly, .. } => {
+            let (hx, hy) = (lx / *nx as f64, ly / *ny as f64);
+            let rings = (0..nx * ny)
+                .map(|p| {
+                    let (ix, iy) = ((p % nx) as f64, (p / nx) as f64);
+                    crate::core::figure::rectangle(
+                        ix * hx,
+                        iy * hy,
+                        (ix + 1.0) * hx,
+                        (iy + 1.0) * hy,
+                    )
+                })
+                .collect();
+            Layer::Polygons {
+                rings,
+                fills,
+                outline: None,
+            }
+        }
+        FieldKind::Particles { centres, radii } => Layer::Disks {
+            centres: centres.clone(),
+            radii: radii.clone(),
+            fills,
+            outline: None,
+        },
+    };
     let panel = Panel {
         colour_bar: Some(ColourBar {
             label: format!("{label} ({})", field.units),
@@ -360,7 +373,7 @@ pub fn slice_figure(field: &Fields, component: usize, file: &str) -> Result<Figu
             &caption,
             Axis::linear("x (m)", 0.0, extent[0]),
             Axis::linear("y (m)", 0.0, extent[1]),
-            vec![layer_of(fills)],
+            vec![layer],
             Corner::UpperLeft,
         )
     };

@@ -155,6 +155,17 @@ pub enum Bound {
     Upper,
 }
 
+impl Bound {
+    /// The reference phase's modulus of this bound from the phases' `a` and `b`: the
+    /// smaller for the lower bound, the larger for the upper (the well-ordered case).
+    pub fn reference(self, a: f64, b: f64) -> f64 {
+        match self {
+            Bound::Lower => a.min(b),
+            Bound::Upper => a.max(b),
+        }
+    }
+}
+
 /// An analytical model as a [`Method`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Analytic {
@@ -313,10 +324,7 @@ impl Method for Analytic {
             }
             Analytic::HashinShtrikman(bound) => {
                 refuse_trivial_bound(case, *bound)?;
-                let pick = |a: f64, b: f64| match bound {
-                    Bound::Lower => a.min(b),
-                    Bound::Upper => a.max(b),
-                };
+                let pick = |a: f64, b: f64| bound.reference(a, b);
                 if case.problem.is_elastic() {
                     let phases = [Moduli2d::of(&case.matrix), Moduli2d::of(&case.inclusion)];
                     let reference = Moduli2d {
@@ -334,13 +342,42 @@ impl Method for Analytic {
     }
 }
 
+/// Maxwell-Garnett of the short fibres of `fibres` taken as prolate spheroids of their
+/// aspect ratios and axes ([`spheres::maxwell_garnett_spheroids`]), each weighted by
+/// its volume: the full 3 x 3 tensor.
+fn spheroids_conductivity(
+    case: &Case,
+    fibres: &crate::core::box_cell::FibreBox,
+) -> Result<Effective> {
+    let families: Vec<spheres::Spheroid> = fibres
+        .fibres
+        .iter()
+        .map(|f| spheres::Spheroid {
+            share: f.volume(),
+            aspect: f.aspect(),
+            axis: f.axis,
+        })
+        .collect();
+    let c = case.inclusion.conductivity / case.matrix.conductivity;
+    let k = spheres::maxwell_garnett_spheroids(c, fibres.fraction(), &families)?;
+    let k_m = case.matrix.conductivity;
+    let mut effective =
+        Effective::from_conductivity_tensor(case, k.map(|row| row.map(|v| v * k_m)))?;
+    effective.info.solver = Some("maxwell-garnett-spheroids".into());
+    Ok(effective)
+}
+
 impl Analytic {
-    /// The answer to a box case: Maxwell-Garnett of spheres (`hashin`), Mori-Tanaka of
+    /// The answer to a box case: Maxwell-Garnett of spheres, or of the spheroids of
+    /// short fibres (`hashin`, [`spheroids_conductivity`]), Mori-Tanaka of
     /// spheres, the 3D Hashin-Shtrikman bounds, or the multipole solution of a cubic
     /// array. Moduli are the 3D isotropic ones of E and nu; the elastic answers are E,
     /// nu and G of the isotropic estimate, and `bulk` K*/K_m in the diagnostics.
     fn solve_box(&self, case: &Case) -> Result<Effective> {
         if let crate::core::case::Domain::Solid(cell) = &case.domain {
+            if let (Analytic::Hashin, BoxGeometry::Fibres(fibres)) = (self, &*cell.geometry) {
+                return spheroids_conductivity(case, fibres);
+            }
             if cell.geometry.spheres().is_none() {
                 let hint = if matches!(*cell.geometry, BoxGeometry::Prism(_)) {
                     " (an extruded cell holds aligned fibres, and its transverse plane is \
@@ -401,10 +438,7 @@ impl Analytic {
             ),
             Analytic::HashinShtrikman(bound) => {
                 refuse_trivial_bound(case, *bound)?;
-                let pick = |a: f64, b: f64| match bound {
-                    Bound::Lower => a.min(b),
-                    Bound::Upper => a.max(b),
-                };
+                let pick = |a: f64, b: f64| bound.reference(a, b);
                 if case.problem.is_elastic() {
                     let phases = [moduli(&case.matrix)?, moduli(&case.inclusion)?];
                     let reference = spheres::Moduli3d {

@@ -43,6 +43,79 @@ pub fn maxwell_garnett_3d(contrast: f64, fraction: f64) -> f64 {
     1.0 + 3.0 * f * beta / (1.0 - f * beta)
 }
 
+/// Depolarization factor N_a along the axis of a prolate spheroid of aspect ratio
+/// `aspect` = a >= 1 (axis over diameter): with the eccentricity e = sqrt(1 - 1/a^2),
+/// N_a = (1 - e^2) / e^3 (atanh e - e) (Landau and Lifshitz, Electrodynamics of
+/// Continuous Media, sec. 4), 1/3 for a sphere and -> 0 for a needle; the two transverse
+/// factors are (1 - N_a) / 2. Below e = 1e-3 the series 1/3 - 2 e^2 / 15 (error O(e^4)).
+pub fn prolate_depolarization(aspect: f64) -> f64 {
+    let e2 = 1.0 - 1.0 / (aspect * aspect);
+    let e = e2.max(0.0).sqrt();
+    if e < 1e-3 {
+        return 1.0 / 3.0 - 2.0 / 15.0 * e2;
+    }
+    (1.0 - e2) / (e2 * e) * (e.atanh() - e)
+}
+
+/// One family of spheroidal inclusions for [`maxwell_garnett_spheroids`]: its share of
+/// the inclusion volume, its aspect ratio (>= 1) and its unit axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spheroid {
+    pub share: f64,
+    pub aspect: f64,
+    pub axis: [f64; 3],
+}
+
+/// Maxwell-Garnett (the Mori-Tanaka estimate of conduction) of prolate spheroids of
+/// contrast c at volume fraction f, the normalized 3 x 3 tensor K* / k_m. A spheroid of
+/// depolarization factors N_a (axis) and N_t (across) in the matrix has the dilute
+/// field concentration a(N) = 1 / (1 + N (c - 1)) and polarizability p(N) = (c - 1) a(N)
+/// along each principal direction, so the tensors a = a_t I + (a_a - a_t) n n and
+/// likewise p. With their volume averages <a>, <p> over the families (exact for these
+/// second-order tensors: the orientation enters only through <n n>),
+/// K* / k_m = I + f <p> [(1 - f) I + f <a>]^-1 (Benveniste 1987), symmetric since <p>
+/// and <a> commute. Spheres (a = 1) give [`maxwell_garnett_3d`]; at c = inf,
+/// a = 0 and p = 1 / N.
+pub fn maxwell_garnett_spheroids(
+    contrast: f64,
+    fraction: f64,
+    families: &[Spheroid],
+) -> Result<[[f64; 3]; 3]> {
+    let concentration = |n: f64| {
+        if contrast == f64::INFINITY {
+            (0.0, 1.0 / n)
+        } else {
+            let a = 1.0 / (1.0 + n * (contrast - 1.0));
+            (a, (contrast - 1.0) * a)
+        }
+    };
+    let total: f64 = families.iter().map(|s| s.share).sum();
+    let mut mean_a = nalgebra::Matrix3::<f64>::zeros();
+    let mut mean_p = nalgebra::Matrix3::<f64>::zeros();
+    for s in families {
+        let axial = prolate_depolarization(s.aspect);
+        let (a_axis, p_axis) = concentration(axial);
+        let (a_across, p_across) = concentration(0.5 * (1.0 - axial));
+        let n = nalgebra::Vector3::from(s.axis);
+        let nn = n * n.transpose();
+        let w = s.share / total;
+        mean_a += w * (a_across * nalgebra::Matrix3::identity() + (a_axis - a_across) * nn);
+        mean_p += w * (p_across * nalgebra::Matrix3::identity() + (p_axis - p_across) * nn);
+    }
+    let f = fraction;
+    let denominator = (1.0 - f) * nalgebra::Matrix3::identity() + f * mean_a;
+    let inverse = denominator.try_inverse().ok_or_else(|| {
+        Error::numerical(format!(
+            "Maxwell-Garnett of spheroids: (1 - f) I + f <a> is singular at f = {f}"
+        ))
+    })?;
+    let k = nalgebra::Matrix3::identity() + f * mean_p * inverse;
+    // Symmetrize the round-off of the product of two commuting tensors.
+    Ok(std::array::from_fn(|i| {
+        std::array::from_fn(|j| 0.5 * (k[(i, j)] + k[(j, i)]))
+    }))
+}
+
 /// 3D isotropic bulk and shear moduli (Pa).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Moduli3d {
@@ -166,5 +239,46 @@ mod tests {
         let m = Moduli3d::from_young(5.0, 0.3).unwrap();
         assert!((m.young() - 5.0).abs() < 1e-14 && (m.poisson() - 0.3).abs() < 1e-15);
         assert!(Moduli3d::from_young(1.0, 0.5).is_err());
+    }
+
+    /// Spheroids of aspect 1 are spheres: Maxwell-Garnett of spheres to 1e-14 at every
+    /// contrast, pores and perfect conductors included, whatever the axis. Needles
+    /// (aspect 1e6) aligned along z give Voigt along them and the 2D Maxwell-Garnett
+    /// (Hashin) of cylinders across, to 1e-9. The depolarization factor is continuous
+    /// where its series takes over.
+    #[test]
+    fn spheroids_reach_spheres_and_needles() {
+        let f = 0.3;
+        for c in [0.0, 0.1, 10.0, f64::INFINITY] {
+            let sphere = [Spheroid {
+                share: 1.0,
+                aspect: 1.0,
+                axis: [0.6, 0.8, 0.0],
+            }];
+            let k = maxwell_garnett_spheroids(c, f, &sphere).unwrap();
+            let mg = maxwell_garnett_3d(c, f);
+            for (i, row) in k.iter().enumerate() {
+                for (j, v) in row.iter().enumerate() {
+                    let expected = if i == j { mg } else { 0.0 };
+                    assert!((v - expected).abs() < 1e-14, "c = {c}: {k:?} vs {mg}");
+                }
+            }
+            if c.is_finite() {
+                let needle = [Spheroid {
+                    share: 1.0,
+                    aspect: 1e6,
+                    axis: [0.0, 0.0, 1.0],
+                }];
+                let k = maxwell_garnett_spheroids(c, f, &needle).unwrap();
+                let beta = (c - 1.0) / (c + 1.0);
+                let across = 1.0 + 2.0 * f * beta / (1.0 - f * beta);
+                assert!((k[2][2] - (1.0 - f + f * c)).abs() < 1e-9, "{k:?}");
+                assert!((k[0][0] - across).abs() < 1e-9 && (k[1][1] - across).abs() < 1e-9);
+            }
+        }
+        let below = prolate_depolarization(1.0 / (1.0 - 0.999e-6f64).sqrt());
+        let above = prolate_depolarization(1.0 / (1.0 - 1.001e-6f64).sqrt());
+        assert!((below - above).abs() < 1e-9, "{below} {above}");
+        assert!((prolate_depolarization(1.0) - 1.0 / 3.0).abs() < 1e-15);
     }
 }
