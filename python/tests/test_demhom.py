@@ -346,7 +346,9 @@ def test_box_helpers_pose_the_boxes_of_the_command_line(cli):
     box = demhom.short_fibres(0.1, fibres=8, aspect=3, orientation="aligned")
     assert (box.kind, box.fraction) == ("short-fibres", pytest.approx(0.1, abs=1e-12))
     (line,) = demhom.solve("thermal", "fft", 10, box, resolution=32, fft={"box": {"refine_check": False}})
-    diagonal = np.diag(np.array(line["tensor"])) / 30.0
+    tensor = np.array(line["tensor"])
+    # The tensor is in W/(m K), the value lambda_yy / lambda_m.
+    diagonal = np.diag(tensor) * line["value"] / tensor[1, 1]
     assert 1 / (0.9 + 0.1 / 10) < diagonal.min() and diagonal.max() < 0.9 + 0.1 * 10
     assert diagonal[2] > 1.05 * max(diagonal[0], diagonal[1])
     (line,) = demhom.solve("thermal", "fft", 10, demhom.sphere_array("bcc", 0.3), resolution=24, fft={"box": {"refine_check": False}})
