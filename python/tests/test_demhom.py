@@ -186,9 +186,12 @@ def test_contrast_limits_and_the_default_sweep():
 
 
 def test_a_solve_releases_the_gil_and_stops_between_cases_on_interrupt():
-    contrasts = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 2, 5, 10, 20, 50, 100] * 4
+    # 48 distinct contrasts, none solved before (solved cases are cached), and the time
+    # of one warm solve: a first solve pays the start-up that the later ones do not.
+    contrasts = [0.011 * 1.2**k for k in range(48)]
+    demhom.solve("thermal", "fft", 0.3, resolution=512)
     one = time.perf_counter()
-    demhom.solve("thermal", "fft", contrasts[0], resolution=256)
+    demhom.solve("thermal", "fft", 0.7, resolution=512)
     one = time.perf_counter() - one
     ticks = []
     stop = threading.Event()
@@ -205,7 +208,7 @@ def test_a_solve_releases_the_gil_and_stops_between_cases_on_interrupt():
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            demhom.solve("thermal", "fft", contrasts, resolution=256)
+            demhom.solve("thermal", "fft", contrasts, resolution=512)
     finally:
         stop.set()
         counter.join()
@@ -324,10 +327,13 @@ def test_a_suite_stops_between_instances_on_interrupt(tmp_path):
     lines += ["[[methods]]", 'id = "fft"', "settings = { fft = { resolution = 512 } }"]
     suite = tmp_path / "six.toml"
     suite.write_text("\n".join(lines))
+    # The time of one warm solve of a cell the suite does not hold (solved cases are
+    # cached, and a first solve pays the start-up that the later ones do not).
+    demhom.solve("thermal", "fft", 10, demhom.square_array(0.35), resolution=512)
     one = time.perf_counter()
-    demhom.solve("thermal", "fft", 10, demhom.square_array(0.3), resolution=512)
+    demhom.solve("thermal", "fft", 10, demhom.square_array(0.25), resolution=512)
     one = time.perf_counter() - one
-    timer = threading.Timer(1.5 * one, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(2.5 * one, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
