@@ -34,6 +34,16 @@ def cargo_binary():
     return path
 
 
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt for the test, also when the runner was started
+    with SIGINT ignored (a background job of a non-interactive shell), where Python
+    leaves it ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.fixture(scope="session")
 def cli():
     binary = os.environ.get("DEMHOM_BIN") or cargo_binary()
@@ -185,7 +195,7 @@ def test_contrast_limits_and_the_default_sweep():
     assert len(demhom.solve("thermal", "hashin")) == 13
 
 
-def test_a_solve_releases_the_gil_and_stops_between_cases_on_interrupt():
+def test_a_solve_releases_the_gil_and_stops_between_cases_on_interrupt(sigint_raises):
     # 48 distinct contrasts, none solved before (solved cases are cached), and the time
     # of one warm solve: a first solve pays the start-up that the later ones do not.
     contrasts = [0.011 * 1.2**k for k in range(48)]
@@ -320,7 +330,7 @@ def test_dem_fields_are_particle_arrays_within_the_imposed_values():
         demhom.fields("thermal", "hashin", 10)
 
 
-def test_a_suite_stops_between_instances_on_interrupt(tmp_path):
+def test_a_suite_stops_between_instances_on_interrupt(tmp_path, sigint_raises):
     lines = ['name = "six"', 'description = "six square arrays"', "contrasts = [10]", 'problems = ["thermal"]', 'reference = "fft"']
     for f in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6):
         lines += ["[[microstructures]]", f'id = "square-{f}"', f'cell = {{ microstructure = "square-array", fraction = {f} }}']
