@@ -10,6 +10,18 @@ fn demhom(args: &[&str]) -> std::process::Output {
         .expect("run demhom")
 }
 
+/// The last stdout line of a successful run, as JSON (the run's stderr if it failed).
+fn json_line(args: &[&str]) -> serde_json::Value {
+    let out = demhom(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(stdout.trim().lines().last().unwrap_or_default()).unwrap()
+}
+
 fn assert_clean_error(args: &[&str], needle: &str) {
     let out = demhom(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -388,14 +400,7 @@ fn the_command_line_poses_a_sphere_array() {
         "--format",
         "json",
     ];
-    let out = demhom(&[&base[..], &["--method", "multipole"]].concat());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    let line = json_line(&[&base[..], &["--method", "multipole"]].concat());
     assert_eq!(line["dim"], 3);
     let exact = demhom::stages::analytic::sphere_arrays::sphere_array_conductivity(
         demhom::core::box_cell::CubicLattice::Simple,
@@ -533,19 +538,12 @@ fn the_command_line_poses_a_short_fibre_box() {
         "--orientation",
         "planar",
     ];
-    let out = demhom(&[&["microstructure"][..], &base[1..], &["--format", "json"]].concat());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    let line = json_line(&[&["microstructure"][..], &base[1..], &["--format", "json"]].concat());
     assert_eq!(line["fibres"], 8);
     assert!((line["fraction"].as_f64().unwrap() - 0.1).abs() < 1e-12);
     let mut values = Vec::new();
     for method in ["fft", "fem-voxel"] {
-        let run = demhom(
+        let line = json_line(
             &[
                 &[
                     "thermal",
@@ -561,19 +559,6 @@ fn the_command_line_poses_a_short_fibre_box() {
             ]
             .concat(),
         );
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let line: serde_json::Value = serde_json::from_str(
-            String::from_utf8_lossy(&run.stdout)
-                .trim()
-                .lines()
-                .last()
-                .unwrap(),
-        )
-        .unwrap();
         assert_eq!(line["dim"], 3);
         values.push(line["value"].as_f64().unwrap());
     }
